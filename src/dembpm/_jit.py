@@ -1,0 +1,63 @@
+"""Numba configuration shared by every compiled function of dembpm.
+
+Facts this relies on are in ``shared/reference/numba-notes.md``:
+
+* element bodies are compiled with ``inline='always'`` and ``error_model='numpy'`` (together
+  they halve the step time); ``fastmath`` is *not* used because it reassociates sums and breaks
+  bitwise determinism;
+* the OpenMP threading layer is the only one that behaved well on the project machines;
+* cached kernels must be module-level functions (closures never hit the cache).
+
+The Numba cache directory is keyed by a hash of dembpm's own sources.  Numba's cache only
+checks the timestamp of the file that defines a kernel, not of the bodies it inlines from other
+modules, so a changed physics body could otherwise be served stale from the cache.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+_PKG = Path(__file__).resolve().parent
+
+
+def _source_hash() -> str:
+    h = hashlib.sha1()
+    for p in sorted(_PKG.rglob("*.py")):
+        h.update(p.relative_to(_PKG).as_posix().encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _configure() -> None:
+    if "NUMBA_CACHE_DIR" not in os.environ:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        os.environ["NUMBA_CACHE_DIR"] = os.path.join(base, "dembpm", "numba", _source_hash())
+    os.environ.setdefault("NUMBA_THREADING_LAYER", "omp")
+
+
+_configure()
+
+import numba  # noqa: E402  (configured above)
+
+numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
+numba.config.THREADING_LAYER = os.environ["NUMBA_THREADING_LAYER"]
+
+#: decorator for per-element physics bodies (plain scalar code, CPU and CUDA compatible)
+body = numba.njit(inline="always", error_model="numpy", cache=True)
+
+#: decorator for serial compiled helpers
+kernel = numba.njit(error_model="numpy", cache=True)
+
+#: decorator for parallel compiled kernels (one ``def`` per variant: see numba-notes)
+parallel_kernel = numba.njit(parallel=True, error_model="numpy", cache=True)
+
+
+def set_threads(n: int) -> None:
+    """Set the number of worker threads for the parallel kernels (1 … cores)."""
+    maxn = numba.config.NUMBA_NUM_THREADS
+    if not isinstance(n, (int,)) or isinstance(n, bool) or n < 1 or n > maxn:
+        from ._validate import ParameterError
+
+        raise ParameterError(f"threads must be an integer in [1, {maxn}] (count), got {n!r}")
+    numba.set_num_threads(n)

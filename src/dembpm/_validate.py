@@ -1,0 +1,68 @@
+"""Validation helpers: every bad input is rejected in Python, before any compiled work starts,
+with a message that names the parameter, its unit and the accepted range."""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+
+class ParameterError(ValueError):
+    """A parameter is missing, of the wrong type or outside its accepted range."""
+
+
+def number(name: str, value: Any, unit: str, lo: float = -math.inf, hi: float = math.inf,
+           lo_open: bool = False, hi_open: bool = False) -> float:
+    """Return ``value`` as float after checking it lies in the interval [lo, hi] (or open)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ParameterError(f"{name} must be a number ({unit}), got {type(value).__name__} {value!r}")
+    v = float(value)
+    rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+    if math.isnan(v):
+        raise ParameterError(f"{name} = nan ({unit}) is not a number; accepted range {rng}")
+    bad = (v < lo or v > hi or (lo_open and v == lo) or (hi_open and v == hi))
+    if bad:
+        raise ParameterError(f"{name} = {v:g} {unit} is outside the accepted range {rng} {unit}")
+    return v
+
+
+def integer(name: str, value: Any, lo: int | None = None, hi: int | None = None, unit: str = "count") -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ParameterError(f"{name} must be an integer ({unit}), got {type(value).__name__} {value!r}")
+    v = int(value)
+    if (lo is not None and v < lo) or (hi is not None and v > hi):
+        raise ParameterError(f"{name} = {v} is outside the accepted range "
+                             f"[{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}] ({unit})")
+    return v
+
+
+def vector(name: str, value: Any, unit: str, n: int = 3) -> tuple[float, ...]:
+    try:
+        arr = np.asarray(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a sequence of {n} numbers ({unit}), got {value!r}") from None
+    if arr.size != n or not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} must be {n} finite numbers ({unit}), got {value!r}")
+    return tuple(float(a) for a in arr)
+
+
+def array(name: str, value: Any, unit: str, shape: tuple, dtype=np.float64,
+          lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False) -> np.ndarray:
+    """Check an array's shape (-1 = any) and range; return a C-contiguous copy of ``dtype``."""
+    try:
+        arr = np.array(value, dtype=dtype, copy=True, order="C")
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be an array of numbers ({unit})") from None
+    if arr.ndim != len(shape) or any(s not in (-1, a) for s, a in zip(shape, arr.shape)):
+        want = "x".join("N" if s == -1 else str(s) for s in shape)
+        raise ParameterError(f"{name} must have shape {want}, got {arr.shape}")
+    if arr.size:
+        if np.issubdtype(arr.dtype, np.floating) and not np.all(np.isfinite(arr)):
+            raise ParameterError(f"{name} contains NaN or Inf ({unit})")
+        amin, amax = arr.min(), arr.max()
+        if amin < lo or amax > hi or (lo_open and amin == lo):
+            rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
+            raise ParameterError(f"{name} has values in [{amin:g}, {amax:g}] {unit}, outside the accepted "
+                                 f"range {rng} {unit}")
+    return arr

@@ -1,0 +1,394 @@
+"""The compiled time-step loop (CPU backend).
+
+:func:`run_steps` advances the system by up to ``nsteps`` steps without returning to Python.
+It returns early only when Python must act: a buffer is too small (neighbour list, live
+history, break log), or the run became unstable.  The loop order of one step is documented in
+:meth:`dembpm.engine.simulation.Simulation.run` and ARCHITECTURE.md.
+
+Race-free, deterministic accumulation:
+
+* contacts: every particle computes its own directed contacts from the full Verlet list and
+  writes only its own force and torque (the pair's two directed computations are exact
+  negatives of each other, see physics/contact.py);
+* bonds: bonds are edge-coloured so that no two bonds of one colour share a particle; colours
+  run one after another, the bonds of a colour in parallel, each adding into its two particles;
+* reductions (wall reactions, errors, displacements) use fixed-size chunks whose partial
+  results are combined serially in chunk order.
+
+The summation order therefore never depends on the thread count: 1 and 2 threads give
+bitwise identical results.
+"""
+import math
+
+import numpy as np
+from numba import prange
+
+from .._jit import kernel, parallel_kernel
+from ..physics.bond import bond_step
+from ..physics.contact import hertz_mindlin
+from ..physics.walls import schedule_velocity, wall_gap
+from .neighbor import rebuild
+
+PCHUNK = 128      # particles per reduction chunk (fixed: determinism must not depend on threads)
+BCHUNK = 1024     # bonds per chunk within a colour
+
+# status codes
+ST_OK = 0
+ST_NBR_OVERFLOW = 1
+ST_LIVE_OVERFLOW = 2
+ST_LOG_FULL = 3
+ST_UNSTABLE = 4
+
+# instability causes
+ERR_NONE = 0
+ERR_NAN = 1
+ERR_DOMAIN = 2
+ERR_OVERLAP = 3
+NO_PARTNER = -(2 ** 40)   # partner field of NaN/domain errors
+
+# fp (float parameters)
+FP_DT, FP_GX, FP_GY, FP_GZ, FP_SKIN, FP_GUARD = 0, 1, 2, 3, 4, 5
+# 6:9 domain lo, 9:12 domain hi, 12:15 cell size
+# ip (integer parameters / flags)
+IP_SEED, IP_BONDED_CONTACTS = 0, 1
+# 3:6 cells per axis
+IP_FIRST, IP_REBUILD, IP_NREBUILD, IP_RESUME_MID = 2, 6, 7, 8
+N_IP = 9
+# status
+S_CODE, S_STEP, S_NEED, S_I, S_CAUSE, S_J, S_LOGN, S_RESUME = 0, 1, 2, 3, 4, 5, 6, 7
+N_STATUS = 8
+
+
+@kernel
+def collect_breaks(step, start, x, pid, B, LOG, status):
+    """Append the bonds broken at ``step`` (chunk-flagged) to the log, in bond order, from bond
+    index ``start``. Returns -1 when done, else the bond index where the log became full."""
+    (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
+     chunk_start, color_chunk, chunk_flag) = B
+    lstep, lbond, lL, lR, lpos, lcause, lstrain = LOG
+    cap = lstep.shape[0]
+    nch = chunk_start.shape[0] - 1
+    nlog = status[S_LOGN]
+    for ch in range(nch):
+        if chunk_flag[ch] == 0 or chunk_start[ch + 1] <= start:
+            continue
+        for b in range(max(start, chunk_start[ch]), chunk_start[ch + 1]):
+            if bstate[b] == 0 or bbreak[b] != step:
+                continue
+            if nlog >= cap:
+                status[S_LOGN] = nlog
+                return b
+            L = bL[b]
+            R = bR[b]
+            ex = x[L, 0] - x[R, 0]
+            ey = x[L, 1] - x[R, 1]
+            ez = x[L, 2] - x[R, 2]
+            l = math.sqrt(ex * ex + ey * ey + ez * ez)
+            lstep[nlog] = step
+            lbond[nlog] = bid[b]
+            lL[nlog] = pid[L]
+            lR[nlog] = pid[R]
+            lpos[nlog, 0] = 0.5 * (x[L, 0] + x[R, 0])
+            lpos[nlog, 1] = 0.5 * (x[L, 1] + x[R, 1])
+            lpos[nlog, 2] = 0.5 * (x[L, 2] + x[R, 2])
+            lcause[nlog] = bstate[b]
+            lstrain[nlog] = (l - bL0[b]) / bL0[b]
+            nlog += 1
+        chunk_flag[ch] = 0
+    status[S_LOGN] = nlog
+    return -1
+
+
+@parallel_kernel
+def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
+    """Advance up to ``nsteps`` steps from global step ``step0``; return the steps completed."""
+    x, v, w, f, t, rad, mass, inertia, mat, fixed, fext, pid = P
+    (nbr_off, nbr_j, nbr_h, live_off, live_j, live_h, cnt, cell_of, order, cell_start, xref,
+     adj_off, adj_b) = NB
+    (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
+     chunk_start, color_chunk, chunk_flag) = B
+    wkind, wp, wa, wr, wmat, st, sv, sn, wref, wv, wf_last, wf_sum, wf_chunk = W
+    btab, ptab = T
+    chunk_err, chunk_disp = S
+
+    n = x.shape[0]
+    nw = wkind.shape[0]
+    ncol = color_chunk.shape[0] - 1
+    npch = (n + PCHUNK - 1) // PCHUNK
+    dt = fp[FP_DT]
+    gx = fp[FP_GX]
+    gy = fp[FP_GY]
+    gz = fp[FP_GZ]
+    skin = fp[FP_SKIN]
+    guard = fp[FP_GUARD]
+    lox, loy, loz = fp[6], fp[7], fp[8]
+    hix, hiy, hiz = fp[9], fp[10], fp[11]
+    seed = ip[IP_SEED]
+    has_fext = fext.shape[0] == n
+    bonded_contacts = ip[IP_BONDED_CONTACTS] != 0
+
+    for s in range(nsteps):
+        step = step0 + s
+        time = step * dt
+        resume_mid = ip[IP_RESUME_MID] != 0
+        ip[IP_RESUME_MID] = 0
+        if not resume_mid:
+            # 1. neighbour list
+            if ip[IP_REBUILD] != 0:
+                code, need = rebuild(x, rad, NB, (bL, bR, bstate), (wkind, wp, wa, wr, wref), fp, ip)
+                if code != 0:
+                    status[S_CODE] = code
+                    status[S_STEP] = step
+                    status[S_NEED] = need
+                    return s
+                ip[IP_REBUILD] = 0
+                ip[IP_NREBUILD] += 1
+
+            # wall velocities consistent with the half-step particle velocities
+            tw = max(time - 0.5 * dt, 0.0)
+            for k in range(nw):
+                vx, vy, vz = schedule_velocity(st[k], sv[k], sn[k], tw)
+                wv[k, 0] = vx
+                wv[k, 1] = vy
+                wv[k, 2] = vz
+
+            # 2. particles: gravity, external load, contacts with particles and walls
+            for c in prange(npch):
+                for k in range(nw):
+                    wf_chunk[c, k, 0] = 0.0
+                    wf_chunk[c, k, 1] = 0.0
+                    wf_chunk[c, k, 2] = 0.0
+                chunk_err[c, 0] = ERR_NONE
+                for i in range(c * PCHUNK, min(n, (c + 1) * PCHUNK)):
+                    mi = mass[i]
+                    fx = mi * gx
+                    fy = mi * gy
+                    fz = mi * gz
+                    if has_fext:
+                        fx += fext[i, 0]
+                        fy += fext[i, 1]
+                        fz += fext[i, 2]
+                    tx = 0.0
+                    ty = 0.0
+                    tz = 0.0
+                    ri = rad[i]
+                    mati = mat[i]
+                    xi0 = x[i, 0]
+                    xi1 = x[i, 1]
+                    xi2 = x[i, 2]
+                    for e in range(nbr_off[i], nbr_off[i + 1]):
+                        j = nbr_j[e]
+                        if j >= 0:
+                            ex = x[j, 0] - xi0
+                            ey = x[j, 1] - xi1
+                            ez = x[j, 2] - xi2
+                            rj = rad[j]
+                            rs = ri + rj
+                            d2 = ex * ex + ey * ey + ez * ez
+                            if d2 >= rs * rs:
+                                nbr_h[e, 0] = 0.0
+                                nbr_h[e, 1] = 0.0
+                                nbr_h[e, 2] = 0.0
+                                continue
+                            dd = math.sqrt(d2)
+                            ov = rs - dd
+                            mj = mass[j]
+                            mt = mat[j]
+                            res = hertz_mindlin(
+                                ex / dd, ey / dd, ez / dd, ov, ri, rj, ri * rj / rs, mi * mj / (mi + mj),
+                                v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
+                                v[j, 0], v[j, 1], v[j, 2], w[j, 0], w[j, 1], w[j, 2],
+                                nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2],
+                                (ptab[mati, mt, 0], ptab[mati, mt, 1], ptab[mati, mt, 2],
+                                 ptab[mati, mt, 3], ptab[mati, mt, 4]), dt)
+                            if ov > guard * min(ri, rj) and chunk_err[c, 0] == ERR_NONE:
+                                chunk_err[c, 0] = ERR_OVERLAP
+                                chunk_err[c, 1] = i
+                                chunk_err[c, 2] = j
+                        else:
+                            k = -1 - j
+                            gap, nx, ny, nz = wall_gap(wkind[k], wp[k, 0], wp[k, 1], wp[k, 2],
+                                                       wa[k, 0], wa[k, 1], wa[k, 2], wr[k],
+                                                       xi0, xi1, xi2, ri)
+                            if gap >= 0.0:
+                                nbr_h[e, 0] = 0.0
+                                nbr_h[e, 1] = 0.0
+                                nbr_h[e, 2] = 0.0
+                                continue
+                            mt = wmat[k]
+                            res = hertz_mindlin(
+                                nx, ny, nz, -gap, ri, 0.0, ri, mi,
+                                v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
+                                wv[k, 0], wv[k, 1], wv[k, 2], 0.0, 0.0, 0.0,
+                                nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2],
+                                (ptab[mati, mt, 0], ptab[mati, mt, 1], ptab[mati, mt, 2],
+                                 ptab[mati, mt, 3], ptab[mati, mt, 4]), dt)
+                            wf_chunk[c, k, 0] -= res[0]
+                            wf_chunk[c, k, 1] -= res[1]
+                            wf_chunk[c, k, 2] -= res[2]
+                            if -gap > guard * ri and chunk_err[c, 0] == ERR_NONE:
+                                chunk_err[c, 0] = ERR_OVERLAP
+                                chunk_err[c, 1] = i
+                                chunk_err[c, 2] = j
+                        fx += res[0]
+                        fy += res[1]
+                        fz += res[2]
+                        tx += res[3]
+                        ty += res[4]
+                        tz += res[5]
+                        nbr_h[e, 0] = res[6]
+                        nbr_h[e, 1] = res[7]
+                        nbr_h[e, 2] = res[8]
+                    f[i, 0] = fx
+                    f[i, 1] = fy
+                    f[i, 2] = fz
+                    t[i, 0] = tx
+                    t[i, 1] = ty
+                    t[i, 2] = tz
+
+            # 3. bonds, colour by colour (no two bonds of a colour share a particle)
+            for col in range(ncol):
+                for ch in prange(color_chunk[col], color_chunk[col + 1]):
+                    broke = 0
+                    for b in range(chunk_start[ch], chunk_start[ch + 1]):
+                        if bstate[b] != 0:
+                            continue
+                        L = bL[b]
+                        R = bR[b]
+                        ty_ = btype[b]
+                        r = bond_step(
+                            x[L, 0] - x[R, 0], x[L, 1] - x[R, 1], x[L, 2] - x[R, 2],
+                            v[L, 0], v[L, 1], v[L, 2], v[R, 0], v[R, 1], v[R, 2],
+                            w[L, 0], w[L, 1], w[L, 2], w[R, 0], w[R, 1], w[R, 2],
+                            dt, bd[b], bL0[b],
+                            (btab[ty_, 0], btab[ty_, 1], btab[ty_, 2], btab[ty_, 3], btab[ty_, 4],
+                             btab[ty_, 5], btab[ty_, 6], btab[ty_, 7], btab[ty_, 8], btab[ty_, 9],
+                             btab[ty_, 10]),
+                            (bxi[b, 0], bxi[b, 1], bxi[b, 2], bMn[b], bMt[b, 0], bMt[b, 1], bMt[b, 2],
+                             bep[b], float(bevents[b])), seed, bid[b])
+                        bxi[b, 0] = r[11]
+                        bxi[b, 1] = r[12]
+                        bxi[b, 2] = r[13]
+                        bMn[b] = r[14]
+                        bMt[b, 0] = r[15]
+                        bMt[b, 1] = r[16]
+                        bMt[b, 2] = r[17]
+                        bep[b] = r[18]
+                        bevents[b] = int(r[19])
+                        if r[0] > 0.0:
+                            bstate[b] = np.int8(int(r[0]))
+                            bbreak[b] = step
+                            broke = 1
+                            continue
+                        f[L, 0] += r[2]
+                        f[L, 1] += r[3]
+                        f[L, 2] += r[4]
+                        f[R, 0] -= r[2]
+                        f[R, 1] -= r[3]
+                        f[R, 2] -= r[4]
+                        t[L, 0] += r[5]
+                        t[L, 1] += r[6]
+                        t[L, 2] += r[7]
+                        t[R, 0] += r[8]
+                        t[R, 1] += r[9]
+                        t[R, 2] += r[10]
+                    chunk_flag[ch] = broke
+
+            # 4. broken-bond log (serial, in bond order)
+            any_broke = False
+            for ch in range(chunk_flag.shape[0]):
+                if chunk_flag[ch] != 0:
+                    any_broke = True
+                    break
+            if any_broke:
+                if not bonded_contacts:
+                    ip[IP_REBUILD] = 1   # the freed pair must enter the contact list
+                at = collect_breaks(step, 0, x, pid, B, LOG, status)
+                if at >= 0:
+                    status[S_CODE] = ST_LOG_FULL
+                    status[S_STEP] = step
+                    status[S_RESUME] = at
+                    return s
+
+        # 5. wall reactions (last value and running sum), serial over chunks
+        for k in range(nw):
+            sx = 0.0
+            sy = 0.0
+            sz = 0.0
+            for c in range(npch):
+                sx += wf_chunk[c, k, 0]
+                sy += wf_chunk[c, k, 1]
+                sz += wf_chunk[c, k, 2]
+            wf_last[k, 0] = sx
+            wf_last[k, 1] = sy
+            wf_last[k, 2] = sz
+            wf_sum[k, 0] += sx
+            wf_sum[k, 1] += sy
+            wf_sum[k, 2] += sz
+
+        # 6. leapfrog (half kick on the very first step), stability and displacement checks
+        h = 0.5 * dt if ip[IP_FIRST] != 0 else dt
+        for c in prange(npch):
+            dmax = 0.0
+            for i in range(c * PCHUNK, min(n, (c + 1) * PCHUNK)):
+                if fixed[i] == 0:
+                    km = h / mass[i]
+                    ki = h / inertia[i]
+                    v[i, 0] += km * f[i, 0]
+                    v[i, 1] += km * f[i, 1]
+                    v[i, 2] += km * f[i, 2]
+                    w[i, 0] += ki * t[i, 0]
+                    w[i, 1] += ki * t[i, 1]
+                    w[i, 2] += ki * t[i, 2]
+                x[i, 0] += dt * v[i, 0]
+                x[i, 1] += dt * v[i, 1]
+                x[i, 2] += dt * v[i, 2]
+                q = x[i, 0] + x[i, 1] + x[i, 2] + v[i, 0] + v[i, 1] + v[i, 2] + w[i, 0] + w[i, 1] + w[i, 2]
+                if not math.isfinite(q):
+                    if chunk_err[c, 0] == ERR_NONE or chunk_err[c, 0] == ERR_OVERLAP:
+                        chunk_err[c, 0] = ERR_NAN
+                        chunk_err[c, 1] = i
+                        chunk_err[c, 2] = NO_PARTNER
+                elif (x[i, 0] < lox or x[i, 0] > hix or x[i, 1] < loy or x[i, 1] > hiy
+                      or x[i, 2] < loz or x[i, 2] > hiz):
+                    if chunk_err[c, 0] == ERR_NONE or chunk_err[c, 0] == ERR_OVERLAP:
+                        chunk_err[c, 0] = ERR_DOMAIN
+                        chunk_err[c, 1] = i
+                        chunk_err[c, 2] = NO_PARTNER
+                ddx = x[i, 0] - xref[i, 0]
+                ddy = x[i, 1] - xref[i, 1]
+                ddz = x[i, 2] - xref[i, 2]
+                d2 = ddx * ddx + ddy * ddy + ddz * ddz
+                if d2 > dmax:
+                    dmax = d2
+            chunk_disp[c] = dmax
+        ip[IP_FIRST] = 0
+
+        # 7. walls move with their schedule (midpoint velocity of the step)
+        half2 = 0.25 * skin * skin
+        for k in range(nw):
+            vx, vy, vz = schedule_velocity(st[k], sv[k], sn[k], time + 0.5 * dt)
+            wp[k, 0] += dt * vx
+            wp[k, 1] += dt * vy
+            wp[k, 2] += dt * vz
+            ddx = wp[k, 0] - wref[k, 0]
+            ddy = wp[k, 1] - wref[k, 1]
+            ddz = wp[k, 2] - wref[k, 2]
+            if ddx * ddx + ddy * ddy + ddz * ddz > half2:
+                ip[IP_REBUILD] = 1
+
+        # 8. rebuild flag, instability
+        err = ERR_NONE
+        for c in range(npch):
+            if chunk_disp[c] > half2:
+                ip[IP_REBUILD] = 1
+            if err == ERR_NONE and chunk_err[c, 0] != ERR_NONE:
+                err = chunk_err[c, 0]
+                status[S_I] = chunk_err[c, 1]
+                status[S_J] = chunk_err[c, 2]
+        if err != ERR_NONE:
+            status[S_CODE] = ST_UNSTABLE
+            status[S_CAUSE] = err
+            status[S_STEP] = step
+            return s + 1
+    return nsteps

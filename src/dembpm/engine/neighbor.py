@@ -1,0 +1,225 @@
+"""Linked cells [21] feeding a full Verlet list [27] with a skin, and bond colouring.
+
+The Verlet list is *full*: the pair i–j appears in i's list and in j's list, and each directed
+entry carries its own tangential history.  Every particle computes its own contacts, so force
+accumulation has one writer per particle.  Walls are entries too, encoded as j = −1 − wall.
+
+Buffers are sized in Python.  :func:`rebuild` never writes past a buffer: it returns a
+non-zero code and the size it needs, leaving the current list intact, and Python enlarges the
+buffer and repeats (JAX MD's allocate/update split).  Tangential history survives a rebuild:
+the non-zero histories are first copied to a compact "live" list, then looked up by pair
+identity when the new list is filled.
+"""
+import math
+
+import numpy as np
+from numba import prange
+
+from .._jit import kernel, parallel_kernel
+from ..physics.walls import wall_gap
+
+OK = 0
+NBR_OVERFLOW = 1
+LIVE_OVERFLOW = 2
+
+
+@kernel
+def cell_index(x, y, z, lo, cell, nc):
+    cx = int(math.floor((x - lo[0]) / cell[0]))
+    cy = int(math.floor((y - lo[1]) / cell[1]))
+    cz = int(math.floor((z - lo[2]) / cell[2]))
+    cx = min(max(cx, 0), nc[0] - 1)
+    cy = min(max(cy, 0), nc[1] - 1)
+    cz = min(max(cz, 0), nc[2] - 1)
+    return cx, cy, cz
+
+
+@kernel
+def _bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
+    for q in range(adj_off[i], adj_off[i + 1]):
+        b = adj_b[q]
+        if bstate[b] == 0 and (bL[b] == j or bR[b] == j):
+            return True
+    return False
+
+
+@kernel
+def _scan(i, fill, start, x, rad, cell_start, order, lo, cell, nc, skin, exclude_bonded,
+          adj_off, adj_b, bL, bR, bstate, wkind, wp, wa, wr,
+          nbr_j, nbr_h, live_off, live_j, live_h):
+    """Count (fill = False) or write (fill = True, from index start) the entries of particle i."""
+    xi = x[i, 0]
+    yi = x[i, 1]
+    zi = x[i, 2]
+    ri = rad[i]
+    cx, cy, cz = cell_index(xi, yi, zi, lo, cell, nc)
+    k = start
+    for dz in range(-1, 2):
+        qz = cz + dz
+        if qz < 0 or qz >= nc[2]:
+            continue
+        for dy in range(-1, 2):
+            qy = cy + dy
+            if qy < 0 or qy >= nc[1]:
+                continue
+            for dx in range(-1, 2):
+                qx = cx + dx
+                if qx < 0 or qx >= nc[0]:
+                    continue
+                c = (qz * nc[1] + qy) * nc[0] + qx
+                for q in range(cell_start[c], cell_start[c + 1]):
+                    j = order[q]
+                    if j == i:
+                        continue
+                    ex = x[j, 0] - xi
+                    ey = x[j, 1] - yi
+                    ez = x[j, 2] - zi
+                    cut = ri + rad[j] + skin
+                    if ex * ex + ey * ey + ez * ez >= cut * cut:
+                        continue
+                    if exclude_bonded and _bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
+                        continue
+                    if fill:
+                        _put(k, i, j, nbr_j, nbr_h, live_off, live_j, live_h)
+                    k += 1
+    for w in range(wkind.shape[0]):
+        gap, nx, ny, nz = wall_gap(wkind[w], wp[w, 0], wp[w, 1], wp[w, 2], wa[w, 0], wa[w, 1], wa[w, 2],
+                                   wr[w], xi, yi, zi, ri)
+        if gap < skin:
+            if fill:
+                _put(k, i, -1 - w, nbr_j, nbr_h, live_off, live_j, live_h)
+            k += 1
+    return k - start
+
+
+@kernel
+def _put(k, i, j, nbr_j, nbr_h, live_off, live_j, live_h):
+    nbr_j[k] = j
+    h0 = 0.0
+    h1 = 0.0
+    h2 = 0.0
+    for q in range(live_off[i], live_off[i + 1]):
+        if live_j[q] == j:
+            h0 = live_h[q, 0]
+            h1 = live_h[q, 1]
+            h2 = live_h[q, 2]
+            break
+    nbr_h[k, 0] = h0
+    nbr_h[k, 1] = h1
+    nbr_h[k, 2] = h2
+
+
+@parallel_kernel
+def rebuild(x, rad, NB, bonds, walls, fp, ip):
+    """Rebuild the full Verlet list. Returns (code, needed size)."""
+    (nbr_off, nbr_j, nbr_h, live_off, live_j, live_h, cnt, cell_of, order, cell_start, xref,
+     adj_off, adj_b) = NB
+    bL, bR, bstate = bonds
+    wkind, wp, wa, wr, wref = walls
+    n = x.shape[0]
+    skin = fp[4]
+    lo = fp[6:9]
+    cell = fp[12:15]
+    nc = ip[3:6]
+    exclude_bonded = ip[1] == 0
+
+    # 1. keep the non-zero tangential histories (pair identity -> history)
+    for i in prange(n):
+        c = 0
+        for e in range(nbr_off[i], nbr_off[i + 1]):
+            if nbr_h[e, 0] != 0.0 or nbr_h[e, 1] != 0.0 or nbr_h[e, 2] != 0.0:
+                c += 1
+        cnt[i] = c
+    live_off[0] = 0
+    for i in range(n):
+        live_off[i + 1] = live_off[i] + cnt[i]
+    if live_off[n] > live_j.shape[0]:
+        return LIVE_OVERFLOW, live_off[n]
+    for i in prange(n):
+        q = live_off[i]
+        for e in range(nbr_off[i], nbr_off[i + 1]):
+            if nbr_h[e, 0] != 0.0 or nbr_h[e, 1] != 0.0 or nbr_h[e, 2] != 0.0:
+                live_j[q] = nbr_j[e]
+                live_h[q, 0] = nbr_h[e, 0]
+                live_h[q, 1] = nbr_h[e, 1]
+                live_h[q, 2] = nbr_h[e, 2]
+                q += 1
+
+    # 2. linked cells: counting sort of particles by cell (serial, stable)
+    ncell = cell_start.shape[0] - 1
+    for c in range(ncell + 1):
+        cell_start[c] = 0
+    for i in range(n):
+        cx, cy, cz = cell_index(x[i, 0], x[i, 1], x[i, 2], lo, cell, nc)
+        c = (cz * nc[1] + cy) * nc[0] + cx
+        cell_of[i] = c
+        cell_start[c + 1] += 1
+    for c in range(ncell):
+        cell_start[c + 1] += cell_start[c]
+    for i in range(n):
+        c = cell_of[i]
+        order[cell_start[c]] = i
+        cell_start[c] += 1
+    for c in range(ncell, 0, -1):
+        cell_start[c] = cell_start[c - 1]
+    cell_start[0] = 0
+
+    # 3. count entries; check capacity before touching the current list
+    for i in prange(n):
+        cnt[i] = _scan(i, False, 0, x, rad, cell_start, order, lo, cell, nc, skin, exclude_bonded,
+                       adj_off, adj_b, bL, bR, bstate, wkind, wp, wa, wr,
+                       nbr_j, nbr_h, live_off, live_j, live_h)
+    total = 0
+    for i in range(n):
+        total += cnt[i]
+    if total > nbr_j.shape[0]:
+        return NBR_OVERFLOW, total
+    nbr_off[0] = 0
+    for i in range(n):
+        nbr_off[i + 1] = nbr_off[i] + cnt[i]
+
+    # 4. fill, carrying history by pair identity
+    for i in prange(n):
+        _scan(i, True, nbr_off[i], x, rad, cell_start, order, lo, cell, nc, skin, exclude_bonded,
+              adj_off, adj_b, bL, bR, bstate, wkind, wp, wa, wr,
+              nbr_j, nbr_h, live_off, live_j, live_h)
+        xref[i, 0] = x[i, 0]
+        xref[i, 1] = x[i, 1]
+        xref[i, 2] = x[i, 2]
+    for w in range(wp.shape[0]):
+        wref[w, 0] = wp[w, 0]
+        wref[w, 1] = wp[w, 1]
+        wref[w, 2] = wp[w, 2]
+    return OK, total
+
+
+@kernel
+def color_bonds(bL, bR, n):
+    """Greedy edge colouring: bonds of one colour share no particle (at most 128 colours).
+    Returns the colour of each bond, or -1 everywhere if 128 colours do not suffice."""
+    nb = bL.shape[0]
+    used = np.zeros((n, 2), dtype=np.uint64)
+    col = np.empty(nb, dtype=np.int32)
+    one = np.uint64(1)
+    for b in range(nb):
+        L = bL[b]
+        R = bR[b]
+        c = -1
+        for word in range(2):
+            u = used[L, word] | used[R, word]
+            if u != np.uint64(0xFFFFFFFFFFFFFFFF):
+                for bit in range(64):
+                    if (u >> np.uint64(bit)) & one == np.uint64(0):
+                        c = word * 64 + bit
+                        break
+            if c >= 0:
+                break
+        if c < 0:
+            col[:] = -1
+            return col
+        word = c // 64
+        bit = np.uint64(c - word * 64)
+        used[L, word] |= one << bit
+        used[R, word] |= one << bit
+        col[b] = c
+    return col

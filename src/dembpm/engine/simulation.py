@@ -1,0 +1,662 @@
+"""Python API of the engine: set up a system, run it, read its state and diagnostics.
+
+Python owns configuration, validation and buffer sizes; the compiled loop
+(:func:`dembpm.engine.kernels.run_steps`) owns the time steps.  See ARCHITECTURE.md.
+"""
+from __future__ import annotations
+
+import math
+import time as _time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import _validate as V
+from .._jit import set_threads
+from ..physics import bond as _bond
+from . import kernels as K
+from .diagnostics import (D_E_BOND, D_E_CONTACT, D_KE_ROT, D_KE_TRANS, D_LX, D_LZ, D_N_BONDS, D_N_PP,
+                          D_N_PW, D_OV_MAX, D_OV_SUM, D_PX, D_PZ, N_DIAG, diagnostics)
+from .materials import BondModel, MaterialTable
+from .neighbor import color_bonds
+from .timestep import TimeStepWarning, advise
+from .walls import CylinderWall, PlaneWall
+
+INSTABILITY_CAUSES = {K.ERR_NAN: "NaN or Inf in position or velocity",
+                      K.ERR_DOMAIN: "particle left the domain",
+                      K.ERR_OVERLAP: "overlap beyond the guard fraction of the radius"}
+
+
+class SimulationError(RuntimeError):
+    """The run became unstable. Attributes: step, particles (user ids), cause, outputs."""
+
+    def __init__(self, message, step, particles, cause, outputs):
+        super().__init__(message)
+        self.step = step
+        self.particles = particles
+        self.cause = cause
+        self.outputs = outputs
+
+
+@dataclass(frozen=True)
+class Particles:
+    """Spheres: position [m] (N×3), radius [m] (N), material ids (N); optional velocity [m/s],
+    angular_velocity [rad/s], fixed (N bool: moves with its prescribed velocity, ignores forces)
+    and external_force [N] (N×3, constant load)."""
+    position: np.ndarray
+    radius: np.ndarray
+    material: np.ndarray
+    velocity: np.ndarray | None = None
+    angular_velocity: np.ndarray | None = None
+    fixed: np.ndarray | None = None
+    external_force: np.ndarray | None = None
+
+    def __post_init__(self):
+        x = V.array("particles.position", self.position, "m", (-1, 3))
+        n = x.shape[0]
+        if n == 0:
+            raise V.ParameterError("particles.position must hold at least one particle")
+        object.__setattr__(self, "position", x)
+        object.__setattr__(self, "radius", V.array("particles.radius", self.radius, "m", (n,), lo=0.0,
+                                                   lo_open=True))
+        object.__setattr__(self, "material", V.array("particles.material", self.material, "id", (n,),
+                                                     dtype=np.int64, lo=0))
+        for name, unit in (("velocity", "m/s"), ("angular_velocity", "rad/s"), ("external_force", "N")):
+            val = getattr(self, name)
+            object.__setattr__(self, name, np.zeros((n, 3)) if val is None and name != "external_force"
+                               else None if val is None else V.array(f"particles.{name}", val, unit, (n, 3)))
+        fixed = np.zeros(n, dtype=bool) if self.fixed is None else np.asarray(self.fixed, dtype=bool)
+        if fixed.shape != (n,):
+            raise V.ParameterError(f"particles.fixed must have shape ({n},), got {fixed.shape}")
+        object.__setattr__(self, "fixed", fixed)
+
+    def __len__(self):
+        return self.position.shape[0]
+
+
+@dataclass(frozen=True)
+class Bonds:
+    """Bonds between particles i and j (user particle ids) of bond type ``model`` (index into
+    the simulation's bond models).  diameter [m]: default the model's diameter, capped at the
+    smaller particle's diameter; length [m] (L0): default the current centre distance."""
+    i: np.ndarray
+    j: np.ndarray
+    model: np.ndarray
+    diameter: np.ndarray | None = None
+    length: np.ndarray | None = None
+
+    def __post_init__(self):
+        i = V.array("bonds.i", self.i, "id", (-1,), dtype=np.int64, lo=0)
+        nb = i.shape[0]
+        object.__setattr__(self, "i", i)
+        object.__setattr__(self, "j", V.array("bonds.j", self.j, "id", (nb,), dtype=np.int64, lo=0))
+        model = np.full(nb, self.model) if np.ndim(self.model) == 0 else self.model
+        object.__setattr__(self, "model", V.array("bonds.model", model, "id", (nb,), dtype=np.int64, lo=0))
+        if self.diameter is not None:
+            object.__setattr__(self, "diameter", V.array("bonds.diameter", self.diameter, "m", (nb,), lo=0.0,
+                                                         lo_open=True))
+        if self.length is not None:
+            object.__setattr__(self, "length", V.array("bonds.length", self.length, "m", (nb,), lo=0.0,
+                                                       lo_open=True))
+        if np.any(self.i == self.j):
+            raise V.ParameterError("bonds.i and bonds.j must differ (a bond joins two particles)")
+
+    def __len__(self):
+        return self.i.shape[0]
+
+
+@dataclass
+class Output:
+    """Diagnostics at one output step (SI units)."""
+    step: int
+    time: float
+    kinetic_energy: float            # translational + rotational [J]
+    kinetic_energy_rotational: float
+    bond_energy: float               # elastic energy in active bonds [J]
+    contact_energy: float            # Hertz normal elastic energy [J]
+    active_bonds: int
+    contacts: int                    # particle–particle contacts (overlapping pairs)
+    wall_contacts: int
+    overlap_mean: float              # mean contact overlap [m]
+    overlap_max: float               # largest contact overlap [m]
+    overlap_mean_rel: float          # relative to the largest particle diameter [-]
+    overlap_max_rel: float
+    momentum: np.ndarray             # total linear momentum [kg m/s]
+    angular_momentum: np.ndarray     # about the origin [kg m²/s]
+    wall_position: np.ndarray        # W×3 [m]
+    wall_displacement: np.ndarray    # W×3 since the start [m]
+    wall_force: np.ndarray           # W×3 reaction on each wall at the last step [N]
+    wall_force_mean: np.ndarray      # W×3 mean over the output interval [N]
+    broken_bonds: int                # bonds broken since the start
+    rebuilds: int                    # neighbour-list rebuilds since the start
+
+
+def _as_walls(walls):
+    out = []
+    for w in walls:
+        if not isinstance(w, (PlaneWall, CylinderWall)):
+            raise V.ParameterError(f"walls must be PlaneWall or CylinderWall, got {type(w).__name__}")
+        out.append(w)
+    return out
+
+
+class Simulation:
+    """A DEM-BPM system: particles, bonds, walls and materials, advanced by a compiled loop.
+
+    Parameters (SI units): ``dt`` [s] (``None`` = the advisor's value), ``gravity`` [m/s²]
+    (before mass scaling), ``mass_scaling`` s ≥ 1 (densities ×s, gravity ÷s), ``seed`` (fixes
+    every random draw), ``skin`` [m] (Verlet skin, default 0.2 × the smallest radius),
+    ``domain`` ((lo, hi) corners [m]; a particle outside stops the run), ``overlap_guard``
+    (an overlap beyond this fraction of the smaller radius stops the run), ``threads``.
+    """
+
+    def __init__(self, particles: Particles, materials: MaterialTable, *, bond_models=(), bonds=None,
+                 walls=(), dt=None, gravity=(0.0, 0.0, -9.81), mass_scaling=1.0, seed=0, skin=None,
+                 domain=None, contacts_between_bonded=True, overlap_guard=0.5, threads=1,
+                 sort_particles=True, advisor_factor=0.1):
+        if not isinstance(particles, Particles):
+            raise V.ParameterError("particles must be a dembpm.engine.Particles")
+        if not isinstance(materials, MaterialTable):
+            raise V.ParameterError("materials must be a dembpm.engine.MaterialTable")
+        self.materials = materials
+        self.bond_models = tuple(bond_models)
+        for k, bm in enumerate(self.bond_models):
+            if not isinstance(bm, BondModel):
+                raise V.ParameterError(f"bond_models[{k}] must be a BondModel")
+        bonds = Bonds(np.zeros(0, int), np.zeros(0, int), np.zeros(0, int)) if bonds is None else bonds
+        if not isinstance(bonds, Bonds):
+            raise V.ParameterError("bonds must be a dembpm.engine.Bonds")
+        self.walls = _as_walls(walls)
+        n = len(particles)
+        nm = len(materials.materials)
+        if particles.material.max() >= nm:
+            raise V.ParameterError(f"particles.material has id {particles.material.max()}, but only {nm} "
+                                   "materials are defined")
+        wall_mats = [materials.index(w.material) for w in self.walls]
+        if len(bonds):
+            if max(bonds.i.max(), bonds.j.max()) >= n:
+                raise V.ParameterError(f"bonds refer to particle ids up to {max(bonds.i.max(), bonds.j.max())}"
+                                       f", but there are {n} particles (ids 0..{n - 1})")
+            if bonds.model.max() >= len(self.bond_models):
+                raise V.ParameterError(f"bonds.model has id {bonds.model.max()}, but {len(self.bond_models)} "
+                                       "bond models are defined")
+        self.mass_scaling = V.number("mass_scaling", mass_scaling, "-", 1.0, math.inf, hi_open=True)
+        g = np.asarray(V.vector("gravity", gravity, "m/s^2"))
+        self.gravity = g
+        self.seed = V.integer("seed", seed, 0, 2 ** 63 - 1)
+        self.overlap_guard = V.number("overlap_guard", overlap_guard, "fraction of radius", 0.0, 1.0,
+                                      lo_open=True)
+        self.threads = V.integer("threads", threads, 1)
+        self.contacts_between_bonded = bool(contacts_between_bonded)
+
+        # ---- particles, sorted by cell for locality (pid = user id of each internal slot)
+        rmin, rmax = float(particles.radius.min()), float(particles.radius.max())
+        self.skin = 0.2 * rmin if skin is None else V.number("skin", skin, "m", 0.0, math.inf,
+                                                              lo_open=True, hi_open=True)
+        x0 = particles.position
+        lo = x0.min(axis=0)
+        hi = x0.max(axis=0)
+        if domain is None:
+            pad = np.maximum(0.5 * (hi - lo), 10.0 * 2 * rmax)
+            dlo, dhi = lo - pad, hi + pad
+            for w in self.walls:
+                if isinstance(w, CylinderWall):
+                    c = np.asarray(w.point)
+                    dlo = np.minimum(dlo, c - w.radius - 2 * rmax)
+                    dhi = np.maximum(dhi, c + w.radius + 2 * rmax)
+        else:
+            try:
+                dlo, dhi = (np.asarray(V.vector("domain corner", c, "m")) for c in domain)
+            except (TypeError, ValueError):
+                raise V.ParameterError("domain must be ((xlo, ylo, zlo), (xhi, yhi, zhi)) in m") from None
+            if np.any(dhi <= dlo):
+                raise V.ParameterError(f"domain upper corner {dhi.tolist()} m must exceed the lower {dlo.tolist()} m")
+            if np.any(x0 < dlo) or np.any(x0 > dhi):
+                raise V.ParameterError("every particle must start inside the domain (m)")
+        self.domain = (dlo, dhi)
+        cell_min = 2.0 * rmax + self.skin
+        extent = dhi - dlo
+        cell = np.array([cell_min] * 3)
+        ncell = np.maximum(1, np.floor(extent / cell)).astype(np.int64)
+        while np.prod(ncell) > max(64 * n, 4096):
+            cell *= 1.25
+            ncell = np.maximum(1, np.floor(extent / cell)).astype(np.int64)
+        cell = extent / ncell
+        if sort_particles:
+            c3 = np.clip(((x0 - dlo) / cell).astype(np.int64), 0, ncell - 1)
+            key = (c3[:, 2] * ncell[1] + c3[:, 1]) * ncell[0] + c3[:, 0]
+            perm = np.argsort(key, kind="stable")
+        else:
+            perm = np.arange(n)
+        self._perm = perm                      # internal slot -> user id
+        self._inv = np.empty(n, dtype=np.int64)
+        self._inv[perm] = np.arange(n)         # user id -> internal slot
+        mats = materials.materials
+        dens = np.array([m.density for m in mats]) * self.mass_scaling
+        r = particles.radius[perm].copy()
+        mat = particles.material[perm].astype(np.int32)
+        mass = dens[mat] * 4.0 / 3.0 * math.pi * r ** 3
+        self._x = particles.position[perm].copy()
+        self._v = particles.velocity[perm].copy()
+        self._w = particles.angular_velocity[perm].copy()
+        self._f = np.zeros((n, 3))
+        self._t = np.zeros((n, 3))
+        self._r = r
+        self._m = mass
+        self._I = 0.4 * mass * r ** 2
+        self._mat = mat
+        self._fixed = particles.fixed[perm].astype(np.int8)
+        self._fext = (particles.external_force[perm].copy() if particles.external_force is not None
+                      else np.zeros((0, 3)))
+        self._pid = perm.astype(np.int32)
+
+        # ---- bonds: L < R (internal slots), greedy edge colouring, grouped by colour
+        self._init_bonds(bonds)
+
+        # ---- walls
+        nw = len(self.walls)
+        kmax = max([len(w.velocity.times) for w in self.walls] + [1])
+        self._wkind = np.array([w.kind for w in self.walls], dtype=np.int32)
+        self._wp = np.array([w.point for w in self.walls], dtype=float).reshape(nw, 3)
+        self._wp0 = self._wp.copy()
+        self._wa = np.array([w.axis for w in self.walls], dtype=float).reshape(nw, 3)
+        self._wr = np.array([w.radius for w in self.walls], dtype=float)
+        self._wmat = np.array(wall_mats, dtype=np.int32)
+        self._st = np.zeros((nw, kmax))
+        self._sv = np.zeros((nw, kmax, 3))
+        self._sn = np.zeros(nw, dtype=np.int32)
+        for k, w in enumerate(self.walls):
+            m = len(w.velocity.times)
+            self._st[k, :m] = w.velocity.times
+            self._sv[k, :m] = w.velocity.velocities
+            self._sn[k] = m
+        self._wref = self._wp.copy()
+        self._wv = np.zeros((nw, 3))
+        self._wf_last = np.zeros((nw, 3))
+        self._wf_sum = np.zeros((nw, 3))
+        npch = (n + K.PCHUNK - 1) // K.PCHUNK
+        self._wf_chunk = np.zeros((npch, nw, 3))
+        self._chunk_err = np.zeros((npch, 3), dtype=np.int64)
+        self._chunk_disp = np.zeros(npch)
+
+        # ---- tables and parameters
+        self._btab = (np.array([bm.table_row() for bm in self.bond_models]) if self.bond_models
+                      else np.zeros((1, _bond.N_TYPE_COLUMNS)))
+        self._ptab = materials.pair_table()
+        self._fp = np.zeros(15)
+        self._fp[K.FP_GX:K.FP_GZ + 1] = g / self.mass_scaling
+        self._fp[K.FP_SKIN] = self.skin
+        self._fp[K.FP_GUARD] = self.overlap_guard
+        self._fp[6:9] = dlo
+        self._fp[9:12] = dhi
+        self._fp[12:15] = cell
+        self._ip = np.zeros(K.N_IP, dtype=np.int64)
+        self._ip[K.IP_SEED] = self.seed
+        self._ip[K.IP_BONDED_CONTACTS] = int(self.contacts_between_bonded)
+        self._ip[K.IP_FIRST] = 1
+        self._ip[3:6] = ncell
+        self._ip[K.IP_REBUILD] = 1
+        self._status = np.zeros(K.N_STATUS, dtype=np.int64)
+
+        # ---- neighbour buffers (sized here, enlarged on overflow)
+        self._nbr_off = np.zeros(n + 1, dtype=np.int64)
+        self._nbr_j = np.zeros(0, dtype=np.int32)
+        self._nbr_h = np.zeros((0, 3))
+        self._live_off = np.zeros(n + 1, dtype=np.int64)
+        self._live_j = np.zeros(0, dtype=np.int32)
+        self._live_h = np.zeros((0, 3))
+        self._cnt = np.zeros(n, dtype=np.int64)
+        self._cell_of = np.zeros(n, dtype=np.int32)
+        self._order = np.zeros(n, dtype=np.int32)
+        self._cell_start = np.zeros(int(np.prod(ncell)) + 1, dtype=np.int64)
+        self._xref = self._x.copy()
+        self._log_alloc(max(256, len(self._bL) // 64))
+
+        # ---- time step
+        self.advice = self.time_step_advice(advisor_factor)
+        if dt is None:
+            self.dt = self.advice.advised_s
+        else:
+            self.dt = V.number("dt", dt, "s", 0.0, math.inf, lo_open=True, hi_open=True)
+            if self.dt > self.advice.advised_s:
+                warnings.warn(f"dt = {self.dt:.3e} s exceeds the {self.advice}", TimeStepWarning, stacklevel=2)
+        self._fp[K.FP_DT] = self.dt
+        self.step = 0
+        self.outputs: list[Output] = []
+        self._interval_steps = 0
+        self.wall_time_s = 0.0
+
+    # ------------------------------------------------------------------ set-up helpers
+    def _init_bonds(self, bonds: Bonds):
+        nb = len(bonds)
+        L = self._inv[bonds.i]
+        R = self._inv[bonds.j]
+        swap = L > R
+        L, R = np.where(swap, R, L), np.where(swap, L, R)
+        xu = self._x
+        dist = np.linalg.norm(xu[L] - xu[R], axis=1) if nb else np.zeros(0)
+        model = bonds.model
+        if bonds.diameter is not None:
+            d = bonds.diameter.copy()
+        else:
+            dmod = np.array([bm.diameter for bm in self.bond_models])[model] if nb else np.zeros(0)
+            d = np.minimum(dmod, 2.0 * np.minimum(self._r[L], self._r[R]))
+        L0 = bonds.length.copy() if bonds.length is not None else dist
+        if nb and np.any(L0 <= 0):
+            raise V.ParameterError("bond length L0 (m) must be positive: two bonded particles coincide")
+        ids = np.arange(nb, dtype=np.int64)
+        o = np.lexsort((R, L))
+        L, R, model, d, L0, ids = L[o], R[o], model[o], d[o], L0[o], ids[o]
+        col = color_bonds(L.astype(np.int32), R.astype(np.int32), len(self._x)) if nb else np.zeros(0, np.int32)
+        if nb and col[0] < 0:
+            raise V.ParameterError("a particle has more than 64 bonds; the bond colouring supports at most 128 "
+                                   "colours")
+        o = np.argsort(col, kind="stable")
+        col = col[o]
+        self._bL = L[o].astype(np.int32)
+        self._bR = R[o].astype(np.int32)
+        self._btype = model[o].astype(np.int32)
+        self._bd = d[o]
+        self._bL0 = L0[o]
+        self._bid = ids[o].astype(np.int32)
+        self._bond_slot = np.empty(nb, dtype=np.int64)
+        self._bond_slot[self._bid] = np.arange(nb)     # user bond id -> slot
+        self._bxi = np.zeros((nb, 3))
+        self._bMn = np.zeros(nb)
+        self._bMt = np.zeros((nb, 3))
+        self._bep = np.zeros(nb)
+        self._bstate = np.zeros(nb, dtype=np.int8)
+        self._bbreak = np.full(nb, -1, dtype=np.int64)
+        self._bevents = np.zeros(nb, dtype=np.int32)
+        ncol = int(col.max()) + 1 if nb else 0
+        starts = np.searchsorted(col, np.arange(ncol + 1)) if nb else np.zeros(1, dtype=np.int64)
+        chunk_start = [0]
+        color_chunk = [0]
+        for c in range(ncol):
+            a, b = int(starts[c]), int(starts[c + 1])
+            for s in range(a, b, K.BCHUNK):
+                chunk_start.append(min(b, s + K.BCHUNK))
+            color_chunk.append(len(chunk_start) - 1)
+        self._chunk_start = np.array(chunk_start, dtype=np.int64)
+        self._color_chunk = np.array(color_chunk, dtype=np.int64)
+        self._chunk_flag = np.zeros(len(chunk_start) - 1, dtype=np.int8)
+        self.n_colors = ncol
+        n = len(self._x)
+        if not self.contacts_between_bonded and nb:
+            ends = np.concatenate([self._bL, self._bR])
+            bidx = np.concatenate([np.arange(nb), np.arange(nb)])
+            o = np.argsort(ends, kind="stable")
+            self._adj_b = bidx[o].astype(np.int32)
+            self._adj_off = np.zeros(n + 1, dtype=np.int64)
+            np.cumsum(np.bincount(ends, minlength=n), out=self._adj_off[1:])
+        else:
+            self._adj_b = np.zeros(0, dtype=np.int32)
+            self._adj_off = np.zeros(n + 1, dtype=np.int64)
+
+    def _log_alloc(self, cap, keep=0):
+        old = getattr(self, "_log", None)
+        new = (np.zeros(cap, np.int64), np.zeros(cap, np.int32), np.zeros(cap, np.int32),
+               np.zeros(cap, np.int32), np.zeros((cap, 3)), np.zeros(cap, np.int8), np.zeros(cap))
+        if old is not None and keep:
+            for a, b in zip(new, old):
+                a[:keep] = b[:keep]
+        self._log = new
+
+    def time_step_advice(self, factor=0.1):
+        """The advisor of physics.md for this system (uses mass-scaled densities)."""
+        mats = self.materials.materials
+        rho = np.array([m.density for m in mats])[self._mat] * self.mass_scaling
+        E = np.array([m.youngs_modulus for m in mats])[self._mat]
+        nu = np.array([m.poisson_ratio for m in mats])[self._mat]
+        if len(self._bL):
+            mmin = np.minimum(self._m[self._bL], self._m[self._bR])
+            Eb = np.array([bm.youngs_modulus for bm in self.bond_models])[self._btype]
+            Gb = np.array([bm.shear_modulus for bm in self.bond_models])[self._btype]
+            area = math.pi * self._bd ** 2 / 4
+            return advise(self._r, rho, E, nu, mmin, Eb, Gb, area, self._bL0, factor=factor)
+        return advise(self._r, rho, E, nu, factor=factor)
+
+    # ------------------------------------------------------------------ compiled-call tuples
+    def _tuples(self):
+        P = (self._x, self._v, self._w, self._f, self._t, self._r, self._m, self._I, self._mat, self._fixed,
+             self._fext, self._pid)
+        NB = (self._nbr_off, self._nbr_j, self._nbr_h, self._live_off, self._live_j, self._live_h, self._cnt,
+              self._cell_of, self._order, self._cell_start, self._xref, self._adj_off, self._adj_b)
+        B = (self._bL, self._bR, self._btype, self._bd, self._bL0, self._bxi, self._bMn, self._bMt, self._bep,
+             self._bstate, self._bbreak, self._bevents, self._bid, self._chunk_start, self._color_chunk,
+             self._chunk_flag)
+        W = (self._wkind, self._wp, self._wa, self._wr, self._wmat, self._st, self._sv, self._sn, self._wref,
+             self._wv, self._wf_last, self._wf_sum, self._wf_chunk)
+        T = (self._btab, self._ptab)
+        S = (self._chunk_err, self._chunk_disp)
+        return P, NB, B, W, T, S
+
+    def _grow(self, name_j, name_h, need):
+        cap = int(need * 1.25) + 64
+        old_j, old_h = getattr(self, name_j), getattr(self, name_h)
+        new_j = np.zeros(cap, dtype=np.int32)
+        new_h = np.zeros((cap, 3))
+        new_j[:old_j.shape[0]] = old_j
+        new_h[:old_h.shape[0]] = old_h
+        setattr(self, name_j, new_j)
+        setattr(self, name_h, new_h)
+
+    # ------------------------------------------------------------------ running
+    def run(self, steps: int, output_interval: int | None = None, callback=None) -> list[Output]:
+        """Advance ``steps`` time steps, recording an :class:`Output` every ``output_interval``
+        steps (and at the end); ``callback(sim, output)`` is called at each output.
+
+        One time step, as the compiled loop runs it::
+
+            if rebuild flag:                      # a particle or wall moved > skin/2, first step,
+                rebuild Verlet list               # or a bond broke with bonded contacts off
+                (overflow -> return; Python enlarges the buffer and repeats the step)
+            wall velocities v_w(t - dt/2)
+            for each particle i (parallel):       # one writer: particle i
+                f_i = m_i g/s + f_ext,i ; T_i = 0
+                for each entry e of i:            # full list, walls as entries
+                    if overlap: Hertz–Mindlin force & torque on i, update history h_e
+                    else: h_e = 0                 # history forgotten on separation
+            for each bond colour c:               # no two bonds of a colour share a particle
+                for each bond b of c (parallel):
+                    beam kinematics, law, breakage; f_L += F, f_R -= F, T_L += .., T_R += ..
+            log the bonds broken in this step     # (log full -> return; Python enlarges it)
+            wall reactions: last value, running sum (serial over fixed chunks)
+            for each particle (parallel): v += h f/m, ω += h T/I, x += dt v   # h = dt/2 first step
+                check NaN/Inf, domain; displacement since the last rebuild
+            walls: p += dt v_w(t + dt/2)
+            set the rebuild flag; stop with an error on instability
+
+        Python is entered only at output intervals and on buffer overflow.
+        """
+        steps = V.integer("steps", steps, 0)
+        interval = steps if output_interval is None else V.integer("output_interval", output_interval, 1)
+        set_threads(self.threads)
+        target = self.step + steps
+        t_start = _time.perf_counter()
+        while self.step < target:
+            to_output = interval - (self._interval_steps % interval) if interval else target - self.step
+            nrun = min(target - self.step, to_output)
+            P, NB, B, W, T, S = self._tuples()
+            done = K.run_steps(nrun, self.step, P, NB, B, W, T, S, self._log, self._fp, self._ip, self._status)
+            self.step += done
+            self._interval_steps += done
+            code = self._status[K.S_CODE]
+            self._status[K.S_CODE] = K.ST_OK
+            if code == K.ST_NBR_OVERFLOW:
+                self._grow("_nbr_j", "_nbr_h", self._status[K.S_NEED])
+                continue
+            if code == K.ST_LIVE_OVERFLOW:
+                self._grow("_live_j", "_live_h", self._status[K.S_NEED])
+                continue
+            if code == K.ST_LOG_FULL:
+                at = self._status[K.S_RESUME]
+                while at >= 0:
+                    n = self._status[K.S_LOGN]
+                    self._log_alloc(2 * self._log[0].shape[0], keep=n)
+                    P, NB, B, W, T, S = self._tuples()
+                    at = K.collect_breaks(self.step, at, self._x, self._pid, B, self._log, self._status)
+                self._ip[K.IP_RESUME_MID] = 1
+                continue
+            if code == K.ST_UNSTABLE:
+                self.wall_time_s += _time.perf_counter() - t_start
+                out = self._record()
+                if callback is not None:
+                    callback(self, out)
+                i, j = int(self._status[K.S_I]), int(self._status[K.S_J])
+                cause = INSTABILITY_CAUSES[int(self._status[K.S_CAUSE])]
+                parts = [int(self._pid[i])]
+                desc = f"particle {parts[0]}"
+                if j >= 0:
+                    parts.append(int(self._pid[j]))
+                    desc += f" and particle {parts[1]}"
+                elif j != K.NO_PARTNER:
+                    desc += f" and wall {-1 - j} ({self.walls[-1 - j].name})"
+                raise SimulationError(f"unstable at step {int(self._status[K.S_STEP])} "
+                                      f"(t = {self._status[K.S_STEP] * self.dt:.6e} s): {cause}: {desc}",
+                                      int(self._status[K.S_STEP]), parts, cause, list(self.outputs))
+            if self._interval_steps % interval == 0 or self.step == target:
+                out = self._record()
+                if callback is not None:
+                    callback(self, out)
+        self.wall_time_s += _time.perf_counter() - t_start
+        return self.outputs
+
+    def _record(self) -> Output:
+        P, NB, B, W, T, S = self._tuples()
+        d = np.zeros(N_DIAG)
+        diagnostics(P, NB, B, W, T, d)
+        nc = d[D_N_PP] + d[D_N_PW]
+        dmax = 2.0 * float(self._r.max())
+        ov_mean = d[D_OV_SUM] / nc if nc else 0.0
+        ns = max(self._interval_steps, 1)
+        out = Output(
+            step=self.step, time=self.step * self.dt,
+            kinetic_energy=d[D_KE_TRANS] + d[D_KE_ROT], kinetic_energy_rotational=d[D_KE_ROT],
+            bond_energy=d[D_E_BOND], contact_energy=d[D_E_CONTACT], active_bonds=int(d[D_N_BONDS]),
+            contacts=int(d[D_N_PP]), wall_contacts=int(d[D_N_PW]), overlap_mean=ov_mean,
+            overlap_max=d[D_OV_MAX], overlap_mean_rel=ov_mean / dmax, overlap_max_rel=d[D_OV_MAX] / dmax,
+            momentum=d[D_PX:D_PZ + 1].copy(), angular_momentum=d[D_LX:D_LZ + 1].copy(),
+            wall_position=self._wp.copy(), wall_displacement=self._wp - self._wp0,
+            wall_force=self._wf_last.copy(), wall_force_mean=self._wf_sum / ns,
+            broken_bonds=int(self._status[K.S_LOGN]), rebuilds=int(self._ip[K.IP_NREBUILD]))
+        self._wf_sum[:] = 0.0
+        self._interval_steps = 0
+        self.outputs.append(out)
+        return out
+
+    # ------------------------------------------------------------------ state, user order
+    @property
+    def time(self) -> float:
+        return self.step * self.dt
+
+    def _user(self, a):
+        out = np.empty_like(a)
+        out[self._perm] = a
+        return out
+
+    @property
+    def position(self):
+        return self._user(self._x)
+
+    @property
+    def velocity(self):
+        """Velocities [m/s] at the last half step (leapfrog)."""
+        return self._user(self._v)
+
+    @property
+    def angular_velocity(self):
+        return self._user(self._w)
+
+    @property
+    def force(self):
+        """Total force [N] on each particle in the last step (gravity included)."""
+        return self._user(self._f)
+
+    @property
+    def torque(self):
+        return self._user(self._t)
+
+    @property
+    def radius(self):
+        return self._user(self._r)
+
+    @property
+    def mass(self):
+        """Mass [kg] (mass-scaled)."""
+        return self._user(self._m)
+
+    @property
+    def inertia(self):
+        return self._user(self._I)
+
+    def set_velocity(self, velocity=None, angular_velocity=None):
+        """Overwrite velocities [m/s] / angular velocities [rad/s] (user order, N×3)."""
+        n = len(self._x)
+        if velocity is not None:
+            self._v[:] = V.array("velocity", velocity, "m/s", (n, 3))[self._perm]
+        if angular_velocity is not None:
+            self._w[:] = V.array("angular_velocity", angular_velocity, "rad/s", (n, 3))[self._perm]
+
+    def set_external_force(self, force):
+        """Overwrite the constant external loads [N] (user order, N×3)."""
+        n = len(self._x)
+        self._fext = V.array("external_force", force, "N", (n, 3))[self._perm].copy()
+
+    def bond_state(self) -> dict:
+        """Bond arrays in user bond order (SI units)."""
+        s = self._bond_slot
+        d = self._bd[s]
+        A = math.pi * d ** 2 / 4
+        I = math.pi * d ** 4 / 64
+        n = self._x[self._bL] - self._x[self._bR]
+        n = (n / np.linalg.norm(n, axis=1, keepdims=True))[s] if len(s) else np.zeros((0, 3))
+        E = self._btab[self._btype, _bond.T_E][s] if len(s) else np.zeros(0)
+        G = self._btab[self._btype, _bond.T_G][s] if len(s) else np.zeros(0)
+        return dict(i=self._pid[self._bL][s], j=self._pid[self._bR][s], model=self._btype[s], diameter=d,
+                    area=A, I=I, J=2 * I, L0=self._bL0[s], E=E, G=G, shear_displacement=self._bxi[s],
+                    normal_moment=self._bMn[s][:, None] * n, tangential_moment=self._bMt[s],
+                    plastic_strain=self._bep[s], events=self._bevents[s], active=self._bstate[s] == 0,
+                    break_step=self._bbreak[s], break_cause=self._bstate[s].astype(np.int64))
+
+    @property
+    def broken_bonds(self) -> dict:
+        """The broken-bond log: step, time [s], bond id, particles i and j (bond's ends, L/R),
+        midpoint position [m], cause (text), strain at break [-]."""
+        n = int(self._status[K.S_LOGN])
+        lstep, lbond, lL, lR, lpos, lcause, lstrain = (a[:n].copy() for a in self._log)
+        return dict(step=lstep, time=lstep * self.dt, bond=lbond, i=lL, j=lR, position=lpos,
+                    cause=np.array([_bond.CAUSE_NAMES[int(c)] for c in lcause], dtype=object),
+                    strain=lstrain)
+
+    def wall_force(self):
+        """Reaction force [N] on each wall at the last step (W×3)."""
+        return self._wf_last.copy()
+
+    def contact_pairs(self) -> set:
+        """Set of overlapping particle pairs (user ids, i < j) from the engine's neighbour list."""
+        pairs = set()
+        x, r = self._x, self._r
+        for i in range(len(x)):
+            for e in range(self._nbr_off[i], self._nbr_off[i + 1]):
+                j = int(self._nbr_j[e])
+                if j > i and np.linalg.norm(x[j] - x[i]) < r[i] + r[j]:
+                    a, b = int(self._pid[i]), int(self._pid[j])
+                    pairs.add((min(a, b), max(a, b)))
+        return pairs
+
+    def memory_bytes(self) -> dict:
+        """Bytes held by the engine's arrays: particles, contact lists, bonds, walls."""
+        part = sum(a.nbytes for a in (self._x, self._v, self._w, self._f, self._t, self._r, self._m, self._I,
+                                      self._mat, self._fixed, self._fext, self._pid, self._xref, self._cnt,
+                                      self._cell_of, self._order, self._nbr_off, self._live_off,
+                                      self._chunk_err, self._chunk_disp, self._wf_chunk, self._adj_off,
+                                      self._perm, self._inv))
+        contacts = sum(a.nbytes for a in (self._nbr_j, self._nbr_h, self._live_j, self._live_h, self._cell_start))
+        bonds = sum(a.nbytes for a in (self._bL, self._bR, self._btype, self._bd, self._bL0, self._bxi, self._bMn,
+                                       self._bMt, self._bep, self._bstate, self._bbreak, self._bevents, self._bid,
+                                       self._chunk_start, self._chunk_flag, self._adj_b, self._bond_slot))
+        log = sum(a.nbytes for a in self._log)
+        return dict(particles=part, contacts=contacts, bonds=bonds, log=log,
+                    total=part + contacts + bonds + log)

@@ -1,0 +1,257 @@
+"""Beam bonds between particle centres (physics.md, bonds [15]–[20]) and their laws [11]–[14].
+
+Pure scalar functions returning tuples of floats (CPU and CUDA compatible, see contact.py).
+
+Conventions (physics.md): b = x_L − x_R, n = b/|b|; forces and torques returned act on L,
+R receives the opposite force and the torque −M_n − M_t − (b/2 × F_t).
+
+Stored vectors are carried from the previous bond axis to the current one with a *proper*
+rotation (the reference code's unnormalised rotation is a known defect):
+
+* the minimal rotation taking the old axis n_o onto the new axis n,
+  R u = c u + s × u + s (s·u)/(1 + c),  c = n_o·n, s = n_o × n  (exactly orthogonal);
+* then the rotation about n by the mean spin φ = dt (ω_L + ω_R)·n / 2, as the unit quaternion
+  (1, (φ/2) n)/√(1 + φ²/4)  (orthogonal; its angle 2 atan(φ/2) equals φ to O(φ³)).
+
+The previous axis is reconstructed as b − dt (v_L − v_R): leapfrog positions moved by exactly
+dt·v during the last step, so no per-bond copy of the old axis needs to be stored.
+
+The normal moment M_n stays parallel to n and is stored as its signed magnitude along n.
+
+Law ids (registry, see ARCHITECTURE.md "How to add a bond model"):
+0 elastic, 1 elasto-plastic, 2 micro-cracking.  Break causes: 0 none, 1 tension strain,
+2 compression strain, 3 normal stress, 4 shear stress.
+"""
+import math
+
+from .._jit import body
+from .rng import uniform
+
+ELASTIC = 0
+ELASTO_PLASTIC = 1
+MICRO_CRACKING = 2
+
+CAUSE_NONE = 0
+CAUSE_TENSION_STRAIN = 1
+CAUSE_COMPRESSION_STRAIN = 2
+CAUSE_NORMAL_STRESS = 3
+CAUSE_SHEAR_STRESS = 4
+CAUSE_NAMES = {1: "tension strain", 2: "compression strain", 3: "normal stress", 4: "shear stress"}
+
+# columns of the bond-type table (one row per bond type, float64)
+T_LAW = 0
+T_E = 1            # Young's modulus E_b [Pa]
+T_G = 2            # shear modulus G_b [Pa]
+T_SIG_Y = 3        # tensile yield stress [Pa]
+T_SIG_YC = 4       # compressive yield stress [Pa]
+T_EPS_B = 5        # tensile breakage strain [-]
+T_EPS_BC = 6       # compressive breakage strain [-] (inf = off)
+T_SIG_MAX = 7      # elastic law: normal strength [Pa]
+T_TAU_MAX = 8      # elastic law: shear strength [Pa]
+T_W = 9            # micro-cracking: damage factor scale W
+T_SHEAR = 10       # elasto-plastic: shear cap on/off; micro-cracking: shear drop on/off
+N_TYPE_COLUMNS = 11
+
+
+@body
+def section(d):
+    """Cross-section of a bond of diameter d: A, I, J (= 2I) and R_b."""
+    r = 0.5 * d
+    A = math.pi * r * r
+    I = 0.25 * math.pi * r * r * r * r
+    return A, I, 2.0 * I, r
+
+
+@body
+def carry_vector(ux, uy, uz, onx, ony, onz, nx, ny, nz, qx, qy, qz, qw):
+    """Apply the proper rotation old axis -> new axis, then the spin quaternion (qw, q)."""
+    c = onx * nx + ony * ny + onz * nz
+    sx = ony * nz - onz * ny
+    sy = onz * nx - onx * nz
+    sz = onx * ny - ony * nx
+    k = (sx * ux + sy * uy + sz * uz) / (1.0 + c)
+    ax = c * ux + (sy * uz - sz * uy) + sx * k
+    ay = c * uy + (sz * ux - sx * uz) + sy * k
+    az = c * uz + (sx * uy - sy * ux) + sz * k
+    # u' = u + 2 qw (q × u) + 2 q × (q × u)
+    tx = qy * az - qz * ay
+    ty = qz * ax - qx * az
+    tz = qx * ay - qy * ax
+    ux = ax + 2.0 * (qw * tx + (qy * tz - qz * ty))
+    uy = ay + 2.0 * (qw * ty + (qz * tx - qx * tz))
+    uz = az + 2.0 * (qw * tz + (qx * ty - qy * tx))
+    return ux, uy, uz
+
+
+@body
+def beam_kinematics(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
+                    wLx, wLy, wLz, wRx, wRy, wRz, dt, d, L0, E, G,
+                    xix, xiy, xiz, Mn, Mtx, Mty, Mtz):
+    """Advance a bond's stored shear displacement and moments by one step [16]–[18].
+
+    Returns (eps_T, l, nx, ny, nz, xix, xiy, xiz, Mn, Mtx, Mty, Mtz)."""
+    l = math.sqrt(bx * bx + by * by + bz * bz)
+    nx = bx / l
+    ny = by / l
+    nz = bz / l
+    # previous axis from the last leapfrog drift
+    ox = bx - dt * (vLx - vRx)
+    oy = by - dt * (vLy - vRy)
+    oz = bz - dt * (vLz - vRz)
+    lo = math.sqrt(ox * ox + oy * oy + oz * oz)
+    ox /= lo
+    oy /= lo
+    oz /= lo
+    wsx = wLx + wRx
+    wsy = wLy + wRy
+    wsz = wLz + wRz
+    th = 0.25 * dt * (wsx * nx + wsy * ny + wsz * nz)  # φ/2
+    qw = 1.0 / math.sqrt(1.0 + th * th)
+    qs = th * qw
+    qx = qs * nx
+    qy = qs * ny
+    qz = qs * nz
+    xix, xiy, xiz = carry_vector(xix, xiy, xiz, ox, oy, oz, nx, ny, nz, qx, qy, qz, qw)
+    Mtx, Mty, Mtz = carry_vector(Mtx, Mty, Mtz, ox, oy, oz, nx, ny, nz, qx, qy, qz, qw)
+
+    # relative velocity of L with respect to R at the bond centre, and relative spin
+    hbx = 0.5 * bx
+    hby = 0.5 * by
+    hbz = 0.5 * bz
+    vrx = vLx - vRx - (wsy * hbz - wsz * hby)
+    vry = vLy - vRy - (wsz * hbx - wsx * hbz)
+    vrz = vLz - vRz - (wsx * hby - wsy * hbx)
+    vn = vrx * nx + vry * ny + vrz * nz
+    wrx = wLx - wRx
+    wry = wLy - wRy
+    wrz = wLz - wRz
+    wn = wrx * nx + wry * ny + wrz * nz
+
+    A, I, J, Rb = section(d)
+    xix -= (vrx - vn * nx) * dt                      # [16]
+    xiy -= (vry - vn * ny) * dt
+    xiz -= (vrz - vn * nz) * dt
+    Mn -= G * J / L0 * wn * dt                       # [17]
+    kb = E * I / L0
+    Mtx -= kb * (wrx - wn * nx) * dt                 # [18]
+    Mty -= kb * (wry - wn * ny) * dt
+    Mtz -= kb * (wrz - wn * nz) * dt
+    eps = (l - L0) / L0
+    return eps, l, nx, ny, nz, xix, xiy, xiz, Mn, Mtx, Mty, Mtz
+
+
+@body
+def plastic_law(law, eps, eps_p, E, sig_y, sig_yc, W, seed, bond_id, events):
+    """Normal stress of the elasto-plastic [11]–[13] or micro-cracking [14] law.
+
+    Returns (sigma_b, eps_p, events).  Elasto-plastic: return mapping onto ±yield.  Micro-
+    cracking: when the trial stress reaches the yield stress σ_y (or −σ_yc) the stress drops
+    to η σ_y (or −η σ_yc), η = W·U with U = uniform(seed, bond id, event); ε_p is set so that
+    E (ε_T − ε_p) equals the dropped stress."""
+    sig = E * (eps - eps_p)
+    if law == 1:
+        if sig > sig_y:
+            sig = sig_y
+            eps_p = eps - sig_y / E
+        elif sig < -sig_yc:
+            sig = -sig_yc
+            eps_p = eps + sig_yc / E
+    else:
+        if sig >= sig_y:
+            eta = W * uniform(seed, bond_id, events)
+            events += 1.0
+            sig = eta * sig_y
+            eps_p = eps - sig / E
+        elif sig <= -sig_yc:
+            eta = W * uniform(seed, bond_id, events)
+            events += 1.0
+            sig = -eta * sig_yc
+            eps_p = eps - sig / E
+    return sig, eps_p, events
+
+
+@body
+def stress_measures(sig_b, A, I, J, Rb, Ftx, Fty, Ftz, Mn, Mtx, Mty, Mtz):
+    """[19, 20]: σ = F_n,signed/A + |M_t| R_b/I (tension positive), τ = |F_t|/A + |M_n| R_b/J."""
+    mt = math.sqrt(Mtx * Mtx + Mty * Mty + Mtz * Mtz)
+    ft = math.sqrt(Ftx * Ftx + Fty * Fty + Ftz * Ftz)
+    return sig_b + mt * Rb / I, ft / A + abs(Mn) * Rb / J
+
+
+@body
+def bond_energy(sig_b, E, G, d, L0, xix, xiy, xiz, Mn, Mtx, Mty, Mtz):
+    """Elastic energy of a bond: normal ½σ²AL0/E, shear ½(GA/L0)|ξ|², torsion ½M_n²L0/(GJ),
+    bending ½|M_t|²L0/(EI)."""
+    A, I, J, Rb = section(d)
+    e = 0.5 * sig_b * sig_b * A * L0 / E
+    e += 0.5 * G * A / L0 * (xix * xix + xiy * xiy + xiz * xiz)
+    e += 0.5 * Mn * Mn * L0 / (G * J)
+    e += 0.5 * (Mtx * Mtx + Mty * Mty + Mtz * Mtz) * L0 / (E * I)
+    return e
+
+
+@body
+def bond_step(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
+              wLx, wLy, wLz, wRx, wRy, wRz, dt, d, L0, params, state, seed, bond_id):
+    """One bond, one step: kinematics, law, breakage and the loads on L and R.
+
+    ``params`` is the bond type's row (law, E, G, σ_y, σ_yc, ε_b, ε_bc, σ_max, τ_max, W,
+    shear option) and ``state`` the stored (ξ_x, ξ_y, ξ_z, M_n, M_tx, M_ty, M_tz, ε_p, events).
+    (Tuples keep the call under CPython's 30-argument limit beyond which calls are compiled
+    as ``f(*args)``, which Numba's inliner rejects.)
+
+    Returns (cause, eps_T, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz,
+             xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events) — all floats; cause > 0 means
+    the bond broke this step and exerts no load from this step on."""
+    law, E, G, sig_y, sig_yc, eps_b, eps_bc, sig_max, tau_max, W, shear_opt = params
+    xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events = state
+    eps, l, nx, ny, nz, xix, xiy, xiz, Mn, Mtx, Mty, Mtz = beam_kinematics(
+        bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz, wLx, wLy, wLz, wRx, wRy, wRz,
+        dt, d, L0, E, G, xix, xiy, xiz, Mn, Mtx, Mty, Mtz)
+    A, I, J, Rb = section(d)
+    cause = 0.0
+    if law == 0.0:
+        sig = E * eps
+    else:
+        if eps > eps_b:
+            cause = 1.0
+        elif eps < -eps_bc:
+            cause = 2.0
+        sig, eps_p, events = plastic_law(law, eps, eps_p, E, sig_y, sig_yc, W, seed, bond_id, events)
+        if shear_opt != 0.0:
+            tau_t = G * math.sqrt(xix * xix + xiy * xiy + xiz * xiz) / L0
+            if tau_t > sig_y:
+                if law == 1.0:
+                    s = sig_y / tau_t                        # MUSEN's shear cap
+                else:
+                    s = W * uniform(seed, bond_id, events)  # independent shear drop
+                    events += 1.0
+                xix *= s
+                xiy *= s
+                xiz *= s
+    kt = G * A / L0
+    Ftx = kt * xix
+    Fty = kt * xiy
+    Ftz = kt * xiz
+    if law == 0.0:
+        sigma, tau = stress_measures(sig, A, I, J, Rb, Ftx, Fty, Ftz, Mn, Mtx, Mty, Mtz)
+        if sigma >= sig_max:
+            cause = 3.0
+        elif tau >= tau_max:
+            cause = 4.0
+    if cause > 0.0:
+        return (cause, eps, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events)
+    fn = -sig * A
+    FLx = fn * nx + Ftx
+    FLy = fn * ny + Fty
+    FLz = fn * nz + Ftz
+    # b/2 × F_t
+    hx = 0.5 * (by * Ftz - bz * Fty)
+    hy = 0.5 * (bz * Ftx - bx * Ftz)
+    hz = 0.5 * (bx * Fty - by * Ftx)
+    Mx = Mn * nx + Mtx
+    My = Mn * ny + Mty
+    Mz = Mn * nz + Mtz
+    return (cause, eps, FLx, FLy, FLz, Mx - hx, My - hy, Mz - hz, -Mx - hx, -My - hy, -Mz - hz,
+            xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events)
