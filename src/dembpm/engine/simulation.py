@@ -219,7 +219,7 @@ class Simulation:
         extent = dhi - dlo
         cell = np.array([cell_min] * 3)
         ncell = np.maximum(1, np.floor(extent / cell)).astype(np.int64)
-        while np.prod(ncell) > max(64 * n, 4096):
+        while np.prod(ncell) > max(2 * n, 4096):
             cell *= 1.25
             ncell = np.maximum(1, np.floor(extent / cell)).astype(np.int64)
         cell = extent / ncell
@@ -306,7 +306,7 @@ class Simulation:
         self._live_off = np.zeros(n + 1, dtype=np.int64)
         self._live_j = np.zeros(0, dtype=np.int32)
         self._live_h = np.zeros((0, 3))
-        self._cnt = np.zeros(n, dtype=np.int64)
+        self._cnt = np.zeros(n, dtype=np.int32)
         self._cell_of = np.zeros(n, dtype=np.int32)
         self._order = np.zeros(n, dtype=np.int32)
         self._cell_start = np.zeros(int(np.prod(ncell)) + 1, dtype=np.int64)
@@ -392,7 +392,7 @@ class Simulation:
             np.cumsum(np.bincount(ends, minlength=n), out=self._adj_off[1:])
         else:
             self._adj_b = np.zeros(0, dtype=np.int32)
-            self._adj_off = np.zeros(n + 1, dtype=np.int64)
+            self._adj_off = np.zeros(1, dtype=np.int64)
 
     def _log_alloc(self, cap, keep=0):
         old = getattr(self, "_log", None)
@@ -433,7 +433,7 @@ class Simulation:
         return P, NB, B, W, T, S
 
     def _grow(self, name_j, name_h, need):
-        cap = int(need * 1.25) + 64
+        cap = int(need * 1.1) + 64
         old_j, old_h = getattr(self, name_j), getattr(self, name_h)
         new_j = np.zeros(cap, dtype=np.int32)
         new_h = np.zeros((cap, 3))

@@ -44,9 +44,10 @@ def effective_moduli(E1, nu1, E2, nu2):
 
 @body
 def hertz_normal(overlap, Rstar, Estar):
-    """Hertz [3, 4]: elastic normal force magnitude (4/3) E* √R* ξ^{3/2} and S_n = 2 E* a."""
+    """Hertz [3, 4]: elastic normal force magnitude (4/3) E* √R* ξ^{3/2}, S_n = 2 E* a and the
+    contact radius a = √(R* ξ)."""
     a = math.sqrt(Rstar * overlap)
-    return (4.0 / 3.0) * Estar * a * overlap, 2.0 * Estar * a
+    return (4.0 / 3.0) * Estar * a * overlap, 2.0 * Estar * a, a
 
 
 @body
@@ -140,7 +141,7 @@ def hertz_mindlin(nx, ny, nz, overlap, R1, R2, Rstar, mstar,
     vtz = vrz - vn * nz
 
     # normal: Hertz + damping; force on 1 along n
-    fel, Sn = hertz_normal(overlap, Rstar, Estar)
+    fel, Sn, a = hertz_normal(overlap, Rstar, Estar)
     fn = -fel + normal_damping(beta, Sn, mstar, vn)
     Fnx = fn * nx
     Fny = fn * ny
@@ -151,7 +152,7 @@ def hertz_mindlin(nx, ny, nz, overlap, R1, R2, Rstar, mstar,
     hx += vtx * dt
     hy += vty * dt
     hz += vtz * dt
-    St = 8.0 * Gstar * math.sqrt(Rstar * overlap)
+    St = 8.0 * Gstar * a
     sx = St * hx
     sy = St * hy
     sz = St * hz

@@ -1,0 +1,73 @@
+"""Engine benchmark: µs per step, ns per particle-step and per bond-step, memory.
+
+    python benchmarks/bench_engine.py --scene agg1|grid100 --threads N [--steps K] [--json]
+
+Scenes (benchmarks/scenes.py): one LF agglomerate of ~484 spheres / ~3180 bonds between two
+steel plates, punch at 10 mm/s, dt = 5e-8 s; or 100 of them side by side.  After a warm-up
+(compilation, first neighbour build) the steps are timed; the run is repeated on the same
+scene without bonds to split the time into bonds and the rest (contacts + integration).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from scenes import scene  # noqa: E402
+
+
+def timed(sim, steps, repeats=3):
+    sim.run(20)          # warm-up: compile / cache load, first rebuild
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        sim.run(steps)
+        best = min(best, time.perf_counter() - t0)
+    return best / steps
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scene", choices=["agg1", "grid100"], default="agg1")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--steps", type=int, default=None, help="timed steps per repeat")
+    ap.add_argument("--no-split", action="store_true", help="skip the run without bonds")
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    a = ap.parse_args(argv)
+    steps = a.steps or (2000 if a.scene == "agg1" else 100)
+    t_build = time.perf_counter()
+    sim = scene(a.scene, threads=a.threads)
+    t_build = time.perf_counter() - t_build
+    n, nb = len(sim._x), len(sim._bL)
+    per_step = timed(sim, steps)
+    mem = sim.memory_bytes()
+    res = dict(scene=a.scene, threads=a.threads, steps=steps, n_particles=n, n_bonds=nb,
+               n_contact_entries=int(sim._nbr_off[-1]), n_colors=sim.n_colors,
+               us_per_step=per_step * 1e6, steps_per_s=1.0 / per_step,
+               ns_per_particle_step=per_step * 1e9 / n, ns_per_bond_step=per_step * 1e9 / max(nb, 1),
+               engine_bytes=mem["total"],
+               bytes_per_particle=(mem["particles"] + mem["contacts"]) / n,
+               bytes_per_bond=mem["bonds"] / max(nb, 1),
+               budget_bytes=300 * n + 150 * nb,
+               rebuilds=int(sim._ip[7]), build_s=t_build)
+    if not a.no_split:
+        sim2 = scene(a.scene, threads=a.threads, bonds=False)
+        rest = timed(sim2, steps)
+        res["us_per_step_without_bonds"] = rest * 1e6
+        res["ns_bonds_per_bond_step"] = (per_step - rest) * 1e9 / max(nb, 1)
+        res["ns_rest_per_particle_step"] = rest * 1e9 / n
+    res["peak_rss_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    if a.json:
+        print(json.dumps(res))
+    else:
+        for k, v in res.items():
+            print(f"{k:>28}: {v:.4g}" if isinstance(v, float) else f"{k:>28}: {v}")
+
+
+if __name__ == "__main__":
+    main()

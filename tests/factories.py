@@ -1,0 +1,82 @@
+"""Small factories for tiny systems: two spheres, one bond, a chain, a bonded cluster."""
+from __future__ import annotations
+
+import numpy as np
+
+
+from dembpm.engine import (BondModel, Bonds, Material, MaterialTable, PairProperties, Particles, PlaneWall,
+                           Simulation)
+
+GRAIN = Material("grain", 2500.0, 1e8, 0.3)
+STEEL = Material("steel", 7850.0, 210e9, 0.3)
+
+
+def materials(restitution=0.5, sliding=0.5, rolling=0.0, wall_restitution=None, wall_sliding=None,
+              wall_rolling=None):
+    pp = PairProperties(restitution, sliding, rolling)
+    pw = PairProperties(restitution if wall_restitution is None else wall_restitution,
+                        sliding if wall_sliding is None else wall_sliding,
+                        rolling if wall_rolling is None else wall_rolling)
+    return MaterialTable((GRAIN, STEEL), {("grain", "grain"): pp, ("grain", "steel"): pw})
+
+
+def elastic_bond(E=1e8, nu=0.3, d=1e-3, **kw):
+    return BondModel("elastic", E, nu, d, **kw)
+
+
+def two_spheres(R=1e-3, gap=1e-6, speed=0.1, restitution=0.5, dt=None, **kw):
+    """Two equal spheres on the x axis approaching head-on at ±speed."""
+    x = [[0.0, 0.0, 0.0], [2 * R + gap, 0.0, 0.0]]
+    v = [[speed, 0.0, 0.0], [-speed, 0.0, 0.0]]
+    p = Particles(x, [R, R], [0, 0], velocity=v)
+    return Simulation(p, materials(restitution), gravity=(0, 0, 0), dt=dt, **kw)
+
+
+def sphere_on_wall(R=1e-3, gap=1e-6, speed=0.1, restitution=0.5, dt=None, **kw):
+    """A sphere above a steel plane z = 0, falling at ``speed`` (no gravity unless given)."""
+    p = Particles([[0.0, 0.0, R + gap]], [R], [0], velocity=[[0.0, 0.0, -speed]])
+    kw.setdefault("gravity", (0, 0, 0))
+    return Simulation(p, materials(restitution), walls=[PlaneWall((0, 0, 0), (0, 0, 1), material="steel")],
+                      dt=dt, **kw)
+
+
+def one_bond(model=None, R=0.5e-3, L0=1e-3, fixed_right=True, dt=1e-7, **kw):
+    """Particles 0 (L, at x = L0) and 1 (R, at the origin) joined by one bond; R fixed."""
+    model = model or elastic_bond(d=2 * R)
+    p = Particles([[L0, 0.0, 0.0], [0.0, 0.0, 0.0]], [R, R], [0, 0], fixed=[False, fixed_right])
+    kw.setdefault("contacts_between_bonded", False)
+    return Simulation(p, materials(), bond_models=[model], bonds=Bonds([0], [1], 0), gravity=(0, 0, 0),
+                      dt=dt, **kw)
+
+
+def chain(n=21, R=1e-3, gap=1e-5, model=None, **kw):
+    """A straight chain of n spheres along x, neighbours bonded, particle 0 fixed."""
+    x = np.zeros((n, 3))
+    x[:, 0] = np.arange(n) * (2 * R + gap)
+    fixed = np.zeros(n, bool)
+    fixed[0] = True
+    p = Particles(x, np.full(n, R), np.zeros(n, int), fixed=fixed, external_force=kw.pop("external_force", None))
+    model = model or elastic_bond(d=2 * R)
+    b = Bonds(np.arange(n - 1), np.arange(1, n), 0)
+    kw.setdefault("gravity", (0, 0, 0))
+    return Simulation(p, materials(), bond_models=[model], bonds=b, **kw)
+
+
+def bonded_cluster(n_side=3, R=0.5e-3, overlap=0.02, seed=0, model=None, velocity_scale=0.01, **kw):
+    """A cubic lattice cluster with slightly jittered positions, bonds between near neighbours
+    (surface gap within ±0.3 R), random velocities and spins."""
+    rng = np.random.default_rng(seed)
+    g = np.arange(n_side) * 2 * R * (1 - overlap)
+    x = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    x += rng.normal(scale=0.02 * R, size=x.shape)
+    n = len(x)
+    d = np.linalg.norm(x[:, None] - x[None], axis=2) - 2 * R
+    i, j = np.nonzero(np.triu(np.abs(d) < 0.3 * R, 1))
+    v = rng.normal(scale=velocity_scale, size=(n, 3))
+    w = rng.normal(scale=velocity_scale / R, size=(n, 3))
+    p = Particles(x, np.full(n, R), np.zeros(n, int), velocity=v, angular_velocity=w)
+    model = model or elastic_bond(d=R)
+    kw.setdefault("gravity", (0, 0, 0))
+    return Simulation(p, kw.pop("mats", materials()), bond_models=[model], bonds=Bonds(i, j, 0), **kw)
+
+
