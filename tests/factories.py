@@ -29,7 +29,8 @@ def two_spheres(R=1e-3, gap=1e-6, speed=0.1, restitution=0.5, dt=None, **kw):
     x = [[0.0, 0.0, 0.0], [2 * R + gap, 0.0, 0.0]]
     v = [[speed, 0.0, 0.0], [-speed, 0.0, 0.0]]
     p = Particles(x, [R, R], [0, 0], velocity=v)
-    return Simulation(p, materials(restitution), gravity=(0, 0, 0), dt=dt, **kw)
+    kw.setdefault("gravity", (0, 0, 0))
+    return Simulation(p, materials(restitution), dt=dt, **kw)
 
 
 def sphere_on_wall(R=1e-3, gap=1e-6, speed=0.1, restitution=0.5, dt=None, **kw):
@@ -80,3 +81,24 @@ def bonded_cluster(n_side=3, R=0.5e-3, overlap=0.02, seed=0, model=None, velocit
     return Simulation(p, kw.pop("mats", materials()), bond_models=[model], bonds=Bonds(i, j, 0), **kw)
 
 
+
+
+def agglomerate_between_plates(D=2.28e-3, d=0.25e-3, seed=1, punch_speed=0.5, threads=1, law="micro-cracking",
+                               **kw):
+    """An LF-like agglomerate (porosity 0.36, gap window ±d/2) between a base plate and a punch
+    moving down at ``punch_speed`` [m/s]; study-like materials, mass scaling 100."""
+    from dembpm.build.bonds import gap_window_pairs
+    from dembpm.build.packing import pack_sphere
+    pk = pack_sphere(D, d, 0.36, seed=seed)
+    i, j = gap_window_pairs(pk.position, pk.radius, -0.5 * d, 0.5 * d)
+    poraver = Material("poraver", 792.395, 502e6, 0.30)
+    mats = MaterialTable((poraver, STEEL), {("poraver", "poraver"): PairProperties(0.1, 0.87, 0.1),
+                                            ("poraver", "steel"): PairProperties(0.1, 0.48, 0.1)})
+    bond = BondModel(law, 502e6, 0.30, d, yield_stress=2.5e6, breakage_strain=0.0033)
+    x = pk.position
+    zlo, zhi = x[:, 2].min() - 0.5 * d, x[:, 2].max() + 0.5 * d
+    walls = [PlaneWall((0, 0, zlo), (0, 0, 1), material="steel", name="base"),
+             PlaneWall((0, 0, zhi), (0, 0, -1), material="steel", velocity=(0, 0, -punch_speed), name="punch")]
+    kw.setdefault("dt", 5e-8)
+    return Simulation(Particles(x, pk.radius, np.zeros(len(x), int)), mats, bond_models=[bond],
+                      bonds=Bonds(i, j, 0), walls=walls, mass_scaling=100.0, seed=seed, threads=threads, **kw)

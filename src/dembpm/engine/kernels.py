@@ -30,7 +30,7 @@ from ..physics.walls import schedule_velocity, wall_gap
 from .neighbor import rebuild
 
 PCHUNK = 128      # particles per reduction chunk (fixed: determinism must not depend on threads)
-BCHUNK = 1024     # bonds per chunk within a colour
+BCHUNK = 64       # bonds per chunk within a colour
 
 # status codes
 ST_OK = 0
