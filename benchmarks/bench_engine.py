@@ -5,7 +5,8 @@
 Scenes (benchmarks/scenes.py): one LF agglomerate of ~484 spheres / ~3180 bonds between two
 steel plates, punch at 10 mm/s, dt = 5e-8 s; or 100 of them side by side.  After a warm-up
 (compilation, first neighbour build) the steps are timed; the run is repeated on the same
-scene without bonds to split the time into bonds and the rest (contacts + integration).
+same scene with one stage of the step switched on at a time (contacts, bonds, integration;
+the state is frozen while integration is off) for a per-stage breakdown.
 """
 from __future__ import annotations
 
@@ -36,7 +37,7 @@ def main(argv=None):
     ap.add_argument("--scene", choices=["agg1", "grid100"], default="agg1")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--steps", type=int, default=None, help="timed steps per repeat")
-    ap.add_argument("--no-split", action="store_true", help="skip the run without bonds")
+    ap.add_argument("--no-split", action="store_true", help="skip the per-stage breakdown")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     a = ap.parse_args(argv)
     steps = a.steps or (2000 if a.scene == "agg1" else 100)
@@ -56,11 +57,20 @@ def main(argv=None):
                budget_bytes=300 * n + 150 * nb,
                rebuilds=int(sim._ip[7]), build_s=t_build)
     if not a.no_split:
-        sim2 = scene(a.scene, threads=a.threads, bonds=False)
-        rest = timed(sim2, steps)
-        res["us_per_step_without_bonds"] = rest * 1e6
-        res["ns_bonds_per_bond_step"] = (per_step - rest) * 1e9 / max(nb, 1)
-        res["ns_rest_per_particle_step"] = rest * 1e9 / n
+        from dembpm.engine import kernels as K
+        for name, mask in (("contacts", K.STAGE_CONTACTS), ("bonds", K.STAGE_BONDS),
+                           ("integrate", K.STAGE_INTEGRATE)):
+            sim._ip[K.IP_STAGES] = mask
+            if name == "integrate":
+                sim._f[:] = 0.0        # bonds-only accumulated into f; integrate a quiet state
+                sim._t[:] = 0.0
+            res[f"us_per_step_{name}_only"] = timed(sim, steps) * 1e6
+        sim._ip[K.IP_STAGES] = K.ALL_STAGES
+        res["ns_per_bond_step_bond_stage"] = res["us_per_step_bonds_only"] * 1e3 / max(nb, 1)
+        o = sim._record()
+        res["n_contacts_directed"] = 2 * o.contacts + o.wall_contacts
+        res["ns_per_directed_contact_contact_stage"] = (res["us_per_step_contacts_only"] * 1e3
+                                                        / max(res["n_contacts_directed"], 1))
     res["peak_rss_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     if a.json:
         print(json.dumps(res))

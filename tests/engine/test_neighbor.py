@@ -42,6 +42,7 @@ def test_contact_set_equals_brute_force_across_rebuilds(seed):
 
 
 def test_list_right_after_rebuild_is_exactly_the_skin_set():
+    """Each pair within R_i + R_j + skin appears once, under its lower internal index."""
     sim = random_gas(seed=3)
     sim.run(1)                     # the list was built from the positions kept in xref
     x, r = sim._xref, sim._r
@@ -50,7 +51,8 @@ def test_list_right_after_rebuild_is_exactly_the_skin_set():
     cut = r[:, None] + r[None] + sim.skin
     for i in range(len(x)):
         got = sim._nbr_j[sim._nbr_off[i]:sim._nbr_off[i + 1]]
-        assert sorted(got.tolist()) == np.nonzero(d[i] < cut[i])[0].tolist()
+        want = np.nonzero(d[i] < cut[i])[0]
+        assert sorted(got.tolist()) == want[want > i].tolist()       # half list: j > i
 
 
 def test_history_survives_rebuilds_and_overflow_growth_is_exact():

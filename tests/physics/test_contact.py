@@ -53,16 +53,22 @@ def _call(n, ov, R1, R2, m1, m2, v1, w1, v2, w2, h, pair, dt=1e-7):
 
 @pytest.mark.parametrize("seed", range(5))
 def test_directed_contact_is_exactly_antisymmetric(seed):
-    """The two directed computations of a pair give exactly opposite forces and histories, and
-    torques R_i n × F_t (+ own rolling torque): Newton's third law bit for bit."""
+    """Computing a pair from either side gives exactly opposite forces and histories and the
+    same torque on each body: the result does not depend on which particle owns the pair."""
     n, v1, w1, v2, w2, h = _args(seed)
     pair = (7e7, 2.8e7, damping_beta(0.3), 0.5, 0.1)
     R1, R2, m1, m2, ov = 0.5e-3, 0.3e-3, 1e-6, 3e-7, 1e-6
     a = _call(n, ov, R1, R2, m1, m2, v1, w1, v2, w2, h, pair)
     b = _call(-n, ov, R2, R1, m2, m1, v2, w2, v1, w1, -h, pair)
     assert a[0:3] == tuple(-q for q in b[0:3])
-    assert a[6:9] == tuple(-q for q in b[6:9])
-    assert a[9] == b[9]
+    assert a[9:12] == tuple(-q for q in b[9:12])
+    assert a[3:6] == b[6:9] and a[6:9] == b[3:6]
+    assert a[12] == b[12]
+    # torque on each body is R_i n × F_t + its rolling torque (μ_r = 0.1 here)
+    F = np.array(a[0:3])
+    Ft = F - np.dot(F, n) * n
+    roll1 = -0.1 * R1 * a[12] * w1 / np.linalg.norm(w1)
+    assert np.allclose(a[3:6], R1 * np.cross(n, Ft) + roll1, rtol=1e-12, atol=1e-30)
 
 
 def test_coulomb_cap_and_history_reset():
@@ -77,7 +83,7 @@ def test_coulomb_cap_and_history_reset():
     assert np.linalg.norm(ft) == pytest.approx(0.3 * fn, rel=1e-12)
     assert ft[0] > 0 and abs(ft[1]) < 1e-20
     St = 8 * pair[1] * math.sqrt(R / 2 * ov)
-    assert r[6] == pytest.approx(np.linalg.norm(ft) / St, rel=1e-12)   # ξ_t = F_t / S_t
+    assert r[9] == pytest.approx(np.linalg.norm(ft) / St, rel=1e-12)   # ξ_t = F_t / S_t
 
 
 def test_tangential_spring_and_history_rotation():
@@ -89,7 +95,7 @@ def test_tangential_spring_and_history_rotation():
     z = np.zeros(3)
     h = np.array([3e-9, 0.0, 4e-9])         # |h| = 5e-9, tilted out of the plane
     r = _call(n, ov, R, R, m, m, z, z, z, z, h, pair)
-    assert math.hypot(r[6], r[7]) == pytest.approx(5e-9, rel=1e-14) and r[8] == 0.0
+    assert math.hypot(r[9], r[10]) == pytest.approx(5e-9, rel=1e-14) and r[11] == 0.0
     St = 8 * pair[1] * math.sqrt(R / 2 * ov)
     assert r[0] == pytest.approx(St * 5e-9, rel=1e-12)
 

@@ -15,7 +15,7 @@ N_DIAG = 15
 @kernel
 def diagnostics(P, NB, B, W, T, out):
     x, v, w, f, t, rad, mass, inertia, mat, fixed, fext, pid = P
-    nbr_off, nbr_j = NB[0], NB[1]
+    nbr_off, nbr_j = NB[0], NB[1]   # half list: each pair once
     (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
      chunk_start, color_chunk, chunk_flag) = B
     wkind, wp, wa, wr, wmat = W[0], W[1], W[2], W[3], W[4]
@@ -38,8 +38,6 @@ def diagnostics(P, NB, B, W, T, out):
         for e in range(nbr_off[i], nbr_off[i + 1]):
             j = nbr_j[e]
             if j >= 0:
-                if j < i:
-                    continue
                 dx = x[j, 0] - x[i, 0]
                 dy = x[j, 1] - x[i, 1]
                 dz = x[j, 2] - x[i, 2]

@@ -27,10 +27,10 @@ from .._jit import kernel, parallel_kernel
 from ..physics.bond import bond_step
 from ..physics.contact import hertz_mindlin
 from ..physics.walls import schedule_velocity, wall_gap
-from .neighbor import rebuild
+from .neighbor import CONTACT_BLOCK, rebuild
 
-PCHUNK = 128      # particles per reduction chunk (fixed: determinism must not depend on threads)
-BCHUNK = 64       # bonds per chunk within a colour
+PCHUNK = CONTACT_BLOCK   # particles per block/chunk (fixed: determinism must not depend on threads)
+BCHUNK = 256      # bonds per block (fixed: determinism must not depend on threads)
 
 # status codes
 ST_OK = 0
@@ -38,6 +38,7 @@ ST_NBR_OVERFLOW = 1
 ST_LIVE_OVERFLOW = 2
 ST_LOG_FULL = 3
 ST_UNSTABLE = 4
+ST_COLOR_FAIL = 5
 
 # instability causes
 ERR_NONE = 0
@@ -52,8 +53,11 @@ FP_DT, FP_GX, FP_GY, FP_GZ, FP_SKIN, FP_GUARD = 0, 1, 2, 3, 4, 5
 # ip (integer parameters / flags)
 IP_SEED, IP_BONDED_CONTACTS = 0, 1
 # 3:6 cells per axis
-IP_FIRST, IP_REBUILD, IP_NREBUILD, IP_RESUME_MID = 2, 6, 7, 8
-N_IP = 9
+IP_FIRST, IP_REBUILD, IP_NREBUILD, IP_RESUME_MID, IP_STAGES, IP_NCOL = 2, 6, 7, 8, 9, 10
+N_IP = 11
+# stage mask (profiling only; a normal run has all stages on)
+STAGE_CONTACTS, STAGE_BONDS, STAGE_INTEGRATE = 1, 2, 4
+ALL_STAGES = 7
 # status
 S_CODE, S_STEP, S_NEED, S_I, S_CAUSE, S_J, S_LOGN, S_RESUME = 0, 1, 2, 3, 4, 5, 6, 7
 N_STATUS = 8
@@ -99,12 +103,107 @@ def collect_breaks(step, start, x, pid, B, LOG, status):
     return -1
 
 
+@kernel
+def contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
+                wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard):
+    """All contacts owned by particle i (pairs i < j and walls), added to both bodies."""
+    mi = mass[i]
+    ri = rad[i]
+    mati = mat[i]
+    xi0 = x[i, 0]
+    xi1 = x[i, 1]
+    xi2 = x[i, 2]
+    fx = 0.0
+    fy = 0.0
+    fz = 0.0
+    tx = 0.0
+    ty = 0.0
+    tz = 0.0
+    for e in range(nbr_off[i], nbr_off[i + 1]):
+        j = nbr_j[e]
+        if j >= 0:
+            ex = x[j, 0] - xi0
+            ey = x[j, 1] - xi1
+            ez = x[j, 2] - xi2
+            rj = rad[j]
+            rs = ri + rj
+            d2 = ex * ex + ey * ey + ez * ez
+            if d2 >= rs * rs:
+                if nbr_h[e, 0] != 0.0 or nbr_h[e, 1] != 0.0 or nbr_h[e, 2] != 0.0:
+                    nbr_h[e, 0] = 0.0
+                    nbr_h[e, 1] = 0.0
+                    nbr_h[e, 2] = 0.0
+                continue
+            dd = math.sqrt(d2)
+            inv = 1.0 / dd
+            ov = rs - dd
+            mj = mass[j]
+            mt = mat[j]
+            res = hertz_mindlin(
+                ex * inv, ey * inv, ez * inv, ov, ri, rj, ri * rj / rs, mi * mj / (mi + mj),
+                v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
+                v[j, 0], v[j, 1], v[j, 2], w[j, 0], w[j, 1], w[j, 2],
+                nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2],
+                (ptab[mati, mt, 0], ptab[mati, mt, 1], ptab[mati, mt, 2],
+                 ptab[mati, mt, 3], ptab[mati, mt, 4]), dt)
+            f[j, 0] -= res[0]
+            f[j, 1] -= res[1]
+            f[j, 2] -= res[2]
+            t[j, 0] += res[6]
+            t[j, 1] += res[7]
+            t[j, 2] += res[8]
+            if ov > guard * min(ri, rj) and chunk_err[c, 0] == ERR_NONE:
+                chunk_err[c, 0] = ERR_OVERLAP
+                chunk_err[c, 1] = i
+                chunk_err[c, 2] = j
+        else:
+            k = -1 - j
+            gap, nx, ny, nz = wall_gap(wkind[k], wp[k, 0], wp[k, 1], wp[k, 2],
+                                       wa[k, 0], wa[k, 1], wa[k, 2], wr[k], xi0, xi1, xi2, ri)
+            if gap >= 0.0:
+                if nbr_h[e, 0] != 0.0 or nbr_h[e, 1] != 0.0 or nbr_h[e, 2] != 0.0:
+                    nbr_h[e, 0] = 0.0
+                    nbr_h[e, 1] = 0.0
+                    nbr_h[e, 2] = 0.0
+                continue
+            mt = wmat[k]
+            res = hertz_mindlin(
+                nx, ny, nz, -gap, ri, 0.0, ri, mi,
+                v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
+                wv[k, 0], wv[k, 1], wv[k, 2], 0.0, 0.0, 0.0,
+                nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2],
+                (ptab[mati, mt, 0], ptab[mati, mt, 1], ptab[mati, mt, 2],
+                 ptab[mati, mt, 3], ptab[mati, mt, 4]), dt)
+            wf_chunk[c, k, 0] -= res[0]
+            wf_chunk[c, k, 1] -= res[1]
+            wf_chunk[c, k, 2] -= res[2]
+            if -gap > guard * ri and chunk_err[c, 0] == ERR_NONE:
+                chunk_err[c, 0] = ERR_OVERLAP
+                chunk_err[c, 1] = i
+                chunk_err[c, 2] = j
+        fx += res[0]
+        fy += res[1]
+        fz += res[2]
+        tx += res[3]
+        ty += res[4]
+        tz += res[5]
+        nbr_h[e, 0] = res[9]
+        nbr_h[e, 1] = res[10]
+        nbr_h[e, 2] = res[11]
+    f[i, 0] += fx
+    f[i, 1] += fy
+    f[i, 2] += fz
+    t[i, 0] += tx
+    t[i, 1] += ty
+    t[i, 2] += tz
+
+
 @parallel_kernel
 def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
     """Advance up to ``nsteps`` steps from global step ``step0``; return the steps completed."""
     x, v, w, f, t, rad, mass, inertia, mat, fixed, fext, pid = P
     (nbr_off, nbr_j, nbr_h, live_off, live_j, live_h, cnt, cell_of, order, cell_start, xref,
-     adj_off, adj_b) = NB
+     adj_off, adj_b, used, color_of, color_off, color_blocks) = NB
     (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
      chunk_start, color_chunk, chunk_flag) = B
     wkind, wp, wa, wr, wmat, st, sv, sn, wref, wv, wf_last, wf_sum, wf_chunk = W
@@ -126,6 +225,10 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
     seed = ip[IP_SEED]
     has_fext = fext.shape[0] == n
     bonded_contacts = ip[IP_BONDED_CONTACTS] != 0
+    stages = ip[IP_STAGES]
+    do_contacts = (stages & STAGE_CONTACTS) != 0
+    do_bonds = (stages & STAGE_BONDS) != 0
+    do_integrate = (stages & STAGE_INTEGRATE) != 0
 
     for s in range(nsteps):
         step = step0 + s
@@ -152,102 +255,37 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                 wv[k, 1] = vy
                 wv[k, 2] = vz
 
-            # 2. particles: gravity, external load, contacts with particles and walls
+            # 2a. every particle's own loads: gravity (÷ mass scaling) and the external load
             for c in prange(npch):
-                for k in range(nw):
-                    wf_chunk[c, k, 0] = 0.0
-                    wf_chunk[c, k, 1] = 0.0
-                    wf_chunk[c, k, 2] = 0.0
-                chunk_err[c, 0] = ERR_NONE
                 for i in range(c * PCHUNK, min(n, (c + 1) * PCHUNK)):
                     mi = mass[i]
-                    fx = mi * gx
-                    fy = mi * gy
-                    fz = mi * gz
+                    f[i, 0] = mi * gx
+                    f[i, 1] = mi * gy
+                    f[i, 2] = mi * gz
                     if has_fext:
-                        fx += fext[i, 0]
-                        fy += fext[i, 1]
-                        fz += fext[i, 2]
-                    tx = 0.0
-                    ty = 0.0
-                    tz = 0.0
-                    ri = rad[i]
-                    mati = mat[i]
-                    xi0 = x[i, 0]
-                    xi1 = x[i, 1]
-                    xi2 = x[i, 2]
-                    for e in range(nbr_off[i], nbr_off[i + 1]):
-                        j = nbr_j[e]
-                        if j >= 0:
-                            ex = x[j, 0] - xi0
-                            ey = x[j, 1] - xi1
-                            ez = x[j, 2] - xi2
-                            rj = rad[j]
-                            rs = ri + rj
-                            d2 = ex * ex + ey * ey + ez * ez
-                            if d2 >= rs * rs:
-                                nbr_h[e, 0] = 0.0
-                                nbr_h[e, 1] = 0.0
-                                nbr_h[e, 2] = 0.0
-                                continue
-                            dd = math.sqrt(d2)
-                            ov = rs - dd
-                            mj = mass[j]
-                            mt = mat[j]
-                            res = hertz_mindlin(
-                                ex / dd, ey / dd, ez / dd, ov, ri, rj, ri * rj / rs, mi * mj / (mi + mj),
-                                v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
-                                v[j, 0], v[j, 1], v[j, 2], w[j, 0], w[j, 1], w[j, 2],
-                                nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2],
-                                (ptab[mati, mt, 0], ptab[mati, mt, 1], ptab[mati, mt, 2],
-                                 ptab[mati, mt, 3], ptab[mati, mt, 4]), dt)
-                            if ov > guard * min(ri, rj) and chunk_err[c, 0] == ERR_NONE:
-                                chunk_err[c, 0] = ERR_OVERLAP
-                                chunk_err[c, 1] = i
-                                chunk_err[c, 2] = j
-                        else:
-                            k = -1 - j
-                            gap, nx, ny, nz = wall_gap(wkind[k], wp[k, 0], wp[k, 1], wp[k, 2],
-                                                       wa[k, 0], wa[k, 1], wa[k, 2], wr[k],
-                                                       xi0, xi1, xi2, ri)
-                            if gap >= 0.0:
-                                nbr_h[e, 0] = 0.0
-                                nbr_h[e, 1] = 0.0
-                                nbr_h[e, 2] = 0.0
-                                continue
-                            mt = wmat[k]
-                            res = hertz_mindlin(
-                                nx, ny, nz, -gap, ri, 0.0, ri, mi,
-                                v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
-                                wv[k, 0], wv[k, 1], wv[k, 2], 0.0, 0.0, 0.0,
-                                nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2],
-                                (ptab[mati, mt, 0], ptab[mati, mt, 1], ptab[mati, mt, 2],
-                                 ptab[mati, mt, 3], ptab[mati, mt, 4]), dt)
-                            wf_chunk[c, k, 0] -= res[0]
-                            wf_chunk[c, k, 1] -= res[1]
-                            wf_chunk[c, k, 2] -= res[2]
-                            if -gap > guard * ri and chunk_err[c, 0] == ERR_NONE:
-                                chunk_err[c, 0] = ERR_OVERLAP
-                                chunk_err[c, 1] = i
-                                chunk_err[c, 2] = j
-                        fx += res[0]
-                        fy += res[1]
-                        fz += res[2]
-                        tx += res[3]
-                        ty += res[4]
-                        tz += res[5]
-                        nbr_h[e, 0] = res[6]
-                        nbr_h[e, 1] = res[7]
-                        nbr_h[e, 2] = res[8]
-                    f[i, 0] = fx
-                    f[i, 1] = fy
-                    f[i, 2] = fz
-                    t[i, 0] = tx
-                    t[i, 1] = ty
-                    t[i, 2] = tz
+                        f[i, 0] += fext[i, 0]
+                        f[i, 1] += fext[i, 1]
+                        f[i, 2] += fext[i, 2]
+                    t[i, 0] = 0.0
+                    t[i, 1] = 0.0
+                    t[i, 2] = 0.0
+
+            # 2b. contacts, block colour by block colour: each pair once, added to both bodies
+            ncc = ip[IP_NCOL] if do_contacts else 0
+            for col in range(ncc):
+                for q in prange(color_off[col], color_off[col + 1]):
+                    c = color_blocks[q]
+                    for k in range(nw):
+                        wf_chunk[c, k, 0] = 0.0
+                        wf_chunk[c, k, 1] = 0.0
+                        wf_chunk[c, k, 2] = 0.0
+                    chunk_err[c, 0] = ERR_NONE
+                    for i in range(c * PCHUNK, min(n, (c + 1) * PCHUNK)):
+                        contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
+                                    wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard)
 
             # 3. bonds, colour by colour (no two bonds of a colour share a particle)
-            for col in range(ncol):
+            for col in range(ncol if do_bonds else 0):
                 for ch in prange(color_chunk[col], color_chunk[col + 1]):
                     broke = 0
                     for b in range(chunk_start[ch], chunk_start[ch + 1]):
@@ -310,7 +348,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                     status[S_RESUME] = at
                     return s
 
-        # 5. wall reactions (last value and running sum), serial over chunks
+        # 5. wall reactions (last value and running sum), serial over blocks
         for k in range(nw):
             sx = 0.0
             sy = 0.0
@@ -328,7 +366,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
 
         # 6. leapfrog (half kick on the very first step), stability and displacement checks
         h = 0.5 * dt if ip[IP_FIRST] != 0 else dt
-        for c in prange(npch):
+        for c in prange(npch if do_integrate else 0):
             dmax = 0.0
             for i in range(c * PCHUNK, min(n, (c + 1) * PCHUNK)):
                 if fixed[i] == 0:

@@ -1,8 +1,13 @@
 """Linked cells [21] feeding a full Verlet list [27] with a skin, and bond colouring.
 
-The Verlet list is *full*: the pair i–j appears in i's list and in j's list, and each directed
-entry carries its own tangential history.  Every particle computes its own contacts, so force
-accumulation has one writer per particle.  Walls are entries too, encoded as j = −1 − wall.
+The Verlet list is a *half* list in CSR form: particle i holds the pairs (i, j) with j > i,
+each with its tangential history; walls are entries too, encoded as j = −1 − wall.  Each pair
+is computed once and its force added to both particles.  To make that race-free and
+deterministic the particles are cut into fixed blocks of consecutive indices, and the blocks
+are coloured (:func:`color_contact_blocks`) so that blocks of one colour touch no common
+particle; colours run one after another, the blocks of a colour in parallel, each block
+serially.  Bonds use the same scheme with blocks of consecutive bonds
+(:func:`color_bond_blocks`).
 
 Buffers are sized in Python.  :func:`rebuild` never writes past a buffer: it returns a
 non-zero code and the size it needs, leaving the current list intact, and Python enlarges the
@@ -21,6 +26,8 @@ from ..physics.walls import wall_gap
 OK = 0
 NBR_OVERFLOW = 1
 LIVE_OVERFLOW = 2
+COLOR_FAIL = 5
+CONTACT_BLOCK = 64     # particles per contact block (fixed: determinism must not depend on threads)
 
 
 @kernel
@@ -69,7 +76,7 @@ def _scan(i, fill, start, x, rad, cell_start, order, lo, cell, nc, skin, exclude
                 c = (qz * nc[1] + qy) * nc[0] + qx
                 for q in range(cell_start[c], cell_start[c + 1]):
                     j = order[q]
-                    if j == i:
+                    if j <= i:
                         continue
                     ex = x[j, 0] - xi
                     ey = x[j, 1] - yi
@@ -113,7 +120,7 @@ def _put(k, i, j, nbr_j, nbr_h, live_off, live_j, live_h):
 def rebuild(x, rad, NB, bonds, walls, fp, ip):
     """Rebuild the full Verlet list. Returns (code, needed size)."""
     (nbr_off, nbr_j, nbr_h, live_off, live_j, live_h, cnt, cell_of, order, cell_start, xref,
-     adj_off, adj_b) = NB
+     adj_off, adj_b, used, color_of, color_off, color_blocks) = NB
     bL, bR, bstate = bonds
     wkind, wp, wa, wr, wref = walls
     n = x.shape[0]
@@ -190,36 +197,94 @@ def rebuild(x, rad, NB, bonds, walls, fp, ip):
         wref[w, 0] = wp[w, 0]
         wref[w, 1] = wp[w, 1]
         wref[w, 2] = wp[w, 2]
+    # 5. colour the particle blocks for race-free scatter of pair forces
+    ncol = color_contact_blocks(nbr_off, nbr_j, CONTACT_BLOCK, used, color_of, color_off, color_blocks)
+    if ncol < 0:
+        return COLOR_FAIL, 0
+    ip[10] = ncol
     return OK, total
 
 
 @kernel
-def color_bonds(bL, bR, n):
-    """Greedy edge colouring: bonds of one colour share no particle (at most 128 colours).
-    Returns the colour of each bond, or -1 everywhere if 128 colours do not suffice."""
-    nb = bL.shape[0]
-    used = np.zeros((n, 2), dtype=np.uint64)
-    col = np.empty(nb, dtype=np.int32)
+def _first_free(mask):
+    for bit in range(64):
+        if (mask >> np.uint64(bit)) & np.uint64(1) == np.uint64(0):
+            return bit
+    return -1
+
+
+@kernel
+def color_contact_blocks(nbr_off, nbr_j, block_size, used, color_of, color_off, color_blocks):
+    """Greedy colouring of particle blocks [k·block_size, (k+1)·block_size): a block touches its
+    particles and their partners j.  ``used`` (n, uint64) is scratch.  Fills color_off /
+    color_blocks (blocks grouped by colour, ascending) and returns the number of colours, or
+    -1 if 64 colours do not suffice."""
+    n = used.shape[0]
+    nblk = color_of.shape[0]
     one = np.uint64(1)
-    for b in range(nb):
-        L = bL[b]
-        R = bR[b]
-        c = -1
-        for word in range(2):
-            u = used[L, word] | used[R, word]
-            if u != np.uint64(0xFFFFFFFFFFFFFFFF):
-                for bit in range(64):
-                    if (u >> np.uint64(bit)) & one == np.uint64(0):
-                        c = word * 64 + bit
-                        break
-            if c >= 0:
-                break
+    for i in range(n):
+        used[i] = np.uint64(0)
+    ncol = 0
+    for k in range(nblk):
+        m = np.uint64(0)
+        for i in range(k * block_size, min(n, (k + 1) * block_size)):
+            m |= used[i]
+            for e in range(nbr_off[i], nbr_off[i + 1]):
+                j = nbr_j[e]
+                if j >= 0:
+                    m |= used[j]
+        c = _first_free(m)
+        if c < 0:
+            return -1
+        color_of[k] = c
+        bit = one << np.uint64(c)
+        for i in range(k * block_size, min(n, (k + 1) * block_size)):
+            used[i] |= bit
+            for e in range(nbr_off[i], nbr_off[i + 1]):
+                j = nbr_j[e]
+                if j >= 0:
+                    used[j] |= bit
+        if c + 1 > ncol:
+            ncol = c + 1
+    _group_by_color(color_of, ncol, color_off, color_blocks)
+    return ncol
+
+
+@kernel
+def _group_by_color(color_of, ncol, color_off, color_blocks):
+    for c in range(ncol + 1):
+        color_off[c] = 0
+    for k in range(color_of.shape[0]):
+        color_off[color_of[k] + 1] += 1
+    for c in range(ncol):
+        color_off[c + 1] += color_off[c]
+    q = 0
+    for c in range(ncol):
+        for k in range(color_of.shape[0]):
+            if color_of[k] == c:
+                color_blocks[q] = k
+                q += 1
+
+
+@kernel
+def color_bond_blocks(bL, bR, block_start, n):
+    """Greedy colouring of bond blocks [block_start[k], block_start[k+1]): blocks of one colour
+    share no particle. Returns the colour of each block (-1 everywhere if 64 do not suffice)."""
+    nblk = block_start.shape[0] - 1
+    used = np.zeros(n, dtype=np.uint64)
+    col = np.empty(nblk, dtype=np.int64)
+    one = np.uint64(1)
+    for k in range(nblk):
+        m = np.uint64(0)
+        for b in range(block_start[k], block_start[k + 1]):
+            m |= used[bL[b]] | used[bR[b]]
+        c = _first_free(m)
         if c < 0:
             col[:] = -1
             return col
-        word = c // 64
-        bit = np.uint64(c - word * 64)
-        used[L, word] |= one << bit
-        used[R, word] |= one << bit
-        col[b] = c
+        col[k] = c
+        bit = one << np.uint64(c)
+        for b in range(block_start[k], block_start[k + 1]):
+            used[bL[b]] |= bit
+            used[bR[b]] |= bit
     return col

@@ -19,7 +19,7 @@ from . import kernels as K
 from .diagnostics import (D_E_BOND, D_E_CONTACT, D_KE_ROT, D_KE_TRANS, D_LX, D_LZ, D_N_BONDS, D_N_PP,
                           D_N_PW, D_OV_MAX, D_OV_SUM, D_PX, D_PZ, N_DIAG, diagnostics)
 from .materials import BondModel, MaterialTable
-from .neighbor import color_bonds
+from .neighbor import color_bond_blocks
 from .timestep import TimeStepWarning, advise
 from .walls import CylinderWall, PlaneWall
 
@@ -132,6 +132,17 @@ class Output:
     rebuilds: int                    # neighbour-list rebuilds since the start
 
 
+def morton_key(x, lo, h):
+    """Z-order (Morton) key of the cells of size h [m] holding the points x: sorting by it puts
+    spatial neighbours close in memory."""
+    c = np.clip(((x - lo) / h).astype(np.int64), 0, 2 ** 21 - 1).astype(np.uint64)
+    key = np.zeros(len(x), dtype=np.uint64)
+    for bit in range(21):
+        for ax in range(3):
+            key |= ((c[:, ax] >> np.uint64(bit)) & np.uint64(1)) << np.uint64(3 * bit + ax)
+    return key
+
+
 def _as_walls(walls):
     out = []
     for w in walls:
@@ -224,9 +235,7 @@ class Simulation:
             ncell = np.maximum(1, np.floor(extent / cell)).astype(np.int64)
         cell = extent / ncell
         if sort_particles:
-            c3 = np.clip(((x0 - dlo) / cell).astype(np.int64), 0, ncell - 1)
-            key = (c3[:, 2] * ncell[1] + c3[:, 1]) * ncell[0] + c3[:, 0]
-            perm = np.argsort(key, kind="stable")
+            perm = np.argsort(morton_key(x0, dlo, 2.0 * rmax), kind="stable")
         else:
             perm = np.arange(n)
         self._perm = perm                      # internal slot -> user id
@@ -297,6 +306,7 @@ class Simulation:
         self._ip[K.IP_FIRST] = 1
         self._ip[3:6] = ncell
         self._ip[K.IP_REBUILD] = 1
+        self._ip[K.IP_STAGES] = K.ALL_STAGES
         self._status = np.zeros(K.N_STATUS, dtype=np.int64)
 
         # ---- neighbour buffers (sized here, enlarged on overflow)
@@ -311,6 +321,10 @@ class Simulation:
         self._order = np.zeros(n, dtype=np.int32)
         self._cell_start = np.zeros(int(np.prod(ncell)) + 1, dtype=np.int64)
         self._xref = self._x.copy()
+        self._used = np.zeros(n, dtype=np.uint64)
+        self._color_of = np.zeros(npch, dtype=np.int64)
+        self._color_off = np.zeros(65, dtype=np.int64)
+        self._color_blocks = np.zeros(npch, dtype=np.int64)
         self._log_alloc(max(256, len(self._bL) // 64))
 
         # ---- time step
@@ -348,12 +362,20 @@ class Simulation:
         ids = np.arange(nb, dtype=np.int64)
         o = np.lexsort((R, L))
         L, R, model, d, L0, ids = L[o], R[o], model[o], d[o], L0[o], ids[o]
-        col = color_bonds(L.astype(np.int32), R.astype(np.int32), len(self._x)) if nb else np.zeros(0, np.int32)
-        if nb and col[0] < 0:
-            raise V.ParameterError("a particle has more than 64 bonds; the bond colouring supports at most 128 "
-                                   "colours")
-        o = np.argsort(col, kind="stable")
-        col = col[o]
+        # blocks of consecutive bonds, coloured so that blocks of one colour share no particle
+        bstart = np.append(np.arange(0, nb, K.BCHUNK), nb).astype(np.int64)
+        bcol = (color_bond_blocks(L.astype(np.int32), R.astype(np.int32), bstart, len(self._x))
+                if nb else np.zeros(0, np.int64))
+        if nb and bcol[0] < 0:
+            raise V.ParameterError("bond blocks need more than 64 colours: too many bonds per particle")
+        ncol = int(bcol.max()) + 1 if nb else 0
+        blocks = np.argsort(bcol, kind="stable")
+        o = np.concatenate([np.arange(bstart[k], bstart[k + 1]) for k in blocks]) if nb else np.zeros(0, int)
+        sizes = np.diff(bstart)[blocks]
+        self._chunk_start = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        self._color_chunk = np.searchsorted(bcol[blocks], np.arange(ncol + 1)).astype(np.int64)
+        self._chunk_flag = np.zeros(len(blocks), dtype=np.int8)
+        self.n_colors = ncol
         self._bL = L[o].astype(np.int32)
         self._bR = R[o].astype(np.int32)
         self._btype = model[o].astype(np.int32)
@@ -369,19 +391,6 @@ class Simulation:
         self._bstate = np.zeros(nb, dtype=np.int8)
         self._bbreak = np.full(nb, -1, dtype=np.int64)
         self._bevents = np.zeros(nb, dtype=np.int32)
-        ncol = int(col.max()) + 1 if nb else 0
-        starts = np.searchsorted(col, np.arange(ncol + 1)) if nb else np.zeros(1, dtype=np.int64)
-        chunk_start = [0]
-        color_chunk = [0]
-        for c in range(ncol):
-            a, b = int(starts[c]), int(starts[c + 1])
-            for s in range(a, b, K.BCHUNK):
-                chunk_start.append(min(b, s + K.BCHUNK))
-            color_chunk.append(len(chunk_start) - 1)
-        self._chunk_start = np.array(chunk_start, dtype=np.int64)
-        self._color_chunk = np.array(color_chunk, dtype=np.int64)
-        self._chunk_flag = np.zeros(len(chunk_start) - 1, dtype=np.int8)
-        self.n_colors = ncol
         n = len(self._x)
         if not self.contacts_between_bonded and nb:
             ends = np.concatenate([self._bL, self._bR])
@@ -422,7 +431,8 @@ class Simulation:
         P = (self._x, self._v, self._w, self._f, self._t, self._r, self._m, self._I, self._mat, self._fixed,
              self._fext, self._pid)
         NB = (self._nbr_off, self._nbr_j, self._nbr_h, self._live_off, self._live_j, self._live_h, self._cnt,
-              self._cell_of, self._order, self._cell_start, self._xref, self._adj_off, self._adj_b)
+              self._cell_of, self._order, self._cell_start, self._xref, self._adj_off, self._adj_b, self._used,
+              self._color_of, self._color_off, self._color_blocks)
         B = (self._bL, self._bR, self._btype, self._bd, self._bL0, self._bxi, self._bMn, self._bMt, self._bep,
              self._bstate, self._bbreak, self._bevents, self._bid, self._chunk_start, self._color_chunk,
              self._chunk_flag)
@@ -490,6 +500,10 @@ class Simulation:
             if code == K.ST_LIVE_OVERFLOW:
                 self._grow("_live_j", "_live_h", self._status[K.S_NEED])
                 continue
+            if code == K.ST_COLOR_FAIL:
+                raise SimulationError(f"step {self.step}: the contact blocks need more than 64 colours (a particle "
+                                      "has too many neighbours for the block size)", self.step, [], "colouring",
+                                      list(self.outputs))
             if code == K.ST_LOG_FULL:
                 at = self._status[K.S_RESUME]
                 while at >= 0:
@@ -635,7 +649,8 @@ class Simulation:
         return self._wf_last.copy()
 
     def contact_pairs(self) -> set:
-        """Set of overlapping particle pairs (user ids, i < j) from the engine's neighbour list."""
+        """Set of overlapping particle pairs (user ids, i < j) from the engine's neighbour list
+        (a half list: each pair once, under its lower internal index)."""
         pairs = set()
         x, r = self._x, self._r
         for i in range(len(x)):
@@ -652,7 +667,7 @@ class Simulation:
                                       self._mat, self._fixed, self._fext, self._pid, self._xref, self._cnt,
                                       self._cell_of, self._order, self._nbr_off, self._live_off,
                                       self._chunk_err, self._chunk_disp, self._wf_chunk, self._adj_off,
-                                      self._perm, self._inv))
+                                      self._perm, self._inv, self._used, self._color_of, self._color_blocks))
         contacts = sum(a.nbytes for a in (self._nbr_j, self._nbr_h, self._live_j, self._live_h, self._cell_start))
         bonds = sum(a.nbytes for a in (self._bL, self._bR, self._btype, self._bd, self._bL0, self._bxi, self._bMn,
                                        self._bMt, self._bep, self._bstate, self._bbreak, self._bevents, self._bid,

@@ -3,9 +3,8 @@
 Each sub-model is a small pure function of scalars returning a tuple of floats: they compile
 with :data:`dembpm._jit.body` for the CPU kernels and with ``numba.cuda.jit(device=True)`` for a
 GPU kernel unchanged (no NumPy, no allocation).  :func:`hertz_mindlin` composes them for one
-*directed* contact: it returns the force and torque on body 1.  Calling it with the two bodies
-swapped (``n -> -n``) gives exactly the negated force and history, bit for bit, which is what
-lets every particle compute its own contacts (one writer per particle, no scatter).
+contact: it returns the force on body 1 (body 2 receives the opposite force) and the torques on
+both bodies.  Each pair is computed once per step, by the kernel that owns the pair.
 
 Registry (ids used by the kernels, see ARCHITECTURE.md "How to add a contact model"):
 
@@ -111,12 +110,12 @@ def hertz_mindlin(nx, ny, nz, overlap, R1, R2, Rstar, mstar,
                   v1x, v1y, v1z, w1x, w1y, w1z,
                   v2x, v2y, v2z, w2x, w2y, w2z,
                   hx, hy, hz, pair, dt):
-    """Force and torque on body 1 of a directed contact 1 -> 2 (n from 1 to 2, overlap > 0).
+    """One contact 1 -> 2 (n from 1 to 2, overlap > 0), physics.md [3]–[10].
 
-    Returns (Fx, Fy, Fz, Tx, Ty, Tz, hx, hy, hz, Fn_el): force on 1, torque on 1 (tangential
-    force lever R1 n × F_t plus the rolling torque of body 1's own spin), the updated stored
-    tangential displacement and the elastic normal force magnitude.  A wall is body 2 with
-    R2 = 0 lever, zero spin, Rstar = R1 and mstar = m1.  ``pair`` = (E*, G*, β, μ_s, μ_r).
+    Returns (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, Fn_el): the force on 1 (2
+    receives −F), the torques on 1 and 2 (R_i n × F_t plus each body's own rolling torque), the
+    updated stored tangential displacement and the elastic normal force magnitude.  A wall is
+    body 2 with R2 = 0, zero spin, Rstar = R1 and mstar = m1.  ``pair`` = (E*, G*, β, μ_s, μ_r).
     """
     Estar, Gstar, beta, mu_s, mu_r = pair
     # relative velocity of the contact point, rotation included
@@ -171,9 +170,13 @@ def hertz_mindlin(nx, ny, nz, overlap, R1, R2, Rstar, mstar,
         Fty = sy + ct * vty
         Ftz = sz + ct * vtz
 
-    # torques on 1: R1 n × F_t and rolling friction with 1's own spin
+    # torques: R_i n × F_t on both bodies, plus each body's rolling friction with its own spin
+    cx = ny * Ftz - nz * Fty
+    cy = nz * Ftx - nx * Ftz
+    cz = nx * Fty - ny * Ftx
     rx, ry, rz = rolling_torque(mu_r, R1, fel, w1x, w1y, w1z)
-    Tx = (r1y * Ftz - r1z * Fty) + rx
-    Ty = (r1z * Ftx - r1x * Ftz) + ry
-    Tz = (r1x * Fty - r1y * Ftx) + rz
-    return (Fnx + Ftx, Fny + Fty, Fnz + Ftz, Tx, Ty, Tz, hx, hy, hz, fel)
+    qx, qy, qz = rolling_torque(mu_r, R2, fel, w2x, w2y, w2z)
+    return (Fnx + Ftx, Fny + Fty, Fnz + Ftz,
+            R1 * cx + rx, R1 * cy + ry, R1 * cz + rz,
+            R2 * cx + qx, R2 * cy + qy, R2 * cz + qz,
+            hx, hy, hz, fel)
