@@ -27,10 +27,19 @@ from .._jit import kernel, parallel_kernel
 from ..physics.bond import bond_step
 from ..physics.contact import hertz_mindlin
 from ..physics.walls import schedule_velocity, wall_gap
-from .neighbor import CONTACT_BLOCK, rebuild
+from .neighbor import IP_PBLOCK, rebuild
 
-PCHUNK = CONTACT_BLOCK   # particles per block/chunk (fixed: determinism must not depend on threads)
-BCHUNK = 256      # bonds per block (fixed: determinism must not depend on threads)
+
+
+def block_sizes(n_particles: int, n_bonds: int) -> tuple[int, int]:
+    """Particles per particle block and bonds per bond block.  They depend on the system size
+    only — never on the thread count, so the summation order (and every result bit) does not
+    either.  Large blocks keep a block's data in cache; at least ~64 blocks leave work to share
+    between threads."""
+    pb = int(min(1024, max(64, n_particles // 64)))
+    bb = int(min(4096, max(256, n_bonds // 64)))
+    return pb, bb
+
 
 # status codes
 ST_OK = 0
@@ -54,7 +63,7 @@ FP_DT, FP_GX, FP_GY, FP_GZ, FP_SKIN, FP_GUARD = 0, 1, 2, 3, 4, 5
 IP_SEED, IP_BONDED_CONTACTS = 0, 1
 # 3:6 cells per axis
 IP_FIRST, IP_REBUILD, IP_NREBUILD, IP_RESUME_MID, IP_STAGES, IP_NCOL = 2, 6, 7, 8, 9, 10
-N_IP = 11
+N_IP = 12   # 11: IP_PBLOCK
 # stage mask (profiling only; a normal run has all stages on)
 STAGE_CONTACTS, STAGE_BONDS, STAGE_INTEGRATE = 1, 2, 4
 ALL_STAGES = 7
@@ -213,7 +222,8 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
     n = x.shape[0]
     nw = wkind.shape[0]
     ncol = color_chunk.shape[0] - 1
-    npch = (n + PCHUNK - 1) // PCHUNK
+    pb = ip[IP_PBLOCK]
+    npch = (n + pb - 1) // pb
     dt = fp[FP_DT]
     gx = fp[FP_GX]
     gy = fp[FP_GY]
@@ -257,7 +267,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
 
             # 2a. every particle's own loads: gravity (÷ mass scaling) and the external load
             for c in prange(npch):
-                for i in range(c * PCHUNK, min(n, (c + 1) * PCHUNK)):
+                for i in range(c * pb, min(n, (c + 1) * pb)):
                     mi = mass[i]
                     f[i, 0] = mi * gx
                     f[i, 1] = mi * gy
@@ -280,7 +290,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                         wf_chunk[c, k, 1] = 0.0
                         wf_chunk[c, k, 2] = 0.0
                     chunk_err[c, 0] = ERR_NONE
-                    for i in range(c * PCHUNK, min(n, (c + 1) * PCHUNK)):
+                    for i in range(c * pb, min(n, (c + 1) * pb)):
                         contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
                                     wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard)
 
@@ -368,7 +378,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
         h = 0.5 * dt if ip[IP_FIRST] != 0 else dt
         for c in prange(npch if do_integrate else 0):
             dmax = 0.0
-            for i in range(c * PCHUNK, min(n, (c + 1) * PCHUNK)):
+            for i in range(c * pb, min(n, (c + 1) * pb)):
                 if fixed[i] == 0:
                     km = h / mass[i]
                     ki = h / inertia[i]

@@ -27,7 +27,7 @@ OK = 0
 NBR_OVERFLOW = 1
 LIVE_OVERFLOW = 2
 COLOR_FAIL = 5
-CONTACT_BLOCK = 64     # particles per contact block (fixed: determinism must not depend on threads)
+IP_PBLOCK = 11         # index of the particle block size in the integer parameters
 
 
 @kernel
@@ -198,7 +198,7 @@ def rebuild(x, rad, NB, bonds, walls, fp, ip):
         wref[w, 1] = wp[w, 1]
         wref[w, 2] = wp[w, 2]
     # 5. colour the particle blocks for race-free scatter of pair forces
-    ncol = color_contact_blocks(nbr_off, nbr_j, CONTACT_BLOCK, used, color_of, color_off, color_blocks)
+    ncol = color_contact_blocks(nbr_off, nbr_j, ip[IP_PBLOCK], used, color_of, color_off, color_blocks)
     if ncol < 0:
         return COLOR_FAIL, 0
     ip[10] = ncol

@@ -284,7 +284,8 @@ class Simulation:
         self._wv = np.zeros((nw, 3))
         self._wf_last = np.zeros((nw, 3))
         self._wf_sum = np.zeros((nw, 3))
-        npch = (n + K.PCHUNK - 1) // K.PCHUNK
+        self._pblock, self._bblock = K.block_sizes(n, len(bonds))
+        npch = (n + self._pblock - 1) // self._pblock
         self._wf_chunk = np.zeros((npch, nw, 3))
         self._chunk_err = np.zeros((npch, 3), dtype=np.int64)
         self._chunk_disp = np.zeros(npch)
@@ -307,6 +308,7 @@ class Simulation:
         self._ip[3:6] = ncell
         self._ip[K.IP_REBUILD] = 1
         self._ip[K.IP_STAGES] = K.ALL_STAGES
+        self._ip[K.IP_PBLOCK] = self._pblock
         self._status = np.zeros(K.N_STATUS, dtype=np.int64)
 
         # ---- neighbour buffers (sized here, enlarged on overflow)
@@ -363,7 +365,7 @@ class Simulation:
         o = np.lexsort((R, L))
         L, R, model, d, L0, ids = L[o], R[o], model[o], d[o], L0[o], ids[o]
         # blocks of consecutive bonds, coloured so that blocks of one colour share no particle
-        bstart = np.append(np.arange(0, nb, K.BCHUNK), nb).astype(np.int64)
+        bstart = np.append(np.arange(0, nb, K.block_sizes(len(self._x), nb)[1]), nb).astype(np.int64)
         bcol = (color_bond_blocks(L.astype(np.int32), R.astype(np.int32), bstart, len(self._x))
                 if nb else np.zeros(0, np.int64))
         if nb and bcol[0] < 0:

@@ -10,8 +10,8 @@ rotation (the reference code's unnormalised rotation is a known defect):
 
 * the minimal rotation taking the old axis n_o onto the new axis n,
   R u = c u + s × u + s (s·u)/(1 + c),  c = n_o·n, s = n_o × n  (exactly orthogonal);
-* then the rotation about n by the mean spin φ = dt (ω_L + ω_R)·n / 2, as the unit quaternion
-  (1, (φ/2) n)/√(1 + φ²/4)  (orthogonal; its angle 2 atan(φ/2) equals φ to O(φ³)).
+* then the rotation about n by the mean spin φ = dt (ω_L + ω_R)·n / 2 in Cayley form
+  (exactly orthogonal; its angle 2 atan(φ/2) equals φ to O(φ³), ~1e-13 relative here).
 
 The previous axis is reconstructed as b − dt (v_L − v_R): leapfrog positions moved by exactly
 dt·v during the last step, so no per-bond copy of the old axis needs to be stored.
@@ -63,24 +63,22 @@ def section(d):
 
 
 @body
-def carry_vector(ux, uy, uz, onx, ony, onz, nx, ny, nz, qx, qy, qz, qw):
-    """Apply the proper rotation old axis -> new axis, then the spin quaternion (qw, q)."""
-    c = onx * nx + ony * ny + onz * nz
-    sx = ony * nz - onz * ny
-    sy = onz * nx - onx * nz
-    sz = onx * ny - ony * nx
-    k = (sx * ux + sy * uy + sz * uz) / (1.0 + c)
-    ax = c * ux + (sy * uz - sz * uy) + sx * k
-    ay = c * uy + (sz * ux - sx * uz) + sy * k
-    az = c * uz + (sx * uy - sy * ux) + sz * k
-    # u' = u + 2 qw (q × u) + 2 q × (q × u)
-    tx = qy * az - qz * ay
-    ty = qz * ax - qx * az
-    tz = qx * ay - qy * ax
-    ux = ax + 2.0 * (qw * tx + (qy * tz - qz * ty))
-    uy = ay + 2.0 * (qw * ty + (qz * tx - qx * tz))
-    uz = az + 2.0 * (qw * tz + (qx * ty - qy * tx))
-    return ux, uy, uz
+def carry_vector(ux, uy, uz, onx, ony, onz, sx, sy, sz, c, k, nx, ny, nz, t, g):
+    """Carry a stored vector from the old bond axis to the new one, then spin it about the new
+    axis n.  Minimal rotation: R u = c u + s × u + s (s·u) k with c = n_o·n, s = n_o × n,
+    k = 1/(1 + c).  Spin (Cayley form, exactly orthogonal, angle 2 atan(t) = φ − O(φ³)):
+    u' = u + g (t n × u + t² n × (n × u)),  t = φ/2, g = 2/(1 + t²)."""
+    d = (sx * ux + sy * uy + sz * uz) * k
+    ax = c * ux + (sy * uz - sz * uy) + sx * d
+    ay = c * uy + (sz * ux - sx * uz) + sy * d
+    az = c * uz + (sx * uy - sy * ux) + sz * d
+    px = ny * az - nz * ay
+    py = nz * ax - nx * az
+    pz = nx * ay - ny * ax
+    qx = ny * pz - nz * py
+    qy = nz * px - nx * pz
+    qz = nx * py - ny * px
+    return (ax + g * t * (px + t * qx), ay + g * t * (py + t * qy), az + g * t * (pz + t * qz))
 
 
 @body
@@ -91,28 +89,30 @@ def beam_kinematics(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
 
     Returns (eps_T, l, nx, ny, nz, xix, xiy, xiz, Mn, Mtx, Mty, Mtz)."""
     l = math.sqrt(bx * bx + by * by + bz * bz)
-    nx = bx / l
-    ny = by / l
-    nz = bz / l
+    il = 1.0 / l
+    nx = bx * il
+    ny = by * il
+    nz = bz * il
     # previous axis from the last leapfrog drift
     ox = bx - dt * (vLx - vRx)
     oy = by - dt * (vLy - vRy)
     oz = bz - dt * (vLz - vRz)
-    lo = math.sqrt(ox * ox + oy * oy + oz * oz)
-    ox /= lo
-    oy /= lo
-    oz /= lo
+    io = 1.0 / math.sqrt(ox * ox + oy * oy + oz * oz)
+    ox *= io
+    oy *= io
+    oz *= io
+    c = ox * nx + oy * ny + oz * nz
+    sx = oy * nz - oz * ny
+    sy = oz * nx - ox * nz
+    sz = ox * ny - oy * nx
+    k = 1.0 / (1.0 + c)
     wsx = wLx + wRx
     wsy = wLy + wRy
     wsz = wLz + wRz
-    th = 0.25 * dt * (wsx * nx + wsy * ny + wsz * nz)  # φ/2
-    qw = 1.0 / math.sqrt(1.0 + th * th)
-    qs = th * qw
-    qx = qs * nx
-    qy = qs * ny
-    qz = qs * nz
-    xix, xiy, xiz = carry_vector(xix, xiy, xiz, ox, oy, oz, nx, ny, nz, qx, qy, qz, qw)
-    Mtx, Mty, Mtz = carry_vector(Mtx, Mty, Mtz, ox, oy, oz, nx, ny, nz, qx, qy, qz, qw)
+    t = 0.25 * dt * (wsx * nx + wsy * ny + wsz * nz)  # φ/2, φ = dt (ω_L + ω_R)·n / 2
+    g = 2.0 / (1.0 + t * t)
+    xix, xiy, xiz = carry_vector(xix, xiy, xiz, ox, oy, oz, sx, sy, sz, c, k, nx, ny, nz, t, g)
+    Mtx, Mty, Mtz = carry_vector(Mtx, Mty, Mtz, ox, oy, oz, sx, sy, sz, c, k, nx, ny, nz, t, g)
 
     # relative velocity of L with respect to R at the bond centre, and relative spin
     hbx = 0.5 * bx
@@ -128,15 +128,16 @@ def beam_kinematics(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
     wn = wrx * nx + wry * ny + wrz * nz
 
     A, I, J, Rb = section(d)
+    iL0 = 1.0 / L0
     xix -= (vrx - vn * nx) * dt                      # [16]
     xiy -= (vry - vn * ny) * dt
     xiz -= (vrz - vn * nz) * dt
-    Mn -= G * J / L0 * wn * dt                       # [17]
-    kb = E * I / L0
-    Mtx -= kb * (wrx - wn * nx) * dt                 # [18]
-    Mty -= kb * (wry - wn * ny) * dt
-    Mtz -= kb * (wrz - wn * nz) * dt
-    eps = (l - L0) / L0
+    Mn -= G * J * iL0 * wn * dt                      # [17]
+    kb = E * I * iL0 * dt
+    Mtx -= kb * (wrx - wn * nx)                      # [18]
+    Mty -= kb * (wry - wn * ny)
+    Mtz -= kb * (wrz - wn * nz)
+    eps = (l - L0) * iL0
     return eps, l, nx, ny, nz, xix, xiy, xiz, Mn, Mtx, Mty, Mtz
 
 
@@ -229,7 +230,7 @@ def bond_step(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
                 xix *= s
                 xiy *= s
                 xiz *= s
-    kt = G * A / L0
+    kt = G * A * (1.0 / L0)
     Ftx = kt * xix
     Fty = kt * xiy
     Ftz = kt * xiz
