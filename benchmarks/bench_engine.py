@@ -5,12 +5,14 @@
 Scenes (benchmarks/scenes.py): one LF agglomerate of ~484 spheres / ~3180 bonds between two
 steel plates, punch at 10 mm/s, dt = 5e-8 s; or 100 of them side by side.  After a warm-up
 (compilation, first neighbour build) the steps are timed; the run is repeated on the same
-same scene with one stage of the step switched on at a time (contacts, bonds, integration;
-the state is frozen while integration is off) for a per-stage breakdown.
+state is copied and, from each copy, the steps are timed with one stage of the step switched
+on at a time (contacts, bonds, integration) for a per-stage breakdown; while integration is
+off the positions are frozen, so these runs are kept short (at most 50 steps).
 """
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import os
 import resource
@@ -58,14 +60,17 @@ def main(argv=None):
                rebuilds=int(sim._ip[7]), build_s=t_build)
     if not a.no_split:
         from dembpm.engine import kernels as K
+        short = min(steps, 50)
         for name, mask in (("contacts", K.STAGE_CONTACTS), ("bonds", K.STAGE_BONDS),
-                           ("integrate", K.STAGE_INTEGRATE)):
-            sim._ip[K.IP_STAGES] = mask
-            if name == "integrate":
-                sim._f[:] = 0.0        # bonds-only accumulated into f; integrate a quiet state
-                sim._t[:] = 0.0
-            res[f"us_per_step_{name}_only"] = timed(sim, steps) * 1e6
-        sim._ip[K.IP_STAGES] = K.ALL_STAGES
+                           ("integrate", K.STAGE_INTEGRATE), ("all", K.ALL_STAGES)):
+            best = float("inf")
+            for _ in range(3):
+                s2 = copy.deepcopy(sim)
+                s2._ip[K.IP_STAGES] = mask
+                t0 = time.perf_counter()
+                s2.run(short)
+                best = min(best, time.perf_counter() - t0)
+            res[f"us_per_step_{name}_only" if name != "all" else "us_per_step_same_copies"] = best / short * 1e6
         res["ns_per_bond_step_bond_stage"] = res["us_per_step_bonds_only"] * 1e3 / max(nb, 1)
         o = sim._record()
         res["n_contacts_directed"] = 2 * o.contacts + o.wall_contacts

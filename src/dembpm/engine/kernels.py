@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import prange
 
-from .._jit import kernel, parallel_kernel
+from .._jit import body, kernel, parallel_kernel
 from ..physics.bond import bond_step
 from ..physics.contact import hertz_mindlin
 from ..physics.walls import schedule_velocity, wall_gap
@@ -112,10 +112,11 @@ def collect_breaks(step, start, x, pid, B, LOG, status):
     return -1
 
 
-@kernel
+@body
 def contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
                 wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard):
-    """All contacts owned by particle i (pairs i < j and walls), added to both bodies."""
+    """All contacts owned by particle i (pairs i < j and walls), added to both bodies.
+    Inlined (``body``): a non-inlined call would incref/decref its 20-odd arrays per particle."""
     mi = mass[i]
     ri = rad[i]
     mati = mat[i]
