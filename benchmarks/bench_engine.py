@@ -4,7 +4,8 @@
 
 Scenes (benchmarks/scenes.py): one LF agglomerate of ~484 spheres / ~3180 bonds between two
 steel plates, punch at 10 mm/s, dt = 5e-8 s; or 100 of them side by side.  After a warm-up
-(compilation, first neighbour build) the steps are timed; the run is repeated on the same
+(compilation, first neighbour build) the steps are timed (the breakage strain is raised so the
+pre-stressed packing stays intact, see scenes.py); the run is repeated on the same
 state is copied and, from each copy, the steps are timed with one stage of the step switched
 on at a time (contacts, bonds, integration) for a per-stage breakdown; while integration is
 off the positions are frozen, so these runs are kept short (at most 50 steps).
@@ -12,7 +13,6 @@ off the positions are frozen, so these runs are kept short (at most 50 steps).
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import os
 import resource
@@ -21,7 +21,28 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+import numpy as np  # noqa: E402
+
 from scenes import scene  # noqa: E402
+
+
+def snapshot(sim):
+    """Copies of every array the run mutates (restored in place, keeping views and types)."""
+    return {k: v.copy() for k, v in vars(sim).items() if isinstance(v, np.ndarray)} | {
+        "_log": tuple(a.copy() for a in sim._log), "step": sim.step}
+
+
+def restore(sim, snap):
+    for k, v in snap.items():
+        if k == "_log":
+            sim._log = tuple(b.copy() for b in v)
+        elif k == "step":
+            sim.step = v
+        elif getattr(sim, k).shape == v.shape:
+            np.copyto(getattr(sim, k), v)
+        else:                                   # a buffer grew meanwhile
+            setattr(sim, k, v.copy())
+    sim.outputs.clear()
 
 
 def timed(sim, steps, repeats=3):
@@ -61,14 +82,15 @@ def main(argv=None):
     if not a.no_split:
         from dembpm.engine import kernels as K
         short = min(steps, 50)
+        snap = snapshot(sim)
         for name, mask in (("contacts", K.STAGE_CONTACTS), ("bonds", K.STAGE_BONDS),
                            ("integrate", K.STAGE_INTEGRATE), ("all", K.ALL_STAGES)):
             best = float("inf")
             for _ in range(3):
-                s2 = copy.deepcopy(sim)
-                s2._ip[K.IP_STAGES] = mask
+                restore(sim, snap)
+                sim._ip[K.IP_STAGES] = mask
                 t0 = time.perf_counter()
-                s2.run(short)
+                sim.run(short)
                 best = min(best, time.perf_counter() - t0)
             res[f"us_per_step_{name}_only" if name != "all" else "us_per_step_same_copies"] = best / short * 1e6
         res["ns_per_bond_step_bond_stage"] = res["us_per_step_bonds_only"] * 1e3 / max(nb, 1)
@@ -76,6 +98,7 @@ def main(argv=None):
         res["n_contacts_directed"] = 2 * o.contacts + o.wall_contacts
         res["ns_per_directed_contact_contact_stage"] = (res["us_per_step_contacts_only"] * 1e3
                                                         / max(res["n_contacts_directed"], 1))
+    res["active_bonds_at_end"] = int((sim._bstate == 0).sum())
     res["peak_rss_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     if a.json:
         print(json.dumps(res))

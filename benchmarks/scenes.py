@@ -13,17 +13,26 @@ D_P = 0.25e-3            # Poraver particle diameter [m]
 MASS_SCALING = 100.0     # Table 3 densities are already x100: we pass the unscaled ones and s = 100
 
 
-def lf_materials():
+def lf_materials(breakage_strain=0.0033):
     poraver = Material("poraver", 792.395, 502e6, 0.30)
     steel = Material("steel", 7850.0, 210e9, 0.30)
     pairs = {("poraver", "poraver"): PairProperties(0.1, 0.87, 0.1),
              ("poraver", "steel"): PairProperties(0.1, 0.48, 0.1)}
-    bond = BondModel("micro-cracking", 502e6, 0.30, D_P, yield_stress=2.5e6, breakage_strain=0.0033,
+    bond = BondModel("micro-cracking", 502e6, 0.30, D_P, yield_stress=2.5e6, breakage_strain=breakage_strain,
                      name="poraver-poraver")
     return MaterialTable((poraver, steel), pairs), bond
 
 
-def scene(name: str, seed: int = 1, threads: int = 1, dt: float = 5e-8, bonds: bool = True):
+# The generated packing still has overlaps of up to ~16 % of d (settling before bonding is the
+# agglomerate issue's work); at the study's breakage strain 0.0033 the pre-stressed bonds break
+# within a few thousand steps and the timing would measure a falling-apart granule.  For
+# timing, the breakage strain is raised so that the granule stays intact: the same code path
+# (micro-cracking law, yield drops, breakage test) runs for every bond.
+BENCH_BREAKAGE_STRAIN = 0.1
+
+
+def scene(name: str, seed: int = 1, threads: int = 1, dt: float = 5e-8, bonds: bool = True,
+          breakage_strain: float = BENCH_BREAKAGE_STRAIN):
     """'agg1': one agglomerate; 'grid100': 10 x 10 agglomerates side by side (random rotations)."""
     pk = pack_sphere(D_AGG, D_P, 0.36, seed=seed)
     i, j = gap_window_pairs(pk.position, pk.radius, -0.125e-3, 0.125e-3)
@@ -45,7 +54,7 @@ def scene(name: str, seed: int = 1, threads: int = 1, dt: float = 5e-8, bonds: b
         J.append(j + k * n)
     x = np.concatenate(xs)
     r = np.full(len(x), 0.5 * D_P)
-    mats, bond = lf_materials()
+    mats, bond = lf_materials(breakage_strain)
     zlo, zhi = x[:, 2].min() - 0.5 * D_P, x[:, 2].max() + 0.5 * D_P
     walls = [PlaneWall((0, 0, zlo), (0, 0, 1), material="steel", name="base"),
              PlaneWall((0, 0, zhi), (0, 0, -1), material="steel", velocity=(0, 0, -0.01), name="punch")]

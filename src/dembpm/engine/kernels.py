@@ -112,6 +112,58 @@ def collect_breaks(step, start, x, pid, B, LOG, status):
     return -1
 
 
+@kernel
+def bond_block(b0, b1, step, x, v, w, f, t, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak,
+               bevents, bid, btab, dt, seed):
+    """Bonds b0 … b1-1 of one block, serially: kinematics, law, breakage; loads added to both
+    particles.  Returns 1 if a bond broke.  (Not inlined: one call per block keeps the step
+    loop small enough for LLVM to optimise this hot loop well.)"""
+    broke = 0
+    for b in range(b0, b1):
+        if bstate[b] != 0:
+            continue
+        L = bL[b]
+        R = bR[b]
+        ty_ = btype[b]
+        r = bond_step(
+            x[L, 0] - x[R, 0], x[L, 1] - x[R, 1], x[L, 2] - x[R, 2],
+            v[L, 0], v[L, 1], v[L, 2], v[R, 0], v[R, 1], v[R, 2],
+            w[L, 0], w[L, 1], w[L, 2], w[R, 0], w[R, 1], w[R, 2],
+            dt, bd[b], bL0[b],
+            (btab[ty_, 0], btab[ty_, 1], btab[ty_, 2], btab[ty_, 3], btab[ty_, 4],
+             btab[ty_, 5], btab[ty_, 6], btab[ty_, 7], btab[ty_, 8], btab[ty_, 9],
+             btab[ty_, 10]),
+            (bxi[b, 0], bxi[b, 1], bxi[b, 2], bMn[b], bMt[b, 0], bMt[b, 1], bMt[b, 2],
+             bep[b], float(bevents[b])), seed, bid[b])
+        bxi[b, 0] = r[11]
+        bxi[b, 1] = r[12]
+        bxi[b, 2] = r[13]
+        bMn[b] = r[14]
+        bMt[b, 0] = r[15]
+        bMt[b, 1] = r[16]
+        bMt[b, 2] = r[17]
+        bep[b] = r[18]
+        bevents[b] = int(r[19])
+        if r[0] > 0.0:
+            bstate[b] = np.int8(int(r[0]))
+            bbreak[b] = step
+            broke = 1
+            continue
+        f[L, 0] += r[2]
+        f[L, 1] += r[3]
+        f[L, 2] += r[4]
+        f[R, 0] -= r[2]
+        f[R, 1] -= r[3]
+        f[R, 2] -= r[4]
+        t[L, 0] += r[5]
+        t[L, 1] += r[6]
+        t[L, 2] += r[7]
+        t[R, 0] += r[8]
+        t[R, 1] += r[9]
+        t[R, 2] += r[10]
+    return broke
+
+
 @body
 def contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
                 wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard):
@@ -298,50 +350,9 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
             # 3. bonds, colour by colour (no two bonds of a colour share a particle)
             for col in range(ncol if do_bonds else 0):
                 for ch in prange(color_chunk[col], color_chunk[col + 1]):
-                    broke = 0
-                    for b in range(chunk_start[ch], chunk_start[ch + 1]):
-                        if bstate[b] != 0:
-                            continue
-                        L = bL[b]
-                        R = bR[b]
-                        ty_ = btype[b]
-                        r = bond_step(
-                            x[L, 0] - x[R, 0], x[L, 1] - x[R, 1], x[L, 2] - x[R, 2],
-                            v[L, 0], v[L, 1], v[L, 2], v[R, 0], v[R, 1], v[R, 2],
-                            w[L, 0], w[L, 1], w[L, 2], w[R, 0], w[R, 1], w[R, 2],
-                            dt, bd[b], bL0[b],
-                            (btab[ty_, 0], btab[ty_, 1], btab[ty_, 2], btab[ty_, 3], btab[ty_, 4],
-                             btab[ty_, 5], btab[ty_, 6], btab[ty_, 7], btab[ty_, 8], btab[ty_, 9],
-                             btab[ty_, 10]),
-                            (bxi[b, 0], bxi[b, 1], bxi[b, 2], bMn[b], bMt[b, 0], bMt[b, 1], bMt[b, 2],
-                             bep[b], float(bevents[b])), seed, bid[b])
-                        bxi[b, 0] = r[11]
-                        bxi[b, 1] = r[12]
-                        bxi[b, 2] = r[13]
-                        bMn[b] = r[14]
-                        bMt[b, 0] = r[15]
-                        bMt[b, 1] = r[16]
-                        bMt[b, 2] = r[17]
-                        bep[b] = r[18]
-                        bevents[b] = int(r[19])
-                        if r[0] > 0.0:
-                            bstate[b] = np.int8(int(r[0]))
-                            bbreak[b] = step
-                            broke = 1
-                            continue
-                        f[L, 0] += r[2]
-                        f[L, 1] += r[3]
-                        f[L, 2] += r[4]
-                        f[R, 0] -= r[2]
-                        f[R, 1] -= r[3]
-                        f[R, 2] -= r[4]
-                        t[L, 0] += r[5]
-                        t[L, 1] += r[6]
-                        t[L, 2] += r[7]
-                        t[R, 0] += r[8]
-                        t[R, 1] += r[9]
-                        t[R, 2] += r[10]
-                    chunk_flag[ch] = broke
+                    chunk_flag[ch] = bond_block(chunk_start[ch], chunk_start[ch + 1], step, x, v, w, f, t,
+                                                bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak,
+                                                bevents, bid, btab, dt, seed)
 
             # 4. broken-bond log (serial, in bond order)
             any_broke = False
