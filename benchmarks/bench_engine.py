@@ -4,8 +4,7 @@
 
 Scenes (benchmarks/scenes.py): one LF agglomerate of ~484 spheres / ~3180 bonds between two
 steel plates, punch at 10 mm/s, dt = 5e-8 s; or 100 of them side by side.  After a warm-up
-(compilation, first neighbour build) the steps are timed (the breakage strain is raised so the
-pre-stressed packing stays intact, see scenes.py); the run is repeated on the same
+(compilation, first neighbour build) the steps are timed; the run is repeated on the same
 state is copied and, from each copy, the steps are timed with one stage of the step switched
 on at a time (contacts, bonds, integration) for a per-stage breakdown; while integration is
 off the positions are frozen, so these runs are kept short (at most 50 steps).

@@ -23,16 +23,8 @@ def lf_materials(breakage_strain=0.0033):
     return MaterialTable((poraver, steel), pairs), bond
 
 
-# The generated packing still has overlaps of up to ~16 % of d (settling before bonding is the
-# agglomerate issue's work); at the study's breakage strain 0.0033 the pre-stressed bonds break
-# within a few thousand steps and the timing would measure a falling-apart granule.  For
-# timing, the breakage strain is raised so that the granule stays intact: the same code path
-# (micro-cracking law, yield drops, breakage test) runs for every bond.
-BENCH_BREAKAGE_STRAIN = 0.1
-
-
 def scene(name: str, seed: int = 1, threads: int = 1, dt: float = 5e-8, bonds: bool = True,
-          breakage_strain: float = BENCH_BREAKAGE_STRAIN):
+          breakage_strain: float = 0.0033):
     """'agg1': one agglomerate; 'grid100': 10 x 10 agglomerates side by side (random rotations)."""
     pk = pack_sphere(D_AGG, D_P, 0.36, seed=seed)
     i, j = gap_window_pairs(pk.position, pk.radius, -0.125e-3, 0.125e-3)

@@ -1,11 +1,18 @@
 """Random packing of equal spheres inside a sphere (physics.md, agglomerate generation).
 
 N = round((1 − φ)·(D/d)³) particles of diameter d are placed uniformly at random inside the
-sphere of diameter D (centres within D/2 − d/2) and pushed apart by overlap relaxation, each
-iteration moving both partners of an overlapping pair apart by half their overlap and
-projecting centres back inside, until the largest overlap is below ``tol``·d or ``max_iter``
-iterations are done.  At porosity 0.36 (random close packing) overlaps cannot vanish; the
-residual overlaps are reported.  Seeded: the same seed gives the same packing.
+sphere of diameter D (centres within D/2 − d/2) and pushed apart by overlap relaxation: each
+iteration moves both partners of an overlapping pair apart by half their overlap.
+
+1. *Confined* relaxation: centres are projected back inside the sphere after every iteration,
+   for ``confined_iter`` iterations.  At porosity 0.36 (random close packing) the overlaps
+   cannot vanish inside the sphere: they plateau at a mean of ~3 % and a maximum of ~15 % of d.
+2. *Free* relaxation (``free=True``, the default): the projection is dropped and the packing
+   relaxes until the largest overlap is below ``tol``·d; the granule grows slightly (2.28 mm →
+   ~2.40 mm for the LF set) and its bonds can then be created at rest.  With ``free=False``
+   the confined packing is returned with its residual overlaps (pre-stressed bonds).
+
+Seeded: the same seed gives the same packing, bit for bit.
 """
 from __future__ import annotations
 
@@ -21,7 +28,8 @@ from .. import _validate as V
 class Packing:
     position: np.ndarray      # N×3 [m], centred on the origin
     radius: np.ndarray        # N [m]
-    diameter: float           # outer diameter D [m]
+    diameter: float           # outer diameter of the packing [m] (max centre distance·2 + d)
+    nominal_diameter: float   # the requested D [m]
     overlap_mean_rel: float   # mean overlap of touching pairs / d
     overlap_max_rel: float
     iterations: int
@@ -32,39 +40,55 @@ def particle_count(outer_diameter: float, particle_diameter: float, porosity: fl
     return int(round((1.0 - porosity) * (outer_diameter / particle_diameter) ** 3))
 
 
+def _relax_step(x, pairs, d):
+    dv = x[pairs[:, 1]] - x[pairs[:, 0]]
+    dist = np.linalg.norm(dv, axis=1)
+    ov = np.maximum(d - dist, 0.0)
+    push = (0.5 * ov / np.maximum(dist, 1e-300))[:, None] * dv
+    dx = np.zeros_like(x)
+    np.add.at(dx, pairs[:, 0], -push)
+    np.add.at(dx, pairs[:, 1], push)
+    x += dx
+    return ov.max() if len(ov) else 0.0
+
+
 def pack_sphere(outer_diameter: float, particle_diameter: float, porosity: float, seed: int = 0,
-                tol: float = 1e-3, max_iter: int = 2000) -> Packing:
+                free: bool = True, tol: float = 1e-3, confined_iter: int = 2000,
+                max_free_iter: int = 20000) -> Packing:
     D = V.number("outer_diameter", outer_diameter, "m", 0.0, np.inf, lo_open=True, hi_open=True)
     d = V.number("particle_diameter", particle_diameter, "m", 0.0, D, lo_open=True)
     phi = V.number("porosity", porosity, "-", 0.0, 1.0, lo_open=True, hi_open=True)
     seed = V.integer("seed", seed, 0)
+    tol = V.number("tol", tol, "fraction of d", 0.0, 1.0, lo_open=True)
     n = particle_count(D, d, phi)
     if n < 1:
         raise V.ParameterError(f"porosity {phi:g} leaves no particle of diameter {d:g} m in D = {D:g} m")
     rng = np.random.default_rng(seed)
     rmax = 0.5 * (D - d)
     u = rng.normal(size=(n, 3))
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
     x = u * (rmax * rng.random(n) ** (1.0 / 3.0))[:, None]
     it = 0
-    for it in range(1, max_iter + 1):
-        pairs = cKDTree(x).query_pairs(d, output_type="ndarray")
-        if len(pairs) == 0:
-            break
-        dv = x[pairs[:, 1]] - x[pairs[:, 0]]
-        dist = np.linalg.norm(dv, axis=1)
-        ov = d - dist
-        if ov.max() < tol * d:
-            break
-        dirn = dv / np.maximum(dist, 1e-300)[:, None]
-        push = (0.5 * ov)[:, None] * dirn
-        dx = np.zeros_like(x)
-        np.add.at(dx, pairs[:, 0], -push)
-        np.add.at(dx, pairs[:, 1], push)
-        x += dx
+    pairs = np.zeros((0, 2), dtype=np.int64)
+    for k in range(confined_iter):
+        if k % 10 == 0:                        # candidate pairs, with a margin, every 10 iterations
+            pairs = cKDTree(x).query_pairs(1.2 * d, output_type="ndarray")
+        it += 1
+        worst = _relax_step(x, pairs, d)
         r = np.linalg.norm(x, axis=1)
         out = r > rmax
         x[out] *= (rmax / r[out])[:, None]
+        if worst < tol * d:
+            break
+    if free:
+        for k in range(max_free_iter):
+            if k % 10 == 0:
+                pairs = cKDTree(x).query_pairs(1.2 * d, output_type="ndarray")
+            it += 1
+            if _relax_step(x, pairs, d) < tol * d:
+                break
+    x -= x.mean(axis=0)
     pairs = cKDTree(x).query_pairs(d, output_type="ndarray")
     ov = d - np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1) if len(pairs) else np.zeros(1)
-    return Packing(x, np.full(n, 0.5 * d), D, float(ov.mean() / d), float(ov.max() / d), it)
+    dia = 2.0 * float(np.linalg.norm(x, axis=1).max()) + d
+    return Packing(x, np.full(n, 0.5 * d), dia, D, float(ov.mean() / d), float(ov.max() / d), it)
