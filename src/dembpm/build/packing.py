@@ -26,7 +26,7 @@ from .. import _validate as V
 
 @dataclass(frozen=True)
 class Packing:
-    position: np.ndarray      # N×3 [m], centred on the origin
+    position: np.ndarray      # N×3 [m]: centred on the origin (free: on its centroid)
     radius: np.ndarray        # N [m]
     diameter: float           # outer diameter of the packing [m] (max centre distance·2 + d)
     nominal_diameter: float   # the requested D [m]
@@ -87,7 +87,7 @@ def pack_sphere(outer_diameter: float, particle_diameter: float, porosity: float
             it += 1
             if _relax_step(x, pairs, d) < tol * d:
                 break
-    x -= x.mean(axis=0)
+        x -= x.mean(axis=0)
     pairs = cKDTree(x).query_pairs(d, output_type="ndarray")
     ov = d - np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1) if len(pairs) else np.zeros(1)
     dia = 2.0 * float(np.linalg.norm(x, axis=1).max()) + d

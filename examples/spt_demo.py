@@ -1,0 +1,117 @@
+"""Demo: single-particle compression (SPT) of one LF granule at the study's settings.
+
+    python examples/spt_demo.py [--out DIR] [--threads N] [--dt SECONDS]
+
+One LF agglomerate (484-sphere Poraver core, porosity 0.36, bonds in the ±0.125 mm gap window,
+paper-data.md Tables 2–4, LF set: E = 502 MPa, breakage strain 0.0033, yield 2.5 MPa) between
+a steel base plate and a punch moving down at 10 mm/s to 35 % strain.  The time step is the
+advisor's (0.1 × min(Rayleigh, bond)), not the study's 5e-8 s, so the demo takes well under a
+few minutes on 2 cores.  Writes force–displacement as CSV and PNG (with the experimental
+average curve) and prints where they are.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from dembpm.build.bonds import gap_window_pairs
+from dembpm.build.packing import pack_sphere
+from dembpm.engine import (BondModel, Bonds, Material, MaterialTable, PairProperties, Particles, PlaneWall,
+                           Simulation)
+
+D_AGG, D_P = 2.28e-3, 0.25e-3
+
+
+def build(seed=1, dt=None, threads=1, speed=0.01):
+    pk = pack_sphere(D_AGG, D_P, 0.36, seed=seed)
+    i, j = gap_window_pairs(pk.position, pk.radius, -0.125e-3, 0.125e-3)
+    poraver = Material("poraver", 792.395, 502e6, 0.30)      # x100 mass scaling below -> 79 239.5
+    steel = Material("steel", 7850.0, 210e9, 0.30)
+    mats = MaterialTable((poraver, steel), {("poraver", "poraver"): PairProperties(0.1, 0.87, 0.1),
+                                            ("poraver", "steel"): PairProperties(0.1, 0.48, 0.1)})
+    bond = BondModel("micro-cracking", 502e6, 0.30, D_P, yield_stress=2.5e6, breakage_strain=0.0033)
+    x = pk.position
+    zlo, zhi = x[:, 2].min() - 0.5 * D_P, x[:, 2].max() + 0.5 * D_P
+    walls = [PlaneWall((0, 0, zlo), (0, 0, 1), material="steel", name="base"),
+             PlaneWall((0, 0, zhi), (0, 0, -1), material="steel", velocity=(0, 0, -speed), name="punch")]
+    sim = Simulation(Particles(x, pk.radius, np.zeros(len(x), int)), mats, bond_models=[bond],
+                     bonds=Bonds(i, j, 0), walls=walls, dt=dt, mass_scaling=100.0, seed=seed, threads=threads)
+    return sim, zhi - zlo
+
+
+def write_atomic(path, write):
+    d = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=d, suffix=os.path.splitext(path)[1])
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default="results/spt_demo", help="output folder")
+    ap.add_argument("--threads", type=int, default=1, help="worker threads (1 is fastest for one granule)")
+    ap.add_argument("--dt", type=float, default=None, help="time step [s] (default: the advisor's)")
+    ap.add_argument("--max-strain", type=float, default=0.35, help="punch travel / granule height [-]")
+    a = ap.parse_args(argv)
+    os.makedirs(a.out, exist_ok=True)
+    speed = 0.01
+    sim, height = build(dt=a.dt, threads=a.threads, speed=speed)
+    print(f"LF granule: {len(sim._x)} particles, {len(sim._bL)} bonds, height {height * 1e3:.3f} mm")
+    print(f"time step: {sim.dt:.3e} s ({'advisor: ' + str(sim.advice) if a.dt is None else 'given'})")
+    travel = a.max_strain * height
+    steps = int(travel / speed / sim.dt)
+    every = max(steps // 400, 1)
+    t0 = time.perf_counter()
+    rows = []
+
+    def record(s, o):
+        rows.append((o.time, -o.wall_displacement[1, 2], o.wall_force_mean[1, 2], o.wall_force_mean[0, 2] * -1,
+                     o.active_bonds, o.contacts, o.overlap_mean_rel, o.kinetic_energy, o.bond_energy))
+        if len(rows) % 40 == 0:
+            el = time.perf_counter() - t0
+            print(f"  {100 * s.step / steps:5.1f} %  u = {rows[-1][1] * 1e3:.3f} mm  F = {rows[-1][2]:8.3f} N  "
+                  f"bonds {o.active_bonds}  {s.step / max(el, 1e-9):.0f} steps/s", flush=True)
+
+    sim.run(steps, output_interval=every, callback=record)
+    wall = time.perf_counter() - t0
+    data = np.array(rows)
+    csv = os.path.join(a.out, "force_displacement.csv")
+    header = ("time_s,punch_displacement_m,punch_force_N,base_force_N,active_bonds,contacts,"
+              "overlap_mean_rel,kinetic_energy_J,bond_energy_J")
+    write_atomic(csv, lambda p: np.savetxt(p, data, delimiter=",", header=header, comments=""))
+    k = int(np.argmax(data[:, 2]))
+    print(f"done in {wall:.1f} s ({steps} steps): peak punch force {data[k, 2]:.2f} N at "
+          f"{data[k, 1] * 1e3:.3f} mm; bonds broken {len(sim.broken_bonds['step'])} of {len(sim._bL)}")
+    print(f"table: {csv}")
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("matplotlib not installed: no plot", file=sys.stderr)
+        return
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(data[:, 1] * 1e3, data[:, 2], label="dembpm LF SPT")
+    ax.plot([0, 0.294, 0.294, data[-1, 1] * 1e3], [0, 11.18, 0, 0], "k--", label="experiment, coated average")
+    ax.set_xlabel("punch displacement [mm]")
+    ax.set_ylabel("punch force [N]")
+    ax.legend()
+    ax.set_title(f"SPT, LF granule, 10 mm/s, dt = {sim.dt:.2e} s")
+    fig.tight_layout()
+    png = os.path.join(a.out, "force_displacement.png")
+    write_atomic(png, lambda p: fig.savefig(p, dpi=120, format="png"))
+    print(f"plot: {png}")
+
+
+if __name__ == "__main__":
+    main()
