@@ -43,8 +43,25 @@ import numba  # noqa: E402  (configured above)
 numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
 numba.config.THREADING_LAYER = os.environ["NUMBA_THREADING_LAYER"]
 
-#: decorator for per-element physics bodies (plain scalar code, CPU and CUDA compatible)
+from numba.extending import register_jitable  # noqa: E402
+
+#: decorator for the per-element physics entry points (``hertz_mindlin``, ``bond_step``, wall
+#: geometry, energies): plain scalar code (math module, tuples, no NumPy calls or allocation),
+#: inlined into the CPU kernels.  A CUDA kernel compiles the same function, ``fn.py_func``,
+#: with ``numba.cuda.jit(device=True)``.
 body = numba.njit(inline="always", error_model="numpy", cache=True)
+
+
+def helper(fn):
+    """Decorator for the sub-models the entry points call (``hertz_normal``, ``carry_vector``,
+    ``uniform``, …): registered for every Numba target, so CPU and CUDA code resolve the same
+    function; from Python it runs as ordinary Python (same IEEE arithmetic)."""
+    return register_jitable(error_model="numpy")(fn)
+
+
+#: decorator for CPU-kernel helpers inlined into the loops that call them (a non-inlined call
+#: increfs/decrefs every array argument)
+inline_kernel = numba.njit(inline="always", error_model="numpy", cache=True)
 
 #: decorator for serial compiled helpers
 kernel = numba.njit(error_model="numpy", cache=True)

@@ -4,9 +4,14 @@ import numpy as np
 from dembpm.physics.rng import uniform, uniform_reference
 
 
+@numba.njit
+def _one(seed, key, ctr):
+    return uniform(seed, key, ctr)
+
+
 def test_compiled_draws_equal_reference():
     for seed, key, ctr in [(0, 0, 0), (1, 2, 3), (2 ** 62, 12345, 99), (7, 2 ** 31 - 1, 1)]:
-        assert uniform(seed, key, ctr) == uniform_reference(seed, key, ctr)
+        assert _one(seed, key, ctr) == uniform_reference(seed, key, ctr)
 
 
 @numba.njit

@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import prange
 
-from .._jit import body, kernel, parallel_kernel
+from .._jit import inline_kernel, kernel, parallel_kernel
 from ..physics.bond import bond_step
 from ..physics.contact import hertz_mindlin
 from ..physics.walls import schedule_velocity, wall_gap
@@ -164,7 +164,7 @@ def bond_block(b0, b1, step, x, v, w, f, t, bL, bR, btype, bd, bL0, bxi, bMn, bM
     return broke
 
 
-@body
+@inline_kernel
 def contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
                 wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard):
     """All contacts owned by particle i (pairs i < j and walls), added to both bodies.

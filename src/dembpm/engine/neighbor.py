@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numba import prange
 
-from .._jit import body, kernel, parallel_kernel
+from .._jit import inline_kernel, kernel, parallel_kernel
 from ..physics.walls import wall_gap
 
 OK = 0
@@ -30,7 +30,7 @@ COLOR_FAIL = 5
 IP_PBLOCK = 11         # index of the particle block size in the integer parameters
 
 
-@body
+@inline_kernel
 def cell_index(x, y, z, lo, cell, nc):
     cx = int(math.floor((x - lo[0]) / cell[0]))
     cy = int(math.floor((y - lo[1]) / cell[1]))
@@ -41,7 +41,7 @@ def cell_index(x, y, z, lo, cell, nc):
     return cx, cy, cz
 
 
-@body
+@inline_kernel
 def _bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
     for q in range(adj_off[i], adj_off[i + 1]):
         b = adj_b[q]
@@ -50,7 +50,7 @@ def _bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
     return False
 
 
-@body
+@inline_kernel
 def _scan(i, fill, start, x, rad, cell_start, order, lo, cell, nc, skin, exclude_bonded,
           adj_off, adj_b, bL, bR, bstate, wkind, wp, wa, wr,
           nbr_j, nbr_h, live_off, live_j, live_h):
@@ -99,7 +99,7 @@ def _scan(i, fill, start, x, rad, cell_start, order, lo, cell, nc, skin, exclude
     return k - start
 
 
-@body
+@inline_kernel
 def _put(k, i, j, nbr_j, nbr_h, live_off, live_j, live_h):
     nbr_j[k] = j
     h0 = 0.0

@@ -24,7 +24,7 @@ Law ids (registry, see ARCHITECTURE.md "How to add a bond model"):
 """
 import math
 
-from .._jit import body
+from .._jit import body, helper
 from .rng import uniform
 
 ELASTIC = 0
@@ -53,7 +53,7 @@ T_SHEAR = 10       # elasto-plastic: shear cap on/off; micro-cracking: shear dro
 N_TYPE_COLUMNS = 11
 
 
-@body
+@helper
 def section(d):
     """Cross-section of a bond of diameter d: A, I, J (= 2I) and R_b."""
     r = 0.5 * d
@@ -62,7 +62,7 @@ def section(d):
     return A, I, 2.0 * I, r
 
 
-@body
+@helper
 def carry_vector(ux, uy, uz, onx, ony, onz, sx, sy, sz, c, k, nx, ny, nz, t, g):
     """Carry a stored vector from the old bond axis to the new one, then spin it about the new
     axis n.  Minimal rotation: R u = c u + s × u + s (s·u) k with c = n_o·n, s = n_o × n,
@@ -81,7 +81,7 @@ def carry_vector(ux, uy, uz, onx, ony, onz, sx, sy, sz, c, k, nx, ny, nz, t, g):
     return (ax + g * t * (px + t * qx), ay + g * t * (py + t * qy), az + g * t * (pz + t * qz))
 
 
-@body
+@helper
 def beam_kinematics(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
                     wLx, wLy, wLz, wRx, wRy, wRz, dt, d, L0, E, G,
                     xix, xiy, xiz, Mn, Mtx, Mty, Mtz):
@@ -141,7 +141,7 @@ def beam_kinematics(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
     return eps, l, nx, ny, nz, xix, xiy, xiz, Mn, Mtx, Mty, Mtz
 
 
-@body
+@helper
 def plastic_law(law, eps, eps_p, E, sig_y, sig_yc, W, seed, bond_id, events):
     """Normal stress of the elasto-plastic [11]–[13] or micro-cracking [14] law.
 
@@ -171,7 +171,7 @@ def plastic_law(law, eps, eps_p, E, sig_y, sig_yc, W, seed, bond_id, events):
     return sig, eps_p, events
 
 
-@body
+@helper
 def stress_measures(sig_b, A, I, J, Rb, Ftx, Fty, Ftz, Mn, Mtx, Mty, Mtz):
     """[19, 20]: σ = F_n,signed/A + |M_t| R_b/I (tension positive), τ = |F_t|/A + |M_n| R_b/J."""
     mt = math.sqrt(Mtx * Mtx + Mty * Mty + Mtz * Mtz)

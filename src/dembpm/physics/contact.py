@@ -19,7 +19,7 @@ rolling: directional       0     :func:`rolling_torque` [10]
 """
 import math
 
-from .._jit import body
+from .._jit import body, helper
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
 
@@ -41,7 +41,7 @@ def effective_moduli(E1, nu1, E2, nu2):
     return 1.0 / (a1 + a2), 1.0 / (g1 + g2)
 
 
-@body
+@helper
 def hertz_normal(overlap, Rstar, Estar):
     """Hertz [3, 4]: elastic normal force magnitude (4/3) E* √R* ξ^{3/2}, S_n = 2 E* a and the
     contact radius a = √(R* ξ)."""
@@ -56,19 +56,19 @@ def hertz_energy(overlap, Rstar, Estar):
     return (8.0 / 15.0) * Estar * a * overlap * overlap
 
 
-@body
+@helper
 def normal_damping(beta, Sn, mstar, vn):
     """Normal damping [8] along n on body 1: −2√(5/6) β √(S_n m*) v_n (β < 0)."""
     return -2.0 * SQRT_5_6 * beta * math.sqrt(Sn * mstar) * vn
 
 
-@body
+@helper
 def tangential_damping_coeff(beta, St, mstar):
     """Tangential damping coefficient [8]: force on body 1 is −2√(5/6) β √(S_t m*) v_rel,t."""
     return -2.0 * SQRT_5_6 * beta * math.sqrt(St * mstar)
 
 
-@body
+@helper
 def rotate_history(hx, hy, hz, nx, ny, nz):
     """Project the stored tangential displacement onto the tangent plane of n and rescale it to
     its previous length (MUSEN, physics.md tangential [5]–[7])."""
@@ -86,7 +86,7 @@ def rotate_history(hx, hy, hz, nx, ny, nz):
     return px * s, py * s, pz * s
 
 
-@body
+@helper
 def coulomb_limit(fx, fy, fz, fmax):
     """Coulomb cap [9]: returns (scale, capped) with scale applied to the spring force."""
     f2 = fx * fx + fy * fy + fz * fz
@@ -95,7 +95,7 @@ def coulomb_limit(fx, fy, fz, fmax):
     return 1.0, 0.0
 
 
-@body
+@helper
 def rolling_torque(mu_r, R, fn_el, wx, wy, wz):
     """Rolling friction [10]: M_r = −μ_r R |F_n,el| ω/|ω| on a body with its own spin ω."""
     w2 = wx * wx + wy * wy + wz * wz

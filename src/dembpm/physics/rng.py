@@ -7,7 +7,7 @@ All arithmetic is on unsigned 64-bit integers, which wrap modulo 2**64 on CPU an
 """
 import numpy as np
 
-from .._jit import body
+from .._jit import helper
 
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
@@ -19,7 +19,7 @@ _S11 = np.uint64(11)
 _INV53 = 1.0 / 9007199254740992.0  # 2**-53
 
 
-@body
+@helper
 def mix64(z):
     """SplitMix64 finaliser of a uint64."""
     z = (z ^ (z >> _S30)) * _M1
@@ -27,7 +27,7 @@ def mix64(z):
     return z ^ (z >> _S31)
 
 
-@body
+@helper
 def uniform(seed, key, counter):
     """U[0, 1) from three non-negative integer keys (run seed, bond id, event number)."""
     h = mix64(np.uint64(seed) + _GOLDEN)
