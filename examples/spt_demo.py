@@ -39,8 +39,12 @@ def build(seed=1, dt=None, threads=1, speed=0.01):
     zlo, zhi = x[:, 2].min() - 0.5 * D_P, x[:, 2].max() + 0.5 * D_P
     walls = [PlaneWall((0, 0, zlo), (0, 0, 1), material="steel", name="base"),
              PlaneWall((0, 0, zhi), (0, 0, -1), material="steel", velocity=(0, 0, -speed), name="punch")]
+    # Beyond ~30 % strain the fragments squeezed between the plates reach Hertz overlaps of more
+    # than half a radius (E = 502 MPa is soft): far outside Hertz validity, which the output's
+    # overlap columns show, but no instability; the guard is raised so the demo reaches 35 %.
     sim = Simulation(Particles(x, pk.radius, np.zeros(len(x), int)), mats, bond_models=[bond],
-                     bonds=Bonds(i, j, 0), walls=walls, dt=dt, mass_scaling=100.0, seed=seed, threads=threads)
+                     bonds=Bonds(i, j, 0), walls=walls, dt=dt, mass_scaling=100.0, seed=seed, threads=threads,
+                     overlap_guard=0.95)
     return sim, zhi - zlo
 
 
@@ -76,7 +80,8 @@ def main(argv=None):
 
     def record(s, o):
         rows.append((o.time, -o.wall_displacement[1, 2], o.wall_force_mean[1, 2], o.wall_force_mean[0, 2] * -1,
-                     o.active_bonds, o.contacts, o.overlap_mean_rel, o.kinetic_energy, o.bond_energy))
+                     o.active_bonds, o.contacts, o.overlap_mean_rel, o.overlap_max_rel, o.kinetic_energy,
+                     o.bond_energy))
         if len(rows) % 40 == 0:
             el = time.perf_counter() - t0
             print(f"  {100 * s.step / steps:5.1f} %  u = {rows[-1][1] * 1e3:.3f} mm  F = {rows[-1][2]:8.3f} N  "
@@ -87,7 +92,7 @@ def main(argv=None):
     data = np.array(rows)
     csv = os.path.join(a.out, "force_displacement.csv")
     header = ("time_s,punch_displacement_m,punch_force_N,base_force_N,active_bonds,contacts,"
-              "overlap_mean_rel,kinetic_energy_J,bond_energy_J")
+              "overlap_mean_rel,overlap_max_rel,kinetic_energy_J,bond_energy_J")
     write_atomic(csv, lambda p: np.savetxt(p, data, delimiter=",", header=header, comments=""))
     k = int(np.argmax(data[:, 2]))
     print(f"done in {wall:.1f} s ({steps} steps): peak punch force {data[k, 2]:.2f} N at "
