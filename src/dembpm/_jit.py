@@ -56,7 +56,7 @@ def helper(fn):
     """Decorator for the sub-models the entry points call (``hertz_normal``, ``carry_vector``,
     ``uniform``, …): registered for every Numba target, so CPU and CUDA code resolve the same
     function; from Python it runs as ordinary Python (same IEEE arithmetic)."""
-    return register_jitable(error_model="numpy")(fn)
+    return register_jitable(inline="always", error_model="numpy")(fn)
 
 
 #: decorator for CPU-kernel helpers inlined into the loops that call them (a non-inlined call
