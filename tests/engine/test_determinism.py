@@ -46,3 +46,13 @@ def test_one_and_two_threads_bitwise_identical(reference):
 def test_other_seed_other_draws(reference):
     other = fingerprint(run(draw_seed=2))
     assert not np.array_equal(reference[5], other[5])
+
+
+def test_break_log_growth_mid_step_is_exact(reference):
+    """A log far too small (grown mid-step, many times) gives the same run and the same log."""
+    sim = agglomerate_between_plates(seed=1, punch_speed=2.0)
+    sim._log_alloc(2)
+    sim.run(STEPS, output_interval=500)
+    assert sim._log[0].shape[0] > 2
+    for a, b in zip(reference, fingerprint(sim)):
+        assert np.array_equal(a, b)

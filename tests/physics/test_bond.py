@@ -176,3 +176,71 @@ def test_one_bond_factory_gives_free_oscillation_at_axial_frequency():
     assert len(cross) >= 2
     T = (cross[1] - cross[0]) * sim.dt
     assert T == pytest.approx(period, rel=2e-3)
+
+
+def test_elasto_plastic_shear_cap():
+    """MUSEN's cap: the shear stress G|ξ_t|/L0 never exceeds σ_y; the shear force plateaus at σ_y·A."""
+    sy = 2e5
+    model = BondModel("elasto-plastic", E, NU, D, yield_stress=sy, breakage_strain=1.0)
+    u, dt = 1.0, 1e-8
+    sim = pair(model, (L0, 0, 0), (0, 0, 0), vL=(0, u, 0), dt=dt)
+    def tangential(s, x):
+        n = (x[0] - x[1]) / np.linalg.norm(x[0] - x[1])
+        F = s.force[0]
+        return np.linalg.norm(F - np.dot(F, n) * n)
+
+    ft = []
+    for _ in range(1200):
+        x = sim.position
+        sim.run(1)
+        ft.append(tangential(sim, x))
+    ft = np.array(ft)
+    k_cap = int(sy * L0 / (G * u * dt))                      # ~520 steps until G ξ/L0 reaches σ_y
+    assert ft[k_cap // 2] == pytest.approx(G * A / L0 * (k_cap // 2 + 1) * u * dt, rel=1e-3)
+    assert np.all(ft <= sy * A * (1 + 1e-9))
+    assert np.allclose(ft[k_cap + 10:], sy * A, rtol=1e-9)
+    no_cap = pair(model.replace(shear_cap=False), (L0, 0, 0), (0, 0, 0), vL=(0, u, 0), dt=dt)
+    x = no_cap.position
+    no_cap.run(1200)
+    assert tangential(no_cap, no_cap.position) > 1.5 * sy * A
+
+
+def test_micro_cracking_shear_drop():
+    """When G|ξ_t|/L0 exceeds σ_y, ξ_t drops by an independent factor η = W·U(seed, id, event)."""
+    sy, seed, W = 2e5, 5, 0.8
+    model = BondModel("micro-cracking", E, NU, D, yield_stress=sy, breakage_strain=1.0, damage_scale=W)
+    u, dt = 1.0, 1e-8
+    sim = pair(model, (L0, 0, 0), (0, 0, 0), vL=(0, u, 0), dt=dt, seed=seed)
+    xi, ev, vt = [], [], []
+    for _ in range(1500):
+        x = sim.position
+        n = (x[0] - x[1]) / np.linalg.norm(x[0] - x[1])
+        vt.append(u * math.sqrt(1 - n[1] ** 2))               # |v_rel,t| in the current tangent plane
+        sim.run(1)
+        b = sim.bond_state()
+        xi.append(np.linalg.norm(b["shear_displacement"][0]))
+        ev.append(b["events"][0])
+    xi, ev, vt = np.array(xi), np.array(ev), np.array(vt)
+    drops = np.nonzero(np.diff(ev) > 0)[0] + 1
+    assert len(drops) >= 2
+    for s in drops:
+        before = xi[s - 1] + vt[s] * dt                        # the shear displacement the step reached
+        assert G * before / L0 > sy                            # it exceeded the yield stress
+        eta = W * uniform_reference(seed, 0, int(ev[s]) - 1)
+        assert xi[s] == pytest.approx(eta * before, rel=1e-6)
+    off = pair(model.replace(shear_drop=False), (L0, 0, 0), (0, 0, 0), vL=(0, u, 0), dt=dt, seed=seed)
+    off.run(1500)
+    assert off.bond_state()["events"][0] == 0
+
+
+def test_compressive_yield_and_breakage_strain():
+    sy = 2e5
+    model = BondModel("elasto-plastic", E, NU, D, yield_stress=sy, breakage_strain=1.0,
+                      compressive_yield_ratio=2.0, compressive_breakage_strain=0.01)
+    rate = 1e-3 * L0 / 1e-8 / 100                          # 1e-5 strain per step
+    eps, sig, ep, sim = _axial_path(model, [(-rate, 1500)])
+    live = sig[eps > -0.01]
+    assert live.min() == pytest.approx(-2 * sy, rel=1e-12)  # compressive plateau at 2 σ_y
+    log = sim.broken_bonds
+    assert log["cause"].tolist() == ["compression strain"] and log["strain"][0] < -0.01
+    assert log["step"][0] == int(np.argmax(eps < -0.01))
