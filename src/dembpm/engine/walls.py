@@ -41,6 +41,14 @@ class VelocitySchedule:
         return np.array([np.interp(t, tt, vv[:, k]) for k in range(3)])
 
 
+def _unit(name: str, value) -> tuple:
+    v = np.asarray(V.vector(name, value, "-"))
+    norm = np.linalg.norm(v)
+    if norm == 0:
+        raise V.ParameterError(f"{name} must be a non-zero vector")
+    return tuple((v / norm).tolist())
+
+
 def _schedule(velocity) -> VelocitySchedule:
     if isinstance(velocity, VelocitySchedule):
         return velocity
@@ -58,10 +66,7 @@ class PlaneWall:
 
     def __post_init__(self):
         object.__setattr__(self, "point", V.vector(f"{self.name}.point", self.point, "m"))
-        n = np.asarray(V.vector(f"{self.name}.normal", self.normal, "-"))
-        if np.linalg.norm(n) == 0:
-            raise V.ParameterError(f"{self.name}.normal must be a non-zero vector")
-        object.__setattr__(self, "normal", tuple((n / np.linalg.norm(n)).tolist()))
+        object.__setattr__(self, "normal", _unit(f"{self.name}.normal", self.normal))
         object.__setattr__(self, "velocity", _schedule(self.velocity))
 
     kind = PLANE
@@ -82,10 +87,7 @@ class CylinderWall:
 
     def __post_init__(self):
         object.__setattr__(self, "point", V.vector(f"{self.name}.point", self.point, "m"))
-        a = np.asarray(V.vector(f"{self.name}.axis", self.axis, "-"))
-        if np.linalg.norm(a) == 0:
-            raise V.ParameterError(f"{self.name}.axis must be a non-zero vector")
-        object.__setattr__(self, "axis", tuple((a / np.linalg.norm(a)).tolist()))
+        object.__setattr__(self, "axis", _unit(f"{self.name}.axis", self.axis))
         object.__setattr__(self, "radius", V.number(f"{self.name}.radius", self.radius, "m", 0.0,
                                                     math.inf, lo_open=True, hi_open=True))
         object.__setattr__(self, "velocity", _schedule(self.velocity))
