@@ -40,16 +40,45 @@ def particle_count(outer_diameter: float, particle_diameter: float, porosity: fl
     return int(round((1.0 - porosity) * (outer_diameter / particle_diameter) ** 3))
 
 
-def _relax_step(x, pairs, d):
+def _relax_step(x, pairs, d, radius=None, mobile=None):
+    """One Jacobi iteration of overlap relaxation; ``d`` is the contact distance (equal spheres)
+    or ``radius`` gives per-particle radii; particles with ``mobile == False`` do not move (their
+    partner then takes the whole overlap).  Returns the largest overlap before the move."""
     dv = x[pairs[:, 1]] - x[pairs[:, 0]]
     dist = np.linalg.norm(dv, axis=1)
-    ov = np.maximum(d - dist, 0.0)
-    push = (0.5 * ov / np.maximum(dist, 1e-300))[:, None] * dv
+    reach = d if radius is None else radius[pairs[:, 0]] + radius[pairs[:, 1]]
+    ov = np.maximum(reach - dist, 0.0)
+    if mobile is None:
+        wa = wb = np.full(len(ov), 0.5)
+    else:
+        ma, mb = mobile[pairs[:, 0]], mobile[pairs[:, 1]]
+        tot = np.maximum(ma.astype(float) + mb, 1.0)
+        wa, wb = ma / tot, mb / tot
+    unit = dv / np.maximum(dist, 1e-300)[:, None]
     dx = np.zeros_like(x)
-    np.add.at(dx, pairs[:, 0], -push)
-    np.add.at(dx, pairs[:, 1], push)
+    np.add.at(dx, pairs[:, 0], -(wa * ov)[:, None] * unit)
+    np.add.at(dx, pairs[:, 1], (wb * ov)[:, None] * unit)
     x += dx
     return ov.max() if len(ov) else 0.0
+
+
+def relax(x, radius, iterations, tol, mobile=None, confine=None):
+    """Overlap relaxation of spheres of any sizes, in place: at most ``iterations`` iterations,
+    until the largest overlap is below ``tol`` (m); ``confine(x, mobile)`` projects positions
+    after each iteration.  Returns the iterations done."""
+    reach = 2.4 * float(radius.max())
+    pairs = np.zeros((0, 2), dtype=np.int64)
+    for k in range(iterations):
+        if k % 10 == 0:
+            pairs = cKDTree(x).query_pairs(reach, output_type="ndarray")
+            if mobile is not None:
+                pairs = pairs[mobile[pairs[:, 0]] | mobile[pairs[:, 1]]]
+        worst = _relax_step(x, pairs, None, radius, mobile)
+        if confine is not None:
+            confine(x, mobile)
+        if worst < tol:
+            return k + 1
+    return iterations
 
 
 def pack_sphere(outer_diameter: float, particle_diameter: float, porosity: float, seed: int = 0,

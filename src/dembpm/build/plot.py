@@ -1,0 +1,61 @@
+"""Cross-section picture of a granule (like the study's Fig. 5): the spheres cut by the plane
+z = 0 coloured by material, and the bonds lying near that plane coloured by type."""
+from __future__ import annotations
+
+import os
+import tempfile
+
+import numpy as np
+
+from .agglomerate import COATING_ID, TYPE_NAMES, Agglomerate
+
+MATERIAL_COLORS = {0: "#c8a165", COATING_ID: "#6fa8dc"}
+BOND_COLORS = {0: "#7f3b08", 1: "#2ca02c", 2: "#1f4e9c"}
+
+
+def cross_section_png(agg: Agglomerate, path: str, title: str = "") -> str:
+    """Write the cross-section to ``path`` (PNG, atomically). Returns the path."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+    from matplotlib.patches import Circle
+
+    x = agg.position - agg.position.mean(axis=0)
+    r = agg.radius
+    cut = np.abs(x[:, 2]) < r
+    fig, ax = plt.subplots(figsize=(6, 6))
+    for k in np.nonzero(cut)[0]:
+        rc = np.sqrt(r[k] ** 2 - x[k, 2] ** 2)
+        ax.add_patch(Circle((x[k, 0] * 1e3, x[k, 1] * 1e3), rc * 1e3, facecolor=MATERIAL_COLORS[int(agg.material[k])],
+                            edgecolor="k", linewidth=0.3))
+    near = cut[agg.bond_i] & cut[agg.bond_j]
+    for t in range(3):
+        sel = near & (agg.bond_type == t)
+        if not np.any(sel):
+            continue
+        seg = np.stack([x[agg.bond_i[sel], :2], x[agg.bond_j[sel], :2]], axis=1) * 1e3
+        ax.add_collection(LineCollection(seg, colors=BOND_COLORS[t], linewidths=1.2, label=f"{TYPE_NAMES[t]} bonds"))
+    ax.plot([], [], "o", color=MATERIAL_COLORS[0], label="Poraver core")
+    if np.any(agg.material == COATING_ID):
+        ax.plot([], [], "o", color=MATERIAL_COLORS[COATING_ID], label="coating")
+    lim = 0.55 * agg.diameter * 1e3
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_title(title or f"{agg.preset} granule, cross-section z = 0")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, fontsize=8)
+    fig.tight_layout()
+    d = os.path.dirname(os.path.abspath(path)) or "."
+    fd, tmp = tempfile.mkstemp(dir=d, suffix=".png")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=130, format="png")
+        os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
