@@ -10,14 +10,14 @@ from .agglomerate import Agglomerate
 from .presets import Preset
 
 
-def simulation(agg: Agglomerate, preset: Preset, *, walls=(), dt=None, seed=None, threads=1, **kw) -> Simulation:
-    """An engine simulation of one granule with the preset's materials, bond models and mass
-    scaling (materials: 0 core, 1 coating if any, last the wall)."""
+def simulation(agg, preset: Preset, *, walls=(), dt=None, seed=None, threads=1, **kw) -> Simulation:
+    """An engine simulation of a granule (:class:`Agglomerate`) or a specimen with the preset's
+    materials, bond models and mass scaling (materials: 0 core, 1 coating if any, last the wall)."""
     mats = preset.material_table()
     ids = (0, 1) if preset.coating is not None else (0, 0)
     kw.setdefault("gravity", (0.0, 0.0, -9.81))
     return Simulation(agg.particles(ids), mats, bond_models=preset.bond_models(), bonds=agg.bonds(), walls=walls,
-                      dt=dt, mass_scaling=preset.mass_scaling, seed=agg.seed if seed is None else seed,
+                      dt=dt, mass_scaling=preset.mass_scaling, seed=getattr(agg, "seed", 0) if seed is None else seed,
                       threads=threads, **kw)
 
 
