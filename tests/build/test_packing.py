@@ -46,3 +46,17 @@ def test_bad_packing_input():
         pack_sphere(1e-3, 0.25e-3, 1.5)
     with pytest.raises(ParameterError, match="particle_diameter"):
         pack_sphere(1e-3, 2e-3, 0.36)
+
+
+def test_size_distribution_packing():
+    D, d, sd, phi = 1.8e-3, 0.25e-3, 0.04e-3, 0.36
+    p = pack_sphere(D, d, phi, seed=3, diameter_std=sd)
+    dia = 2 * p.radius
+    assert dia.std() > 0.5 * sd and dia.min() >= 0.5 * d and dia.max() <= 1.5 * d
+    solid = np.sum(dia ** 3)                                     # ∝ volume (π/6 cancels)
+    assert solid >= (1 - phi) * D ** 3 and solid - dia.max() ** 3 < (1 - phi) * D ** 3
+    assert p.overlap_max_rel < 2e-3
+    q = pack_sphere(D, d, phi, seed=3, diameter_std=sd)
+    assert np.array_equal(p.position, q.position) and np.array_equal(p.radius, q.radius)
+    conf = pack_sphere(D, d, phi, seed=3, diameter_std=sd, free=False)
+    assert np.all(np.linalg.norm(conf.position, axis=1) + conf.radius <= 0.5 * D * (1 + 1e-12))

@@ -83,41 +83,46 @@ def relax(x, radius, iterations, tol, mobile=None, confine=None):
 
 def pack_sphere(outer_diameter: float, particle_diameter: float, porosity: float, seed: int = 0,
                 free: bool = True, tol: float = 1e-3, confined_iter: int = 2000,
-                max_free_iter: int = 20000) -> Packing:
+                max_free_iter: int = 20000, diameter_std: float = 0.0) -> Packing:
+    """Pack spheres of diameter ``particle_diameter`` [m] (or, with ``diameter_std`` > 0 [m], a
+    normal size distribution truncated to ±50 % of the mean) in a sphere of ``outer_diameter`` [m]
+    at ``porosity``.  Equal spheres: N by the porosity rule; a distribution: diameters are drawn
+    until the solid volume (1 − φ)·πD³/6 is reached."""
     D = V.number("outer_diameter", outer_diameter, "m", 0.0, np.inf, lo_open=True, hi_open=True)
     d = V.number("particle_diameter", particle_diameter, "m", 0.0, D, lo_open=True)
     phi = V.number("porosity", porosity, "-", 0.0, 1.0, lo_open=True, hi_open=True)
     seed = V.integer("seed", seed, 0)
     tol = V.number("tol", tol, "fraction of d", 0.0, 1.0, lo_open=True)
-    n = particle_count(D, d, phi)
+    sd = V.number("diameter_std", diameter_std, "m", 0.0, 0.5 * d)
+    rng = np.random.default_rng(seed)
+    if sd == 0.0:
+        n = particle_count(D, d, phi)
+        dia_p = np.full(n, d)
+    else:
+        target = (1.0 - phi) * D ** 3
+        draws = np.clip(rng.normal(d, sd, size=4 * particle_count(D, d, phi) + 16), 0.5 * d, 1.5 * d)
+        n = int(np.searchsorted(np.cumsum(draws ** 3), target)) + 1
+        dia_p = np.sort(draws[:n])[::-1].copy()
     if n < 1:
         raise V.ParameterError(f"porosity {phi:g} leaves no particle of diameter {d:g} m in D = {D:g} m")
-    rng = np.random.default_rng(seed)
-    rmax = 0.5 * (D - d)
+    radius = 0.5 * dia_p
+    rmax = 0.5 * D - radius
     u = rng.normal(size=(n, 3))
     u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
     x = u * (rmax * rng.random(n) ** (1.0 / 3.0))[:, None]
-    it = 0
-    pairs = np.zeros((0, 2), dtype=np.int64)
-    for k in range(confined_iter):
-        if k % 10 == 0:                        # candidate pairs, with a margin, every 10 iterations
-            pairs = cKDTree(x).query_pairs(1.2 * d, output_type="ndarray")
-        it += 1
-        worst = _relax_step(x, pairs, d)
-        r = np.linalg.norm(x, axis=1)
-        out = r > rmax
-        x[out] *= (rmax / r[out])[:, None]
-        if worst < tol * d:
-            break
+
+    def inside(pos, mobile):
+        q = np.linalg.norm(pos, axis=1)
+        out = q > rmax
+        pos[out] *= (rmax[out] / q[out])[:, None]
+
+    it = relax(x, radius, confined_iter, tol * d, confine=inside)
     if free:
-        for k in range(max_free_iter):
-            if k % 10 == 0:
-                pairs = cKDTree(x).query_pairs(1.2 * d, output_type="ndarray")
-            it += 1
-            if _relax_step(x, pairs, d) < tol * d:
-                break
+        it += relax(x, radius, max_free_iter, tol * d)
         x -= x.mean(axis=0)
-    pairs = cKDTree(x).query_pairs(d, output_type="ndarray")
-    ov = d - np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1) if len(pairs) else np.zeros(1)
-    dia = 2.0 * float(np.linalg.norm(x, axis=1).max()) + d
-    return Packing(x, np.full(n, 0.5 * d), dia, D, float(ov.mean() / d), float(ov.max() / d), it)
+    pairs = cKDTree(x).query_pairs(2.0 * float(radius.max()), output_type="ndarray")
+    ov = (radius[pairs[:, 0]] + radius[pairs[:, 1]] - np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1)
+          if len(pairs) else np.zeros(1))
+    ov = ov[ov > 0] if np.any(ov > 0) else np.zeros(1)
+    dia = 2.0 * float(np.max(np.linalg.norm(x, axis=1) + radius))
+    return Packing(x, radius, dia, D, float(ov.mean() / d), float(ov.max() / d), it)
