@@ -33,10 +33,12 @@ def test_table1_hf_particle_count(hf):
     assert s["n_core"] == 338 and s["n_coating"] == 1805
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: HF gives ~10 660 bonds (+23 %), mostly core–coating bonds; "
-                                       "Table 1 asks 8685 ± 10 %")
-def test_table1_hf_bond_count(hf):
-    assert abs(hf.n_bonds - 8685) <= 0.10 * 8685
+@pytest.mark.parametrize("seed", [1, 2])
+def test_table1_hf_bond_count(seed, hf):
+    agg = hf if seed == 1 else generate(preset("HF-B"), seed=seed)
+    assert abs(agg.n_bonds - 8685) <= 0.10 * 8685
+    s = agg.summary()["n_bonds_by_type"]
+    assert min(s.values()) > 0                                # all three bond types present
 
 
 def _brute(agg, p):

@@ -17,3 +17,9 @@ def test_confined_packing_prestresses_and_cracks():
     p = preset("LF")
     r = settle(generate(p, seed=1, relax_mode="confined"), p, steps=3000, dt=5e-8)
     assert r["broken_bonds"] > 0.1 * r["n_bonds"]
+
+
+def test_free_relaxed_hf_granule_stays_intact():
+    p = preset("HF-A")
+    r = settle(generate(p, seed=1), p, steps=1000, dt=5e-8)
+    assert r["broken_bonds"] == 0 and r["micro_crack_events"] == 0

@@ -5,8 +5,8 @@ Generation (physics.md, agglomerate generation; Table 2):
 
 1. core: N = round((1 − φ)(D_core/d)³) spheres packed in the core sphere (build/packing.py);
 2. HF only — shell: N_s = round((1 − φ_s)(D³ − D_core³)/d_s³) coating spheres placed at random
-   in the shell band around the packed core and relaxed against each other and the (fixed) core,
-   confined to the band;
+   fully inside the shell volume (between the core sphere D_core and the outer sphere D) and
+   relaxed against each other and the (fixed) core, confined to that volume;
 3. ``relax="free"`` (default): the whole granule relaxes without confinement until the largest
    overlap is below 0.1 % of the smallest diameter, so that bonds are created at rest
    ("bonds after settling");  ``relax="confined"`` keeps the confined packing with its residual
@@ -173,12 +173,13 @@ def generate(preset: Preset, seed: int = 0, relax_mode: str = "free", outer_diam
         rs = 0.5 * ds
         ns = particle_count(st.outer_diameter, ds, st.coating_porosity) - \
             particle_count(st.core_diameter, ds, st.coating_porosity)
-        r_in = float(np.max(np.linalg.norm(x, axis=1))) + 0.5 * dc       # surface of the packed core
-        r_out = r_in + st.shell_thickness
+        # the shell volume lies between the nominal core sphere and the outer sphere; its spheres
+        # are kept fully inside it, as the core's are inside the core sphere
+        r_in, r_out = 0.5 * st.core_diameter, 0.5 * st.outer_diameter
         rng = np.random.default_rng([seed, 1])
         u = rng.normal(size=(ns, 3))
         u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
-        lo_c, hi_c = r_in - rs, r_out - rs                                # centre band of the shell
+        lo_c, hi_c = r_in + rs, r_out - rs                                # centre band of the shell
         rad = (lo_c ** 3 + rng.random(ns) * (hi_c ** 3 - lo_c ** 3)) ** (1.0 / 3.0)
         xs = u * rad[:, None]
         x = np.concatenate([x, xs])
