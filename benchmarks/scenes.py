@@ -1,56 +1,36 @@
-"""Benchmark scenes: LF agglomerates (paper-data.md, Table 2/3/4 LF set) between two plates."""
+"""Benchmark scenes: LF granules (the LF preset: paper-data.md Tables 2–4) between two plates."""
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-from dembpm.build.bonds import gap_window_pairs
-from dembpm.build.packing import pack_sphere
-from dembpm.engine import (BondModel, Bonds, Material, MaterialTable, PairProperties, Particles, PlaneWall,
-                           Simulation)
-
-D_AGG = 2.28e-3          # outer diameter [m] (paper-data.md: LF count implies 2.28 mm)
-D_P = 0.25e-3            # Poraver particle diameter [m]
-MASS_SCALING = 100.0     # Table 3 densities are already x100: we pass the unscaled ones and s = 100
+from dembpm.build.agglomerate import generate
+from dembpm.build.presets import preset
+from dembpm.engine import Bonds, Particles, PlaneWall, Simulation
 
 
-def lf_materials(breakage_strain=0.0033):
-    poraver = Material("poraver", 792.395, 502e6, 0.30)
-    steel = Material("steel", 7850.0, 210e9, 0.30)
-    pairs = {("poraver", "poraver"): PairProperties(0.1, 0.87, 0.1),
-             ("poraver", "steel"): PairProperties(0.1, 0.48, 0.1)}
-    bond = BondModel("micro-cracking", 502e6, 0.30, D_P, yield_stress=2.5e6, breakage_strain=breakage_strain,
-                     name="poraver-poraver")
-    return MaterialTable((poraver, steel), pairs), bond
-
-
-def scene(name: str, seed: int = 1, threads: int = 1, dt: float = 5e-8, bonds: bool = True,
-          breakage_strain: float = 0.0033):
-    """'agg1': one agglomerate; 'grid100': 10 x 10 agglomerates side by side (random rotations)."""
-    pk = pack_sphere(D_AGG, D_P, 0.36, seed=seed)
-    i, j = gap_window_pairs(pk.position, pk.radius, -0.125e-3, 0.125e-3)
-    rng = np.random.default_rng(seed)
+def scene(name: str, seed: int = 1, threads: int = 1, dt: float = 5e-8):
+    """'agg1': one LF granule; 'grid100': 10 x 10 of them side by side (random orientations);
+    a steel base plate and a punch moving down at 10 mm/s."""
+    p = preset("LF")
+    g = generate(p, seed=seed)
     if name == "agg1":
         offsets = np.zeros((1, 3))
     elif name == "grid100":
-        g = np.arange(10) * (D_AGG + 0.1e-3)
-        gx, gy = np.meshgrid(g, g, indexing="ij")
+        step = g.diameter + 0.1e-3
+        gx, gy = np.meshgrid(np.arange(10) * step, np.arange(10) * step, indexing="ij")
         offsets = np.stack([gx.ravel(), gy.ravel(), np.zeros(100)], axis=1)
     else:
         raise ValueError(f"unknown scene {name!r}: agg1 | grid100")
-    xs, I, J = [], [], []
-    n = len(pk.radius)
-    for k, off in enumerate(offsets):
-        q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-        xs.append(pk.position @ q.T + off)
-        I.append(i + k * n)
-        J.append(j + k * n)
-    x = np.concatenate(xs)
-    r = np.full(len(x), 0.5 * D_P)
-    mats, bond = lf_materials(breakage_strain)
-    zlo, zhi = x[:, 2].min() - 0.5 * D_P, x[:, 2].max() + 0.5 * D_P
+    rot = Rotation.random(len(offsets), random_state=np.random.default_rng(seed)).as_matrix()
+    n = len(g)
+    x = (np.einsum("kij,nj->kni", rot, g.position) + offsets[:, None, :]).reshape(-1, 3)
+    k = np.arange(len(offsets))[:, None] * n
+    bonds = Bonds((g.bond_i[None] + k).ravel(), (g.bond_j[None] + k).ravel(), 0,
+                  diameter=np.tile(g.bond_diameter, len(offsets)), length=np.tile(g.bond_length, len(offsets)))
+    r = np.tile(g.radius, len(offsets))
+    zlo, zhi = (x[:, 2] - r).min(), (x[:, 2] + r).max()
     walls = [PlaneWall((0, 0, zlo), (0, 0, 1), material="steel", name="base"),
              PlaneWall((0, 0, zhi), (0, 0, -1), material="steel", velocity=(0, 0, -0.01), name="punch")]
-    b = Bonds(np.concatenate(I), np.concatenate(J), 0) if bonds else None
-    p = Particles(x, r, np.zeros(len(x), dtype=int))
-    return Simulation(p, mats, bond_models=[bond], bonds=b, walls=walls, dt=dt, mass_scaling=MASS_SCALING,
-                      seed=seed, threads=threads)
+    return Simulation(Particles(x, r, np.zeros(len(x), int)), p.material_table(), bond_models=p.bond_models(),
+                      bonds=bonds, walls=walls, dt=dt, mass_scaling=p.mass_scaling, seed=seed, threads=threads)

@@ -14,50 +14,29 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import tempfile
 import time
 
 import numpy as np
 
-from dembpm.build.bonds import gap_window_pairs
-from dembpm.build.packing import pack_sphere
-from dembpm.engine import (BondModel, Bonds, Material, MaterialTable, PairProperties, Particles, PlaneWall,
-                           Simulation)
-
-D_AGG, D_P = 2.28e-3, 0.25e-3
+from dembpm.build.agglomerate import generate
+from dembpm.build.presets import preset
+from dembpm.build.settle import simulation
+from dembpm.engine import PlaneWall
+from dembpm.io import atomic_write
 
 
 def build(seed=1, dt=None, threads=1, speed=0.01):
-    pk = pack_sphere(D_AGG, D_P, 0.36, seed=seed)
-    i, j = gap_window_pairs(pk.position, pk.radius, -0.125e-3, 0.125e-3)
-    poraver = Material("poraver", 792.395, 502e6, 0.30)      # x100 mass scaling below -> 79 239.5
-    steel = Material("steel", 7850.0, 210e9, 0.30)
-    mats = MaterialTable((poraver, steel), {("poraver", "poraver"): PairProperties(0.1, 0.87, 0.1),
-                                            ("poraver", "steel"): PairProperties(0.1, 0.48, 0.1)})
-    bond = BondModel("micro-cracking", 502e6, 0.30, D_P, yield_stress=2.5e6, breakage_strain=0.0033)
-    x = pk.position
-    zlo, zhi = x[:, 2].min() - 0.5 * D_P, x[:, 2].max() + 0.5 * D_P
+    p = preset("LF")                         # paper-data.md Tables 2-4, LF set
+    g = generate(p, seed=seed)               # bonds created after free relaxation (at rest)
+    zlo = float(np.min(g.position[:, 2] - g.radius))
+    zhi = float(np.max(g.position[:, 2] + g.radius))
     walls = [PlaneWall((0, 0, zlo), (0, 0, 1), material="steel", name="base"),
              PlaneWall((0, 0, zhi), (0, 0, -1), material="steel", velocity=(0, 0, -speed), name="punch")]
     # Beyond ~30 % strain the fragments squeezed between the plates reach Hertz overlaps of more
     # than half a radius (E = 502 MPa is soft): far outside Hertz validity, which the output's
     # overlap columns show, but no instability; the guard is raised so the demo reaches 35 %.
-    sim = Simulation(Particles(x, pk.radius, np.zeros(len(x), int)), mats, bond_models=[bond],
-                     bonds=Bonds(i, j, 0), walls=walls, dt=dt, mass_scaling=100.0, seed=seed, threads=threads,
-                     overlap_guard=0.95)
+    sim = simulation(g, p, walls=walls, dt=dt, threads=threads, overlap_guard=0.95)
     return sim, zhi - zlo
-
-
-def write_atomic(path, write):
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=os.path.splitext(path)[1])
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def main(argv=None):
@@ -93,7 +72,7 @@ def main(argv=None):
     csv = os.path.join(a.out, "force_displacement.csv")
     header = ("time_s,punch_displacement_m,punch_force_N,base_force_N,active_bonds,contacts,"
               "overlap_mean_rel,overlap_max_rel,kinetic_energy_J,bond_energy_J")
-    write_atomic(csv, lambda p: np.savetxt(p, data, delimiter=",", header=header, comments=""))
+    atomic_write(csv, lambda p: np.savetxt(p, data, delimiter=",", header=header, comments=""))
     k = int(np.argmax(data[:, 2]))
     print(f"done in {wall:.1f} s ({steps} steps): peak punch force {data[k, 2]:.2f} N at "
           f"{data[k, 1] * 1e3:.3f} mm; bonds broken {len(sim.broken_bonds['step'])} of {len(sim._bL)}")
@@ -114,7 +93,7 @@ def main(argv=None):
     ax.set_title(f"SPT, LF granule, 10 mm/s, dt = {sim.dt:.2e} s")
     fig.tight_layout()
     png = os.path.join(a.out, "force_displacement.png")
-    write_atomic(png, lambda p: fig.savefig(p, dpi=120, format="png"))
+    atomic_write(png, lambda p: fig.savefig(p, dpi=120, format="png"))
     print(f"plot: {png}")
 
 

@@ -13,7 +13,6 @@ walls, no gravity, 10⁴ steps.
   drift).
 """
 import numpy as np
-import pytest
 
 from factories import bonded_cluster, materials
 

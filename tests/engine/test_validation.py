@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from dembpm import ParameterError
-from dembpm.engine import (BondModel, Bonds, Material, MaterialTable, PairProperties, Particles, PlaneWall,
-                           Simulation, SimulationError, TimeStepWarning, VelocitySchedule)
+from dembpm.engine import (BondModel, Bonds, Material, PairProperties, Particles, Simulation, SimulationError,
+                           TimeStepWarning, VelocitySchedule)
 from factories import materials, one_bond, two_spheres
 
 

@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +26,7 @@ from scipy.spatial import cKDTree
 
 from .. import _validate as V
 from ..engine.simulation import Bonds, Particles
+from ..io.atomic import atomic_write
 from .bonds import gap_window_pairs
 from .packing import pack_sphere, particle_count, relax
 from .presets import PAIR_KINDS, Preset
@@ -108,19 +107,13 @@ class Agglomerate:
     def save(self, path: str) -> str:
         """Write the granule to ``path`` (.npz), atomically. Returns the path."""
         meta = json.dumps({"format": FORMAT, "preset": self.preset, "seed": self.seed, "relax": self.relax})
-        d = os.path.dirname(os.path.abspath(path)) or "."
-        fd, tmp = tempfile.mkstemp(dir=d, suffix=".npz")
-        os.close(fd)
-        try:
+
+        def write(tmp):
             with open(tmp, "wb") as fh:
                 np.savez(fh, position=self.position, radius=self.radius, material=self.material,
                          bond_i=self.bond_i, bond_j=self.bond_j, bond_type=self.bond_type,
                          bond_diameter=self.bond_diameter, bond_length=self.bond_length, meta=np.array(meta))
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-        return path
+        return atomic_write(path, write)
 
     @classmethod
     def load(cls, path: str) -> "Agglomerate":

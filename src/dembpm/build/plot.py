@@ -2,10 +2,9 @@
 z = 0 coloured by material, and the bonds lying near that plane coloured by type."""
 from __future__ import annotations
 
-import os
-import tempfile
-
 import numpy as np
+
+from ..io.atomic import atomic_write
 
 from .agglomerate import COATING_ID, TYPE_NAMES, Agglomerate
 
@@ -48,14 +47,7 @@ def cross_section_png(agg: Agglomerate, path: str, title: str = "") -> str:
     ax.set_title(title or f"{agg.preset} granule, cross-section z = 0")
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, fontsize=8)
     fig.tight_layout()
-    d = os.path.dirname(os.path.abspath(path)) or "."
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=".png")
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=130, format="png")
-        os.replace(tmp, path)
+        return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=130, format="png"))
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from .. import _validate as V
 from ..engine.materials import BondModel, Material, MaterialTable, PairProperties
