@@ -220,10 +220,11 @@ def bond_step(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
             cause = 2.0
         sig, eps_p, events = plastic_law(law, eps, eps_p, E, sig_y, sig_yc, W, seed, bond_id, events)
         if shear_opt != 0.0:
-            tau_t = G * math.sqrt(xix * xix + xiy * xiy + xiz * xiz) / L0
-            if tau_t > sig_y:
+            lim = sig_y * L0 / G                             # |ξ_t| at which G|ξ_t|/L0 = σ_y
+            xi2 = xix * xix + xiy * xiy + xiz * xiz
+            if xi2 > lim * lim:                              # compare squares: no sqrt per step
                 if law == 1.0:
-                    s = sig_y / tau_t                        # MUSEN's shear cap
+                    s = lim / math.sqrt(xi2)                 # MUSEN's shear cap
                 else:
                     s = W * uniform(seed, bond_id, events)  # independent shear drop
                     events += 1.0
