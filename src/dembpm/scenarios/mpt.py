@@ -1,0 +1,84 @@
+"""Multi-particle compression test (physics.md, tests: MPT)."""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from .. import _validate as V
+from ..build.agglomerate import generate
+from ..build.presets import Preset, preset as get_preset
+from ..build.settle import simulation
+from ..build.specimen import build_specimen
+from .analysis import energy_absorbed, threshold_normalise, value_at
+from .result import Result
+from .spt import quasi_static_ratio, series_of
+
+
+class MPT:
+    """A specimen of granules in a rigid cylinder (inner diameter [m], height [m]) on a base
+    plate; a punch starting on the bed moves down at ``velocity`` [m/s] (study: 0.1) for
+    ``displacement`` [m] (study: 11 mm).  Strain is counted from the punch force reaching
+    ``threshold`` [N] (study: 1 kN), relative to the bed height then; stress = F / cross-section.
+    A scaled-down cylinder makes CPU-sized MPTs possible (stress stays force per cross-section)."""
+
+    def __init__(self, preset="LF", *, n_agglomerates: int | None = None, target_mass: float | None = None,
+                 cylinder_diameter: float = 50e-3, height: float = 14.3e-3, velocity: float = 0.1,
+                 displacement: float = 11e-3, threshold: float = 1e3, seed: int = 0, dt=None, outputs: int = 400,
+                 threads: int = 1, overlap_guard: float = 0.95):
+        self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
+        if n_agglomerates is None and target_mass is None:
+            target_mass = 7.1e-3
+        self.n_agglomerates, self.target_mass = n_agglomerates, target_mass
+        self.cylinder_diameter = V.number("cylinder_diameter", cylinder_diameter, "m", 0.0, math.inf, lo_open=True)
+        self.height = V.number("height", height, "m", 0.0, math.inf, lo_open=True)
+        self.velocity = V.number("velocity", velocity, "m/s", 0.0, math.inf, lo_open=True, hi_open=True)
+        self.displacement = V.number("displacement", displacement, "m", 0.0, self.height, lo_open=True)
+        self.threshold = V.number("threshold", threshold, "N", 0.0, math.inf, hi_open=True)
+        self.seed = V.integer("seed", seed, 0)
+        self.outputs = V.integer("outputs", outputs, 2)
+        self.dt, self.threads = dt, threads
+        # an over-filled cylinder (the study's 2306 LF granules in 14 mm) starts with granules
+        # interpenetrating by up to ~8 % of their diameter: the guard must let that start
+        self.overlap_guard = overlap_guard
+
+    def build(self):
+        g = generate(self.preset, seed=self.seed)
+        spec = build_specimen(g, self.preset, n_agglomerates=self.n_agglomerates, target_mass=self.target_mass,
+                              cylinder_diameter=self.cylinder_diameter, height=self.height, seed=self.seed)
+        sim = simulation(spec, self.preset, walls=spec.walls(self.preset.wall.name,
+                                                              punch_velocity=(0, 0, -self.velocity)),
+                         dt=self.dt, seed=self.seed, threads=self.threads, overlap_guard=self.overlap_guard)
+        return sim, spec
+
+    def run(self, callback=None) -> Result:
+        sim, spec = self.build()
+        steps = int(math.ceil(self.displacement / self.velocity / sim.dt))
+        every = max(steps // self.outputs, 1)
+        t0 = time.perf_counter()
+        sim.run(steps, output_interval=every, callback=callback)
+        wall = time.perf_counter() - t0
+        s = series_of(sim, punch=2, base=0)
+        top0 = float(sim._wp0[2, 2])
+        s["bed_height_m"] = np.array([o.wall_position[2, 2] for o in sim.outputs])
+        area = math.pi * 0.25 * self.cylinder_diameter ** 2
+        nz = threshold_normalise(s["displacement_m"], s["punch_force_N"], s["bed_height_m"], area, self.threshold)
+        s["stress_Pa"] = nz.stress_Pa
+        s["strain"] = nz.strain
+        summary = {
+            "threshold_displacement_m": nz.displacement_m, "threshold_bed_height_m": nz.bed_height_m,
+            "stress_at_10pct_Pa": value_at(nz.strain, nz.stress_Pa, 0.10),
+            "stress_at_20pct_Pa": value_at(nz.strain, nz.stress_Pa, 0.20),
+            "energy_absorbed_J": energy_absorbed(s["displacement_m"], s["punch_force_N"]),
+            "broken_bonds": int(len(sim.broken_bonds["step"])), "n_particles": int(len(sim._x)),
+            "n_bonds": int(len(sim._bL)), "n_agglomerates": spec.report["n_agglomerates"], "steps": int(sim.step),
+            "dt_s": sim.dt, "wall_time_s": wall, "initial_bed_height_m": top0,
+            "quasi_static_ratio": quasi_static_ratio(s), "specimen": spec.report,
+        }
+        config = {"scenario": "MPT", "preset": self.preset.name, "seed": self.seed,
+                  "velocity_m_per_s": self.velocity, "displacement_m": self.displacement,
+                  "threshold_N": self.threshold, "cylinder_diameter_m": self.cylinder_diameter,
+                  "height_m": self.height, "dt_s": sim.dt, "threads": self.threads,
+                  "preset_values": self.preset.to_dict()}
+        return Result("MPT", s, sim.broken_bonds, summary, config)

@@ -1,0 +1,89 @@
+"""Results of a scenario: time series, broken-bond log, summary; written atomically."""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..io.atomic import atomic_write
+
+
+def _text_writer(text):
+    def write(tmp):
+        with open(tmp, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+    return write
+
+
+def _csv(columns: dict) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    names = list(columns)
+    w.writerow(names)
+    n = len(next(iter(columns.values()))) if columns else 0
+    for k in range(n):
+        w.writerow([repr(float(columns[c][k])) if np.issubdtype(np.asarray(columns[c]).dtype, np.floating)
+                    else columns[c][k] for c in names])
+    return buf.getvalue()
+
+
+@dataclass
+class Result:
+    kind: str                          # "SPT" or "MPT"
+    series: dict                       # column name (unit in the name) -> array
+    broken_bonds: dict                 # the engine's log
+    summary: dict
+    config: dict = field(default_factory=dict)
+
+    def write(self, folder: str) -> dict:
+        """Write series.csv, broken_bonds.csv, summary.json (each atomically) into ``folder``."""
+        os.makedirs(folder, exist_ok=True)
+        paths = {"series": os.path.join(folder, "series.csv"),
+                 "broken_bonds": os.path.join(folder, "broken_bonds.csv"),
+                 "summary": os.path.join(folder, "summary.json")}
+        atomic_write(paths["series"], _text_writer(_csv(self.series)))
+        log = self.broken_bonds
+        cols = {"step": log["step"], "time_s": log["time"], "bond": log["bond"], "particle_i": log["i"],
+                "particle_j": log["j"], "x_m": log["position"][:, 0], "y_m": log["position"][:, 1],
+                "z_m": log["position"][:, 2], "cause": log["cause"], "strain": log["strain"]}
+        atomic_write(paths["broken_bonds"], _text_writer(_csv(cols)))
+        doc = {"kind": self.kind, "summary": self.summary, "config": self.config}
+        atomic_write(paths["summary"], _text_writer(json.dumps(doc, indent=2, default=_jsonable)))
+        return paths
+
+    @classmethod
+    def read(cls, folder: str) -> "Result":
+        with open(os.path.join(folder, "summary.json"), encoding="utf-8") as fh:
+            doc = json.load(fh)
+        series = _read_csv(os.path.join(folder, "series.csv"))
+        raw = _read_csv(os.path.join(folder, "broken_bonds.csv"), text=("cause",))
+        log = {"step": raw["step"].astype(np.int64), "time": raw["time_s"], "bond": raw["bond"].astype(np.int64),
+               "i": raw["particle_i"].astype(np.int64), "j": raw["particle_j"].astype(np.int64),
+               "position": np.stack([raw["x_m"], raw["y_m"], raw["z_m"]], axis=1) if len(raw["x_m"])
+               else np.zeros((0, 3)), "cause": raw["cause"], "strain": raw["strain"]}
+        return cls(doc["kind"], series, log, doc["summary"], doc.get("config", {}))
+
+
+def _jsonable(v):
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (np.floating,)):
+        return float(v)
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    return str(v)
+
+
+def _read_csv(path, text=()):
+    with open(path, encoding="utf-8", newline="") as fh:
+        rows = list(csv.reader(fh))
+    names, data = rows[0], rows[1:]
+    out = {}
+    for k, name in enumerate(names):
+        col = [r[k] for r in data]
+        out[name] = np.array(col, dtype=object) if name in text else np.array([float(c) for c in col])
+    return out

@@ -1,0 +1,103 @@
+"""Single-particle compression test (physics.md, tests: SPT)."""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from .. import _validate as V
+from ..build.agglomerate import Agglomerate, generate
+from ..build.presets import Preset, preset as get_preset
+from ..build.settle import simulation
+from ..engine import PlaneWall
+from .analysis import crushing_point, energy_absorbed, initial_stiffness
+from .result import Result
+
+
+class SPT:
+    """One granule between a steel base plate and a punch that starts touching its top and
+    moves down at ``velocity`` [m/s] (study: 10 mm/s) to ``max_strain`` (punch travel / granule
+    height; study: 0.35).  ``dt`` [s]: None = the advisor's step.  ``outputs``: number of
+    recorded points."""
+
+    def __init__(self, preset="LF", *, seed: int = 0, velocity: float = 0.01, max_strain: float = 0.35,
+                 dt=None, outputs: int = 400, threads: int = 1, granule: Agglomerate | None = None,
+                 overlap_guard: float = 0.95, drop: float = 0.3):
+        self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
+        self.seed = V.integer("seed", seed, 0)
+        self.velocity = V.number("velocity", velocity, "m/s", 0.0, math.inf, lo_open=True, hi_open=True)
+        self.max_strain = V.number("max_strain", max_strain, "-", 0.0, 0.95, lo_open=True)
+        self.outputs = V.integer("outputs", outputs, 2)
+        self.threads = threads
+        self.dt = dt
+        self.drop = drop
+        self.overlap_guard = overlap_guard
+        self.granule = granule
+
+    def build(self):
+        g = self.granule if self.granule is not None else generate(self.preset, seed=self.seed)
+        zlo = float(np.min(g.position[:, 2] - g.radius))
+        zhi = float(np.max(g.position[:, 2] + g.radius))
+        wall = self.preset.wall.name
+        walls = [PlaneWall((0, 0, zlo), (0, 0, 1), material=wall, name="base"),
+                 PlaneWall((0, 0, zhi), (0, 0, -1), material=wall, velocity=(0, 0, -self.velocity), name="punch")]
+        sim = simulation(g, self.preset, walls=walls, dt=self.dt, seed=self.seed, threads=self.threads,
+                         overlap_guard=self.overlap_guard)
+        return sim, g, zhi - zlo
+
+    def run(self, callback=None) -> Result:
+        sim, g, height = self.build()
+        travel = self.max_strain * height
+        steps = int(math.ceil(travel / self.velocity / sim.dt))
+        every = max(steps // self.outputs, 1)
+        t0 = time.perf_counter()
+        sim.run(steps, output_interval=every, callback=callback)
+        wall = time.perf_counter() - t0
+        return spt_result(sim, height, self, wall)
+
+
+def series_of(sim, punch=1, base=0):
+    o = sim.outputs
+    b0 = len(sim._bL)
+    return {
+        "time_s": np.array([x.time for x in o]),
+        "displacement_m": np.array([-x.wall_displacement[punch, 2] for x in o]),
+        "punch_force_N": np.array([x.wall_force_mean[punch, 2] for x in o]),
+        "base_force_N": np.array([-x.wall_force_mean[base, 2] for x in o]),
+        "active_bonds": np.array([x.active_bonds for x in o], dtype=np.int64),
+        "bonds_change_rel": np.array([(x.active_bonds - b0) / max(b0, 1) for x in o]),
+        "contacts": np.array([x.contacts for x in o], dtype=np.int64),
+        "overlap_mean_rel": np.array([x.overlap_mean_rel for x in o]),
+        "overlap_max_rel": np.array([x.overlap_max_rel for x in o]),
+        "kinetic_energy_J": np.array([x.kinetic_energy for x in o]),
+        "bond_energy_J": np.array([x.bond_energy for x in o]),
+        "contact_energy_J": np.array([x.contact_energy for x in o]),
+    }
+
+
+def quasi_static_ratio(s) -> float:
+    """Median kinetic / elastic energy over the loaded part of the run (small = quasi-static)."""
+    el = s["bond_energy_J"] + s["contact_energy_J"]
+    sel = s["punch_force_N"] > 0.05 * max(float(np.max(s["punch_force_N"])), 1e-300)
+    if not np.any(sel):
+        return float("nan")
+    return float(np.median(s["kinetic_energy_J"][sel] / np.maximum(el[sel], 1e-300)))
+
+
+def spt_result(sim, height, scen: SPT, wall_time) -> Result:
+    s = series_of(sim)
+    s["strain"] = s["displacement_m"] / height
+    cp = crushing_point(s["displacement_m"], s["punch_force_N"], s["active_bonds"], drop=scen.drop)
+    summary = {
+        "crushing_force_N": cp.force_N, "crushing_displacement_m": cp.displacement_m, "crushing_rule": cp.rule,
+        "stiffness_N_per_m": initial_stiffness(s["displacement_m"], s["punch_force_N"], 0.5 * cp.force_N),
+        "energy_absorbed_J": energy_absorbed(s["displacement_m"], s["punch_force_N"]),
+        "broken_bonds": int(len(sim.broken_bonds["step"])), "n_particles": int(len(sim._x)),
+        "n_bonds": int(len(sim._bL)), "steps": int(sim.step), "dt_s": sim.dt, "wall_time_s": wall_time,
+        "granule_height_m": height, "quasi_static_ratio": quasi_static_ratio(s),
+    }
+    config = {"scenario": "SPT", "preset": scen.preset.name, "seed": scen.seed, "velocity_m_per_s": scen.velocity,
+              "max_strain": scen.max_strain, "dt_s": sim.dt, "dt_advised_s": sim.advice.advised_s,
+              "mass_scaling": scen.preset.mass_scaling, "threads": scen.threads, "preset_values": scen.preset.to_dict()}
+    return Result("SPT", s, sim.broken_bonds, summary, config)

@@ -1,0 +1,55 @@
+"""SPT and MPT end to end on small, fast settings; results written and read back."""
+import json
+import os
+
+import numpy as np
+import pytest
+
+from dembpm.scenarios import MPT, SPT, Result
+
+
+@pytest.fixture(scope="module")
+def spt_result(tmp_path_factory):
+    r = SPT("LF", seed=1, velocity=0.2, max_strain=0.25, outputs=60).run()
+    folder = tmp_path_factory.mktemp("spt")
+    return r, r.write(str(folder)), str(folder)
+
+
+def test_spt_summary(spt_result):
+    r, paths, _ = spt_result
+    s = r.summary
+    for k in ("crushing_force_N", "crushing_displacement_m", "crushing_rule", "stiffness_N_per_m",
+              "energy_absorbed_J", "broken_bonds", "n_particles", "n_bonds", "steps", "dt_s", "wall_time_s",
+              "quasi_static_ratio"):
+        assert k in s
+    assert s["crushing_force_N"] > 1.0 and 0 < s["crushing_displacement_m"] < 0.25 * s["granule_height_m"] * 1.01
+    assert s["broken_bonds"] > 0 and s["stiffness_N_per_m"] > 0
+    u, F = r.series["displacement_m"], r.series["punch_force_N"]
+    assert s["energy_absorbed_J"] == pytest.approx(np.sum(0.5 * (F[1:] + F[:-1]) * np.diff(u)))
+    assert u[-1] == pytest.approx(0.25 * s["granule_height_m"], rel=0.02)
+
+
+def test_spt_files_read_back(spt_result):
+    r, paths, folder = spt_result
+    back = Result.read(folder)
+    for k, v in r.series.items():
+        assert np.array_equal(np.asarray(v, float), back.series[k]), k
+    assert back.summary == json.loads(json.dumps(r.summary))
+    assert np.array_equal(back.broken_bonds["bond"], r.broken_bonds["bond"])
+    assert list(back.broken_bonds["cause"]) == list(r.broken_bonds["cause"])
+    assert back.config["preset"] == "LF" and back.config["preset_values"]["bonds"]["core-core"]["breakage_strain"] == 0.0033
+    assert not [f for f in os.listdir(folder) if f.startswith(".tmp-")]      # atomic writes left nothing behind
+
+
+def test_small_mpt(tmp_path):
+    m = MPT("LF", n_agglomerates=20, cylinder_diameter=10e-3, height=5e-3, velocity=0.5, displacement=2e-3,
+            threshold=5.0, seed=2, outputs=40)
+    r = m.run()
+    s = r.summary
+    assert s["n_agglomerates"] == 20 and s["n_particles"] == 20 * 485
+    assert np.isfinite(s["threshold_displacement_m"]) and s["threshold_bed_height_m"] < s["initial_bed_height_m"]
+    k = np.nonzero(np.isfinite(r.series["strain"]))[0][0]
+    assert r.series["punch_force_N"][k] >= 5.0 and r.series["strain"][k] == 0.0
+    assert r.series["stress_Pa"][k] == pytest.approx(r.series["punch_force_N"][k] / (np.pi * 0.005 ** 2))
+    r.write(str(tmp_path))
+    assert Result.read(str(tmp_path)).kind == "MPT"
