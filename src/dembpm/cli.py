@@ -1,4 +1,7 @@
-"""Command line: ``dembpm presets``, ``dembpm agglomerate`` (more commands: issue 4)."""
+"""Command line: ``dembpm spt | mpt | run CONFIG | plot RESULT… | timestep | presets | agglomerate``.
+
+Every run writes a results folder (``--out``) and prints where it is; ``--json`` prints the
+summary.  Numbers carry SI units; flags say theirs."""
 from __future__ import annotations
 
 import argparse
@@ -53,6 +56,110 @@ def _cmd_agglomerate(a) -> int:
     return 0
 
 
+def _finish(result, out, as_json) -> int:
+    import os
+    from .io.atomic import atomic_write
+    from .scenarios import plots
+    paths = result.write(out)
+    if result.kind == "SPT":
+        paths["plot"] = plots.spt_plot([result], os.path.join(out, "force_displacement.png"))
+    else:
+        paths["plot_stress"], paths["plot_bonds"] = plots.mpt_plots(
+            [result], os.path.join(out, "stress_strain.png"), os.path.join(out, "bonds_overlap.png"))
+    cfg = json.dumps(result.config, indent=2, default=str)
+
+    def write(tmp):
+        with open(tmp, "w", encoding="utf-8") as fh:
+            fh.write(cfg)
+    paths["config"] = atomic_write(os.path.join(out, "config.json"), write)
+    if as_json:
+        print(json.dumps(result.summary, default=float))
+    else:
+        s = result.summary
+        if result.kind == "SPT":
+            print(f"crushing point ({s['crushing_rule']}): {s['crushing_force_N']:.3f} N at "
+                  f"{s['crushing_displacement_m'] * 1e3:.4f} mm; stiffness {s['stiffness_N_per_m']:.4g} N/m; "
+                  f"energy {s['energy_absorbed_J']:.4g} J")
+        else:
+            print(f"threshold at {s['threshold_displacement_m'] * 1e3:.4f} mm; stress at 10 % / 20 % strain: "
+                  f"{s['stress_at_10pct_Pa'] / 1e6:.4g} / {s['stress_at_20pct_Pa'] / 1e6:.4g} MPa")
+        print(f"{s['steps']} steps of {s['dt_s']:.3e} s in {s['wall_time_s']:.1f} s; broken bonds {s['broken_bonds']}")
+        print(f"results: {os.path.abspath(out)}")
+        for k, v in paths.items():
+            print(f"  {k:13s} {v}")
+    return 0
+
+
+def _common_sim(sp):
+    sp.add_argument("--preset", default="LF", help="HF-A, HF-B, LF or uncoated (default LF)")
+    sp.add_argument("--seed", type=int, default=0)
+    sp.add_argument("--dt", type=float, default=None, help="time step [s] (default: the advisor's)")
+    sp.add_argument("--threads", type=int, default=1)
+    sp.add_argument("--outputs", type=int, default=400, help="recorded points")
+    sp.add_argument("--out", default=None, help="results folder")
+    sp.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def _cmd_spt(a) -> int:
+    from .scenarios import SPT
+    scen = SPT(a.preset, seed=a.seed, velocity=a.velocity, max_strain=a.max_strain, dt=a.dt, threads=a.threads,
+               outputs=a.outputs)
+    if scen.dt is None and not a.json:
+        print("time step: the advisor's (0.1 x min(Rayleigh, bond)); give --dt SECONDS to choose")
+    r = scen.run(progress=not a.json)
+    return _finish(r, a.out or f"results/spt_{a.preset}_seed{a.seed}", a.json)
+
+
+def _cmd_mpt(a) -> int:
+    from .scenarios import MPT
+    scen = MPT(a.preset, n_agglomerates=a.agglomerates, target_mass=a.target_mass,
+               cylinder_diameter=a.cylinder_diameter, height=a.height, velocity=a.velocity,
+               displacement=a.displacement, threshold=a.threshold, seed=a.seed, dt=a.dt, threads=a.threads,
+               outputs=a.outputs)
+    r = scen.run(progress=not a.json)
+    return _finish(r, a.out or f"results/mpt_{a.preset}_seed{a.seed}", a.json)
+
+
+def _cmd_run(a) -> int:
+    from .scenarios.config import load, scenario_from
+    cfg = load(a.config)                          # validated before any work
+    scen = scenario_from(cfg)
+    r = scen.run(progress=not a.json)
+    r.config["resolved_config"] = cfg
+    return _finish(r, a.out or cfg["scenario"].get("out") or "results/run", a.json)
+
+
+def _cmd_timestep(a) -> int:
+    from .build.agglomerate import generate
+    from .build.presets import preset
+    from .build.settle import simulation
+    p = preset(a.preset)
+    sim = simulation(generate(p, seed=a.seed), p)
+    adv = sim.advice
+    if a.json:
+        print(json.dumps({"rayleigh_s": adv.rayleigh_s, "bond_s": adv.bond_s, "advised_s": adv.advised_s}))
+    else:
+        print(f"{a.preset}: Rayleigh {adv.rayleigh_s:.4e} s, bond {adv.bond_s:.4e} s -> advised dt "
+              f"{adv.advised_s:.4e} s (0.1 x min; mass scaling {p.mass_scaling:g})")
+    return 0
+
+
+def _cmd_plot(a) -> int:
+    import os
+    from .scenarios import Result, plots
+    rs = [Result.read(f) for f in a.results]
+    labels = [os.path.basename(os.path.normpath(f)) for f in a.results]
+    if all(r.kind == "SPT" for r in rs):
+        print(plots.spt_plot(rs, a.out or "force_displacement.png", labels))
+    elif all(r.kind == "MPT" for r in rs):
+        base = a.out or "mpt"
+        for p in plots.mpt_plots(rs, base + "_stress_strain.png", base + "_bonds_overlap.png", labels):
+            print(p)
+    else:
+        raise ParameterError("plot: results must all be SPT or all MPT")
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="dembpm", description="DEM-BPM simulator for bonded-sphere agglomerates")
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -73,6 +180,35 @@ def main(argv=None) -> int:
     sa.add_argument("--dt", type=float, default=None, help="time step for --settle [s] (default: advised)")
     sa.add_argument("--json", action="store_true", help="print the summary as JSON")
     sa.set_defaults(func=_cmd_agglomerate)
+    ss = sub.add_parser("spt", help="single-particle compression test")
+    _common_sim(ss)
+    ss.add_argument("--velocity", type=float, default=0.01, help="punch velocity [m/s] (default 0.01)")
+    ss.add_argument("--max-strain", type=float, default=0.35, help="punch travel / granule height (default 0.35)")
+    ss.set_defaults(func=_cmd_spt)
+    sm = sub.add_parser("mpt", help="multi-particle compression test")
+    _common_sim(sm)
+    sm.add_argument("--agglomerates", type=int, default=None, help="number of granules (default: from --target-mass)")
+    sm.add_argument("--target-mass", type=float, default=None, help="specimen mass [kg] (default 7.1e-3)")
+    sm.add_argument("--cylinder-diameter", type=float, default=50e-3, help="inner diameter [m] (default 0.05)")
+    sm.add_argument("--height", type=float, default=14.3e-3, help="cylinder fill height [m] (default 0.0143)")
+    sm.add_argument("--velocity", type=float, default=0.1, help="punch velocity [m/s] (default 0.1)")
+    sm.add_argument("--displacement", type=float, default=11e-3, help="punch travel [m] (default 0.011)")
+    sm.add_argument("--threshold", type=float, default=1e3, help="strain threshold force [N] (default 1000)")
+    sm.set_defaults(func=_cmd_mpt)
+    sr = sub.add_parser("run", help="run a TOML configuration file")
+    sr.add_argument("config")
+    sr.add_argument("--out", default=None)
+    sr.add_argument("--json", action="store_true")
+    sr.set_defaults(func=_cmd_run)
+    st = sub.add_parser("timestep", help="the time-step advisor for a preset")
+    st.add_argument("--preset", default="LF")
+    st.add_argument("--seed", type=int, default=0)
+    st.add_argument("--json", action="store_true")
+    st.set_defaults(func=_cmd_timestep)
+    sq = sub.add_parser("plot", help="plot one or several results folders (overlaid)")
+    sq.add_argument("results", nargs="+")
+    sq.add_argument("--out", default=None, help="PNG path (SPT) or path prefix (MPT)")
+    sq.set_defaults(func=_cmd_plot)
     a = ap.parse_args(argv)
     try:
         return a.func(a)

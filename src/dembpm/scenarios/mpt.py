@@ -12,6 +12,7 @@ from ..build.presets import Preset, preset as get_preset
 from ..build.settle import simulation
 from ..build.specimen import build_specimen
 from .analysis import energy_absorbed, threshold_normalise, value_at
+from .progress import Progress
 from .result import Result
 from .spt import quasi_static_ratio, series_of
 
@@ -52,12 +53,16 @@ class MPT:
                          dt=self.dt, seed=self.seed, threads=self.threads, overlap_guard=self.overlap_guard)
         return sim, spec
 
-    def run(self, callback=None) -> Result:
+    def run(self, callback=None, progress: bool = False) -> Result:
         sim, spec = self.build()
         steps = int(math.ceil(self.displacement / self.velocity / sim.dt))
         every = max(steps // self.outputs, 1)
+        cb = callback
+        if progress:
+            bar = Progress(steps, sim.dt, label=f"{type(self).__name__} ")
+            cb = bar if callback is None else (lambda s_, o_: (bar(s_, o_), callback(s_, o_)))
         t0 = time.perf_counter()
-        sim.run(steps, output_interval=every, callback=callback)
+        sim.run(steps, output_interval=every, callback=cb)
         wall = time.perf_counter() - t0
         s = series_of(sim, punch=2, base=0)
         top0 = float(sim._wp0[2, 2])

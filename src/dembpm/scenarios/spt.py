@@ -12,6 +12,7 @@ from ..build.presets import Preset, preset as get_preset
 from ..build.settle import simulation
 from ..engine import PlaneWall
 from .analysis import crushing_point, energy_absorbed, initial_stiffness
+from .progress import Progress
 from .result import Result
 
 
@@ -46,13 +47,17 @@ class SPT:
                          overlap_guard=self.overlap_guard)
         return sim, g, zhi - zlo
 
-    def run(self, callback=None) -> Result:
+    def run(self, callback=None, progress: bool = False) -> Result:
         sim, g, height = self.build()
         travel = self.max_strain * height
         steps = int(math.ceil(travel / self.velocity / sim.dt))
         every = max(steps // self.outputs, 1)
+        cb = callback
+        if progress:
+            bar = Progress(steps, sim.dt, label=f"{type(self).__name__} ")
+            cb = bar if callback is None else (lambda s_, o_: (bar(s_, o_), callback(s_, o_)))
         t0 = time.perf_counter()
-        sim.run(steps, output_interval=every, callback=callback)
+        sim.run(steps, output_interval=every, callback=cb)
         wall = time.perf_counter() - t0
         return spt_result(sim, height, self, wall)
 

@@ -1,0 +1,140 @@
+"""Scenario configuration files (TOML), validated before any work starts.
+
+Every key carries its unit in its name (``velocity_m_per_s``, ``dt_s``); a bad file gives an
+error naming the key, the value, its unit and the accepted range, and nothing is written.
+
+    [scenario]
+    kind = "spt"                      # "spt" or "mpt"
+    out = "results/spt_lf"            # results folder
+
+    [preset]
+    name = "LF"                       # HF-A, HF-B, LF, uncoated
+    [preset.overrides]                # any Preset.override key, e.g.
+    "bond.core-core.breakage_strain" = 0.004
+
+    [simulation]
+    dt_s = "advised"                  # or a number [s]
+    seed = 1
+    threads = 1
+    outputs = 400
+
+    [spt]
+    velocity_m_per_s = 0.01
+    max_strain = 0.35
+
+    [mpt]
+    n_agglomerates = 1300             # or target_mass_kg = 7.1e-3
+    cylinder_diameter_m = 0.05
+    height_m = 0.0143
+    velocity_m_per_s = 0.1
+    displacement_m = 0.011
+    threshold_N = 1000.0
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+
+from .._validate import ParameterError
+from ..build.presets import preset as get_preset
+
+INF = math.inf
+# key: (unit, lo, hi, type) ; type "num" | "int" | "str" | "dt" | "table"
+SCHEMA = {
+    "scenario": {"kind": ("", None, None, "str"), "out": ("", None, None, "str")},
+    "preset": {"name": ("", None, None, "str"), "overrides": ("", None, None, "table")},
+    "simulation": {"dt_s": ("s", 0.0, INF, "dt"), "seed": ("", 0, 2 ** 63 - 1, "int"),
+                   "threads": ("count", 1, 64, "int"), "outputs": ("count", 2, 10 ** 7, "int"),
+                   "overlap_guard": ("fraction of radius", 0.0, 1.0, "num")},
+    "spt": {"velocity_m_per_s": ("m/s", 0.0, INF, "num"), "max_strain": ("-", 0.0, 0.95, "num")},
+    "mpt": {"n_agglomerates": ("count", 1, 10 ** 7, "int"), "target_mass_kg": ("kg", 0.0, INF, "num"),
+            "cylinder_diameter_m": ("m", 0.0, INF, "num"), "height_m": ("m", 0.0, INF, "num"),
+            "velocity_m_per_s": ("m/s", 0.0, INF, "num"), "displacement_m": ("m", 0.0, INF, "num"),
+            "threshold_N": ("N", 0.0, INF, "num")},
+}
+
+
+def _check(section, key, value):
+    unit, lo, hi, typ = SCHEMA[section][key]
+    where = f"[{section}] {key}"
+    if typ == "str":
+        if not isinstance(value, str):
+            raise ParameterError(f"{where} = {value!r} must be a string")
+        return value
+    if typ == "table":
+        if not isinstance(value, dict):
+            raise ParameterError(f"{where} must be a table of preset fields")
+        return value
+    if typ == "dt" and value == "advised":
+        return None
+    if typ == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(f"{where} = {value!r} must be an integer ({unit}) in [{lo}, {hi}]")
+    elif isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{where} = {value!r} must be a number ({unit})"
+                             + (' or "advised"' if typ == "dt" else "") + f" in ({lo:g}, {hi:g}]")
+    v = value
+    if not (lo < v <= hi) if typ in ("num", "dt") else not (lo <= v <= hi):
+        rng = f"({lo:g}, {hi:g}]" if typ in ("num", "dt") else f"[{lo}, {hi}]"
+        raise ParameterError(f"{where} = {value!r} {unit} is outside the accepted range {rng} {unit}")
+    return float(v) if typ in ("num", "dt") else int(v)
+
+
+def load(path: str) -> dict:
+    """Read and validate a configuration file; returns the resolved configuration."""
+    try:
+        with open(path, "rb") as fh:
+            raw = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as e:
+        raise ParameterError(f"{path}: not valid TOML: {e}") from None
+    except OSError as e:
+        raise ParameterError(f"{path}: cannot read: {e.strerror}") from None
+    return resolve(raw)
+
+
+def resolve(raw: dict) -> dict:
+    cfg = {}
+    for section, table in raw.items():
+        if section not in SCHEMA:
+            raise ParameterError(f"unknown section [{section}]; accepted: {', '.join('[' + s + ']' for s in SCHEMA)}")
+        if not isinstance(table, dict):
+            raise ParameterError(f"[{section}] must be a table")
+        for key, value in table.items():
+            if key not in SCHEMA[section]:
+                raise ParameterError(f"unknown key [{section}] {key}; accepted: {', '.join(SCHEMA[section])}")
+            cfg.setdefault(section, {})[key] = _check(section, key, value)
+    kind = cfg.get("scenario", {}).get("kind", "spt")
+    if kind not in ("spt", "mpt"):
+        raise ParameterError(f"[scenario] kind = {kind!r} must be \"spt\" or \"mpt\"")
+    cfg.setdefault("scenario", {})["kind"] = kind
+    other = "mpt" if kind == "spt" else "spt"
+    if other in cfg:
+        raise ParameterError(f"[{other}] does not apply to a {kind} scenario")
+    name = cfg.get("preset", {}).get("name", "LF")
+    overrides = cfg.get("preset", {}).get("overrides", {})
+    p = get_preset(name, **overrides)                     # validates names and values
+    cfg["preset"] = {"name": name, "overrides": overrides, "values": p.to_dict()}
+    m = cfg.get("mpt", {})
+    if "n_agglomerates" in m and "target_mass_kg" in m:
+        raise ParameterError("[mpt] give n_agglomerates or target_mass_kg, not both")
+    return cfg
+
+
+def scenario_from(cfg: dict):
+    """The SPT or MPT object described by a resolved configuration."""
+    from .mpt import MPT
+    from .spt import SPT
+    p = get_preset(cfg["preset"]["name"], **cfg["preset"]["overrides"])
+    sim = cfg.get("simulation", {})
+    common = dict(seed=sim.get("seed", 0), dt=sim.get("dt_s"), threads=sim.get("threads", 1),
+                  outputs=sim.get("outputs", 400))
+    if "overlap_guard" in sim:
+        common["overlap_guard"] = sim["overlap_guard"]
+    if cfg["scenario"]["kind"] == "spt":
+        s = cfg.get("spt", {})
+        return SPT(p, velocity=s.get("velocity_m_per_s", 0.01), max_strain=s.get("max_strain", 0.35), **common)
+    m = cfg.get("mpt", {})
+    return MPT(p, n_agglomerates=m.get("n_agglomerates"), target_mass=m.get("target_mass_kg"),
+               cylinder_diameter=m.get("cylinder_diameter_m", 50e-3), height=m.get("height_m", 14.3e-3),
+               velocity=m.get("velocity_m_per_s", 0.1), displacement=m.get("displacement_m", 11e-3),
+               threshold=m.get("threshold_N", 1e3), **common)

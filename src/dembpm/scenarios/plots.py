@@ -1,0 +1,80 @@
+"""Result plots (PNG): SPT force–displacement with the experimental curve (study Fig. 7); MPT
+stress–strain (Figs. 9/11); relative bond count and relative overlap against strain with the
+threshold point marked (Figs. 10/12).  Several results can be overlaid."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..io.atomic import atomic_write
+
+# paper-data.md: averaged experimental SPT curves (linear rise, then 0)
+EXPERIMENT = {"coated": (0.294e-3, 11.18), "uncoated": (0.356e-3, 14.81)}
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _save(fig, path):
+    plt = _plt()
+    try:
+        return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
+    finally:
+        plt.close(fig)
+
+
+def spt_plot(results, path, labels=None, experiment="coated"):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    umax = 0.0
+    for k, r in enumerate(results):
+        u = r.series["displacement_m"] * 1e3
+        umax = max(umax, float(u.max()))
+        ax.plot(u, r.series["punch_force_N"], label=(labels[k] if labels else f"{r.config.get('preset', '')} sim"))
+        cp = r.summary.get("crushing_displacement_m")
+        if cp is not None and np.isfinite(cp):
+            ax.plot([cp * 1e3], [r.summary["crushing_force_N"]], "o", color="C%d" % k)
+    if experiment:
+        ue, fe = EXPERIMENT[experiment]
+        ax.plot([0, ue * 1e3, ue * 1e3, max(umax, ue * 1e3)], [0, fe, 0, 0], "k--", label=f"experiment ({experiment} avg.)")
+    ax.set_xlabel("punch displacement [mm]")
+    ax.set_ylabel("punch force [N]")
+    ax.legend()
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def mpt_plots(results, stress_path, bonds_path, labels=None):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for k, r in enumerate(results):
+        e = r.series["strain"]
+        ok = np.isfinite(e)
+        ax.plot(100 * e[ok], r.series["stress_Pa"][ok] / 1e6, label=labels[k] if labels else r.config.get("preset", ""))
+    ax.set_xlabel("strain from the 1 kN threshold [%]")
+    ax.set_ylabel("stress [MPa]")
+    ax.legend()
+    fig.tight_layout()
+    out = [_save(fig, stress_path)]
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    ax2 = ax.twinx()
+    for k, r in enumerate(results):
+        u = r.series["displacement_m"]
+        H0 = r.summary.get("initial_bed_height_m", 1.0)
+        eng = u / H0                                       # engineering strain from the start
+        lab = labels[k] if labels else r.config.get("preset", "")
+        ax.plot(100 * eng, 100 * r.series["bonds_change_rel"], color=f"C{k}", label=f"{lab} bonds")
+        ax2.plot(100 * eng, 100 * r.series["overlap_mean_rel"], "--", color=f"C{k}", label=f"{lab} overlap")
+        th = r.summary.get("threshold_displacement_m")
+        if th is not None and np.isfinite(th):
+            ax.axvline(100 * th / H0, color=f"C{k}", linestyle=":", label=f"{lab} 1 kN threshold")
+    ax.set_xlabel("punch displacement / initial bed height [%]")
+    ax.set_ylabel("relative bond count change [%]")
+    ax2.set_ylabel("mean overlap / largest diameter [%] (dashed)")
+    ax.legend(loc="lower left", fontsize=8)
+    fig.tight_layout()
+    out.append(_save(fig, bonds_path))
+    return out

@@ -1,0 +1,95 @@
+"""Configuration files and the command line."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from dembpm import ParameterError
+from dembpm.scenarios.config import load, scenario_from
+
+GOOD = """
+[scenario]
+kind = "spt"
+[preset]
+name = "LF"
+[preset.overrides]
+"bond.core-core.breakage_strain" = 0.004
+[simulation]
+dt_s = "advised"
+seed = 3
+outputs = 30
+[spt]
+velocity_m_per_s = 0.2
+max_strain = 0.1
+"""
+
+
+def write(tmp_path, text, name="c.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return str(p)
+
+
+def test_good_config_resolves(tmp_path):
+    cfg = load(write(tmp_path, GOOD))
+    assert cfg["simulation"]["dt_s"] is None and cfg["simulation"]["seed"] == 3
+    assert cfg["preset"]["values"]["bonds"]["core-core"]["breakage_strain"] == 0.004
+    s = scenario_from(cfg)
+    assert s.velocity == 0.2 and s.max_strain == 0.1 and s.preset.bonds["core-core"].breakage_strain == 0.004
+
+
+@pytest.mark.parametrize("text,words", [
+    (GOOD.replace("max_strain = 0.1", "max_strain = 0.1\nspeed = 3"), ["unknown key", "[spt] speed"]),
+    (GOOD + "\n[physics]\nx = 1\n", ["unknown section", "[physics]"]),
+    (GOOD.replace("velocity_m_per_s = 0.2", "velocity_m_per_s = -0.2"), ["velocity_m_per_s", "m/s", "range"]),
+    (GOOD.replace("max_strain = 0.1", "max_strain = 2.0"), ["max_strain", "(0, 0.95]"]),
+    (GOOD.replace('dt_s = "advised"', 'dt_s = "small"'), ["dt_s", "number", '"advised"']),
+    (GOOD.replace("seed = 3", "seed = 1.5"), ["seed", "integer"]),
+    (GOOD.replace('name = "LF"', 'name = "XX"'), ["unknown preset"]),
+    (GOOD.replace("0.004", "-1.0"), ["breakage_strain"]),
+    (GOOD.replace('kind = "spt"', 'kind = "spt"') + "\n[mpt]\nheight_m = 0.01\n", ["[mpt] does not apply"]),
+    ("[scenario\nkind=", ["not valid TOML"]),
+])
+def test_bad_configs_name_the_key(tmp_path, text, words):
+    with pytest.raises(ParameterError) as ei:
+        load(write(tmp_path, text))
+    for w in words:
+        assert w in str(ei.value), (w, str(ei.value))
+
+
+def run_cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "dembpm.cli", *args], capture_output=True, text=True, timeout=600,
+                          cwd=cwd)
+
+
+def test_cli_run_writes_results_and_bad_config_writes_nothing(tmp_path):
+    out = tmp_path / "res"
+    r = run_cli("run", write(tmp_path, GOOD), "--out", str(out), "--json")
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert s["crushing_force_N"] > 0
+    for f in ("series.csv", "summary.json", "broken_bonds.csv", "force_displacement.png", "config.json"):
+        assert (out / f).exists(), f
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["resolved_config"]["simulation"]["seed"] == 3
+    bad_out = tmp_path / "bad"
+    r = run_cli("run", write(tmp_path, GOOD.replace("max_strain = 0.1", "max_strain = 7"), "bad.toml"),
+                "--out", str(bad_out))
+    assert r.returncode == 2 and "max_strain" in r.stderr and not bad_out.exists()
+
+
+def test_cli_spt_and_plot(tmp_path):
+    out = tmp_path / "spt"
+    r = run_cli("spt", "--preset", "LF", "--velocity", "0.2", "--max-strain", "0.1", "--outputs", "20",
+                "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "advisor" in r.stdout and str(out) in r.stdout
+    png = tmp_path / "both.png"
+    r = run_cli("plot", str(out), str(out), "--out", str(png))
+    assert r.returncode == 0, r.stderr
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    r = run_cli("timestep", "--preset", "LF", "--json")
+    assert r.returncode == 0 and json.loads(r.stdout)["advised_s"] > 0
+    assert not [f for f in os.listdir(out) if f.startswith(".tmp-")]
