@@ -90,6 +90,34 @@ def _finish(result, out, as_json) -> int:
     return 0
 
 
+def _execute(scen, out, a, extra_config=None) -> int:
+    """Run (or resume) a scenario into ``out`` with checkpoints; Ctrl-C stops cleanly."""
+    import os
+    from .scenarios.runner import Interrupted, execute, load_checkpoint
+    os.makedirs(out, exist_ok=True)
+    ckpt = os.path.join(out, "checkpoint.pkl")
+    if getattr(a, "resume", None):
+        state = load_checkpoint(ckpt)
+        scen = state["scenario"]
+        print(f"resuming {ckpt} at step {state['sim'].step} of {state['steps']}")
+    else:
+        state = scen.start()
+    try:
+        execute(state, progress=not a.json, checkpoint=ckpt, checkpoint_every=a.checkpoint_every)
+    except Interrupted:
+        r = scen.result(state)
+        if extra_config:
+            r.config.update(extra_config)
+        r.write(out)
+        print(f"\nstopped at step {state['sim'].step} of {state['steps']}: results so far and checkpoint in "
+              f"{os.path.abspath(out)}; continue with --resume {out}", file=sys.stderr)
+        return 130
+    r = scen.result(state)
+    if extra_config:
+        r.config.update(extra_config)
+    return _finish(r, out, a.json)
+
+
 def _common_sim(sp):
     sp.add_argument("--preset", default="LF", help="HF-A, HF-B, LF or uncoated (default LF)")
     sp.add_argument("--seed", type=int, default=0)
@@ -98,6 +126,13 @@ def _common_sim(sp):
     sp.add_argument("--outputs", type=int, default=400, help="recorded points")
     sp.add_argument("--out", default=None, help="results folder")
     sp.add_argument("--json", action="store_true", help="print the summary as JSON")
+    _resume_args(sp)
+
+
+def _resume_args(sp):
+    sp.add_argument("--checkpoint-every", type=int, default=50, metavar="OUTPUTS",
+                    help="write a checkpoint every OUTPUTS outputs (default 50)")
+    sp.add_argument("--resume", action="store_true", help="continue the run checkpointed in --out DIR")
 
 
 def _cmd_spt(a) -> int:
@@ -106,8 +141,7 @@ def _cmd_spt(a) -> int:
                outputs=a.outputs)
     if scen.dt is None and not a.json:
         print("time step: the advisor's (0.1 x min(Rayleigh, bond)); give --dt SECONDS to choose")
-    r = scen.run(progress=not a.json)
-    return _finish(r, a.out or f"results/spt_{a.preset}_seed{a.seed}", a.json)
+    return _execute(scen, a.out or f"results/spt_{a.preset}_seed{a.seed}", a)
 
 
 def _cmd_mpt(a) -> int:
@@ -116,17 +150,14 @@ def _cmd_mpt(a) -> int:
                cylinder_diameter=a.cylinder_diameter, height=a.height, velocity=a.velocity,
                displacement=a.displacement, threshold=a.threshold, seed=a.seed, dt=a.dt, threads=a.threads,
                outputs=a.outputs)
-    r = scen.run(progress=not a.json)
-    return _finish(r, a.out or f"results/mpt_{a.preset}_seed{a.seed}", a.json)
+    return _execute(scen, a.out or f"results/mpt_{a.preset}_seed{a.seed}", a)
 
 
 def _cmd_run(a) -> int:
     from .scenarios.config import load, scenario_from
     cfg = load(a.config)                          # validated before any work
     scen = scenario_from(cfg)
-    r = scen.run(progress=not a.json)
-    r.config["resolved_config"] = cfg
-    return _finish(r, a.out or cfg["scenario"].get("out") or "results/run", a.json)
+    return _execute(scen, a.out or cfg["scenario"].get("out") or "results/run", a, {"resolved_config": cfg})
 
 
 def _cmd_timestep(a) -> int:
@@ -199,6 +230,7 @@ def main(argv=None) -> int:
     sr.add_argument("config")
     sr.add_argument("--out", default=None)
     sr.add_argument("--json", action="store_true")
+    _resume_args(sr)
     sr.set_defaults(func=_cmd_run)
     st = sub.add_parser("timestep", help="the time-step advisor for a preset")
     st.add_argument("--preset", default="LF")

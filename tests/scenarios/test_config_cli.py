@@ -93,3 +93,28 @@ def test_cli_spt_and_plot(tmp_path):
     r = run_cli("timestep", "--preset", "LF", "--json")
     assert r.returncode == 0 and json.loads(r.stdout)["advised_s"] > 0
     assert not [f for f in os.listdir(out) if f.startswith(".tmp-")]
+
+
+def test_ctrl_c_stops_cleanly_and_resume_equals_the_uninterrupted_run(tmp_path):
+    import signal
+    import time
+    args = ["spt", "--preset", "LF", "--velocity", "0.05", "--max-strain", "0.15", "--outputs", "60",
+            "--checkpoint-every", "3", "--seed", "2"]
+    ref = tmp_path / "ref"
+    assert run_cli(*args, "--out", str(ref)).returncode == 0
+    out = tmp_path / "cut"
+    p = subprocess.Popen([sys.executable, "-m", "dembpm.cli", *args, "--out", str(out)], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 300
+    while time.time() < deadline:                      # wait for the run proper (after compilation)
+        line = p.stderr.readline()
+        if line.startswith("SPT") or not line:
+            break
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 130, err
+    assert "--resume" in err and (out / "checkpoint.pkl").exists() and (out / "series.csv").exists()
+    r = run_cli(*args, "--out", str(out), "--resume")
+    assert r.returncode == 0, r.stderr
+    assert (out / "series.csv").read_text() == (ref / "series.csv").read_text()
+    assert (out / "broken_bonds.csv").read_text() == (ref / "broken_bonds.csv").read_text()

@@ -53,3 +53,20 @@ def test_small_mpt(tmp_path):
     assert r.series["stress_Pa"][k] == pytest.approx(r.series["punch_force_N"][k] / (np.pi * 0.005 ** 2))
     r.write(str(tmp_path))
     assert Result.read(str(tmp_path)).kind == "MPT"
+
+
+def test_resume_after_a_stop_is_bitwise_the_uninterrupted_run(tmp_path):
+    from dembpm.scenarios.runner import Interrupted, resume
+    kw = dict(seed=4, velocity=0.2, max_strain=0.15, outputs=40)
+    full = SPT("LF", **kw).run()
+    ck = str(tmp_path / "ck.pkl")
+    with pytest.raises(Interrupted) as ei:
+        SPT("LF", **kw).run(checkpoint=ck, checkpoint_every=7, stop_after=1500)
+    assert ei.value.state["sim"].step < full.summary["steps"]
+    again = resume(ck, checkpoint_every=7)
+    for k, v in full.series.items():
+        assert np.array_equal(v, again.series[k]), k
+    for k in ("crushing_force_N", "crushing_displacement_m", "broken_bonds", "steps", "energy_absorbed_J"):
+        assert full.summary[k] == again.summary[k]
+    assert np.array_equal(full.broken_bonds["step"], again.broken_bonds["step"])
+    assert np.array_equal(full.broken_bonds["strain"], again.broken_bonds["strain"])

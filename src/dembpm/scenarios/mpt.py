@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
@@ -12,8 +11,8 @@ from ..build.presets import Preset, preset as get_preset
 from ..build.settle import simulation
 from ..build.specimen import build_specimen
 from .analysis import energy_absorbed, threshold_normalise, value_at
-from .progress import Progress
 from .result import Result
+from .runner import execute
 from .spt import quasi_static_ratio, series_of
 
 
@@ -53,17 +52,20 @@ class MPT:
                          dt=self.dt, seed=self.seed, threads=self.threads, overlap_guard=self.overlap_guard)
         return sim, spec
 
-    def run(self, callback=None, progress: bool = False) -> Result:
+    def start(self) -> dict:
         sim, spec = self.build()
         steps = int(math.ceil(self.displacement / self.velocity / sim.dt))
-        every = max(steps // self.outputs, 1)
-        cb = callback
-        if progress:
-            bar = Progress(steps, sim.dt, label=f"{type(self).__name__} ")
-            cb = bar if callback is None else (lambda s_, o_: (bar(s_, o_), callback(s_, o_)))
-        t0 = time.perf_counter()
-        sim.run(steps, output_interval=every, callback=cb)
-        wall = time.perf_counter() - t0
+        return {"scenario": self, "sim": sim, "steps": steps, "every": max(steps // self.outputs, 1),
+                "specimen_report": spec.report}
+
+    def run(self, callback=None, progress: bool = False, checkpoint: str | None = None,
+            checkpoint_every: int = 50, stop_after: int | None = None) -> Result:
+        state = execute(self.start(), callback, progress, checkpoint, checkpoint_every, stop_after)
+        return self.result(state)
+
+    def result(self, state) -> Result:
+        sim = state["sim"]
+        wall = state.get("wall_time_s", 0.0)
         s = series_of(sim, punch=2, base=0)
         top0 = float(sim._wp0[2, 2])
         s["bed_height_m"] = np.array([o.wall_position[2, 2] for o in sim.outputs])
@@ -77,9 +79,10 @@ class MPT:
             "stress_at_20pct_Pa": value_at(nz.strain, nz.stress_Pa, 0.20),
             "energy_absorbed_J": energy_absorbed(s["displacement_m"], s["punch_force_N"]),
             "broken_bonds": int(len(sim.broken_bonds["step"])), "n_particles": int(len(sim._x)),
-            "n_bonds": int(len(sim._bL)), "n_agglomerates": spec.report["n_agglomerates"], "steps": int(sim.step),
+            "n_bonds": int(len(sim._bL)), "n_agglomerates": state["specimen_report"]["n_agglomerates"],
+            "steps": int(sim.step),
             "dt_s": sim.dt, "wall_time_s": wall, "initial_bed_height_m": top0,
-            "quasi_static_ratio": quasi_static_ratio(s), "specimen": spec.report,
+            "quasi_static_ratio": quasi_static_ratio(s), "specimen": state["specimen_report"],
         }
         config = {"scenario": "MPT", "preset": self.preset.name, "seed": self.seed,
                   "velocity_m_per_s": self.velocity, "displacement_m": self.displacement,

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
@@ -12,8 +11,8 @@ from ..build.presets import Preset, preset as get_preset
 from ..build.settle import simulation
 from ..engine import PlaneWall
 from .analysis import crushing_point, energy_absorbed, initial_stiffness
-from .progress import Progress
 from .result import Result
+from .runner import execute
 
 
 class SPT:
@@ -47,19 +46,22 @@ class SPT:
                          overlap_guard=self.overlap_guard)
         return sim, g, zhi - zlo
 
-    def run(self, callback=None, progress: bool = False) -> Result:
+    def start(self) -> dict:
+        """Build the run state (engine simulation, step targets)."""
         sim, g, height = self.build()
-        travel = self.max_strain * height
-        steps = int(math.ceil(travel / self.velocity / sim.dt))
-        every = max(steps // self.outputs, 1)
-        cb = callback
-        if progress:
-            bar = Progress(steps, sim.dt, label=f"{type(self).__name__} ")
-            cb = bar if callback is None else (lambda s_, o_: (bar(s_, o_), callback(s_, o_)))
-        t0 = time.perf_counter()
-        sim.run(steps, output_interval=every, callback=cb)
-        wall = time.perf_counter() - t0
-        return spt_result(sim, height, self, wall)
+        steps = int(math.ceil(self.max_strain * height / self.velocity / sim.dt))
+        return {"scenario": self, "sim": sim, "steps": steps, "every": max(steps // self.outputs, 1),
+                "height": height}
+
+    def result(self, state) -> Result:
+        return spt_result(state["sim"], state["height"], self, state.get("wall_time_s", 0.0))
+
+    def run(self, callback=None, progress: bool = False, checkpoint: str | None = None,
+            checkpoint_every: int = 50, stop_after: int | None = None) -> Result:
+        """Run to the end and return the result.  ``checkpoint``: a path written atomically every
+        ``checkpoint_every`` outputs (resume with :func:`dembpm.scenarios.runner.resume`)."""
+        state = execute(self.start(), callback, progress, checkpoint, checkpoint_every, stop_after)
+        return self.result(state)
 
 
 def series_of(sim, punch=1, base=0):

@@ -1,0 +1,105 @@
+"""Running a scenario: progress, periodic atomic checkpoints, clean stop on Ctrl-C, exact resume.
+
+A checkpoint is the pickled run state (scenario, engine simulation with all its arrays, step
+targets) written atomically at output boundaries every ``checkpoint_every`` outputs.  Ctrl-C
+(SIGINT) only sets a flag; the run stops at the next output, a consistent point, writes the
+checkpoint and raises :class:`Interrupted` so the caller can write what was computed.
+``resume(path)`` continues from a checkpoint; because the compiled loop's state is entirely
+in the pickled arrays and chunks end on output boundaries, the continued run is bitwise the
+uninterrupted one (tested).
+"""
+from __future__ import annotations
+
+import os
+import pickle
+import signal
+import time
+
+from ..io.atomic import atomic_write
+from .progress import Progress
+
+FORMAT = "dembpm-checkpoint-1"
+
+
+class Interrupted(Exception):
+    """The run was stopped (Ctrl-C or a stop request); ``state`` can be resumed."""
+
+    def __init__(self, state):
+        super().__init__(f"stopped at step {state['sim'].step} of {state['steps']}")
+        self.state = state
+
+
+def save_checkpoint(state: dict, path: str) -> str:
+    def write(tmp):
+        with open(tmp, "wb") as fh:
+            pickle.dump({"format": FORMAT, **state}, fh, protocol=pickle.HIGHEST_PROTOCOL)
+    return atomic_write(path, write)
+
+
+def load_checkpoint(path: str) -> dict:
+    from .._validate import ParameterError
+    try:
+        with open(path, "rb") as fh:
+            state = pickle.load(fh)
+    except (OSError, pickle.UnpicklingError, EOFError) as e:
+        raise ParameterError(f"{path}: cannot read the checkpoint ({e})") from None
+    if not isinstance(state, dict) or state.get("format") != FORMAT:
+        raise ParameterError(f"{path}: not a dembpm checkpoint")
+    return state
+
+
+def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpoint_every=50, stop_after=None):
+    """Advance ``state['sim']`` to ``state['steps']`` in chunks of ``checkpoint_every`` outputs.
+    ``stop_after``: stop (as on Ctrl-C) at the first output boundary at or after this step —
+    for tests and batch schedulers."""
+    sim, steps, every = state["sim"], state["steps"], state["every"]
+    if stop_after is not None:                 # stop on an output boundary: nothing extra recorded
+        stop_after = -(-int(stop_after) // every) * every
+    stop = {"flag": False}
+
+    def on_sigint(signum, frame):
+        stop["flag"] = True
+
+    bar = Progress(steps, sim.dt, label=f"{state['scenario'].__class__.__name__} ") if progress else None
+
+    def cb(s, o):
+        if bar is not None:
+            bar(s, o)
+        if callback is not None:
+            callback(s, o)
+
+    old = None
+    try:
+        old = signal.signal(signal.SIGINT, on_sigint)
+    except ValueError:           # not in the main thread: no handler, Ctrl-C behaves as usual
+        old = None
+    t0 = time.perf_counter()
+    try:
+        chunk = every * max(int(checkpoint_every), 1)
+        while sim.step < steps:
+            n = min(steps - sim.step, chunk)
+            if stop_after is not None:
+                n = min(n, max(stop_after - sim.step, 0))
+            if n > 0:
+                sim.run(n, output_interval=every, callback=cb)
+            state["wall_time_s"] = state.get("wall_time_s", 0.0) + time.perf_counter() - t0
+            t0 = time.perf_counter()
+            if checkpoint:
+                save_checkpoint(state, checkpoint)
+            if stop["flag"] or (stop_after is not None and sim.step >= stop_after and sim.step < steps):
+                raise Interrupted(state)
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+    return state
+
+
+def resume(path: str, callback=None, progress=False, checkpoint_every=50):
+    """Continue a checkpointed run to its end and return its :class:`Result`."""
+    state = load_checkpoint(path)
+    execute(state, callback, progress, checkpoint=path, checkpoint_every=checkpoint_every)
+    return state["scenario"].result(state)
+
+
+def default_checkpoint(folder):
+    return os.path.join(folder, "checkpoint.pkl") if folder else None
