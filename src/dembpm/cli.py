@@ -124,6 +124,7 @@ def _common_sim(sp):
     sp.add_argument("--dt", type=float, default=None, help="time step [s] (default: the advisor's)")
     sp.add_argument("--threads", type=int, default=1)
     sp.add_argument("--outputs", type=int, default=400, help="recorded points")
+    sp.add_argument("--snapshots", type=int, default=10, help="particle/bond snapshots (HDF5, ParaView)")
     sp.add_argument("--out", default=None, help="results folder")
     sp.add_argument("--json", action="store_true", help="print the summary as JSON")
     _resume_args(sp)
@@ -138,7 +139,7 @@ def _resume_args(sp):
 def _cmd_spt(a) -> int:
     from .scenarios import SPT
     scen = SPT(a.preset, seed=a.seed, velocity=a.velocity, max_strain=a.max_strain, dt=a.dt, threads=a.threads,
-               outputs=a.outputs)
+               outputs=a.outputs, snapshots=a.snapshots)
     if scen.dt is None and not a.json:
         print("time step: the advisor's (0.1 x min(Rayleigh, bond)); give --dt SECONDS to choose")
     return _execute(scen, a.out or f"results/spt_{a.preset}_seed{a.seed}", a)
@@ -149,7 +150,7 @@ def _cmd_mpt(a) -> int:
     scen = MPT(a.preset, n_agglomerates=a.agglomerates, target_mass=a.target_mass,
                cylinder_diameter=a.cylinder_diameter, height=a.height, velocity=a.velocity,
                displacement=a.displacement, threshold=a.threshold, seed=a.seed, dt=a.dt, threads=a.threads,
-               outputs=a.outputs)
+               outputs=a.outputs, snapshots=a.snapshots)
     return _execute(scen, a.out or f"results/mpt_{a.preset}_seed{a.seed}", a)
 
 

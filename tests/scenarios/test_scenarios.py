@@ -70,3 +70,27 @@ def test_resume_after_a_stop_is_bitwise_the_uninterrupted_run(tmp_path):
         assert full.summary[k] == again.summary[k]
     assert np.array_equal(full.broken_bonds["step"], again.broken_bonds["step"])
     assert np.array_equal(full.broken_bonds["strain"], again.broken_bonds["strain"])
+
+
+def test_hdf5_and_paraview_files(spt_result):
+    import xml.etree.ElementTree as ET
+    from dembpm.io.hdf5 import read_results
+    r, paths, folder = spt_result
+    h = read_results(paths["hdf5"])
+    assert h["kind"] == "SPT" and h["config"]["seed"] == 1 and h["summary"]["dt_s"] == r.summary["dt_s"]
+    for k, v in r.series.items():
+        assert np.array_equal(h["series"][k], v), k
+    assert np.array_equal(h["broken_bonds"]["bond"], r.broken_bonds["bond"])
+    assert len(h["snapshots"]) == len(r.snapshots) >= 2
+    last = h["snapshots"][-1]
+    assert np.array_equal(last["position"], r.snapshots[-1]["position"]) and last["step"] == r.summary["steps"]
+    pvd = ET.parse(os.path.join(folder, "paraview", "particles.pvd")).getroot()
+    files = [d.get("file") for d in pvd.iter("DataSet")]
+    assert len(files) == len(r.snapshots)
+    for f in files:
+        root = ET.parse(os.path.join(folder, "paraview", f)).getroot()
+        piece = next(root.iter("Piece"))
+        assert int(piece.get("NumberOfPoints")) == r.summary["n_particles"]
+        assert {a.get("Name") for a in root.iter("DataArray")} >= {"radius", "velocity", "force", "material"}
+    bonds = ET.parse(os.path.join(folder, "paraview", "bonds_00000.vtp")).getroot()
+    assert int(next(bonds.iter("Piece")).get("NumberOfLines")) == r.summary["n_bonds"]

@@ -17,6 +17,7 @@ error naming the key, the value, its unit and the accepted range, and nothing is
     seed = 1
     threads = 1
     outputs = 400
+    snapshots = 10                    # particle/bond snapshots (HDF5, ParaView)
 
     [spt]
     velocity_m_per_s = 0.01
@@ -45,7 +46,8 @@ SCHEMA = {
     "preset": {"name": ("", None, None, "str"), "overrides": ("", None, None, "table")},
     "simulation": {"dt_s": ("s", 0.0, INF, "dt"), "seed": ("", 0, 2 ** 63 - 1, "int"),
                    "threads": ("count", 1, 64, "int"), "outputs": ("count", 2, 10 ** 7, "int"),
-                   "overlap_guard": ("fraction of radius", 0.0, 1.0, "num")},
+                   "overlap_guard": ("fraction of radius", 0.0, 1.0, "num"),
+                   "snapshots": ("count", 0, 10 ** 6, "int")},
     "spt": {"velocity_m_per_s": ("m/s", 0.0, INF, "num"), "max_strain": ("-", 0.0, 0.95, "num")},
     "mpt": {"n_agglomerates": ("count", 1, 10 ** 7, "int"), "target_mass_kg": ("kg", 0.0, INF, "num"),
             "cylinder_diameter_m": ("m", 0.0, INF, "num"), "height_m": ("m", 0.0, INF, "num"),
@@ -128,8 +130,9 @@ def scenario_from(cfg: dict):
     sim = cfg.get("simulation", {})
     common = dict(seed=sim.get("seed", 0), dt=sim.get("dt_s"), threads=sim.get("threads", 1),
                   outputs=sim.get("outputs", 400))
-    if "overlap_guard" in sim:
-        common["overlap_guard"] = sim["overlap_guard"]
+    for k in ("overlap_guard", "snapshots"):
+        if k in sim:
+            common[k] = sim[k]
     if cfg["scenario"]["kind"] == "spt":
         s = cfg.get("spt", {})
         return SPT(p, velocity=s.get("velocity_m_per_s", 0.01), max_strain=s.get("max_strain", 0.35), **common)

@@ -26,7 +26,7 @@ class MPT:
     def __init__(self, preset="LF", *, n_agglomerates: int | None = None, target_mass: float | None = None,
                  cylinder_diameter: float = 50e-3, height: float = 14.3e-3, velocity: float = 0.1,
                  displacement: float = 11e-3, threshold: float = 1e3, seed: int = 0, dt=None, outputs: int = 400,
-                 threads: int = 1, overlap_guard: float = 0.95):
+                 threads: int = 1, overlap_guard: float = 0.95, snapshots: int = 10):
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         if n_agglomerates is None and target_mass is None:
             target_mass = 7.1e-3
@@ -39,6 +39,7 @@ class MPT:
         self.seed = V.integer("seed", seed, 0)
         self.outputs = V.integer("outputs", outputs, 2)
         self.dt, self.threads = dt, threads
+        self.snapshots = V.integer("snapshots", snapshots, 0)
         # an over-filled cylinder (the study's 2306 LF granules in 14 mm) starts with granules
         # interpenetrating by up to ~8 % of their diameter: the guard must let that start
         self.overlap_guard = overlap_guard
@@ -56,7 +57,8 @@ class MPT:
         sim, spec = self.build()
         steps = int(math.ceil(self.displacement / self.velocity / sim.dt))
         return {"scenario": self, "sim": sim, "steps": steps, "every": max(steps // self.outputs, 1),
-                "specimen_report": spec.report}
+                "specimen_report": spec.report,
+                "snapshot_every": max(self.outputs // self.snapshots, 1) if self.snapshots else 0}
 
     def run(self, callback=None, progress: bool = False, checkpoint: str | None = None,
             checkpoint_every: int = 50, stop_after: int | None = None) -> Result:
@@ -89,4 +91,4 @@ class MPT:
                   "threshold_N": self.threshold, "cylinder_diameter_m": self.cylinder_diameter,
                   "height_m": self.height, "dt_s": sim.dt, "threads": self.threads,
                   "preset_values": self.preset.to_dict()}
-        return Result("MPT", s, sim.broken_bonds, summary, config)
+        return Result("MPT", s, sim.broken_bonds, summary, config, list(state.get("snapshots", [])))

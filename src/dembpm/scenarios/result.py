@@ -38,9 +38,11 @@ class Result:
     broken_bonds: dict                 # the engine's log
     summary: dict
     config: dict = field(default_factory=dict)
+    snapshots: list = field(default_factory=list)     # particle/bond states (io.vtk.snapshot)
 
     def write(self, folder: str) -> dict:
-        """Write series.csv, broken_bonds.csv, summary.json (each atomically) into ``folder``."""
+        """Write series.csv, broken_bonds.csv, summary.json, results.h5 (HDF5: series, log, metadata,
+        snapshots) and paraview/ (particles/bonds .vtp + .pvd collections), each atomically."""
         os.makedirs(folder, exist_ok=True)
         paths = {"series": os.path.join(folder, "series.csv"),
                  "broken_bonds": os.path.join(folder, "broken_bonds.csv"),
@@ -53,6 +55,16 @@ class Result:
         atomic_write(paths["broken_bonds"], _text_writer(_csv(cols)))
         doc = {"kind": self.kind, "summary": self.summary, "config": self.config}
         atomic_write(paths["summary"], _text_writer(json.dumps(doc, indent=2, default=_jsonable)))
+        from .. import __version__
+        from ..io import hdf5, vtk
+        paths["hdf5"] = hdf5.write_results(os.path.join(folder, "results.h5"), self, self.snapshots, __version__)
+        if self.snapshots:
+            pv = os.path.join(folder, "paraview")
+            for k, snap in enumerate(self.snapshots):
+                vtk.write_snapshot(pv, k, snap)
+            times = [s["time_s"] for s in self.snapshots]
+            paths["paraview"] = vtk.write_collection(pv, times, "particles")
+            vtk.write_collection(pv, times, "bonds")
         return paths
 
     @classmethod

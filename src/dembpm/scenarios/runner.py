@@ -16,6 +16,7 @@ import signal
 import time
 
 from ..io.atomic import atomic_write
+from ..io.vtk import snapshot
 from .progress import Progress
 
 FORMAT = "dembpm-checkpoint-1"
@@ -62,7 +63,14 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
 
     bar = Progress(steps, sim.dt, label=f"{state['scenario'].__class__.__name__} ") if progress else None
 
+    snaps = state.setdefault("snapshots", [])
+    snap_every = state.get("snapshot_every", 0)
+    if snap_every and not snaps:
+        snaps.append(snapshot(sim))                    # the initial state
+
     def cb(s, o):
+        if snap_every and len(s.outputs) % snap_every == 0:
+            snaps.append(snapshot(s))
         if bar is not None:
             bar(s, o)
         if callback is not None:
@@ -88,6 +96,8 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
                 save_checkpoint(state, checkpoint)
             if stop["flag"] or (stop_after is not None and sim.step >= stop_after and sim.step < steps):
                 raise Interrupted(state)
+        if snap_every and snaps[-1]["step"] != sim.step:
+            snaps.append(snapshot(sim))                # the final state
     finally:
         if old is not None:
             signal.signal(signal.SIGINT, old)

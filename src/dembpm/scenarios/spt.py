@@ -23,13 +23,14 @@ class SPT:
 
     def __init__(self, preset="LF", *, seed: int = 0, velocity: float = 0.01, max_strain: float = 0.35,
                  dt=None, outputs: int = 400, threads: int = 1, granule: Agglomerate | None = None,
-                 overlap_guard: float = 0.95, drop: float = 0.3):
+                 overlap_guard: float = 0.95, drop: float = 0.3, snapshots: int = 10):
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         self.seed = V.integer("seed", seed, 0)
         self.velocity = V.number("velocity", velocity, "m/s", 0.0, math.inf, lo_open=True, hi_open=True)
         self.max_strain = V.number("max_strain", max_strain, "-", 0.0, 0.95, lo_open=True)
         self.outputs = V.integer("outputs", outputs, 2)
         self.threads = threads
+        self.snapshots = V.integer("snapshots", snapshots, 0)
         self.dt = dt
         self.drop = drop
         self.overlap_guard = overlap_guard
@@ -51,10 +52,13 @@ class SPT:
         sim, g, height = self.build()
         steps = int(math.ceil(self.max_strain * height / self.velocity / sim.dt))
         return {"scenario": self, "sim": sim, "steps": steps, "every": max(steps // self.outputs, 1),
-                "height": height}
+                "height": height,
+                "snapshot_every": max(self.outputs // self.snapshots, 1) if self.snapshots else 0}
 
     def result(self, state) -> Result:
-        return spt_result(state["sim"], state["height"], self, state.get("wall_time_s", 0.0))
+        r = spt_result(state["sim"], state["height"], self, state.get("wall_time_s", 0.0))
+        r.snapshots = list(state.get("snapshots", []))
+        return r
 
     def run(self, callback=None, progress: bool = False, checkpoint: str | None = None,
             checkpoint_every: int = 50, stop_after: int | None = None) -> Result:
