@@ -14,6 +14,7 @@ error naming the key, the value, its unit and the accepted range, and nothing is
 
     [simulation]
     dt_s = "advised"                  # or a number [s]
+    mass_scaling = 100.0              # densities x s, gravity / s (default: the preset's, 100)
     seed = 1
     threads = 1
     outputs = 400
@@ -45,6 +46,7 @@ SCHEMA = {
     "scenario": {"kind": ("", None, None, "str"), "out": ("", None, None, "str")},
     "preset": {"name": ("", None, None, "str"), "overrides": ("", None, None, "table")},
     "simulation": {"dt_s": ("s", 0.0, INF, "dt"), "seed": ("", 0, 2 ** 63 - 1, "int"),
+                   "mass_scaling": ("-", 0.0, INF, "num"),
                    "threads": ("count", 1, 64, "int"), "outputs": ("count", 2, 10 ** 7, "int"),
                    "overlap_guard": ("fraction of radius", 0.0, 1.0, "num"),
                    "snapshots": ("count", 0, 10 ** 6, "int")},
@@ -113,7 +115,9 @@ def resolve(raw: dict) -> dict:
     if other in cfg:
         raise ParameterError(f"[{other}] does not apply to a {kind} scenario")
     name = cfg.get("preset", {}).get("name", "LF")
-    overrides = cfg.get("preset", {}).get("overrides", {})
+    overrides = dict(cfg.get("preset", {}).get("overrides", {}))
+    if "mass_scaling" in cfg.get("simulation", {}):
+        overrides["mass_scaling"] = cfg["simulation"]["mass_scaling"]
     p = get_preset(name, **overrides)                     # validates names and values
     cfg["preset"] = {"name": name, "overrides": overrides, "values": p.to_dict()}
     m = cfg.get("mpt", {})
