@@ -462,19 +462,19 @@ class Simulation:
         One time step, as the compiled loop runs it::
 
             if rebuild flag:                      # a particle or wall moved > skin/2, first step,
-                rebuild Verlet list               # or a bond broke with bonded contacts off
+                rebuild half Verlet list          # or a bond broke with bonded contacts off
                 (overflow -> return; Python enlarges the buffer and repeats the step)
+                colour the particle blocks        # blocks of one colour share no particle
             wall velocities v_w(t - dt/2)
-            for each particle i (parallel):       # one writer: particle i
-                f_i = m_i g/s + f_ext,i ; T_i = 0
-                for each entry e of i:            # full list, walls as entries
-                    if overlap: Hertz–Mindlin force & torque on i, update history h_e
-                    else: h_e = 0                 # history forgotten on separation
-            for each bond colour c:               # no two bonds of a colour share a particle
-                for each bond b of c (parallel):
-                    beam kinematics, law, breakage; f_L += F, f_R -= F, T_L += .., T_R += ..
+            for each particle (parallel):  f_i = m_i g/s + f_ext,i ; T_i = 0
+            for each particle-block colour:
+                for each block (parallel), particle i, entry (i, j > i) or wall:
+                    if overlap: Hertz–Mindlin once per pair: f_i += F, f_j -= F, T_i, T_j; history
+                    else: history = 0             # forgotten on separation
+            for each bond-block colour:
+                for each block (parallel), bond: kinematics, law, breakage; loads to L and R
             log the bonds broken in this step     # (log full -> return; Python enlarges it)
-            wall reactions: last value, running sum (serial over fixed chunks)
+            wall reactions: last value, running sum (serial over blocks)
             for each particle (parallel): v += h f/m, ω += h T/I, x += dt v   # h = dt/2 first step
                 check NaN/Inf, domain; displacement since the last rebuild
             walls: p += dt v_w(t + dt/2)
