@@ -102,6 +102,11 @@ def _execute(scen, out, a, extra_config=None) -> int:
         print(f"resuming {ckpt} at step {state['sim'].step} of {state['steps']}")
     else:
         state = scen.start()
+    sim = state["sim"]
+    if not a.json:
+        how = (f"from the advisor: {sim.advice}" if getattr(scen, "dt", None) is None else "given")
+        print(f"time step {sim.dt:.4e} s ({how}); {state['steps']} steps; {len(sim._x)} particles, "
+              f"{len(sim._bL)} bonds", flush=True)
     try:
         execute(state, progress=not a.json, checkpoint=ckpt, checkpoint_every=a.checkpoint_every)
     except Interrupted:
@@ -140,8 +145,6 @@ def _cmd_spt(a) -> int:
     from .scenarios import SPT
     scen = SPT(a.preset, seed=a.seed, velocity=a.velocity, max_strain=a.max_strain, dt=a.dt, threads=a.threads,
                outputs=a.outputs, snapshots=a.snapshots)
-    if scen.dt is None and not a.json:
-        print("time step: the advisor's (0.1 x min(Rayleigh, bond)); give --dt SECONDS to choose")
     return _execute(scen, a.out or f"results/spt_{a.preset}_seed{a.seed}", a)
 
 
