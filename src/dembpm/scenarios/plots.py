@@ -54,7 +54,8 @@ def mpt_plots(results, stress_path, bonds_path, labels=None):
         e = r.series["strain"]
         ok = np.isfinite(e)
         ax.plot(100 * e[ok], r.series["stress_Pa"][ok] / 1e6, label=labels[k] if labels else r.config.get("preset", ""))
-    ax.set_xlabel("strain from the 1 kN threshold [%]")
+    thr = results[0].config.get("threshold_N", 1e3) if results else 1e3
+    ax.set_xlabel(f"strain from the {thr:g} N threshold [%]")
     ax.set_ylabel("stress [MPa]")
     ax.legend()
     fig.tight_layout()
@@ -70,7 +71,8 @@ def mpt_plots(results, stress_path, bonds_path, labels=None):
         ax2.plot(100 * eng, 100 * r.series["overlap_mean_rel"], "--", color=f"C{k}", label=f"{lab} overlap")
         th = r.summary.get("threshold_displacement_m")
         if th is not None and np.isfinite(th):
-            ax.axvline(100 * th / H0, color=f"C{k}", linestyle=":", label=f"{lab} 1 kN threshold")
+            thr = r.config.get("threshold_N", 1e3)
+            ax.axvline(100 * th / H0, color=f"C{k}", linestyle=":", label=f"{lab} threshold ({thr:g} N)")
     ax.set_xlabel("punch displacement / initial bed height [%]")
     ax.set_ylabel("relative bond count change [%]")
     ax2.set_ylabel("mean overlap / largest diameter [%] (dashed)")
