@@ -24,6 +24,8 @@ import numpy as np  # noqa: E402
 
 from scenes import scene  # noqa: E402
 
+from dembpm.engine import kernels as K  # noqa: E402
+
 
 def snapshot(sim):
     """Copies of every array the run mutates (restored in place, keeping views and types)."""
@@ -77,9 +79,8 @@ def main(argv=None):
                bytes_per_particle=(mem["particles"] + mem["contacts"]) / n,
                bytes_per_bond=mem["bonds"] / max(nb, 1),
                budget_bytes=300 * n + 150 * nb,
-               rebuilds=int(sim._ip[7]), build_s=t_build)
+               rebuilds=int(sim._ip[K.IP_NREBUILD]), build_s=t_build)
     if not a.no_split:
-        from dembpm.engine import kernels as K
         short = min(steps, 50)
         snap = snapshot(sim)
         for name, mask in (("contacts", K.STAGE_CONTACTS), ("bonds", K.STAGE_BONDS),

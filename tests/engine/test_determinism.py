@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from dembpm.engine import kernels as K
 from factories import agglomerate_between_plates
 
 STEPS = 3000
@@ -10,7 +11,7 @@ STEPS = 3000
 def run(threads=1, seed=1, draw_seed=None):
     sim = agglomerate_between_plates(seed=seed, threads=threads, punch_speed=2.0)
     if draw_seed is not None:
-        sim._ip[0] = draw_seed          # same packing, different random draws of the bond law
+        sim._ip[K.IP_SEED] = draw_seed          # same packing, different random draws of the bond law
     sim.run(STEPS, output_interval=500)
     return sim
 

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from dembpm.engine import Particles, Simulation
+from dembpm.engine import kernels as K
 from factories import materials
 
 
@@ -74,7 +75,7 @@ def test_tangential_history_carried_by_pair_identity():
     a = random_gas(seed=7, n=120)
     b = random_gas(seed=7, n=120)
     for _ in range(200):
-        b._ip[6] = 1          # IP_REBUILD: force a rebuild before the next step
+        b._ip[K.IP_REBUILD] = 1          # force a rebuild before the next step
         b.run(1)
     a.run(200)
     assert b.outputs[-1].rebuilds >= 200

@@ -261,6 +261,7 @@ class Simulation:
         self._pid = perm.astype(np.int32)
 
         # ---- bonds: L < R (internal slots), greedy edge colouring, grouped by colour
+        self._pblock, self._bblock = K.block_sizes(n, len(bonds))
         self._init_bonds(bonds)
 
         # ---- walls
@@ -284,7 +285,6 @@ class Simulation:
         self._wv = np.zeros((nw, 3))
         self._wf_last = np.zeros((nw, 3))
         self._wf_sum = np.zeros((nw, 3))
-        self._pblock, self._bblock = K.block_sizes(n, len(bonds))
         npch = (n + self._pblock - 1) // self._pblock
         self._wf_chunk = np.zeros((npch, nw, 3))
         self._chunk_err = np.zeros((npch, 3), dtype=np.int64)
@@ -365,7 +365,7 @@ class Simulation:
         o = np.lexsort((R, L))
         L, R, model, d, L0, ids = L[o], R[o], model[o], d[o], L0[o], ids[o]
         # blocks of consecutive bonds, coloured so that blocks of one colour share no particle
-        bstart = np.append(np.arange(0, nb, K.block_sizes(len(self._x), nb)[1]), nb).astype(np.int64)
+        bstart = np.append(np.arange(0, nb, self._bblock), nb).astype(np.int64)
         bcol = (color_bond_blocks(L.astype(np.int32), R.astype(np.int32), bstart, len(self._x))
                 if nb else np.zeros(0, np.int64))
         if nb and bcol[0] < 0:

@@ -12,12 +12,9 @@ class Progress:
         self.stream = stream or sys.stderr
         self.label = label
         self.t0 = time.perf_counter()
-        self.step0 = None
         self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
 
     def __call__(self, sim, out):
-        if self.step0 is None:
-            self.step0 = sim.step
         el = time.perf_counter() - self.t0
         rate = sim.step / el if el > 0 else 0.0
         eta = (self.total - sim.step) / rate if rate > 0 else float("inf")

@@ -10,7 +10,6 @@ uninterrupted one (tested).
 """
 from __future__ import annotations
 
-import os
 import pickle
 import signal
 import time
@@ -110,6 +109,3 @@ def resume(path: str, callback=None, progress=False, checkpoint_every=50):
     execute(state, callback, progress, checkpoint=path, checkpoint_every=checkpoint_every)
     return state["scenario"].result(state)
 
-
-def default_checkpoint(folder):
-    return os.path.join(folder, "checkpoint.pkl") if folder else None
