@@ -1,4 +1,5 @@
-"""Command line: ``dembpm spt | mpt | run CONFIG | plot RESULT… | timestep | presets | agglomerate``.
+"""Command line: ``dembpm spt | mpt | run CONFIG | plot RESULT… | timestep | presets | agglomerate |
+sensitivity CONFIG | calibrate CONFIG``.
 
 Every run writes a results folder (``--out``) and prints where it is; ``--json`` prints the
 summary.  Numbers carry SI units; flags say theirs."""
@@ -245,6 +246,8 @@ def main(argv=None) -> int:
     sq.add_argument("results", nargs="+")
     sq.add_argument("--out", default=None, help="PNG path (SPT) or path prefix (MPT)")
     sq.set_defaults(func=_cmd_plot)
+    from .calibration.cli import add_parsers
+    add_parsers(sub)
     a = ap.parse_args(argv)
     try:
         return a.func(a)

@@ -1,0 +1,178 @@
+"""``dembpm sensitivity CONFIG`` and ``dembpm calibrate CONFIG`` (see calibration/config.py)."""
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+
+
+class Progress:
+    """One line per swarm iteration / per evaluation batch: iteration, best objective,
+    evaluations (computed / from the store), evaluations per hour."""
+
+    def __init__(self, quiet=False, total=None):
+        self.quiet = quiet
+        self.total = total
+        self.t0 = time.time()
+        self.n = 0
+
+    def record(self, rec, ev):
+        self.n += 1
+        if self.quiet or self.total is None:
+            return
+        print(f"\r  evaluation {self.n}/{self.total}: {ev.computed} computed, {ev.served} from the store, "
+              f"{ev.rate_per_hour():.0f}/h", end="", file=sys.stderr, flush=True)
+
+    def iteration(self, st, unit):
+        if self.quiet:
+            return False
+        ev = st["evaluator"]
+        vals = ", ".join(f"{k} {v:.5g}" for k, v in st["best_values"].items())
+        print(f"iteration {st['iteration']:4d}: best J {st['best']:.6g} {unit} at {vals}; "
+              f"{st['evaluations']} evaluations ({ev.computed} computed, {ev.served} from the store, "
+              f"{ev.failed} failed), {ev.rate_per_hour():.0f} evaluations/h", flush=True)
+        return False
+
+
+def _setup(a):
+    from .config import build, load
+    cfg = load(a.config)                         # everything validated before any work
+    if a.workers is not None:
+        cfg["study"]["workers"] = a.workers
+        cfg["study"].pop("scheduler", None)
+    if a.scheduler is not None:
+        cfg["study"]["scheduler"] = a.scheduler
+        cfg["study"].pop("workers", None)
+    out = a.out or cfg["study"].get("out") or "results/calibration"
+    store = cfg["study"].get("store") or os.path.join(out, "evaluations.sqlite")
+    objs = build(cfg)
+    return cfg, objs, out, store
+
+
+def _executor(cfg):
+    from .executors import executor
+    st = cfg["study"]
+    return executor(workers=st.get("workers"), scheduler=st.get("scheduler"))
+
+
+def _stop_after(a):
+    return getattr(a, "stop_after", None)
+
+
+def cmd_calibrate(a) -> int:
+    from .calibrate import calibrate
+    from .evaluator import Evaluator, Interrupted
+    from .report import calibration_report, write_json
+    cfg, objs, out, store = _setup(a)
+    problem, space = objs["problem"], objs["space"]
+    unit = "N²" if problem.objective_kind == "sse" else "(-)"
+    os.makedirs(out, exist_ok=True)
+    write_json(os.path.join(out, "study.json"), {"command": "calibrate", "config": cfg, "problem": problem.describe(),
+                                                 "fingerprint": problem.fingerprint(), "store": os.path.abspath(store)})
+    prog = Progress(a.json)
+    init = [space.from_preset(objs["preset"])] if cfg["pso"].get("start_from_preset") else None
+    with _executor(cfg) as ex:
+        ev = Evaluator(problem, ex, store, workers_write=cfg["study"].get("scheduler") is None,
+                       stop_after=_stop_after(a))
+        if not a.json:
+            print(f"calibrating {', '.join(space.names)} of preset {problem.preset.name} against "
+                  f"'{problem.curve.name}' ({len(problem.curve.displacement_m)} points, objective "
+                  f"{problem.objective_kind}); granule {problem.describe()['granule']['n_particles']} particles; "
+                  f"store {store}", flush=True)
+        try:
+            res = calibrate(ev, objs["pso"], seed=cfg["pso"].get("seed", 0), initial=init,
+                            callback=lambda st: prog.iteration(st, unit))
+        except Interrupted as e:
+            print(f"\nstopped: {e}; {ev.computed} evaluations computed in this session are in {store}. "
+                  "Run the same command again to continue.", file=sys.stderr)
+            return 130
+    paths = calibration_report(res, problem, out)
+    if a.json:
+        print(json.dumps(res.to_dict(), default=float))
+        return 0
+    print(f"best J {res.objective:.6g} {unit}: " + ", ".join(f"{k} = {v:.6g} {space[k].unit}"
+                                                              for k, v in res.best.items()))
+    print(f"{res.message} (exit flag {res.exitflag}); {res.iterations} iterations, {res.evaluations} evaluations "
+          f"({res.computed} computed, {res.served} from the store, {res.failed} failed) in {res.wall_time_s:.1f} s")
+    if res.best_record is not None and res.best_record.summary:
+        s = res.best_record.summary
+        F, u = problem.curve.peak
+        print(f"best run: crushing {s['crushing_force_N']:.3f} N at {s['crushing_displacement_m'] * 1e3:.4f} mm "
+              f"(experiment {F:.3f} N at {u * 1e3:.4f} mm)")
+    print(f"results: {os.path.abspath(out)}")
+    for k, v in paths.items():
+        print(f"  {k:15s} {v}")
+    return 0
+
+
+def cmd_sensitivity(a) -> int:
+    from .evaluator import Evaluator, Interrupted
+    from .report import sensitivity_report, write_json
+    from .sensitivity import morris, one_at_a_time
+    cfg, objs, out, store = _setup(a)
+    problem, space = objs["problem"], objs["space"]
+    s = cfg["sensitivity"]
+    method = s.get("method", "both")
+    base = space.from_preset(objs["preset"]) if s.get("base", "preset") == "preset" else s["base"]
+    os.makedirs(out, exist_ok=True)
+    write_json(os.path.join(out, "study.json"), {"command": "sensitivity", "config": cfg,
+                                                 "problem": problem.describe(), "store": os.path.abspath(store)})
+    n_oat = 1 + 2 * len(space) if method in ("oat", "both") else 0
+    n_mor = s.get("trajectories", 10) * (len(space) + 1) if method in ("morris", "both") else 0
+    prog = Progress(a.json, n_oat + n_mor)
+    oat = mor = None
+    with _executor(cfg) as ex:
+        ev = Evaluator(problem, ex, store, workers_write=cfg["study"].get("scheduler") is None,
+                       stop_after=_stop_after(a), progress=prog.record)
+        if not a.json:
+            print(f"sensitivity ({method}) of {', '.join(space.names)}, preset {problem.preset.name}: "
+                  f"{n_oat + n_mor} evaluations; store {store}", flush=True)
+        try:
+            if n_oat:
+                oat = one_at_a_time(ev, base, s.get("factor", 10.0), s.get("threshold", 0.05), clip=s.get("clip", False))
+            if n_mor:
+                mor = morris(ev, s.get("trajectories", 10), s.get("levels", 4), s.get("seed", 0))
+        except Interrupted as e:
+            print(f"\nstopped: {e}; {ev.computed} evaluations computed in this session are in {store}. "
+                  "Run the same command again to continue.", file=sys.stderr)
+            return 130
+    if not a.json:
+        print(file=sys.stderr)
+    paths = sensitivity_report(oat, mor, out)
+    if a.json:
+        print(json.dumps({"oat": None if oat is None else oat.to_dict(),
+                          "morris": None if mor is None else mor.to_dict()}, default=float))
+        return 0
+    if oat is not None:
+        print(f"one-at-a-time (×/÷{oat.factor:g}, sensitive: change ≥ {100 * oat.threshold:g} %); base: "
+              f"crushing {oat.base_outputs['crushing_force_N']:.4g} N at "
+              f"{oat.base_outputs['crushing_displacement_m'] * 1e3:.4g} mm")
+        print(f"  {'parameter':28s} {'step':>5s} {'value':>12s} {'dF [%]':>9s} {'du [%]':>9s}")
+        for r in oat.rows:
+            print(f"  {r['parameter']:28s} {r['direction']:>5s} {r['value']:12.4g} "
+                  f"{100 * r['crushing_force_N_change']:9.2f} {100 * r['crushing_displacement_m_change']:9.2f}"
+                  f"{'  sensitive' if r['sensitive'] else ''}{'' if r['status'] == 'ok' else '  (failed)'}")
+        print("  sensitive parameters: " + (", ".join(n for n, f in oat.sensitive.items() if f) or "none"))
+    if mor is not None:
+        print(f"Morris ({mor.trajectories} trajectories, {mor.levels} levels; μ* per search unit):")
+        for o, d in mor.outputs.items():
+            print(f"  {o}: " + ", ".join(f"{n} {m:.4g}" for n, m in zip(mor.names, d["mu_star"])))
+    print(f"results: {os.path.abspath(out)}")
+    for k, v in paths.items():
+        print(f"  {k:13s} {v}")
+    return 0
+
+
+def add_parsers(sub):
+    for name, fn, hlp in (("calibrate", cmd_calibrate, "particle swarm calibration against an SPT curve"),
+                          ("sensitivity", cmd_sensitivity, "one-at-a-time and Morris sensitivity of SPT results")):
+        sp = sub.add_parser(name, help=hlp)
+        sp.add_argument("config", help="TOML file (see dembpm.calibration.config)")
+        sp.add_argument("--out", default=None, help="results folder (default: [study] out)")
+        sp.add_argument("--workers", type=int, default=None, help="local processes (0: serial; default: one per core)")
+        sp.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
+        sp.add_argument("--stop-after", type=int, default=None, metavar="N",
+                        help="stop after N computed evaluations (resume by running again)")
+        sp.add_argument("--json", action="store_true", help="print the result as JSON")
+        sp.set_defaults(func=fn)

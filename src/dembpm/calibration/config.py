@@ -1,0 +1,219 @@
+"""Calibration and sensitivity configuration files (TOML), validated before any work starts.
+
+    [study]
+    out = "results/calibration_lf"       # results folder
+    store = "results/calibration_lf/evaluations.sqlite"   # default: <out>/evaluations.sqlite
+    workers = 2                          # local processes (0: serial, in this process)
+    scheduler = "tcp://host:8786"        # optional: a Dask cluster instead of local processes
+
+    [preset]
+    name = "LF"
+    [preset.overrides]                   # any Preset.override key
+    "structure.outer_diameter" = 2.28e-3
+
+    [space]
+    study = "LF"                         # a ready space: HF-A, HF-B, LF, uncoated (Tables 4, 5)
+    log = true                           # search moduli and strains on a log scale
+    parameters = ["E_poraver", "eb_poraver_poraver"]   # optional subset of the study space
+    [[space.parameter]]                  # and/or own parameters
+    name = "mu_ps"
+    keys = ["pair.poraver-steel.sliding_friction"]
+    lo = 0.3
+    hi = 0.9
+    unit = "-"
+    log = false
+
+    [target]
+    curve = "coated"                     # shipped (coated, uncoated) or a CSV file
+    objective = "sse"                    # sse [N²] or nrmse [-]
+    max_displacement_m = 6e-4            # optional: use the curve's points up to here
+
+    [spt]
+    seed = 1
+    velocity_m_per_s = 0.01
+    dt_s = "advised"                     # or a number [s]
+    outputs = 300
+    max_strain = 0.3                     # optional (default: just past the last curve point)
+
+    [pso]                                # MATLAB particleswarm options
+    seed = 0
+    swarm_size = 20                      # default min(100, 10·n)
+    max_iterations = 30                  # default 200·n
+    max_stall_iterations = 20
+    function_tolerance = 1e-6
+    objective_limit = -1e300
+    max_evaluations = 600                # optional budget
+    start_from_preset = false            # first particle at the preset's values
+    inertia_range = [0.1, 1.1]
+    self_weight = 1.49
+    social_weight = 1.49
+    min_neighbors_fraction = 0.25
+
+    [sensitivity]
+    method = "both"                      # oat, morris or both
+    base = "preset"                      # or a table {parameter = value}
+    factor = 10.0
+    threshold = 0.05
+    clip = false
+    trajectories = 10
+    levels = 4
+    seed = 0
+"""
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+
+from .._validate import ParameterError
+
+INF = math.inf
+# key: (unit, lo, hi, type): type num | int | str | bool | dt | list | table | base | pair
+SCHEMA = {
+    "study": {"out": ("", None, None, "str"), "store": ("", None, None, "str"),
+              "workers": ("processes", 0, 4096, "int"), "scheduler": ("", None, None, "str")},
+    "preset": {"name": ("", None, None, "str"), "overrides": ("", None, None, "table")},
+    "space": {"study": ("", None, None, "str"), "log": ("", None, None, "bool"),
+              "parameters": ("", None, None, "list"), "parameter": ("", None, None, "plist")},
+    "target": {"curve": ("", None, None, "str"), "objective": ("", None, None, "str"),
+               "max_displacement_m": ("m", 0.0, INF, "num")},
+    "spt": {"seed": ("", 0, 2 ** 63 - 1, "int"), "velocity_m_per_s": ("m/s", 0.0, INF, "num"),
+            "dt_s": ("s", 0.0, INF, "dt"), "outputs": ("count", 2, 10 ** 7, "int"),
+            "max_strain": ("-", 0.0, 0.95, "num"), "threads": ("count", 1, 64, "int")},
+    "pso": {"seed": ("", 0, 2 ** 63 - 1, "int"), "swarm_size": ("particles", 2, 10 ** 6, "int"),
+            "max_iterations": ("iterations", 0, 10 ** 9, "int"),
+            "max_stall_iterations": ("iterations", 1, 10 ** 9, "int"),
+            "function_tolerance": ("-", -1.0, INF, "num"), "objective_limit": ("objective unit", -INF, INF, "num"),
+            "max_evaluations": ("evaluations", 1, 10 ** 12, "int"), "start_from_preset": ("", None, None, "bool"),
+            "inertia_range": ("-", None, None, "pair"), "self_weight": ("-", -1.0, INF, "num"),
+            "social_weight": ("-", -1.0, INF, "num"), "min_neighbors_fraction": ("-", -1.0, 1.0, "num")},
+    "sensitivity": {"method": ("", None, None, "str"), "base": ("", None, None, "base"),
+                    "factor": ("-", 1.0, INF, "num"), "threshold": ("-", 0.0, 1.0, "num"),
+                    "clip": ("", None, None, "bool"), "trajectories": ("count", 2, 10 ** 6, "int"),
+                    "levels": ("count", 2, 1000, "int"), "seed": ("", 0, 2 ** 63 - 1, "int")},
+}
+
+
+def _check(section, key, value):
+    unit, lo, hi, typ = SCHEMA[section][key]
+    where = f"[{section}] {key}"
+    if typ == "str":
+        if not isinstance(value, str) or not value:
+            raise ParameterError(f"{where} = {value!r} must be a non-empty string")
+        return value
+    if typ == "bool":
+        if not isinstance(value, bool):
+            raise ParameterError(f"{where} = {value!r} must be true or false")
+        return value
+    if typ == "table":
+        if not isinstance(value, dict):
+            raise ParameterError(f"{where} must be a table")
+        return value
+    if typ == "list":
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise ParameterError(f"{where} must be a list of parameter names")
+        return value
+    if typ == "plist":
+        if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+            raise ParameterError(f"{where}: use [[space.parameter]] tables (name, keys, lo, hi, unit, log)")
+        return value
+    if typ == "base":
+        if value == "preset" or isinstance(value, dict):
+            return value
+        raise ParameterError(f'{where} must be "preset" or a table of parameter values')
+    if typ == "pair":
+        if (not isinstance(value, list) or len(value) != 2
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+            raise ParameterError(f"{where} = {value!r} must be two numbers [lo, hi]")
+        return tuple(float(v) for v in value)
+    if typ == "dt" and value == "advised":
+        return None
+    if typ == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(f"{where} = {value!r} must be an integer ({unit}) in [{lo}, {hi}]")
+        if not lo <= value <= hi:
+            raise ParameterError(f"{where} = {value} {unit} is outside the accepted range [{lo}, {hi}]")
+        return int(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{where} = {value!r} must be a number ({unit})" + (' or "advised"' if typ == "dt" else ""))
+    if not (lo < value <= hi) and not (lo == -INF and value == -INF):
+        raise ParameterError(f"{where} = {value!r} {unit} is outside the accepted range ({lo:g}, {hi:g}] {unit}")
+    return float(value)
+
+
+def load(path: str) -> dict:
+    try:
+        with open(path, "rb") as fh:
+            raw = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as e:
+        raise ParameterError(f"{path}: not valid TOML: {e}") from None
+    except OSError as e:
+        raise ParameterError(f"{path}: cannot read: {e.strerror}") from None
+    base = os.path.dirname(os.path.abspath(path))
+    return resolve(raw, base)
+
+
+def resolve(raw: dict, base_dir: str = ".") -> dict:
+    cfg = {}
+    for section, table in raw.items():
+        if section not in SCHEMA:
+            raise ParameterError(f"unknown section [{section}]; accepted: {', '.join('[' + s + ']' for s in SCHEMA)}")
+        if not isinstance(table, dict):
+            raise ParameterError(f"[{section}] must be a table")
+        for key, value in table.items():
+            if key not in SCHEMA[section]:
+                raise ParameterError(f"unknown key [{section}] {key}; accepted: {', '.join(SCHEMA[section])}")
+            cfg.setdefault(section, {})[key] = _check(section, key, value)
+    for s in SCHEMA:
+        cfg.setdefault(s, {})
+    t = cfg["target"]
+    if t.get("objective", "sse") not in ("sse", "nrmse"):
+        raise ParameterError(f"[target] objective = {t['objective']!r} must be \"sse\" or \"nrmse\"")
+    c = t.get("curve", "coated")
+    if c not in ("coated", "uncoated") and not os.path.isabs(c):
+        c = os.path.join(base_dir, c)
+    t["curve"] = c
+    m = cfg["sensitivity"].get("method", "both")
+    if m not in ("oat", "morris", "both"):
+        raise ParameterError(f"[sensitivity] method = {m!r} must be \"oat\", \"morris\" or \"both\"")
+    if cfg["study"].get("scheduler") and "workers" in cfg["study"]:
+        raise ParameterError("[study] give workers (local processes) or scheduler (Dask), not both")
+    build(cfg)                                   # builds every object: all values checked now
+    return cfg
+
+
+def build(cfg: dict) -> dict:
+    """The objects a configuration describes: preset, space, curve, problem, PSO options."""
+    from ..build.presets import preset as get_preset
+    from .curves import curve as get_curve
+    from .problem import SPTProblem
+    from .pso import PSOOptions
+    from .space import ParameterSpace, study_space
+    p = get_preset(cfg["preset"].get("name", "LF"), **cfg["preset"].get("overrides", {}))
+    sp = cfg["space"]
+    params = []
+    if "study" in sp:
+        s = study_space(sp["study"], log=sp.get("log", True))
+        chosen = sp.get("parameters", s.names)
+        params += [s[n] for n in chosen]
+    elif "parameters" in sp:
+        raise ParameterError("[space] parameters selects from a study space: give [space] study too")
+    if "parameter" in sp:
+        params += list(ParameterSpace.from_dict({"parameters": sp["parameter"]}))
+    if not params:
+        raise ParameterError("[space] give study = \"LF\" (etc.) and/or [[space.parameter]] tables")
+    space = ParameterSpace(params, sp.get("study", "custom"))
+    cur = get_curve(cfg["target"].get("curve", "coated"))
+    if "max_displacement_m" in cfg["target"]:
+        cur = cur.truncated(cfg["target"]["max_displacement_m"])
+    s = cfg["spt"]
+    problem = SPTProblem(p, space, cur, objective_kind=cfg["target"].get("objective", "sse"),
+                         seed=s.get("seed", 0), velocity=s.get("velocity_m_per_s", 0.01), dt=s.get("dt_s"),
+                         max_strain=s.get("max_strain"), outputs=s.get("outputs", 300), threads=s.get("threads", 1),
+                         name=cfg["study"].get("out", ""))
+    o = {k: v for k, v in cfg["pso"].items() if k not in ("seed", "start_from_preset")}
+    opts = PSOOptions(**o)
+    sens = cfg["sensitivity"]
+    if isinstance(sens.get("base"), dict):
+        space.search(sens["base"])                # names and numbers checked
+    return {"preset": p, "space": space, "curve": cur, "problem": problem, "pso": opts}

@@ -1,0 +1,162 @@
+"""Batch evaluation through an executor, with the evaluation store in front of it.
+
+``Evaluator.evaluate(points)`` takes a batch (one swarm iteration, one sensitivity design) and
+returns one :class:`~dembpm.calibration.store.Record` per point, in order:
+
+1. each point's key (problem fingerprint, exact values, seed) is looked up in the store: a hit
+   is served, not recomputed; equal points within a batch are computed once;
+2. the rest are submitted to the executor; a worker evaluates, stamps its wall time and — when
+   the store is a shared file — commits the record itself; the caller commits it too
+   (``INSERT OR IGNORE``: idempotent) as each future finishes, so a record is durable as soon
+   as it exists;
+3. ``stop_after`` (for tests and batch schedulers) or Ctrl-C: pending tasks are cancelled,
+   running ones finish and are stored, then :class:`Interrupted` is raised; a rerun with the
+   same settings replays the same points and computes only what is missing.
+
+A failed run (the engine's instability guard, a preset value out of range) is a record with
+status ``failed`` and objective +inf (any other exception is a bug and propagates, unstored): the optimiser treats it as very bad, and it is served
+from the store like any other result (it would fail again).
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import os
+import socket
+import time
+
+from .._validate import ParameterError
+from .store import Record, Store, evaluation_key
+
+
+class Interrupted(Exception):
+    """The study stopped before its end; everything finished is in the store."""
+
+
+def run_one(problem, values: dict, key: str, fingerprint: str, store: Store | None) -> Record:
+    """Evaluate one point (in a worker) and return its record (committed if ``store``)."""
+    from ..engine.simulation import SimulationError
+    t0 = time.perf_counter()
+    try:
+        out = problem.evaluate(values)
+        status, err = "ok", ""
+        J = float(out["objective"])
+        summary, curve = out.get("summary", {}), out.get("curve", {})
+    except (SimulationError, ParameterError, FloatingPointError) as e:
+        status, err, J, summary, curve = "failed", f"{type(e).__name__}: {e}", math.inf, {}, {}
+    rec = Record(key=key, problem=fingerprint, params=dict(values), seed=int(problem.seed),
+                 objective=J if status == "ok" else math.inf,
+                 status=status, error=err, summary=summary, curve=curve,
+                 wall_time_s=time.perf_counter() - t0, worker=f"{socket.gethostname()}:{os.getpid()}",
+                 finished_at=time.time())
+    if store is not None:
+        store.put(rec)
+    return rec
+
+
+class Evaluator:
+    """Evaluate batches of points of ``problem`` through ``executor`` (default: in this process)
+    with ``store`` (an :class:`Store` or a path; None: no store).  ``workers_write``: workers
+    commit records themselves (local processes sharing the file system; set False for a
+    remote cluster).  ``progress(record, evaluator)`` is called as each record arrives."""
+
+    def __init__(self, problem, executor=None, store=None, *, workers_write: bool = True,
+                 stop_after: int | None = None, progress=None):
+        from .executors import SerialExecutor
+        self.problem = problem
+        self.executor = executor if executor is not None else SerialExecutor()
+        self.store = Store(store) if isinstance(store, (str, os.PathLike)) else store
+        self.fingerprint = problem.fingerprint()
+        if self.store is not None:
+            self.store.register(self.fingerprint, problem.describe())
+        self.workers_write = workers_write
+        self.stop_after = stop_after
+        self.progress = progress
+        self.computed = 0           # evaluations computed in this session
+        self.served = 0             # points answered without computing (store, repeats in a batch)
+        self.failed = 0
+        self.t_start = time.time()
+        self.compute_time_s = 0.0
+        self.stop_requested = False
+
+    def key(self, values: dict) -> str:
+        return evaluation_key(self.fingerprint, values, self.problem.seed)
+
+    @property
+    def evaluations(self) -> int:
+        return self.computed + self.served
+
+    def rate_per_hour(self) -> float:
+        dt = time.time() - self.t_start
+        return 3600.0 * self.computed / dt if dt > 0 else 0.0
+
+    def evaluate(self, points) -> list:
+        points = [dict(p) for p in points]
+        keys = [self.key(p) for p in points]
+        found = self.store.get_many(keys) if self.store is not None else {}
+        out = {}
+        for k in keys:
+            if k in found and k not in out:
+                out[k] = found[k]
+                self._notify(found[k])
+        todo = {}
+        for k, p in zip(keys, points):
+            if k not in out and k not in todo:
+                todo[k] = p
+        if todo:
+            self._compute(todo, out)
+        self.served += len(keys) - len(todo)      # from the store, or a repeat within the batch
+        return [out[k] for k in keys]
+
+    def _notify(self, rec):
+        if self.progress is not None:
+            self.progress(rec, self)
+
+    def _compute(self, todo: dict, out: dict):
+        budget = None if self.stop_after is None else self.stop_after - self.computed
+        items = list(todo.items())
+        if budget is not None and budget <= 0:
+            raise Interrupted(f"stopped after {self.computed} computed evaluations (stop_after)")
+        wstore = self.store if self.workers_write else None
+        futures = {}
+        stop = False
+        for k, p in items:
+            if budget is not None and len(futures) >= budget:
+                stop = True
+                break
+            futures[self.executor.submit(run_one, self.problem, p, k, self.fingerprint, wstore)] = k
+        try:
+            for f in cf.as_completed(futures):
+                rec = f.result()
+                if self.store is not None:
+                    self.store.put(rec)
+                rec.source = "computed"
+                out[futures[f]] = rec
+                self.computed += 1
+                self.compute_time_s += rec.wall_time_s
+                self.failed += rec.status != "ok"
+                self._notify(rec)
+                if self.stop_requested:
+                    for g in futures:
+                        g.cancel()
+        except KeyboardInterrupt:
+            for g in futures:
+                g.cancel()
+            self._drain(futures, out)
+            raise Interrupted("interrupted (Ctrl-C); finished evaluations are in the store") from None
+        if stop or self.stop_requested or any(k not in out for k in todo):
+            raise Interrupted(f"stopped after {self.computed} computed evaluations")
+
+    def _drain(self, futures, out):
+        """After a cancel: store what the running tasks still deliver."""
+        for f, k in futures.items():
+            if f.cancelled():
+                continue
+            try:
+                rec = f.result()
+            except BaseException:                  # noqa: BLE001
+                continue
+            if self.store is not None:
+                self.store.put(rec)
+            out[k] = rec
+            self.computed += 1

@@ -1,0 +1,90 @@
+"""Where evaluations run: any ``concurrent.futures``-style executor.
+
+* :func:`local_executor` — a process pool on this machine, one worker per core by default
+  ("spawn" start method: workers do not inherit the parent's OpenMP/Numba threads);
+* :func:`dask_executor` — a Dask distributed cluster given its scheduler address
+  (``tcp://host:8786``) or a ``distributed.Client``;
+* :class:`SerialExecutor` — in this process, one after the other (debugging, tests).
+
+:func:`executor` picks one from ``workers`` / ``scheduler`` and closes it afterwards.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import multiprocessing
+import os
+
+from .._validate import ParameterError
+
+
+class SerialExecutor(cf.Executor):
+    """Runs each task at submission, in this process."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        f = cf.Future()
+        try:
+            f.set_result(fn(*args, **kwargs))
+        except BaseException as e:       # noqa: BLE001  (delivered through the future)
+            f.set_exception(e)
+        return f
+
+
+def local_executor(workers: int | None = None) -> cf.ProcessPoolExecutor:
+    n = (os.cpu_count() or 1) if workers is None else workers
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ParameterError(f"workers = {workers!r} must be an integer ≥ 1 (processes)")
+    return cf.ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"))
+
+
+class DaskExecutor(cf.Executor):
+    """A ``concurrent.futures`` executor on a Dask distributed cluster.  Tasks are submitted
+    with ``pure=False`` (every submission runs); results come back as ordinary futures."""
+
+    def __init__(self, scheduler):
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ParameterError("a Dask scheduler was given but 'distributed' is not installed: "
+                                 "pip install 'dembpm[dask]'") from None
+        if isinstance(scheduler, Client):
+            self.client, self._own = scheduler, False
+        else:
+            if not isinstance(scheduler, str) or not scheduler:
+                raise ParameterError(f"scheduler = {scheduler!r} must be an address such as tcp://host:8786")
+            try:
+                self.client, self._own = Client(scheduler, timeout="30s"), True
+            except OSError as e:
+                raise ParameterError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
+        self._exec = self.client.get_executor(pure=False)
+
+    @property
+    def workers(self) -> int:
+        return sum(w.get("nthreads", 1) for w in self.client.scheduler_info()["workers"].values())
+
+    def submit(self, fn, /, *args, **kwargs):
+        return self._exec.submit(fn, *args, **kwargs)
+
+    def shutdown(self, wait=True, *, cancel_futures=False):
+        self._exec.shutdown(wait=wait)
+        if self._own:
+            self.client.close()
+
+
+def dask_executor(scheduler) -> DaskExecutor:
+    return DaskExecutor(scheduler)
+
+
+@contextlib.contextmanager
+def executor(workers: int | None = None, scheduler=None):
+    """Local processes (``workers``; 0 = serial in this process) or a Dask cluster."""
+    if scheduler is not None:
+        ex = dask_executor(scheduler)
+    elif workers == 0:
+        ex = SerialExecutor()
+    else:
+        ex = local_executor(workers)
+    try:
+        yield ex
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)

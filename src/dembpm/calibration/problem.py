@@ -1,0 +1,150 @@
+"""Calibration problems: what one evaluation computes.  A problem knows its parameter space and
+how to evaluate a point; it knows nothing about the optimiser or where it runs.
+
+Interface (duck-typed, picklable so that a process pool or a Dask worker can run it):
+
+* ``space`` — a :class:`~dembpm.calibration.space.ParameterSpace`;
+* ``seed`` — the seed recorded with every evaluation;
+* ``fingerprint()`` — a digest of everything that determines a result (preset, space, target
+  curve, scenario settings, dembpm version): the store serves a point only to the same problem;
+* ``evaluate(values) -> dict(objective, summary, curve)`` — raises on a failed run.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+
+import numpy as np
+
+from .. import __version__
+from .. import _validate as V
+from ..build.presets import Preset, preset as get_preset
+from .curves import OBJECTIVES, Curve, objective
+from .space import ParameterSpace
+
+_GRANULES: dict = {}      # per process: (structure, seed) -> Agglomerate (geometry only)
+
+
+def _granule(preset: Preset, seed: int):
+    from ..build.agglomerate import generate
+    key = (repr(preset.structure), int(seed))
+    g = _GRANULES.get(key)
+    if g is None:
+        g = _GRANULES[key] = generate(preset, seed=seed)
+    return g
+
+
+def _digest(obj) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:24]
+
+
+class SPTProblem:
+    """Fit SPT force–displacement curves: each evaluation builds the preset with the point's
+    values, runs a single-particle compression test on the granule of ``seed`` (its geometry is
+    built once per process and reused: parameters change materials, not the packing) and
+    scores the punch force against ``curve`` at its displacement points.
+
+    ``max_strain`` [-]: punch travel / granule height; default: just past the curve's last
+    point (or 0.35 without a curve).  ``velocity`` [m/s], ``dt`` [s] (None: the advisor's step
+    for each point — stiffer points get smaller steps), ``outputs``: recorded points."""
+
+    def __init__(self, preset, space: ParameterSpace, curve: Curve | None = None, *, objective_kind: str = "sse",
+                 seed: int = 0, velocity: float = 0.01, dt=None, max_strain: float | None = None,
+                 outputs: int = 300, threads: int = 1, granule=None, name: str = ""):
+        self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
+        if not isinstance(space, ParameterSpace):
+            raise V.ParameterError("space must be a ParameterSpace")
+        self.space = space
+        space.apply(self.preset, space.from_preset(self.preset))      # every key exists in the preset
+        if curve is not None and not isinstance(curve, Curve):
+            raise V.ParameterError("curve must be a Curve (dembpm.calibration.curves.curve(...))")
+        self.curve = curve
+        if objective_kind not in OBJECTIVES:
+            raise V.ParameterError(f"objective must be one of {OBJECTIVES}, got {objective_kind!r}")
+        self.objective_kind = objective_kind
+        self.seed = V.integer("seed", seed, 0)
+        self.velocity = V.number("velocity", velocity, "m/s", 0.0, math.inf, lo_open=True, hi_open=True)
+        self.dt = None if dt is None else V.number("dt", dt, "s", 0.0, math.inf, lo_open=True, hi_open=True)
+        self.outputs = V.integer("outputs", outputs, 2)
+        self.threads = V.integer("threads", threads, 1)
+        self.granule = granule
+        self.name = name
+        g = self._granule()
+        self.height = _height(g)
+        if max_strain is None:
+            max_strain = (1.02 * float(curve.displacement_m[-1]) / self.height) if curve is not None else 0.35
+        self.max_strain = V.number("max_strain", max_strain, "-", 0.0, 0.95, lo_open=True)
+        if curve is not None and self.max_strain * self.height < curve.displacement_m[-1]:
+            raise V.ParameterError(f"max_strain = {self.max_strain:g}: the punch travel "
+                                   f"{self.max_strain * self.height * 1e3:.4f} mm stops short of the curve's "
+                                   f"last point {curve.displacement_m[-1] * 1e3:.4f} mm")
+
+    def _granule(self):
+        return self.granule if self.granule is not None else _granule(self.preset, self.seed)
+
+    def describe(self) -> dict:
+        g = self._granule()
+        return {"problem": "SPT", "name": self.name, "dembpm": __version__, "preset": self.preset.to_dict(),
+                "space": self.space.to_dict(),
+                "curve": None if self.curve is None else {"name": self.curve.name, "digest": self.curve.digest(),
+                                                          "points": len(self.curve.displacement_m)},
+                "objective": self.objective_kind, "seed": self.seed, "velocity_m_per_s": self.velocity,
+                "dt_s": self.dt if self.dt is not None else "advised", "max_strain": self.max_strain,
+                "outputs": self.outputs, "threads": self.threads,
+                "granule": {"n_particles": len(g), "n_bonds": g.n_bonds, "height_m": self.height,
+                            "digest": hashlib.sha256(g.position.tobytes() + g.radius.tobytes()
+                                                     + g.bond_i.tobytes() + g.bond_j.tobytes()).hexdigest()[:16]}}
+
+    def fingerprint(self) -> str:
+        d = self.describe()
+        d.pop("name")
+        d.pop("threads")           # results are bitwise the same on any thread count
+        return _digest(d)
+
+    def scenario(self, values: dict):
+        from ..scenarios.spt import SPT
+        p = self.space.apply(self.preset, values)
+        return SPT(p, seed=self.seed, velocity=self.velocity, max_strain=self.max_strain, dt=self.dt,
+                   outputs=self.outputs, threads=self.threads, granule=self._granule(), snapshots=0)
+
+    def evaluate(self, values: dict) -> dict:
+        r = self.scenario(values).run()
+        s = r.series
+        u, F = s["displacement_m"], s["punch_force_N"]
+        J = objective(self.curve, u, F, self.objective_kind) if self.curve is not None else math.nan
+        keep = ("crushing_force_N", "crushing_displacement_m", "crushing_rule", "stiffness_N_per_m",
+                "energy_absorbed_J", "broken_bonds", "n_particles", "n_bonds", "steps", "dt_s", "wall_time_s",
+                "quasi_static_ratio")
+        return {"objective": J, "summary": {k: r.summary[k] for k in keep},
+                "curve": {"displacement_m": [float(x) for x in u], "force_N": [float(x) for x in F]}}
+
+
+def _height(g) -> float:
+    return float(np.max(g.position[:, 2] + g.radius) - np.min(g.position[:, 2] - g.radius))
+
+
+class FunctionProblem:
+    """A problem from a plain function ``fun(values: dict)`` returning the objective or a dict
+    (objective, summary) — tests, analytic benchmarks, user-defined objectives.  ``fun`` must
+    be picklable (a module-level function) for process pools and Dask."""
+
+    def __init__(self, fun, space: ParameterSpace, seed: int = 0, name: str = ""):
+        self.fun = fun
+        self.space = space
+        self.seed = seed
+        self.name = name or getattr(fun, "__name__", "function")
+
+    def fingerprint(self) -> str:
+        return _digest({"function": f"{getattr(self.fun, '__module__', '')}.{self.name}",
+                        "space": self.space.to_dict(), "seed": self.seed})
+
+    def describe(self) -> dict:
+        return {"problem": "function", "name": self.name, "space": self.space.to_dict()}
+
+    def evaluate(self, values: dict) -> dict:
+        out = self.fun(values)
+        if isinstance(out, dict):                      # {"objective": J, "summary": {...}}
+            return {"objective": float(out.get("objective", math.nan)), "summary": dict(out.get("summary", {})),
+                    "curve": dict(out.get("curve", {}))}
+        return {"objective": float(out), "summary": {}, "curve": {}}

@@ -1,0 +1,1 @@
+"""Data shipped with dembpm: the study's averaged experimental SPT curves (CSV)."""

@@ -1,0 +1,152 @@
+"""Evaluation store and evaluator: round trip, repeated points served, concurrent writers,
+resume without recomputation, process pool and Dask executors give the serial results."""
+import math
+import multiprocessing
+import sqlite3
+
+import numpy as np
+import pytest
+
+from dembpm import ParameterError
+from dembpm.calibration import testfunctions as tf
+from dembpm.calibration.calibrate import calibrate
+from dembpm.calibration.evaluator import Evaluator, Interrupted
+from dembpm.calibration.executors import SerialExecutor, executor, local_executor
+from dembpm.calibration.problem import FunctionProblem
+from dembpm.calibration.pso import PSOOptions
+from dembpm.calibration.store import Record, Store, evaluation_key
+
+
+def rec(key, J=1.0, **kw):
+    return Record(key=key, problem="p", params={"a": 1.5}, seed=0, objective=J, **kw)
+
+
+def test_round_trip_and_special_objectives(tmp_path):
+    s = Store(tmp_path / "e.sqlite")
+    assert s.put(rec("k1", 2.5, summary={"crushing_force_N": 3.0}, curve={"force_N": [0.0, 1.0]}))
+    assert not s.put(rec("k1", 9.0))                     # a key keeps its first row
+    s.put(rec("k2", math.inf, status="failed", error="SimulationError: overlap"))
+    s.put(rec("k3", math.nan))
+    r1, r2, r3 = s.get("k1"), s.get("k2"), s.get("k3")
+    assert r1.objective == 2.5 and r1.summary == {"crushing_force_N": 3.0} and r1.curve["force_N"] == [0.0, 1.0]
+    assert r1.source == "store" and r1.params == {"a": 1.5}
+    assert r2.objective == math.inf and r2.status == "failed" and "overlap" in r2.error
+    assert math.isnan(r3.objective)
+    assert s.count() == 3 and s.integrity() == "ok"
+
+
+def test_key_depends_on_exact_bits_problem_and_seed():
+    k = evaluation_key("p", {"a": 0.1, "b": 2.0}, 0)
+    assert k == evaluation_key("p", {"b": 2.0, "a": 0.1}, 0)
+    assert k != evaluation_key("p", {"a": np.nextafter(0.1, 1), "b": 2.0}, 0)
+    assert k != evaluation_key("q", {"a": 0.1, "b": 2.0}, 0)
+    assert k != evaluation_key("p", {"a": 0.1, "b": 2.0}, 1)
+
+
+def test_not_a_store(tmp_path):
+    p = tmp_path / "x.sqlite"
+    p.write_bytes(b"this is not sqlite" * 100)
+    with pytest.raises(ParameterError, match="not a dembpm evaluation store"):
+        Store(p)
+
+
+def _writer(path, w, n):
+    s = Store(path)
+    for k in range(n):
+        s.put(Record(key=f"w{w}-{k}", problem="p", params={"k": k}, seed=w, objective=float(k),
+                     curve={"force_N": list(np.linspace(0, 1, 200))}))
+
+
+def test_concurrent_writers_do_not_corrupt(tmp_path):
+    path = str(tmp_path / "c.sqlite")
+    Store(path)
+    ctx = multiprocessing.get_context("spawn")
+    ps = [ctx.Process(target=_writer, args=(path, w, 60)) for w in range(4)]
+    for p in ps:
+        p.start()
+    for p in ps:
+        p.join(120)
+        assert p.exitcode == 0
+    s = Store(path)
+    assert s.count() == 240 and s.integrity() == "ok"
+    assert sorted(r.objective for r in s.records() if r.seed == 2) == [float(k) for k in range(60)]
+
+
+class Counting(FunctionProblem):
+    """Counts the evaluations it computes (in this process)."""
+    calls = 0
+
+    def evaluate(self, values):
+        Counting.calls += 1
+        return super().evaluate(values)
+
+
+def test_repeated_points_are_served_and_batches_deduplicated(tmp_path):
+    Counting.calls = 0
+    pr = Counting(tf.sphere, tf.space("sphere", 2))
+    ev = Evaluator(pr, None, tmp_path / "s.sqlite")
+    pts = [{"x0": 1.0, "x1": 2.0}, {"x0": 3.0, "x1": 0.0}, {"x0": 1.0, "x1": 2.0}]
+    a = ev.evaluate(pts)
+    assert [r.objective for r in a] == [5.0, 9.0, 5.0] and Counting.calls == 2
+    assert ev.computed == 2 and ev.served == 1
+    ev2 = Evaluator(pr, None, tmp_path / "s.sqlite")                 # a new session, same store
+    b = ev2.evaluate(pts[::-1])
+    assert [r.objective for r in b] == [5.0, 9.0, 5.0] and Counting.calls == 2
+    assert ev2.computed == 0 and ev2.served == 3 and all(r.source == "store" for r in b)
+    # another problem (other space) does not see these points
+    other = Counting(tf.rastrigin, tf.space("sphere", 2))
+    Evaluator(other, None, tmp_path / "s.sqlite").evaluate(pts[:1])
+    assert Counting.calls == 3
+
+
+def _calibration(store, stop_after=None, ex=None):
+    pr = FunctionProblem(tf.rastrigin, tf.space("rastrigin", 3))
+    ev = Evaluator(pr, ex, store, stop_after=stop_after)
+    return calibrate(ev, PSOOptions(swarm_size=12, max_iterations=15), seed=7), ev
+
+
+def test_resume_gives_the_uninterrupted_result_without_recomputing(tmp_path):
+    full, ev_full = _calibration(tmp_path / "full.sqlite")
+    total = ev_full.computed
+    k = 57                                          # stops inside an iteration
+    with pytest.raises(Interrupted):
+        _calibration(tmp_path / "part.sqlite", stop_after=k)
+    assert Store(tmp_path / "part.sqlite").count() == k
+    res, ev = _calibration(tmp_path / "part.sqlite")
+    assert ev.computed == total - k and ev.served >= k
+    assert res.best == full.best and res.objective == full.objective and res.iterations == full.iterations
+    assert Store(tmp_path / "part.sqlite").count() == total
+
+
+def test_process_pool_matches_serial_and_workers_write(tmp_path):
+    serial, _ = _calibration(tmp_path / "a.sqlite", ex=SerialExecutor())
+    with local_executor(2) as ex:
+        pooled, ev = _calibration(tmp_path / "b.sqlite", ex=ex)
+    assert pooled.best == serial.best and pooled.objective == serial.objective
+    workers = {r.worker for r in Store(tmp_path / "b.sqlite").records()}
+    assert len(workers) >= 1 and all(":" in w for w in workers)
+    with pytest.raises(ParameterError, match="workers"):
+        local_executor(0)
+
+
+def test_dask_local_cluster_matches_serial(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    serial, _ = _calibration(tmp_path / "a.sqlite")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl:
+        with executor(scheduler=cl.scheduler_address) as ex:
+            assert ex.workers == 2
+            pr = FunctionProblem(tf.rastrigin, tf.space("rastrigin", 3))
+            ev = Evaluator(pr, ex, tmp_path / "d.sqlite", workers_write=False)
+            res = calibrate(ev, PSOOptions(swarm_size=12, max_iterations=15), seed=7)
+    assert res.best == serial.best and res.objective == serial.objective
+    assert Store(tmp_path / "d.sqlite").count() == ev.computed
+    hosts = {r.worker.split(":")[1] for r in Store(tmp_path / "d.sqlite").records()}
+    assert len(hosts) >= 1
+
+
+def test_sqlite_file_is_a_plain_database(tmp_path):
+    Evaluator(FunctionProblem(tf.sphere, tf.space("sphere", 2)), None, tmp_path / "p.sqlite").evaluate(
+        [{"x0": 0.5, "x1": 0.5}])
+    con = sqlite3.connect(tmp_path / "p.sqlite")
+    (n,) = con.execute("SELECT COUNT(*) FROM evaluations WHERE status='ok'").fetchone()
+    assert n == 1
