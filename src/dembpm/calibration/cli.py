@@ -155,7 +155,7 @@ def cmd_sensitivity(a) -> int:
                   f"{'  sensitive' if r['sensitive'] else ''}{'' if r['status'] == 'ok' else '  (failed)'}")
         print("  sensitive parameters: " + (", ".join(n for n, f in oat.sensitive.items() if f) or "none"))
     if mor is not None:
-        print(f"Morris ({mor.trajectories} trajectories, {mor.levels} levels; μ* per search unit):")
+        print(f"Morris ({mor.trajectories} trajectories, {mor.levels} levels; μ*: output change across the search range):")
         for o, d in mor.outputs.items():
             print(f"  {o}: " + ", ".join(f"{n} {m:.4g}" for n, m in zip(mor.names, d["mu_star"])))
     print(f"results: {os.path.abspath(out)}")

@@ -156,7 +156,7 @@ def morris_plot(res, path):
         ax.barh(y, m, xerr=np.where(np.isfinite(c), c, 0.0), color="C0")
         ax.set_yticks(y)
         ax.set_yticklabels(res.names, fontsize=8)
-        ax.set_xlabel(f"Morris μ* of {o} [unit per search unit]")
+        ax.set_xlabel(f"Morris μ* of {o} [output unit, across the search range]")
         ax.grid(True, axis="x", alpha=0.3)
     fig.suptitle(f"Morris screening: {res.trajectories} trajectories, {res.levels} levels")
     fig.tight_layout()

@@ -111,8 +111,10 @@ class MorrisResult:
 def morris(evaluator: Evaluator, trajectories: int = 10, levels: int = 4, seed: int = 0,
            outputs=OUTPUTS) -> MorrisResult:
     """Morris screening over the whole search domain (SALib ``sample.morris`` /
-    ``analyze.morris``).  Effects are per unit of search coordinate (per decade for a log
-    parameter).  Failed runs are left out of the effects they touch."""
+    ``analyze.morris``).  As in SALib, an elementary effect is the output change per step divided
+    by the step as a fraction of the parameter's search range — μ* is the effect of moving
+    across the whole domain (its search coordinates: decades for a log parameter).  Failed runs
+    are left out of the effects they touch (then μ*'s confidence is not computed: NaN)."""
     from SALib.analyze import morris as ma
     from SALib.sample import morris as ms
     if isinstance(trajectories, bool) or not isinstance(trajectories, int) or trajectories < 2:
@@ -126,19 +128,21 @@ def morris(evaluator: Evaluator, trajectories: int = 10, levels: int = 4, seed: 
     recs = evaluator.evaluate([space.values(x) for x in X])
     res = {}
     failed = sum(r.status != "ok" for r in recs)
+    unit_X = (X - lo) / (hi - lo)
     for o in outputs:
         Y = np.array([_out(r, o) for r in recs])
         if np.all(np.isfinite(Y)):
             Si = ma.analyze(prob, X, Y, num_levels=levels, seed=seed, print_to_console=False)
             res[o] = {k: [float(v) for v in Si[k]] for k in ("mu", "mu_star", "sigma", "mu_star_conf")}
         else:
-            res[o] = _morris_partial(X, Y, len(space), levels)
+            res[o] = _morris_partial(unit_X, Y, len(space))
     return MorrisResult(space.names, res, trajectories, levels, len(recs), failed)
 
 
-def _morris_partial(X, Y, k, levels):
-    """Elementary effects by hand when some runs failed: trajectories of k+1 points, each step
-    changes one coordinate; effects whose two ends both succeeded are kept."""
+def _morris_partial(X, Y, k):
+    """Elementary effects by hand when some runs failed (``X`` scaled to the unit cube):
+    trajectories of k+1 points, each step changes one coordinate; effects whose two ends both
+    succeeded are kept."""
     delta_ee = {j: [] for j in range(k)}
     for t in range(len(X) // (k + 1)):
         xs, ys = X[t * (k + 1):(t + 1) * (k + 1)], Y[t * (k + 1):(t + 1) * (k + 1)]

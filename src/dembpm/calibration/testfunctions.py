@@ -37,9 +37,11 @@ def space(name: str, dim: int):
 
 
 def separable_response(values: dict) -> dict:
-    """For sensitivity tests: crushing force ∝ E, crushing displacement ∝ eb, ``dummy`` inert."""
-    E, eb = values["E"], values["eb"]
-    return {"objective": E * eb, "summary": {"crushing_force_N": 1e-8 * E, "crushing_displacement_m": 0.1 * eb}}
+    """For sensitivity tests: crushing force ∝ E·(1 + 0.02·log10 w), crushing displacement ∝ eb,
+    ``dummy`` inert."""
+    E, eb, w = values["E"], values["eb"], values["w"]
+    return {"objective": E * eb, "summary": {"crushing_force_N": 1e-8 * E * (1 + 0.02 * math.log10(w)),
+                                             "crushing_displacement_m": 0.1 * eb}}
 
 
 def linear_response(values: dict) -> dict:

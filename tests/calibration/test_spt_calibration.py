@@ -1,0 +1,140 @@
+"""SPT calibration end to end on a small, fast LF-structure granule (1.0 mm, 41 particles):
+synthetic recovery of (Young's modulus, breakage strain), resume, the study's OAT physics,
+and the CLI."""
+import json
+import os
+
+import numpy as np
+import pytest
+
+from dembpm.build.presets import preset
+from dembpm.calibration.calibrate import calibrate
+from dembpm.calibration.curves import Curve
+from dembpm.calibration.evaluator import Evaluator, Interrupted
+from dembpm.calibration.executors import local_executor
+from dembpm.calibration.problem import SPTProblem
+from dembpm.calibration.pso import PSOOptions
+from dembpm.calibration.sensitivity import one_at_a_time
+from dembpm.calibration.space import Parameter, ParameterSpace
+from dembpm.calibration.store import Store
+from dembpm.cli import main
+
+SMALL = preset("LF", **{"structure.outer_diameter": 1.0e-3})
+# one decade around the truth for each (CI time); the study's LF domain is 2 and 3 decades
+SPACE = ParameterSpace([Parameter("E_poraver", "core_youngs_modulus", 2e8, 2e9, "Pa", log=True),
+                        Parameter("eb_poraver_poraver", "bond.core-core.breakage_strain", 1e-3, 1e-2, log=True)])
+TRUTH = {"E_poraver": 5e8, "eb_poraver_poraver": 0.0033}
+SETTINGS = dict(seed=1, velocity=0.05, outputs=100, max_strain=0.35)
+
+
+@pytest.fixture(scope="module")
+def target():
+    out = SPTProblem(SMALL, SPACE, None, **SETTINGS).evaluate(TRUTH)
+    u, F = np.array(out["curve"]["displacement_m"]), np.array(out["curve"]["force_N"])
+    x = np.arange(0.0, 0.3e-3 + 1e-12, 0.01e-3)
+    assert out["summary"]["broken_bonds"] > 20                    # the granule is crushed inside the curve
+    return Curve(x, np.interp(x, u, F), "synthetic")
+
+
+def test_target_is_reproduced_exactly(target):
+    pr = SPTProblem(SMALL, SPACE, target, **SETTINGS)
+    assert pr.evaluate(TRUTH)["objective"] == 0.0                 # deterministic: same run, same curve
+    assert pr.evaluate({"E_poraver": 5.5e8, "eb_poraver_poraver": 0.0033})["objective"] > 0.05
+
+
+def test_synthetic_recovery_within_5_percent(target, tmp_path):
+    pr = SPTProblem(SMALL, SPACE, target, **SETTINGS)
+    with local_executor(2) as ex:
+        res = calibrate(Evaluator(pr, ex, tmp_path / "e.sqlite"), PSOOptions(max_iterations=30), seed=3)
+    for k, v in TRUTH.items():
+        assert abs(res.best[k] / v - 1.0) < 0.05, (res.best, res.objective)
+    assert res.best_record.summary["crushing_force_N"] > 0
+
+
+def test_resume_spt_calibration(target, tmp_path):
+    pr = SPTProblem(SMALL, SPACE, target, **SETTINGS)
+    opts = PSOOptions(swarm_size=6, max_iterations=3)
+    full = calibrate(Evaluator(pr, None, tmp_path / "full.sqlite"), opts, seed=1)
+    with pytest.raises(Interrupted):
+        calibrate(Evaluator(pr, None, tmp_path / "part.sqlite", stop_after=10), opts, seed=1)
+    ev = Evaluator(pr, None, tmp_path / "part.sqlite")
+    res = calibrate(ev, opts, seed=1)
+    assert ev.computed == Store(tmp_path / "full.sqlite").count() - 10
+    assert res.best == full.best and res.objective == full.objective
+    assert [h["best"] for h in res.history] == [h["best"] for h in full.history]
+
+
+def test_oat_physics_on_the_granule(tmp_path):
+    """The study's ×/÷10 rule on the two LF parameters: a stiffer granule crushes at a higher
+    force, a softer one at a lower; a smaller breakage strain crushes it earlier, a larger one
+    later — both parameters sensitive, as the study found for LF."""
+    pr = SPTProblem(SMALL, SPACE, None, **SETTINGS)
+    r = one_at_a_time(Evaluator(pr, None, tmp_path / "s.sqlite"), TRUTH)
+    rows = {(x["parameter"], x["direction"]): x for x in r.rows}
+    assert rows[("E_poraver", "x10")]["crushing_force_N_change"] > 0.5
+    assert rows[("E_poraver", "/10")]["crushing_force_N_change"] < -0.5
+    assert rows[("eb_poraver_poraver", "/10")]["crushing_displacement_m_change"] < -0.5
+    assert rows[("eb_poraver_poraver", "x10")]["crushing_displacement_m_change"] > 0.5
+    assert r.sensitive == {"E_poraver": True, "eb_poraver_poraver": True}
+
+
+CONFIG = """
+[study]
+out = "{out}"
+workers = 0
+[preset]
+name = "LF"
+[preset.overrides]
+"structure.outer_diameter" = 1.0e-3
+[space]
+study = "LF"
+[target]
+curve = "coated"
+max_displacement_m = 3e-4
+[spt]
+seed = 1
+velocity_m_per_s = 0.05
+outputs = 100
+[pso]
+seed = 2
+swarm_size = 4
+max_iterations = 1
+[sensitivity]
+method = "oat"
+"""
+
+
+def test_cli_calibrate_resume_and_sensitivity(tmp_path, capsys):
+    out = tmp_path / "cal"
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(CONFIG.format(out=out))
+    assert main(["calibrate", str(cfg), "--stop-after", "3"]) == 130
+    assert "Run the same command again" in capsys.readouterr().err
+    assert Store(out / "evaluations.sqlite").count() == 3
+    assert main(["calibrate", str(cfg)]) == 0
+    text = capsys.readouterr().out
+    assert "3 from the store" in text and "best J" in text and "N²" in text
+    d = json.loads((out / "calibration.json").read_text())
+    assert d["evaluations"] == 8 and d["computed"] == 5
+    for f in ("objective_history.png", "best_curve.png", "history.csv", "best_curve.csv", "study.json"):
+        assert os.path.getsize(out / f) > 0
+    assert main(["sensitivity", str(cfg), "--out", str(tmp_path / "sens")]) == 0
+    text = capsys.readouterr().out
+    assert "sensitive parameters" in text and "E_poraver" in text
+    assert os.path.getsize(tmp_path / "sens" / "oat.png") > 0
+
+
+@pytest.mark.parametrize("edit,match", [
+    ('swarm_size = 4', 'swarm_size = 1'),                              # out of range
+    ('[space]', '[space]\nbogus = 1'),                                  # unknown key
+    ('velocity_m_per_s = 0.05', 'velocity_m_per_s = -0.05'),
+    ('study = "LF"', 'study = "XX"'),
+])
+def test_cli_bad_config_names_the_key(tmp_path, capsys, edit, match):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(CONFIG.format(out=tmp_path / "x").replace(edit, match))
+    assert main(["calibrate", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    key = match.split("=")[0].strip().strip("[]").split("\n")[-1]
+    assert key.split()[0] in err or "XX" in err, err
+    assert not (tmp_path / "x").exists()                                # nothing written
