@@ -11,22 +11,12 @@ import time
 
 import numpy as np
 
+from dembpm.calibration import testfunctions as tf
 from dembpm.calibration.pso import ParticleSwarm
 
 
-def sphere(X):
-    return np.sum(X ** 2, axis=1)
-
-
-def rosenbrock(X):
-    return np.sum(100 * (X[:, 1:] - X[:, :-1] ** 2) ** 2 + (1 - X[:, :-1]) ** 2, axis=1)
-
-
-def rastrigin(X):
-    return 10 * X.shape[1] + np.sum(X ** 2 - 10 * np.cos(2 * np.pi * X), axis=1)
-
-
-CASES = [("sphere", sphere, 100.0, 1e-6), ("rastrigin", rastrigin, 5.12, 1e-4), ("rosenbrock", rosenbrock, 30.0, 1e-3)]
+CASES = [(name, tf.BATCH[name], tf.BOUNDS[name], tol) for name, tol in
+         (("sphere", 1e-6), ("rastrigin", 1e-4), ("rosenbrock", 1e-3))]
 
 
 def main():

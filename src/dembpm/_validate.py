@@ -66,3 +66,31 @@ def array(name: str, value: Any, unit: str, shape: tuple, dtype=np.float64,
             raise ParameterError(f"{name} has values in [{amin:g}, {amax:g}] {unit}, outside the accepted "
                                  f"range {rng} {unit}")
     return arr
+
+
+def read_toml(path: str) -> dict:
+    """A TOML file as a dict; unreadable or invalid files raise ParameterError naming the path."""
+    import tomllib
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as e:
+        raise ParameterError(f"{path}: not valid TOML: {e}") from None
+    except OSError as e:
+        raise ParameterError(f"{path}: cannot read: {e.strerror}") from None
+
+
+def sections(raw: dict, schema: dict, check) -> dict:
+    """Validate a configuration's ``[section] key = value`` tables against ``schema``
+    ({section: {key: spec}}); ``check(section, key, value)`` converts one value."""
+    cfg = {}
+    for section, table in raw.items():
+        if section not in schema:
+            raise ParameterError(f"unknown section [{section}]; accepted: {', '.join('[' + s + ']' for s in schema)}")
+        if not isinstance(table, dict):
+            raise ParameterError(f"[{section}] must be a table")
+        for key, value in table.items():
+            if key not in schema[section]:
+                raise ParameterError(f"unknown key [{section}] {key}; accepted: {', '.join(schema[section])}")
+            cfg.setdefault(section, {})[key] = check(section, key, value)
+    return cfg

@@ -7,22 +7,12 @@ import numpy as np
 import pytest
 
 from dembpm import ParameterError
+from dembpm.calibration import testfunctions as tf
 from dembpm.calibration.pso import ParticleSwarm, PSOOptions
 
 
-def sphere(X):
-    return np.sum(X ** 2, axis=1)
-
-
-def rosenbrock(X):
-    return np.sum(100 * (X[:, 1:] - X[:, :-1] ** 2) ** 2 + (1 - X[:, :-1]) ** 2, axis=1)
-
-
-def rastrigin(X):
-    return 10 * X.shape[1] + np.sum(X ** 2 - 10 * np.cos(2 * np.pi * X), axis=1)
-
-
-FUN = {"sphere": (sphere, 100.0), "rosenbrock": (rosenbrock, 30.0), "rastrigin": (rastrigin, 5.12)}
+sphere, rosenbrock, rastrigin = tf.sphere_batch, tf.rosenbrock_batch, tf.rastrigin_batch
+FUN = {name: (tf.BATCH[name], tf.BOUNDS[name]) for name in tf.BATCH}
 
 # (function, dim, tolerance on f − f*, min successes of 10 seeds, bound on the worst f)
 # success rates measured over seeds 0–19 (bench_pso.py), thresholds set a margin below them

@@ -9,7 +9,7 @@ import pytest
 
 from dembpm.build.presets import preset
 from dembpm.calibration.calibrate import calibrate
-from dembpm.calibration.curves import Curve
+from dembpm.calibration.curves import Curve, objective
 from dembpm.calibration.evaluator import Evaluator, Interrupted
 from dembpm.calibration.executors import local_executor
 from dembpm.calibration.problem import SPTProblem
@@ -24,7 +24,7 @@ SMALL = preset("LF", **{"structure.outer_diameter": 1.0e-3})
 SPACE = ParameterSpace([Parameter("E_poraver", "core_youngs_modulus", 2e8, 2e9, "Pa", log=True),
                         Parameter("eb_poraver_poraver", "bond.core-core.breakage_strain", 1e-3, 1e-2, log=True)])
 TRUTH = {"E_poraver": 5e8, "eb_poraver_poraver": 0.0033}
-SETTINGS = dict(seed=1, velocity=0.05, outputs=100, max_strain=0.35)
+SETTINGS = dict(seed=1, velocity=0.05, outputs=100, max_strain=0.35, post_crush="raw")
 
 
 @pytest.fixture(scope="module")
@@ -40,6 +40,19 @@ def test_target_is_reproduced_exactly(target):
     pr = SPTProblem(SMALL, SPACE, target, **SETTINGS)
     assert pr.evaluate(TRUTH)["objective"] == 0.0                 # deterministic: same run, same curve
     assert pr.evaluate({"E_poraver": 5.5e8, "eb_poraver_poraver": 0.0033})["objective"] > 0.05
+
+
+def test_post_crush_zero_scores_the_broken_granule_as_zero(target):
+    pr = SPTProblem(SMALL, SPACE, target, **{**SETTINGS, "post_crush": "zero"})
+    out = pr.evaluate(TRUTH)
+    u, F = np.array(out["curve"]["displacement_m"]), np.array(out["curve"]["force_N"])
+    uc = out["summary"]["crushing_displacement_m"]
+    assert out["summary"]["crushing_rule"] in ("force-drop", "bond-collapse")
+    Fz = pr.scored_force(u, F, out["summary"])
+    assert np.all(Fz[u > uc] == 0) and np.array_equal(Fz[u <= uc], F[u <= uc]) and np.any(F[u > uc] > 0)
+    assert out["objective"] == pytest.approx(objective(target, u, Fz), rel=1e-14)
+    assert out["objective"] > 0                                     # the target is the raw curve
+    assert pr.fingerprint() != SPTProblem(SMALL, SPACE, target, **SETTINGS).fingerprint()
 
 
 def test_synthetic_recovery_within_5_percent(target, tmp_path):

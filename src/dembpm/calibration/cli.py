@@ -35,6 +35,10 @@ class Progress:
         return False
 
 
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def _setup(a):
     from .config import build, load
     cfg = load(a.config)                         # everything validated before any work
@@ -47,6 +51,9 @@ def _setup(a):
     out = a.out or cfg["study"].get("out") or "results/calibration"
     store = cfg["study"].get("store") or os.path.join(out, "evaluations.sqlite")
     objs = build(cfg)
+    # SIGTERM (batch schedulers, kill) stops like Ctrl-C: finished evaluations are in the store
+    import signal
+    signal.signal(signal.SIGTERM, _raise_interrupt)
     return cfg, objs, out, store
 
 

@@ -27,6 +27,8 @@
     curve = "coated"                     # shipped (coated, uncoated) or a CSV file
     objective = "sse"                    # sse [N²] or nrmse [-]
     max_displacement_m = 6e-4            # optional: use the curve's points up to here
+    post_crush = "zero"                  # simulated force after its crushing point: "zero" (as the
+                                         # experimental average) or "raw"
 
     [spt]
     seed = 1
@@ -63,9 +65,8 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 
-from .._validate import ParameterError
+from .._validate import ParameterError, read_toml, sections
 
 INF = math.inf
 # key: (unit, lo, hi, type): type num | int | str | bool | dt | list | table | base | pair
@@ -76,7 +77,7 @@ SCHEMA = {
     "space": {"study": ("", None, None, "str"), "log": ("", None, None, "bool"),
               "parameters": ("", None, None, "list"), "parameter": ("", None, None, "plist")},
     "target": {"curve": ("", None, None, "str"), "objective": ("", None, None, "str"),
-               "max_displacement_m": ("m", 0.0, INF, "num")},
+               "max_displacement_m": ("m", 0.0, INF, "num"), "post_crush": ("", None, None, "str")},
     "spt": {"seed": ("", 0, 2 ** 63 - 1, "int"), "velocity_m_per_s": ("m/s", 0.0, INF, "num"),
             "dt_s": ("s", 0.0, INF, "dt"), "outputs": ("count", 2, 10 ** 7, "int"),
             "max_strain": ("-", 0.0, 0.95, "num"), "threads": ("count", 1, 64, "int")},
@@ -142,28 +143,12 @@ def _check(section, key, value):
 
 
 def load(path: str) -> dict:
-    try:
-        with open(path, "rb") as fh:
-            raw = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as e:
-        raise ParameterError(f"{path}: not valid TOML: {e}") from None
-    except OSError as e:
-        raise ParameterError(f"{path}: cannot read: {e.strerror}") from None
-    base = os.path.dirname(os.path.abspath(path))
-    return resolve(raw, base)
+    """Read and validate a configuration file (relative curve paths: from the file's folder)."""
+    return resolve(read_toml(path), os.path.dirname(os.path.abspath(path)))
 
 
 def resolve(raw: dict, base_dir: str = ".") -> dict:
-    cfg = {}
-    for section, table in raw.items():
-        if section not in SCHEMA:
-            raise ParameterError(f"unknown section [{section}]; accepted: {', '.join('[' + s + ']' for s in SCHEMA)}")
-        if not isinstance(table, dict):
-            raise ParameterError(f"[{section}] must be a table")
-        for key, value in table.items():
-            if key not in SCHEMA[section]:
-                raise ParameterError(f"unknown key [{section}] {key}; accepted: {', '.join(SCHEMA[section])}")
-            cfg.setdefault(section, {})[key] = _check(section, key, value)
+    cfg = sections(raw, SCHEMA, _check)
     for s in SCHEMA:
         cfg.setdefault(s, {})
     t = cfg["target"]
@@ -210,7 +195,7 @@ def build(cfg: dict) -> dict:
     problem = SPTProblem(p, space, cur, objective_kind=cfg["target"].get("objective", "sse"),
                          seed=s.get("seed", 0), velocity=s.get("velocity_m_per_s", 0.01), dt=s.get("dt_s"),
                          max_strain=s.get("max_strain"), outputs=s.get("outputs", 300), threads=s.get("threads", 1),
-                         name=cfg["study"].get("out", ""))
+                         name=cfg["study"].get("out", ""), post_crush=cfg["target"].get("post_crush", "zero"))
     o = {k: v for k, v in cfg["pso"].items() if k not in ("seed", "start_from_preset")}
     opts = PSOOptions(**o)
     sens = cfg["sensitivity"]

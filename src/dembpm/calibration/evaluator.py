@@ -9,13 +9,15 @@ returns one :class:`~dembpm.calibration.store.Record` per point, in order:
    the store is a shared file — commits the record itself; the caller commits it too
    (``INSERT OR IGNORE``: idempotent) as each future finishes, so a record is durable as soon
    as it exists;
-3. ``stop_after`` (for tests and batch schedulers) or Ctrl-C: pending tasks are cancelled,
-   running ones finish and are stored, then :class:`Interrupted` is raised; a rerun with the
-   same settings replays the same points and computes only what is missing.
+3. ``stop_after`` (for tests and batch schedulers) or Ctrl-C (the CLI maps SIGTERM onto it):
+   pending tasks are cancelled, running ones finish and are stored, then :class:`Interrupted`
+   is raised; a rerun with the same settings replays the same points and computes only what
+   is missing.
 
 A failed run (the engine's instability guard, a preset value out of range) is a record with
-status ``failed`` and objective +inf (any other exception is a bug and propagates, unstored): the optimiser treats it as very bad, and it is served
-from the store like any other result (it would fail again).
+status ``failed`` and objective +inf: the optimiser treats it as very bad, and it is served
+from the store like any other result (it would fail again).  Any other exception is a bug: it
+propagates and nothing is stored.
 """
 from __future__ import annotations
 

@@ -47,11 +47,21 @@ class SPTProblem:
 
     ``max_strain`` [-]: punch travel / granule height; default: just past the curve's last
     point (or 0.35 without a curve).  ``velocity`` [m/s], ``dt`` [s] (None: the advisor's step
-    for each point — stiffer points get smaller steps), ``outputs``: recorded points."""
+    for each point — stiffer points get smaller steps), ``outputs``: recorded points.
+
+    ``post_crush``: how the simulated force after the simulated crushing point is scored.  The
+    study's averaged experimental curve is 0 after the crush (the particle has failed; the
+    test is over), so by default (``"zero"``) the simulated curve gets the same treatment: 0
+    beyond its crushing point (:func:`~dembpm.scenarios.analysis.crushing_point`, force-drop or
+    bond-collapse rule).  ``"raw"`` scores the simulated punch force as it is — then debris
+    compacted under the punch keeps carrying load where the experiment reads 0, and a fit
+    that includes the post-crush points can prefer granules whose bonds break at once.
+    The stored curve is always the raw one."""
 
     def __init__(self, preset, space: ParameterSpace, curve: Curve | None = None, *, objective_kind: str = "sse",
                  seed: int = 0, velocity: float = 0.01, dt=None, max_strain: float | None = None,
-                 outputs: int = 300, threads: int = 1, granule=None, name: str = ""):
+                 outputs: int = 300, threads: int = 1, granule=None, name: str = "",
+                 post_crush: str = "zero"):
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         if not isinstance(space, ParameterSpace):
             raise V.ParameterError("space must be a ParameterSpace")
@@ -63,6 +73,9 @@ class SPTProblem:
         if objective_kind not in OBJECTIVES:
             raise V.ParameterError(f"objective must be one of {OBJECTIVES}, got {objective_kind!r}")
         self.objective_kind = objective_kind
+        if post_crush not in POST_CRUSH:
+            raise V.ParameterError(f"post_crush must be one of {POST_CRUSH}, got {post_crush!r}")
+        self.post_crush = post_crush
         self.seed = V.integer("seed", seed, 0)
         self.velocity = V.number("velocity", velocity, "m/s", 0.0, math.inf, lo_open=True, hi_open=True)
         self.dt = None if dt is None else V.number("dt", dt, "s", 0.0, math.inf, lo_open=True, hi_open=True)
@@ -89,7 +102,7 @@ class SPTProblem:
                 "space": self.space.to_dict(),
                 "curve": None if self.curve is None else {"name": self.curve.name, "digest": self.curve.digest(),
                                                           "points": len(self.curve.displacement_m)},
-                "objective": self.objective_kind, "seed": self.seed, "velocity_m_per_s": self.velocity,
+                "objective": self.objective_kind, "post_crush": self.post_crush, "seed": self.seed, "velocity_m_per_s": self.velocity,
                 "dt_s": self.dt if self.dt is not None else "advised", "max_strain": self.max_strain,
                 "outputs": self.outputs, "threads": self.threads,
                 "granule": {"n_particles": len(g), "n_bonds": g.n_bonds, "height_m": self.height,
@@ -112,12 +125,24 @@ class SPTProblem:
         r = self.scenario(values).run()
         s = r.series
         u, F = s["displacement_m"], s["punch_force_N"]
-        J = objective(self.curve, u, F, self.objective_kind) if self.curve is not None else math.nan
+        J = (objective(self.curve, u, self.scored_force(u, F, r.summary), self.objective_kind)
+             if self.curve is not None else math.nan)
         keep = ("crushing_force_N", "crushing_displacement_m", "crushing_rule", "stiffness_N_per_m",
                 "energy_absorbed_J", "broken_bonds", "n_particles", "n_bonds", "steps", "dt_s", "wall_time_s",
                 "quasi_static_ratio")
         return {"objective": J, "summary": {k: r.summary[k] for k in keep},
                 "curve": {"displacement_m": [float(x) for x in u], "force_N": [float(x) for x in F]}}
+
+
+    def scored_force(self, u, F, summary) -> np.ndarray:
+        """The simulated force as the objective sees it (``post_crush``)."""
+        F = np.asarray(F, float)
+        if self.post_crush == "zero" and summary.get("crushing_rule") in ("force-drop", "bond-collapse"):
+            return np.where(np.asarray(u) > summary["crushing_displacement_m"], 0.0, F)
+        return F
+
+
+POST_CRUSH = ("zero", "raw")
 
 
 def _height(g) -> float:

@@ -48,3 +48,19 @@ def linear_response(values: dict) -> dict:
     """For Morris tests: outputs linear in log10(E) and in eb, independent of ``dummy``."""
     return {"objective": 0.0, "summary": {"crushing_force_N": 3.0 * math.log10(values["E"]),
                                           "crushing_displacement_m": -2.0 * values["eb"]}}
+
+
+# the same functions on an (m, n) array of points, for ParticleSwarm.minimize directly
+def sphere_batch(X):
+    return np.sum(X ** 2, axis=1)
+
+
+def rosenbrock_batch(X):
+    return np.sum(100.0 * (X[:, 1:] - X[:, :-1] ** 2) ** 2 + (1.0 - X[:, :-1]) ** 2, axis=1)
+
+
+def rastrigin_batch(X):
+    return 10.0 * X.shape[1] + np.sum(X ** 2 - 10.0 * np.cos(2.0 * math.pi * X), axis=1)
+
+
+BATCH = {"sphere": sphere_batch, "rosenbrock": rosenbrock_batch, "rastrigin": rastrigin_batch}

@@ -35,9 +35,8 @@ error naming the key, the value, its unit and the accepted range, and nothing is
 from __future__ import annotations
 
 import math
-import tomllib
 
-from .._validate import ParameterError
+from .._validate import ParameterError, read_toml, sections
 from ..build.presets import preset as get_preset
 
 INF = math.inf
@@ -86,27 +85,11 @@ def _check(section, key, value):
 
 def load(path: str) -> dict:
     """Read and validate a configuration file; returns the resolved configuration."""
-    try:
-        with open(path, "rb") as fh:
-            raw = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as e:
-        raise ParameterError(f"{path}: not valid TOML: {e}") from None
-    except OSError as e:
-        raise ParameterError(f"{path}: cannot read: {e.strerror}") from None
-    return resolve(raw)
+    return resolve(read_toml(path))
 
 
 def resolve(raw: dict) -> dict:
-    cfg = {}
-    for section, table in raw.items():
-        if section not in SCHEMA:
-            raise ParameterError(f"unknown section [{section}]; accepted: {', '.join('[' + s + ']' for s in SCHEMA)}")
-        if not isinstance(table, dict):
-            raise ParameterError(f"[{section}] must be a table")
-        for key, value in table.items():
-            if key not in SCHEMA[section]:
-                raise ParameterError(f"unknown key [{section}] {key}; accepted: {', '.join(SCHEMA[section])}")
-            cfg.setdefault(section, {})[key] = _check(section, key, value)
+    cfg = sections(raw, SCHEMA, _check)
     kind = cfg.get("scenario", {}).get("kind", "spt")
     if kind not in ("spt", "mpt"):
         raise ParameterError(f"[scenario] kind = {kind!r} must be \"spt\" or \"mpt\"")
