@@ -52,7 +52,23 @@ def test_post_crush_zero_scores_the_broken_granule_as_zero(target):
     assert np.all(Fz[u > uc] == 0) and np.array_equal(Fz[u <= uc], F[u <= uc]) and np.any(F[u > uc] > 0)
     assert out["objective"] == pytest.approx(objective(target, u, Fz), rel=1e-14)
     assert out["objective"] > 0                                     # the target is the raw curve
-    assert pr.fingerprint() != SPTProblem(SMALL, SPACE, target, **SETTINGS).fingerprint()
+    assert pr.fingerprint() == SPTProblem(SMALL, SPACE, target, **SETTINGS).fingerprint()   # same simulation
+
+
+def test_stored_runs_are_rescored_for_a_new_target(target, tmp_path):
+    """The store keys runs by the simulation; a new target curve, objective, post-crush rule or
+    narrower domain reuses them and scores them afresh."""
+    a = SPTProblem(SMALL, SPACE, target, **SETTINGS)
+    ra = Evaluator(a, None, tmp_path / "s.sqlite").evaluate([TRUTH])[0]
+    assert ra.objective == 0.0
+    narrow = ParameterSpace([Parameter("E_poraver", "core_youngs_modulus", 4e8, 6e8, "Pa"),
+                             Parameter("eb_poraver_poraver", "bond.core-core.breakage_strain", 3e-3, 4e-3)])
+    shifted = Curve(target.displacement_m, target.force_N + 1.0, "shifted")
+    b = SPTProblem(SMALL, narrow, shifted, **{**SETTINGS, "objective_kind": "nrmse", "post_crush": "zero"})
+    ev = Evaluator(b, None, tmp_path / "s.sqlite")
+    rb = ev.evaluate([TRUTH])[0]
+    assert ev.computed == 0 and rb.source == "store"
+    assert rb.objective == pytest.approx(b.evaluate(TRUTH)["objective"], rel=1e-14) and rb.objective > 0
 
 
 def test_synthetic_recovery_within_5_percent(target, tmp_path):

@@ -4,7 +4,9 @@
 returns one :class:`~dembpm.calibration.store.Record` per point, in order:
 
 1. each point's key (problem fingerprint, exact values, seed) is looked up in the store: a hit
-   is served, not recomputed; equal points within a batch are computed once;
+   is served, not recomputed (and re-scored when the problem has ``score``: the stored
+   objective column is that of the problem that computed it); equal points within a batch
+   are computed once;
 2. the rest are submitted to the executor; a worker evaluates, stamps its wall time and — when
    the store is a shared file — commits the record itself; the caller commits it too
    (``INSERT OR IGNORE``: idempotent) as each future finishes, so a record is durable as soon
@@ -108,6 +110,10 @@ class Evaluator:
         if todo:
             self._compute(todo, out)
         self.served += len(keys) - len(todo)      # from the store, or a repeat within the batch
+        score = getattr(self.problem, "score", None)
+        if score is not None:                     # stored runs are scored against this problem's target
+            for k in found:
+                out[k].objective = score(out[k])
         return [out[k] for k in keys]
 
     def _notify(self, rec):

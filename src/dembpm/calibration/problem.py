@@ -5,8 +5,11 @@ Interface (duck-typed, picklable so that a process pool or a Dask worker can run
 
 * ``space`` — a :class:`~dembpm.calibration.space.ParameterSpace`;
 * ``seed`` — the seed recorded with every evaluation;
-* ``fingerprint()`` — a digest of everything that determines a result (preset, space, target
-  curve, scenario settings, dembpm version): the store serves a point only to the same problem;
+* ``fingerprint()`` — a digest of everything that determines a result (for an SPT: preset,
+  parameter mapping, scenario settings, granule, dembpm version): the store serves a point
+  only to a problem with the same fingerprint;
+* ``score(record)`` (optional) — the objective of a stored run for this problem (an SPT
+  problem re-scores the stored curve, so a new target curve or objective reuses the runs);
 * ``evaluate(values) -> dict(objective, summary, curve)`` — raises on a failed run.
 """
 from __future__ import annotations
@@ -110,10 +113,23 @@ class SPTProblem:
                                                      + g.bond_i.tobytes() + g.bond_j.tobytes()).hexdigest()[:16]}}
 
     def fingerprint(self) -> str:
+        """What determines the *simulation*: preset, parameter names → preset fields, SPT
+        settings, granule, dembpm version.  Not the thread count (results are bitwise the same
+        on any), nor the bounds, the target curve or the objective: stored runs are re-scored
+        (:meth:`score`), so a new target, objective or narrower domain reuses them."""
         d = self.describe()
-        d.pop("name")
-        d.pop("threads")           # results are bitwise the same on any thread count
+        for k in ("name", "threads", "curve", "objective", "post_crush"):
+            d.pop(k)
+        d["space"] = {p.name: list(p.keys) for p in self.space}
         return _digest(d)
+
+    def score(self, record) -> float:
+        """The objective of a stored (or just computed) run against this problem's target."""
+        if record.status != "ok" or self.curve is None or not record.curve:
+            return record.objective if record.status != "ok" else math.nan
+        u = np.asarray(record.curve["displacement_m"], float)
+        F = np.asarray(record.curve["force_N"], float)
+        return objective(self.curve, u, self.scored_force(u, F, record.summary), self.objective_kind)
 
     def scenario(self, values: dict):
         from ..scenarios.spt import SPT
@@ -125,14 +141,14 @@ class SPTProblem:
         r = self.scenario(values).run()
         s = r.series
         u, F = s["displacement_m"], s["punch_force_N"]
-        J = (objective(self.curve, u, self.scored_force(u, F, r.summary), self.objective_kind)
-             if self.curve is not None else math.nan)
         keep = ("crushing_force_N", "crushing_displacement_m", "crushing_rule", "stiffness_N_per_m",
                 "energy_absorbed_J", "broken_bonds", "n_particles", "n_bonds", "steps", "dt_s", "wall_time_s",
                 "quasi_static_ratio")
-        return {"objective": J, "summary": {k: r.summary[k] for k in keep},
+        summary = {k: r.summary[k] for k in keep}
+        J = (objective(self.curve, u, self.scored_force(u, F, summary), self.objective_kind)
+             if self.curve is not None else math.nan)
+        return {"objective": J, "summary": summary,
                 "curve": {"displacement_m": [float(x) for x in u], "force_N": [float(x) for x in F]}}
-
 
     def scored_force(self, u, F, summary) -> np.ndarray:
         """The simulated force as the objective sees it (``post_crush``)."""
