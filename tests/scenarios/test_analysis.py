@@ -30,6 +30,11 @@ def test_bond_collapse_rule_when_force_keeps_rising():
     assert cp.rule == "bond-collapse"
     assert cp.displacement_m == pytest.approx(0.4e-3, abs=2 * (u[1] - u[0]))
     assert cp.force_N == pytest.approx(np.interp(cp.displacement_m, u, F))
+    # a handful of bonds (0.6 % of them) breaking at once is no crush: the largest force counts
+    few = 3000 - 18 / (1 + np.exp(-(u - 0.3e-3) / 0.002e-3))
+    cp = crushing_point(u, F, few)
+    assert cp.rule == "maximum" and cp.displacement_m == u[-1]
+    assert crushing_point(u, F, few, min_collapse=0.005).rule == "bond-collapse"
 
 
 def test_energy_and_stiffness():

@@ -64,12 +64,13 @@ def calibrate(evaluator: Evaluator, options: PSOOptions | None = None, seed: int
         return callback(state) if callback is not None else False
 
     r = pso.minimize(batch, cb)
+    computed, served, failed = evaluator.computed, evaluator.served, evaluator.failed
     best = space.values(r.x)
-    rec = evaluator.evaluate([best])[0] if math.isfinite(r.fval) else None
+    rec = evaluator.evaluate([best])[0] if math.isfinite(r.fval) else None      # from the store
     hist = []
     for h in r.history:
         h = dict(h)
         h["best_values"] = space.values(h.pop("best_x"))
         hist.append(h)
-    return CalibrationResult(best, r.fval, r.exitflag, r.message, r.iterations, r.evaluations, evaluator.computed,
-                             evaluator.served, evaluator.failed, time.perf_counter() - t0, hist, rec)
+    return CalibrationResult(best, r.fval, r.exitflag, r.message, r.iterations, r.evaluations, computed, served,
+                             failed, time.perf_counter() - t0, hist, rec)

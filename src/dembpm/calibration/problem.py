@@ -55,8 +55,9 @@ class SPTProblem:
     ``post_crush``: how the simulated force after the simulated crushing point is scored.  The
     study's averaged experimental curve is 0 after the crush (the particle has failed; the
     test is over), so by default (``"zero"``) the simulated curve gets the same treatment: 0
-    beyond its crushing point (:func:`~dembpm.scenarios.analysis.crushing_point`, force-drop or
-    bond-collapse rule).  ``"raw"`` scores the simulated punch force as it is — then debris
+    beyond its crushing point (:func:`~dembpm.scenarios.analysis.crushing_point`: a force drop,
+    or the onset of a bond collapse that takes ≥ 5 % of the bonds; a curve with neither is
+    scored raw).  ``"raw"`` scores the simulated punch force as it is — then debris
     compacted under the punch keeps carrying load where the experiment reads 0, and a fit
     that includes the post-crush points can prefer granules whose bonds break at once.
     The stored curve is always the raw one."""
@@ -129,7 +130,8 @@ class SPTProblem:
             return record.objective if record.status != "ok" else math.nan
         u = np.asarray(record.curve["displacement_m"], float)
         F = np.asarray(record.curve["force_N"], float)
-        return objective(self.curve, u, self.scored_force(u, F, record.summary), self.objective_kind)
+        return objective(self.curve, u, self.scored_force(u, F, record.summary, record.curve.get("active_bonds")),
+                         self.objective_kind)
 
     def scenario(self, values: dict):
         from ..scenarios.spt import SPT
@@ -145,16 +147,26 @@ class SPTProblem:
                 "energy_absorbed_J", "broken_bonds", "n_particles", "n_bonds", "steps", "dt_s", "wall_time_s",
                 "quasi_static_ratio")
         summary = {k: r.summary[k] for k in keep}
-        J = (objective(self.curve, u, self.scored_force(u, F, summary), self.objective_kind)
+        J = (objective(self.curve, u, self.scored_force(u, F, summary, s["active_bonds"]), self.objective_kind)
              if self.curve is not None else math.nan)
         return {"objective": J, "summary": summary,
-                "curve": {"displacement_m": [float(x) for x in u], "force_N": [float(x) for x in F]}}
+                "curve": {"displacement_m": [float(x) for x in u], "force_N": [float(x) for x in F],
+                          "active_bonds": [int(b) for b in s["active_bonds"]]}}
 
-    def scored_force(self, u, F, summary) -> np.ndarray:
-        """The simulated force as the objective sees it (``post_crush``)."""
+    def scored_force(self, u, F, summary, bonds=None) -> np.ndarray:
+        """The simulated force as the objective sees it (``post_crush``).  With the active-bond
+        series (stored with every run) the crushing point is found afresh by the current rule."""
         F = np.asarray(F, float)
-        if self.post_crush == "zero" and summary.get("crushing_rule") in ("force-drop", "bond-collapse"):
-            return np.where(np.asarray(u) > summary["crushing_displacement_m"], 0.0, F)
+        if self.post_crush != "zero":
+            return F
+        if bonds is not None:
+            from ..scenarios.analysis import crushing_point
+            cp = crushing_point(u, F, bonds)
+            rule, uc = cp.rule, cp.displacement_m
+        else:
+            rule, uc = summary.get("crushing_rule"), summary.get("crushing_displacement_m")
+        if rule in ("force-drop", "bond-collapse"):
+            return np.where(np.asarray(u) > uc, 0.0, F)
         return F
 
 

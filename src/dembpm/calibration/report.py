@@ -75,7 +75,9 @@ def objective_history_plot(history, path, unit="N²"):
     return _save(fig, path)
 
 
-def best_curve_plot(curve, record, path, label="best simulation"):
+def best_curve_plot(curve, record, path, label="best simulation", problem=None):
+    """The experimental curve, the best run's punch force and — when the problem scores a
+    processed force (post_crush = zero) — that force and the simulated crushing point."""
     plt = _fig()
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(curve.displacement_m * 1e3, curve.force_N, "k-", lw=2, label=f"experiment ({curve.name})")
@@ -83,10 +85,18 @@ def best_curve_plot(curve, record, path, label="best simulation"):
         u = np.asarray(record.curve["displacement_m"])
         F = np.asarray(record.curve["force_N"])
         ax.plot(u * 1e3, F, "C0-", label=label)
+        s = record.summary
+        if problem is not None and hasattr(problem, "scored_force"):
+            Fs = problem.scored_force(u, F, s, record.curve.get("active_bonds"))
+            if not np.array_equal(Fs, F):
+                ax.plot(u * 1e3, Fs, "C1--", label="as scored (0 after the simulated crush)")
+        if s.get("crushing_displacement_m") is not None and s.get("crushing_force_N") is not None:
+            ax.plot([s["crushing_displacement_m"] * 1e3], [s["crushing_force_N"]], "C3o",
+                    label=f"simulated crushing point ({s.get('crushing_rule', '')})")
     ax.set_xlabel("displacement [mm]")
     ax.set_ylabel("punch force [N]")
     ax.grid(True, alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=8)
     fig.tight_layout()
     return _save(fig, path)
 
@@ -114,7 +124,7 @@ def calibration_report(result, problem, out: str) -> dict:
                                                      unit)
     if getattr(problem, "curve", None) is not None:
         paths["curve_plot"] = best_curve_plot(problem.curve, result.best_record,
-                                              os.path.join(out, "best_curve.png"))
+                                              os.path.join(out, "best_curve.png"), problem=problem)
         if result.best_record is not None and result.best_record.curve:
             c = result.best_record.curve
             paths["best_curve"] = write_csv(os.path.join(out, "best_curve.csv"),

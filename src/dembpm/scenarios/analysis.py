@@ -13,22 +13,26 @@ class CrushingPoint:
     index: int
     force_N: float
     displacement_m: float
-    rule: str          # "force-drop" or "bond-collapse" (or "none" for an empty curve)
+    rule: str          # "force-drop", "bond-collapse" or "maximum" ("none" for an empty curve)
 
 
-def crushing_point(u, force, bonds=None, drop: float = 0.3, min_peak: float = 0.1) -> CrushingPoint:
+def crushing_point(u, force, bonds=None, drop: float = 0.3, min_peak: float = 0.1,
+                   min_collapse: float = 0.05) -> CrushingPoint:
     """The crushing point of a compression curve.
 
     Rule "force-drop": the first force maximum that is followed by a major drop — the force
     falls to (1 − ``drop``) of that maximum before it is exceeded again.  Rule "bond-collapse"
     (used when no such drop exists, e.g. when fragments stay between the plates and the force
     keeps rising): the onset of the bond collapse, the point of steepest loss of bonds per
-    displacement (``bonds`` = active bonds at each point).  Peaks below ``min_peak`` × the
-    largest force (contact chatter at first touch) are not candidates."""
+    displacement (``bonds`` = active bonds at each point) — provided the curve loses at least
+    ``min_collapse`` of its initial bonds in all (a few bonds breaking while the granule stays
+    whole is no crush).  Peaks below ``min_peak`` × the largest force (contact chatter at first
+    touch) are not candidates.  Otherwise rule "maximum": the largest force."""
     u = np.asarray(u, float)
     F = np.asarray(force, float)
     drop = V.number("drop", drop, "fraction of the peak force", 0.0, 1.0, lo_open=True, hi_open=True)
     min_peak = V.number("min_peak", min_peak, "fraction of the largest force", 0.0, 1.0)
+    min_collapse = V.number("min_collapse", min_collapse, "fraction of the initial bonds", 0.0, 1.0)
     if len(F) == 0:
         return CrushingPoint(-1, 0.0, 0.0, "none")
     floor = min_peak * float(np.max(F))
@@ -38,8 +42,8 @@ def crushing_point(u, force, bonds=None, drop: float = 0.3, min_peak: float = 0.
             peak = k
         elif F[k] <= (1.0 - drop) * F[peak] and F[peak] > 0 and F[peak] >= floor:
             return CrushingPoint(peak, float(F[peak]), float(u[peak]), "force-drop")
-    if bonds is not None and len(bonds) > 2:
-        b = np.asarray(bonds, float)
+    b = None if bonds is None else np.asarray(bonds, float)
+    if b is not None and len(b) > 2 and b[0] > 0 and (b[0] - b[-1]) >= min_collapse * b[0]:
         du = np.diff(u)
         rate = np.where(du > 0, -np.diff(b) / np.where(du > 0, du, 1.0), 0.0)
         if np.any(rate > 0):
