@@ -94,3 +94,35 @@ def sections(raw: dict, schema: dict, check) -> dict:
                 raise ParameterError(f"unknown key [{section}] {key}; accepted: {', '.join(schema[section])}")
             cfg.setdefault(section, {})[key] = check(section, key, value)
     return cfg
+
+
+def config_value(where: str, value, unit: str, lo, hi, typ: str):
+    """One configuration value of type ``str`` (non-empty), ``bool``, ``table``, ``int``
+    (lo ≤ v ≤ hi), ``num`` (lo < v ≤ hi; lo = −inf admits −inf) or ``dt`` (a ``num`` or
+    "advised" → None); the error names ``where``, the value, the unit and the range."""
+    if typ == "str":
+        if not isinstance(value, str) or not value:
+            raise ParameterError(f"{where} = {value!r} must be a non-empty string")
+        return value
+    if typ == "bool":
+        if not isinstance(value, bool):
+            raise ParameterError(f"{where} = {value!r} must be true or false")
+        return value
+    if typ == "table":
+        if not isinstance(value, dict):
+            raise ParameterError(f"{where} must be a table")
+        return value
+    if typ == "dt" and value == "advised":
+        return None
+    if typ == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(f"{where} = {value!r} must be an integer ({unit}) in [{lo}, {hi}]")
+        if not lo <= value <= hi:
+            raise ParameterError(f"{where} = {value} {unit} is outside the accepted range [{lo}, {hi}] {unit}")
+        return int(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{where} = {value!r} must be a number ({unit})" + (' or "advised"' if typ == "dt" else "")
+                             + f" in ({lo:g}, {hi:g}]")
+    if not (lo < value <= hi) and not (lo == -math.inf and value == -math.inf):
+        raise ParameterError(f"{where} = {value!r} {unit} is outside the accepted range ({lo:g}, {hi:g}] {unit}")
+    return float(value)

@@ -66,7 +66,7 @@ from __future__ import annotations
 import math
 import os
 
-from .._validate import ParameterError, read_toml, sections
+from .._validate import ParameterError, config_value, read_toml, sections
 
 INF = math.inf
 # key: (unit, lo, hi, type): type num | int | str | bool | dt | list | table | base | pair
@@ -98,18 +98,6 @@ SCHEMA = {
 def _check(section, key, value):
     unit, lo, hi, typ = SCHEMA[section][key]
     where = f"[{section}] {key}"
-    if typ == "str":
-        if not isinstance(value, str) or not value:
-            raise ParameterError(f"{where} = {value!r} must be a non-empty string")
-        return value
-    if typ == "bool":
-        if not isinstance(value, bool):
-            raise ParameterError(f"{where} = {value!r} must be true or false")
-        return value
-    if typ == "table":
-        if not isinstance(value, dict):
-            raise ParameterError(f"{where} must be a table")
-        return value
     if typ == "list":
         if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
             raise ParameterError(f"{where} must be a list of parameter names")
@@ -127,19 +115,7 @@ def _check(section, key, value):
                 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
             raise ParameterError(f"{where} = {value!r} must be two numbers [lo, hi]")
         return tuple(float(v) for v in value)
-    if typ == "dt" and value == "advised":
-        return None
-    if typ == "int":
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ParameterError(f"{where} = {value!r} must be an integer ({unit}) in [{lo}, {hi}]")
-        if not lo <= value <= hi:
-            raise ParameterError(f"{where} = {value} {unit} is outside the accepted range [{lo}, {hi}]")
-        return int(value)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{where} = {value!r} must be a number ({unit})" + (' or "advised"' if typ == "dt" else ""))
-    if not (lo < value <= hi) and not (lo == -INF and value == -INF):
-        raise ParameterError(f"{where} = {value!r} {unit} is outside the accepted range ({lo:g}, {hi:g}] {unit}")
-    return float(value)
+    return config_value(where, value, unit, lo, hi, typ)
 
 
 def load(path: str) -> dict:

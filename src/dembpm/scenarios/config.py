@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import math
 
-from .._validate import ParameterError, read_toml, sections
+from .._validate import ParameterError, config_value, read_toml, sections
 from ..build.presets import preset as get_preset
 
 INF = math.inf
@@ -59,28 +59,7 @@ SCHEMA = {
 
 def _check(section, key, value):
     unit, lo, hi, typ = SCHEMA[section][key]
-    where = f"[{section}] {key}"
-    if typ == "str":
-        if not isinstance(value, str):
-            raise ParameterError(f"{where} = {value!r} must be a string")
-        return value
-    if typ == "table":
-        if not isinstance(value, dict):
-            raise ParameterError(f"{where} must be a table of preset fields")
-        return value
-    if typ == "dt" and value == "advised":
-        return None
-    if typ == "int":
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ParameterError(f"{where} = {value!r} must be an integer ({unit}) in [{lo}, {hi}]")
-    elif isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{where} = {value!r} must be a number ({unit})"
-                             + (' or "advised"' if typ == "dt" else "") + f" in ({lo:g}, {hi:g}]")
-    v = value
-    if not (lo < v <= hi) if typ in ("num", "dt") else not (lo <= v <= hi):
-        rng = f"({lo:g}, {hi:g}]" if typ in ("num", "dt") else f"[{lo}, {hi}]"
-        raise ParameterError(f"{where} = {value!r} {unit} is outside the accepted range {rng} {unit}")
-    return float(v) if typ in ("num", "dt") else int(v)
+    return config_value(f"[{section}] {key}", value, unit, lo, hi, typ)
 
 
 def load(path: str) -> dict:
