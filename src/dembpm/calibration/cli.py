@@ -21,8 +21,12 @@ class Progress:
         self.n += 1
         if self.quiet or self.total is None:
             return
-        print(f"\r  evaluation {self.n}/{self.total}: {ev.computed} computed, {ev.served} from the store, "
-              f"{ev.rate_per_hour():.0f}/h", end="", file=sys.stderr, flush=True)
+        tty = sys.stderr.isatty()
+        if not tty and self.n != self.total and self.n % max(self.total // 10, 1):
+            return                                   # in a log file: about ten lines
+        print(f"{chr(13) if tty else ''}  evaluation {self.n}/{self.total}: {ev.computed} computed, "
+              f"{ev.served} from the store, {ev.rate_per_hour():.0f}/h", end="" if tty else "\n",
+              file=sys.stderr, flush=True)
 
     def iteration(self, st, unit):
         if self.quiet:
@@ -144,8 +148,8 @@ def cmd_sensitivity(a) -> int:
             print(f"\nstopped: {e}; {ev.computed} evaluations computed in this session are in {store}. "
                   "Run the same command again to continue.", file=sys.stderr)
             return 130
-    if not a.json:
-        print(file=sys.stderr)
+    if not a.json and sys.stderr.isatty():
+        print(file=sys.stderr)                      # end the progress line
     paths = sensitivity_report(oat, mor, out)
     if a.json:
         print(json.dumps({"oat": None if oat is None else oat.to_dict(),
