@@ -15,6 +15,9 @@ from .result import Result
 from .runner import execute
 
 
+LATERAL = 10.0      # half-width of the SPT domain in granule diameters
+
+
 class SPT:
     """One granule between a steel base plate and a punch that starts touching its top and
     moves down at ``velocity`` [m/s] (study: 10 mm/s) to ``max_strain`` (punch travel / granule
@@ -43,8 +46,15 @@ class SPT:
         wall = self.preset.wall.name
         walls = [PlaneWall((0, 0, zlo), (0, 0, 1), material=wall, name="base"),
                  PlaneWall((0, 0, zhi), (0, 0, -1), material=wall, velocity=(0, 0, -self.velocity), name="punch")]
+        # fragments pushed out sideways are a result, not an instability: the domain reaches
+        # LATERAL granule diameters to each side (the default reaches ~10 particle diameters)
+        c = g.position.mean(axis=0)
+        D = float(np.max(np.ptp(g.position, axis=0))) + 2.0 * float(np.max(g.radius))
+        L = LATERAL * D
+        dz = max(0.5 * (zhi - zlo), 20.0 * float(np.max(g.radius)))
+        domain = ((c[0] - L, c[1] - L, zlo - dz), (c[0] + L, c[1] + L, zhi + dz))
         sim = simulation(g, self.preset, walls=walls, dt=self.dt, seed=self.seed, threads=self.threads,
-                         overlap_guard=self.overlap_guard)
+                         overlap_guard=self.overlap_guard, domain=domain)
         return sim, g, zhi - zlo
 
     def start(self) -> dict:
