@@ -59,7 +59,7 @@ def _cmd_agglomerate(a) -> int:
 
 def _finish(result, out, as_json) -> int:
     import os
-    from .io.atomic import atomic_write
+    from .io.atomic import write_text
     from .scenarios import plots
     paths = result.write(out)
     if result.kind == "SPT":
@@ -67,12 +67,7 @@ def _finish(result, out, as_json) -> int:
     else:
         paths["plot_stress"], paths["plot_bonds"] = plots.mpt_plots(
             [result], os.path.join(out, "stress_strain.png"), os.path.join(out, "bonds_overlap.png"))
-    cfg = json.dumps(result.config, indent=2, default=str)
-
-    def write(tmp):
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(cfg)
-    paths["config"] = atomic_write(os.path.join(out, "config.json"), write)
+    paths["config"] = write_text(os.path.join(out, "config.json"), json.dumps(result.config, indent=2, default=str))
     if as_json:
         print(json.dumps(result.summary, default=float))
     else:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..io.atomic import atomic_write
+from ..io.atomic import pyplot, save_png
 
 from .agglomerate import COATING_ID, TYPE_NAMES, Agglomerate
 
@@ -14,12 +14,10 @@ BOND_COLORS = {0: "#7f3b08", 1: "#2ca02c", 2: "#1f4e9c"}
 
 def cross_section_png(agg: Agglomerate, path: str, title: str = "") -> str:
     """Write the cross-section to ``path`` (PNG, atomically). Returns the path."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
     from matplotlib.patches import Circle
 
+    plt = pyplot()
     x = agg.position - agg.position.mean(axis=0)
     r = agg.radius
     cut = np.abs(x[:, 2]) < r
@@ -47,7 +45,4 @@ def cross_section_png(agg: Agglomerate, path: str, title: str = "") -> str:
     ax.set_title(title or f"{agg.preset} granule, cross-section z = 0")
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, fontsize=8)
     fig.tight_layout()
-    try:
-        return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=130, format="png"))
-    finally:
-        plt.close(fig)
+    return save_png(fig, path, dpi=130)

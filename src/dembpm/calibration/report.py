@@ -10,18 +10,11 @@ import os
 
 import numpy as np
 
-from ..io.atomic import atomic_write
-
-
-def _write_text(path, text):
-    def w(tmp):
-        with open(tmp, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-    return atomic_write(path, w)
+from ..io.atomic import pyplot, save_png, write_text
 
 
 def write_json(path, obj):
-    return _write_text(path, json.dumps(obj, indent=2, default=_default, allow_nan=True))
+    return write_text(path, json.dumps(obj, indent=2, default=_default, allow_nan=True))
 
 
 def _default(o):
@@ -39,27 +32,12 @@ def write_csv(path, rows, columns=None):
     w.writeheader()
     for r in rows:
         w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-    return _write_text(path, buf.getvalue())
-
-
-def _fig():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def _save(fig, path):
-    def w(tmp):
-        fig.savefig(tmp, dpi=120, format="png")
-    p = atomic_write(path, w)
-    _fig().close(fig)
-    return p
+    return write_text(path, buf.getvalue())
 
 
 # --------------------------------------------------------------------------- calibration
 def objective_history_plot(history, path, unit="N²"):
-    plt = _fig()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     it = [h["iteration"] for h in history]
     best = [h["best"] for h in history]
@@ -72,13 +50,13 @@ def objective_history_plot(history, path, unit="N²"):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def best_curve_plot(curve, record, path, label="best simulation", problem=None):
     """The experimental curve, the best run's punch force and — when the problem scores a
     processed force (post_crush = zero) — that force and the simulated crushing point."""
-    plt = _fig()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(curve.displacement_m * 1e3, curve.force_N, "k-", lw=2, label=f"experiment ({curve.name})")
     if record is not None and record.curve:
@@ -98,7 +76,7 @@ def best_curve_plot(curve, record, path, label="best simulation", problem=None):
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def calibration_report(result, problem, out: str) -> dict:
@@ -135,7 +113,7 @@ def calibration_report(result, problem, out: str) -> dict:
 
 # --------------------------------------------------------------------------- sensitivity
 def oat_plot(res, path):
-    plt = _fig()
+    plt = pyplot()
     outs = [k for k in res.base_outputs]
     fig, axes = plt.subplots(1, len(outs), figsize=(5 * len(outs), 0.5 * len(res.rows) + 2), squeeze=False)
     labels = [f"{r['parameter']} {r['direction']}" for r in res.rows]
@@ -152,11 +130,11 @@ def oat_plot(res, path):
         ax.grid(True, axis="x", alpha=0.3)
     fig.suptitle(f"one-at-a-time ×/÷{res.factor:g}; red: |change| ≥ {100 * res.threshold:g} %")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def morris_plot(res, path):
-    plt = _fig()
+    plt = pyplot()
     outs = list(res.outputs)
     fig, axes = plt.subplots(1, len(outs), figsize=(5 * len(outs), 0.4 * len(res.names) + 2), squeeze=False)
     y = np.arange(len(res.names))
@@ -170,7 +148,7 @@ def morris_plot(res, path):
         ax.grid(True, axis="x", alpha=0.3)
     fig.suptitle(f"Morris screening: {res.trajectories} trajectories, {res.levels} levels")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def sensitivity_report(oat=None, mor=None, out: str = ".") -> dict:

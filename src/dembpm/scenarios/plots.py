@@ -5,50 +5,32 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..io.atomic import atomic_write
+from ..io.atomic import pyplot, save_png
 
-# paper-data.md: averaged experimental SPT curves (linear rise, then 0)
-EXPERIMENT = {"coated": (0.294e-3, 11.18), "uncoated": (0.356e-3, 14.81)}
-
-
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def _save(fig, path):
-    plt = _plt()
-    try:
-        return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
-    finally:
-        plt.close(fig)
 
 
 def spt_plot(results, path, labels=None, experiment="coated"):
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    umax = 0.0
     for k, r in enumerate(results):
         u = r.series["displacement_m"] * 1e3
-        umax = max(umax, float(u.max()))
         ax.plot(u, r.series["punch_force_N"], label=(labels[k] if labels else f"{r.config.get('preset', '')} sim"))
         cp = r.summary.get("crushing_displacement_m")
         if cp is not None and np.isfinite(cp):
             ax.plot([cp * 1e3], [r.summary["crushing_force_N"]], "o", color="C%d" % k)
-    if experiment:
-        ue, fe = EXPERIMENT[experiment]
-        ax.plot([0, ue * 1e3, ue * 1e3, max(umax, ue * 1e3)], [0, fe, 0, 0], "k--", label=f"experiment ({experiment} avg.)")
+    if experiment:                          # the shipped averaged curve (paper-data.md)
+        from ..calibration.curves import curve
+        c = curve(experiment)
+        ax.plot(c.displacement_m * 1e3, c.force_N, "k--", label=f"experiment ({experiment} avg.)")
     ax.set_xlabel("punch displacement [mm]")
     ax.set_ylabel("punch force [N]")
     ax.legend()
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def mpt_plots(results, stress_path, bonds_path, labels=None):
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for k, r in enumerate(results):
         e = r.series["strain"]
@@ -59,7 +41,7 @@ def mpt_plots(results, stress_path, bonds_path, labels=None):
     ax.set_ylabel("stress [MPa]")
     ax.legend()
     fig.tight_layout()
-    out = [_save(fig, stress_path)]
+    out = [save_png(fig, stress_path)]
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     ax2 = ax.twinx()
     for k, r in enumerate(results):
@@ -78,5 +60,5 @@ def mpt_plots(results, stress_path, bonds_path, labels=None):
     ax2.set_ylabel("mean overlap / largest diameter [%] (dashed)")
     ax.legend(loc="lower left", fontsize=8)
     fig.tight_layout()
-    out.append(_save(fig, bonds_path))
+    out.append(save_png(fig, bonds_path))
     return out

@@ -9,14 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..io.atomic import atomic_write
-
-
-def _text_writer(text):
-    def write(tmp):
-        with open(tmp, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-    return write
+from ..io.atomic import write_text
 
 
 def _csv(columns: dict) -> str:
@@ -47,14 +40,14 @@ class Result:
         paths = {"series": os.path.join(folder, "series.csv"),
                  "broken_bonds": os.path.join(folder, "broken_bonds.csv"),
                  "summary": os.path.join(folder, "summary.json")}
-        atomic_write(paths["series"], _text_writer(_csv(self.series)))
+        write_text(paths["series"], _csv(self.series))
         log = self.broken_bonds
         cols = {"step": log["step"], "time_s": log["time"], "bond": log["bond"], "particle_i": log["i"],
                 "particle_j": log["j"], "x_m": log["position"][:, 0], "y_m": log["position"][:, 1],
                 "z_m": log["position"][:, 2], "cause": log["cause"], "strain": log["strain"]}
-        atomic_write(paths["broken_bonds"], _text_writer(_csv(cols)))
+        write_text(paths["broken_bonds"], _csv(cols))
         doc = {"kind": self.kind, "summary": self.summary, "config": self.config}
-        atomic_write(paths["summary"], _text_writer(json.dumps(doc, indent=2, default=_jsonable)))
+        write_text(paths["summary"], json.dumps(doc, indent=2, default=_jsonable))
         from .. import __version__
         from ..io import hdf5, vtk
         paths["hdf5"] = hdf5.write_results(os.path.join(folder, "results.h5"), self, self.snapshots, __version__)
