@@ -98,8 +98,9 @@ def sections(raw: dict, schema: dict, check) -> dict:
 
 def config_value(where: str, value, unit: str, lo, hi, typ: str):
     """One configuration value of type ``str`` (non-empty), ``bool``, ``table``, ``int``
-    (lo ≤ v ≤ hi), ``num`` (lo < v ≤ hi; lo = −inf admits −inf) or ``dt`` (a ``num`` or
-    "advised" → None); the error names ``where``, the value, the unit and the range."""
+    (lo ≤ v ≤ hi), ``num`` (lo < v ≤ hi; lo = −inf admits −inf), ``num0`` (lo ≤ v ≤ hi) or
+    ``dt`` (a ``num`` or "advised" → None); the error names ``where``, the value, the unit and
+    the range."""
     if typ == "str":
         if not isinstance(value, str) or not value:
             raise ParameterError(f"{where} = {value!r} must be a non-empty string")
@@ -123,6 +124,10 @@ def config_value(where: str, value, unit: str, lo, hi, typ: str):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(f"{where} = {value!r} must be a number ({unit})" + (' or "advised"' if typ == "dt" else "")
                              + f" in ({lo:g}, {hi:g}]")
+    if typ == "num0":
+        if not lo <= value <= hi:
+            raise ParameterError(f"{where} = {value!r} {unit} is outside the accepted range [{lo:g}, {hi:g}] {unit}")
+        return float(value)
     if not (lo < value <= hi) and not (lo == -math.inf and value == -math.inf):
         raise ParameterError(f"{where} = {value!r} {unit} is outside the accepted range ({lo:g}, {hi:g}] {unit}")
     return float(value)

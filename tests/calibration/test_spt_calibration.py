@@ -3,6 +3,7 @@ synthetic recovery of (Young's modulus, breakage strain), resume, the study's OA
 and the CLI."""
 import json
 import os
+import signal
 
 import numpy as np
 import pytest
@@ -48,7 +49,7 @@ def test_post_crush_zero_scores_the_broken_granule_as_zero(target):
     u, F = np.array(out["curve"]["displacement_m"]), np.array(out["curve"]["force_N"])
     uc = out["summary"]["crushing_displacement_m"]
     assert out["summary"]["crushing_rule"] in ("force-drop", "bond-collapse")
-    Fz = pr.scored_force(u, F, out["summary"], out["curve"]["active_bonds"])
+    Fz = pr.scored_force(u, F, out["curve"]["active_bonds"])
     assert np.all(Fz[u > uc] == 0) and np.array_equal(Fz[u <= uc], F[u <= uc]) and np.any(F[u > uc] > 0)
     assert out["objective"] == pytest.approx(objective(target, u, Fz), rel=1e-14)
     assert out["objective"] > 0                                     # the target is the raw curve
@@ -137,7 +138,9 @@ def test_cli_calibrate_resume_and_sensitivity(tmp_path, capsys):
     out = tmp_path / "cal"
     cfg = tmp_path / "c.toml"
     cfg.write_text(CONFIG.format(out=out))
+    before = signal.getsignal(signal.SIGTERM)
     assert main(["calibrate", str(cfg), "--stop-after", "3"]) == 130
+    assert signal.getsignal(signal.SIGTERM) is before                  # handler restored
     assert "Run the same command again" in capsys.readouterr().err
     assert Store(out / "evaluations.sqlite").count() == 3
     assert main(["calibrate", str(cfg)]) == 0
@@ -153,17 +156,18 @@ def test_cli_calibrate_resume_and_sensitivity(tmp_path, capsys):
     assert os.path.getsize(tmp_path / "sens" / "oat.png") > 0
 
 
-@pytest.mark.parametrize("edit,match", [
-    ('swarm_size = 4', 'swarm_size = 1'),                              # out of range
-    ('[space]', '[space]\nbogus = 1'),                                  # unknown key
-    ('velocity_m_per_s = 0.05', 'velocity_m_per_s = -0.05'),
-    ('study = "LF"', 'study = "XX"'),
+@pytest.mark.parametrize("edit,replacement,expected", [
+    ('swarm_size = 4', 'swarm_size = 1', "[pso] swarm_size = 1 particles is outside the accepted range [2,"),
+    ('[space]', '[space]\nbogus = 1', "unknown key [space] bogus"),
+    ('velocity_m_per_s = 0.05', 'velocity_m_per_s = -0.05', "[spt] velocity_m_per_s = -0.05 m/s is outside"),
+    ('study = "LF"', 'study = "XX"', "no study space 'XX'"),
+    ('max_iterations = 1', 'max_iterations = 1\nfunction_tolerance = -0.5',
+     "[pso] function_tolerance = -0.5 - is outside the accepted range [0, inf]"),
 ])
-def test_cli_bad_config_names_the_key(tmp_path, capsys, edit, match):
+def test_cli_bad_config_names_the_key(tmp_path, capsys, edit, replacement, expected):
     cfg = tmp_path / "c.toml"
-    cfg.write_text(CONFIG.format(out=tmp_path / "x").replace(edit, match))
+    cfg.write_text(CONFIG.format(out=tmp_path / "x").replace(edit, replacement))
     assert main(["calibrate", str(cfg)]) == 2
     err = capsys.readouterr().err
-    key = match.split("=")[0].strip().strip("[]").split("\n")[-1]
-    assert key.split()[0] in err or "XX" in err, err
+    assert expected in err, err
     assert not (tmp_path / "x").exists()                                # nothing written

@@ -3,8 +3,9 @@ from __future__ import annotations
 
 import json
 import os
+import contextlib
+import signal
 import sys
-import time
 
 
 class Progress:
@@ -14,7 +15,6 @@ class Progress:
     def __init__(self, quiet=False, total=None):
         self.quiet = quiet
         self.total = total
-        self.t0 = time.time()
         self.n = 0
 
     def record(self, rec, ev):
@@ -43,6 +43,17 @@ def _raise_interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
+@contextlib.contextmanager
+def _sigterm_stops():
+    """SIGTERM (batch schedulers, kill) stops like Ctrl-C while the study runs: what finished
+    is in the store.  The previous handler is restored afterwards."""
+    old = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
 def _setup(a):
     from .config import build, load
     cfg = load(a.config)                         # everything validated before any work
@@ -55,20 +66,21 @@ def _setup(a):
     out = a.out or cfg["study"].get("out") or "results/calibration"
     store = cfg["study"].get("store") or os.path.join(out, "evaluations.sqlite")
     objs = build(cfg)
-    # SIGTERM (batch schedulers, kill) stops like Ctrl-C: finished evaluations are in the store
-    import signal
-    signal.signal(signal.SIGTERM, _raise_interrupt)
     return cfg, objs, out, store
 
 
+def _stopped(e, ev, store) -> int:
+    print(f"\nstopped: {e or 'interrupted'}; {ev.computed} evaluations computed in this session are in "
+          f"{store}. Run the same command again to continue.", file=sys.stderr)
+    return 130
+
+
+@contextlib.contextmanager
 def _executor(cfg):
     from .executors import executor
     st = cfg["study"]
-    return executor(workers=st.get("workers"), scheduler=st.get("scheduler"))
-
-
-def _stop_after(a):
-    return getattr(a, "stop_after", None)
+    with _sigterm_stops(), executor(workers=st.get("workers"), scheduler=st.get("scheduler")) as ex:
+        yield ex
 
 
 def cmd_calibrate(a) -> int:
@@ -85,7 +97,7 @@ def cmd_calibrate(a) -> int:
     init = [space.from_preset(objs["preset"])] if cfg["pso"].get("start_from_preset") else None
     with _executor(cfg) as ex:
         ev = Evaluator(problem, ex, store, workers_write=cfg["study"].get("scheduler") is None,
-                       stop_after=_stop_after(a))
+                       stop_after=a.stop_after)
         if not a.json:
             print(f"calibrating {', '.join(space.names)} of preset {problem.preset.name} against "
                   f"'{problem.curve.name}' ({len(problem.curve.displacement_m)} points, objective "
@@ -94,10 +106,8 @@ def cmd_calibrate(a) -> int:
         try:
             res = calibrate(ev, objs["pso"], seed=cfg["pso"].get("seed", 0), initial=init,
                             callback=lambda st: prog.iteration(st, unit))
-        except Interrupted as e:
-            print(f"\nstopped: {e}; {ev.computed} evaluations computed in this session are in {store}. "
-                  "Run the same command again to continue.", file=sys.stderr)
-            return 130
+        except (Interrupted, KeyboardInterrupt) as e:
+            return _stopped(e, ev, store)
     paths = calibration_report(res, problem, out)
     if a.json:
         print(json.dumps(res.to_dict(), default=float))
@@ -135,7 +145,7 @@ def cmd_sensitivity(a) -> int:
     oat = mor = None
     with _executor(cfg) as ex:
         ev = Evaluator(problem, ex, store, workers_write=cfg["study"].get("scheduler") is None,
-                       stop_after=_stop_after(a), progress=prog.record)
+                       stop_after=a.stop_after, progress=prog.record)
         if not a.json:
             print(f"sensitivity ({method}) of {', '.join(space.names)}, preset {problem.preset.name}: "
                   f"{n_oat + n_mor} evaluations; store {store}", flush=True)
@@ -144,10 +154,8 @@ def cmd_sensitivity(a) -> int:
                 oat = one_at_a_time(ev, base, s.get("factor", 10.0), s.get("threshold", 0.05), clip=s.get("clip", False))
             if n_mor:
                 mor = morris(ev, s.get("trajectories", 10), s.get("levels", 4), s.get("seed", 0))
-        except Interrupted as e:
-            print(f"\nstopped: {e}; {ev.computed} evaluations computed in this session are in {store}. "
-                  "Run the same command again to continue.", file=sys.stderr)
-            return 130
+        except (Interrupted, KeyboardInterrupt) as e:
+            return _stopped(e, ev, store)
     if not a.json and sys.stderr.isatty():
         print(file=sys.stderr)                      # end the progress line
     paths = sensitivity_report(oat, mor, out)

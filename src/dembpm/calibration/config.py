@@ -69,7 +69,7 @@ import os
 from .._validate import ParameterError, config_value, read_toml, sections
 
 INF = math.inf
-# key: (unit, lo, hi, type): type num | int | str | bool | dt | list | table | base | pair
+# key: (unit, lo, hi, type): type num | num0 | int | str | bool | dt | list | table | base | pair
 SCHEMA = {
     "study": {"out": ("", None, None, "str"), "store": ("", None, None, "str"),
               "workers": ("processes", 0, 4096, "int"), "scheduler": ("", None, None, "str")},
@@ -84,10 +84,10 @@ SCHEMA = {
     "pso": {"seed": ("", 0, 2 ** 63 - 1, "int"), "swarm_size": ("particles", 2, 10 ** 6, "int"),
             "max_iterations": ("iterations", 0, 10 ** 9, "int"),
             "max_stall_iterations": ("iterations", 1, 10 ** 9, "int"),
-            "function_tolerance": ("-", -1.0, INF, "num"), "objective_limit": ("objective unit", -INF, INF, "num"),
+            "function_tolerance": ("-", 0.0, INF, "num0"), "objective_limit": ("objective unit", -INF, INF, "num"),
             "max_evaluations": ("evaluations", 1, 10 ** 12, "int"), "start_from_preset": ("", None, None, "bool"),
-            "inertia_range": ("-", None, None, "pair"), "self_weight": ("-", -1.0, INF, "num"),
-            "social_weight": ("-", -1.0, INF, "num"), "min_neighbors_fraction": ("-", -1.0, 1.0, "num")},
+            "inertia_range": ("-", None, None, "pair"), "self_weight": ("-", 0.0, INF, "num0"),
+            "social_weight": ("-", 0.0, INF, "num0"), "min_neighbors_fraction": ("-", 0.0, 1.0, "num0")},
     "sensitivity": {"method": ("", None, None, "str"), "base": ("", None, None, "base"),
                     "factor": ("-", 1.0, INF, "num"), "threshold": ("-", 0.0, 1.0, "num"),
                     "clip": ("", None, None, "bool"), "trajectories": ("count", 2, 10 ** 6, "int"),

@@ -80,8 +80,6 @@ class Evaluator:
         self.served = 0             # points answered without computing (store, repeats in a batch)
         self.failed = 0
         self.t_start = time.time()
-        self.compute_time_s = 0.0
-        self.stop_requested = False
 
     def key(self, values: dict) -> str:
         return evaluation_key(self.fingerprint, values, self.problem.seed)
@@ -98,11 +96,13 @@ class Evaluator:
         points = [dict(p) for p in points]
         keys = [self.key(p) for p in points]
         found = self.store.get_many(keys) if self.store is not None else {}
+        score = getattr(self.problem, "score", None)
         out = {}
-        for k in keys:
-            if k in found and k not in out:
-                out[k] = found[k]
-                self._notify(found[k])
+        for k, rec in found.items():
+            if score is not None:                 # stored runs are scored against this problem's target
+                rec.objective = score(rec)
+            out[k] = rec
+            self._notify(rec)
         todo = {}
         for k, p in zip(keys, points):
             if k not in out and k not in todo:
@@ -110,10 +110,6 @@ class Evaluator:
         if todo:
             self._compute(todo, out)
         self.served += len(keys) - len(todo)      # from the store, or a repeat within the batch
-        score = getattr(self.problem, "score", None)
-        if score is not None:                     # stored runs are scored against this problem's target
-            for k in found:
-                out[k].objective = score(out[k])
         return [out[k] for k in keys]
 
     def _notify(self, rec):
@@ -122,49 +118,37 @@ class Evaluator:
 
     def _compute(self, todo: dict, out: dict):
         budget = None if self.stop_after is None else self.stop_after - self.computed
-        items = list(todo.items())
         if budget is not None and budget <= 0:
             raise Interrupted(f"stopped after {self.computed} computed evaluations (stop_after)")
         wstore = self.store if self.workers_write else None
         futures = {}
         stop = False
-        for k, p in items:
+        for k, p in todo.items():
             if budget is not None and len(futures) >= budget:
                 stop = True
                 break
             futures[self.executor.submit(run_one, self.problem, p, k, self.fingerprint, wstore)] = k
         try:
             for f in cf.as_completed(futures):
-                rec = f.result()
-                if self.store is not None:
-                    self.store.put(rec)
-                rec.source = "computed"
-                out[futures[f]] = rec
-                self.computed += 1
-                self.compute_time_s += rec.wall_time_s
-                self.failed += rec.status != "ok"
-                self._notify(rec)
-                if self.stop_requested:
-                    for g in futures:
-                        g.cancel()
+                self._collect(f.result(), futures[f], out)
         except KeyboardInterrupt:
             for g in futures:
                 g.cancel()
-            self._drain(futures, out)
+            for g, k in futures.items():          # store what the running tasks still deliver
+                if k not in out and not g.cancelled():
+                    try:
+                        self._collect(g.result(), k, out)
+                    except (Exception, KeyboardInterrupt):      # noqa: BLE001  (a second Ctrl-C: give up)
+                        continue
             raise Interrupted("interrupted (Ctrl-C); finished evaluations are in the store") from None
-        if stop or self.stop_requested or any(k not in out for k in todo):
+        if stop:
             raise Interrupted(f"stopped after {self.computed} computed evaluations")
 
-    def _drain(self, futures, out):
-        """After a cancel: store what the running tasks still deliver."""
-        for f, k in futures.items():
-            if f.cancelled():
-                continue
-            try:
-                rec = f.result()
-            except BaseException:                  # noqa: BLE001
-                continue
-            if self.store is not None:
-                self.store.put(rec)
-            out[k] = rec
-            self.computed += 1
+    def _collect(self, rec, key, out):
+        if self.store is not None:
+            self.store.put(rec)
+        rec.source = "computed"
+        out[key] = rec
+        self.computed += 1
+        self.failed += rec.status != "ok"
+        self._notify(rec)

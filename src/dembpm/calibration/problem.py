@@ -106,7 +106,8 @@ class SPTProblem:
                 "space": self.space.to_dict(),
                 "curve": None if self.curve is None else {"name": self.curve.name, "digest": self.curve.digest(),
                                                           "points": len(self.curve.displacement_m)},
-                "objective": self.objective_kind, "post_crush": self.post_crush, "seed": self.seed, "velocity_m_per_s": self.velocity,
+                "objective": self.objective_kind, "post_crush": self.post_crush, "seed": self.seed,
+                "velocity_m_per_s": self.velocity,
                 "dt_s": self.dt if self.dt is not None else "advised", "max_strain": self.max_strain,
                 "outputs": self.outputs, "threads": self.threads,
                 "granule": {"n_particles": len(g), "n_bonds": g.n_bonds, "height_m": self.height,
@@ -125,13 +126,17 @@ class SPTProblem:
         return _digest(d)
 
     def score(self, record) -> float:
-        """The objective of a stored (or just computed) run against this problem's target."""
-        if record.status != "ok" or self.curve is None or not record.curve:
-            return record.objective if record.status != "ok" else math.nan
-        u = np.asarray(record.curve["displacement_m"], float)
-        F = np.asarray(record.curve["force_N"], float)
-        return objective(self.curve, u, self.scored_force(u, F, record.summary, record.curve.get("active_bonds")),
-                         self.objective_kind)
+        """The objective of a stored run against this problem's target (a failed run keeps +inf)."""
+        if record.status != "ok":
+            return record.objective
+        return self._objective(record.curve)
+
+    def _objective(self, curve: dict) -> float:
+        if self.curve is None or not curve:
+            return math.nan
+        u = np.asarray(curve["displacement_m"], float)
+        F = self.scored_force(u, curve["force_N"], curve.get("active_bonds"))
+        return objective(self.curve, u, F, self.objective_kind)
 
     def scenario(self, values: dict):
         from ..scenarios.spt import SPT
@@ -146,27 +151,21 @@ class SPTProblem:
         keep = ("crushing_force_N", "crushing_displacement_m", "crushing_rule", "stiffness_N_per_m",
                 "energy_absorbed_J", "broken_bonds", "n_particles", "n_bonds", "steps", "dt_s", "wall_time_s",
                 "quasi_static_ratio")
-        summary = {k: r.summary[k] for k in keep}
-        J = (objective(self.curve, u, self.scored_force(u, F, summary, s["active_bonds"]), self.objective_kind)
-             if self.curve is not None else math.nan)
-        return {"objective": J, "summary": summary,
-                "curve": {"displacement_m": [float(x) for x in u], "force_N": [float(x) for x in F],
-                          "active_bonds": [int(b) for b in s["active_bonds"]]}}
+        curve = {"displacement_m": [float(x) for x in u], "force_N": [float(x) for x in F],
+                 "active_bonds": [int(b) for b in s["active_bonds"]]}
+        return {"objective": self._objective(curve), "summary": {k: r.summary[k] for k in keep}, "curve": curve}
 
-    def scored_force(self, u, F, summary, bonds=None) -> np.ndarray:
-        """The simulated force as the objective sees it (``post_crush``).  With the active-bond
-        series (stored with every run) the crushing point is found afresh by the current rule."""
+    def scored_force(self, u, F, bonds=None) -> np.ndarray:
+        """The simulated force as the objective sees it (``post_crush``): with ``"zero"``, 0
+        beyond the crushing point that :func:`~dembpm.scenarios.analysis.crushing_point` finds
+        in the stored curve and its active-bond series."""
         F = np.asarray(F, float)
         if self.post_crush != "zero":
             return F
-        if bonds is not None:
-            from ..scenarios.analysis import crushing_point
-            cp = crushing_point(u, F, bonds)
-            rule, uc = cp.rule, cp.displacement_m
-        else:
-            rule, uc = summary.get("crushing_rule"), summary.get("crushing_displacement_m")
-        if rule in ("force-drop", "bond-collapse"):
-            return np.where(np.asarray(u) > uc, 0.0, F)
+        from ..scenarios.analysis import crushing_point
+        cp = crushing_point(u, F, bonds)
+        if cp.rule in ("force-drop", "bond-collapse"):
+            return np.where(np.asarray(u) > cp.displacement_m, 0.0, F)
         return F
 
 

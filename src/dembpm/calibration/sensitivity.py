@@ -41,9 +41,6 @@ class OATResult:
     factor: float = 10.0
     threshold: float = 0.05
 
-    def table(self) -> list:
-        return self.rows
-
     def to_dict(self) -> dict:
         return {"method": "one-at-a-time", "factor": self.factor, "threshold": self.threshold, "base": self.base,
                 "base_outputs": self.base_outputs, "rows": self.rows, "sensitive": self.sensitive}
@@ -58,9 +55,10 @@ def one_at_a_time(evaluator: Evaluator, base: dict, factor: float = 10.0, thresh
     if not (isinstance(threshold, (int, float)) and 0.0 < threshold < 1.0):
         raise ParameterError(f"threshold = {threshold!r} must be a fraction in (0, 1)")
     space = evaluator.problem.space
-    base = {n: float(base[n]) for n in space.names} if set(base) >= set(space.names) else None
-    if base is None:
-        raise ParameterError(f"base point must give every parameter: {space.names}")
+    missing = [n for n in space.names if n not in base]
+    if missing:
+        raise ParameterError(f"base point must give every parameter: {space.names}; missing {missing}")
+    base = {n: space[n].check(base[n], "base point: ") for n in space.names}
     points, labels = [dict(base)], [("base", "", 1.0)]
     for p in space:
         for direction, m in (("x", factor), ("/", 1.0 / factor)):

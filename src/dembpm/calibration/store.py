@@ -118,15 +118,20 @@ class Store:
         self._con = None
 
     # ------------------------------------------------------------------ writing
-    def register(self, fingerprint: str, description: dict):
+    def _insert(self, sql: str, row: tuple) -> int:
+        """One short write transaction; returns the number of rows written."""
         con = self._connection()
         con.execute("BEGIN IMMEDIATE")
         try:
-            con.execute("INSERT OR IGNORE INTO problems VALUES (?, ?)", (fingerprint, _dumps(description)))
+            n = con.execute(sql, row).rowcount
             con.execute("COMMIT")
         except BaseException:
             con.execute("ROLLBACK")
             raise
+        return n
+
+    def register(self, fingerprint: str, description: dict):
+        self._insert("INSERT OR IGNORE INTO problems VALUES (?, ?)", (fingerprint, _dumps(description)))
 
     def put(self, rec: Record) -> bool:
         """Commit ``rec`` unless its key is stored already; True when this call wrote it."""
@@ -134,15 +139,7 @@ class Store:
         row = (rec.key, rec.problem, _dumps(rec.params), int(rec.seed), obj, rec.status, rec.error,
                _dumps(rec.summary), _dumps(rec.curve), float(rec.wall_time_s), rec.worker,
                rec.finished_at or time.time())
-        con = self._connection()
-        con.execute("BEGIN IMMEDIATE")
-        try:
-            cur = con.execute("INSERT OR IGNORE INTO evaluations VALUES (?,?,?,?,?,?,?,?,?,?,?,?)", row)
-            con.execute("COMMIT")
-        except BaseException:
-            con.execute("ROLLBACK")
-            raise
-        return cur.rowcount == 1
+        return self._insert("INSERT OR IGNORE INTO evaluations VALUES (?,?,?,?,?,?,?,?,?,?,?,?)", row) == 1
 
     # ------------------------------------------------------------------ reading
     @staticmethod
