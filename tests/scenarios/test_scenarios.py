@@ -94,3 +94,17 @@ def test_hdf5_and_paraview_files(spt_result):
         assert {a.get("Name") for a in root.iter("DataArray")} >= {"radius", "velocity", "force", "material"}
     bonds = ET.parse(os.path.join(folder, "paraview", "bonds_00000.vtp")).getroot()
     assert int(next(bonds.iter("Piece")).get("NumberOfLines")) == r.summary["n_bonds"]
+
+
+def test_spt_domain_leaves_room_for_ejected_fragments():
+    """Fragments pushed sideways are a result: the domain reaches 10 granule diameters to each
+    side of the granule (the engine's default would stop the run ~10 particle diameters out)."""
+    from dembpm.build.presets import preset
+    from dembpm.scenarios.spt import LATERAL
+    sim, g, height = SPT(preset("LF", **{"structure.outer_diameter": 1.0e-3}), seed=1).build()
+    lo, hi = sim.domain
+    c = g.position.mean(axis=0)
+    D = float(np.ptp(g.position[:, 0])) + 2 * float(g.radius.max())
+    assert np.all(c[:2] - lo[:2] >= LATERAL * D * 0.999) and np.all(hi[:2] - c[:2] >= LATERAL * D * 0.999)
+    zlo = float(np.min(g.position[:, 2] - g.radius))
+    assert lo[2] < zlo and hi[2] > zlo + height
