@@ -24,8 +24,8 @@ def rss():
 
 
 def run_case(case: str, steps: int) -> dict:
-    from dembpm.build.agglomerate import generate
-    from dembpm.build.presets import preset
+    from dembpm.granules.agglomerate import generate
+    from dembpm.granules.presets import preset
     res = {"case": case}
     name = "LF" if "lf" in case else "HF-A"
     p = preset(name)
@@ -37,8 +37,8 @@ def run_case(case: str, steps: int) -> dict:
     if case in ("lf1", "hf1"):
         res["peak_rss_bytes"] = rss()
         return res
-    from dembpm.build.settle import simulation
-    from dembpm.build.specimen import build_specimen
+    from dembpm.scenarios.setup import simulation
+    from dembpm.granules.specimen import build_specimen
     n, h = (4612, 41e-3) if case == "mpt-lf4612" else (2306, 14e-3)
     t0 = time.perf_counter()
     spec = build_specimen(tpl, p, n_agglomerates=n, cylinder_diameter=50e-3, height=h, seed=1)

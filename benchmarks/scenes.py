@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from dembpm.build.agglomerate import generate
-from dembpm.build.presets import preset
+from dembpm.granules.agglomerate import generate
+from dembpm.granules.presets import preset
 from dembpm.engine import Bonds, Particles, PlaneWall, Simulation
 
 

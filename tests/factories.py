@@ -87,8 +87,8 @@ def agglomerate_between_plates(D=2.28e-3, d=0.25e-3, seed=1, punch_speed=0.5, th
                                **kw):
     """An LF-like agglomerate (porosity 0.36, gap window ±d/2) between a base plate and a punch
     moving down at ``punch_speed`` [m/s]; study-like materials, mass scaling 100."""
-    from dembpm.build.bonds import gap_window_pairs
-    from dembpm.build.packing import pack_sphere
+    from dembpm.granules.bonds import gap_window_pairs
+    from dembpm.granules.packing import pack_sphere
     pk = pack_sphere(D, d, 0.36, seed=seed)
     i, j = gap_window_pairs(pk.position, pk.radius, -0.5 * d, 0.5 * d)
     poraver = Material("poraver", 792.395, 502e6, 0.30)

@@ -7,9 +7,7 @@ from typing import Any
 
 import numpy as np
 
-
-class ParameterError(ValueError):
-    """A parameter is missing, of the wrong type or outside its accepted range."""
+from .errors import ParameterError
 
 
 def number(name: str, value: Any, unit: str, lo: float = -math.inf, hi: float = math.inf,

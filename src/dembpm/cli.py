@@ -13,7 +13,7 @@ from ._validate import ParameterError
 
 
 def _cmd_presets(a) -> int:
-    from .build.presets import PRESETS, preset
+    from .granules.presets import PRESETS, preset
     if a.action == "list" or a.name is None:
         for name, p in PRESETS.items():
             print(f"{name:10s} {p.description}")
@@ -23,18 +23,18 @@ def _cmd_presets(a) -> int:
 
 
 def _cmd_agglomerate(a) -> int:
-    from .build.agglomerate import generate
-    from .build.presets import preset
+    from .granules.agglomerate import generate
+    from .granules.presets import preset
     p = preset(a.preset)
     agg = generate(p, seed=a.seed, relax_mode=a.relax, outer_diameter=a.diameter, shell_thickness=a.shell)
     s = agg.summary()
     if a.save:
         s["template"] = agg.save(a.save)
     if a.png:
-        from .build.plot import cross_section_png
+        from .granules.plot import cross_section_png
         s["png"] = cross_section_png(agg, a.png)
     if a.settle:
-        from .build.settle import settle
+        from .scenarios.release import settle
         s["settle"] = settle(agg, p, steps=a.settle, dt=a.dt)
     if a.json:
         print(json.dumps(s, default=float))
@@ -89,7 +89,8 @@ def _finish(result, out, as_json) -> int:
 def _execute(scen, out, a, extra_config=None) -> int:
     """Run (or resume) a scenario into ``out`` with checkpoints; Ctrl-C stops cleanly."""
     import os
-    from .scenarios.runner import Interrupted, execute, load_checkpoint
+    from .errors import Interrupted
+    from .scenarios.runner import execute, load_checkpoint
     os.makedirs(out, exist_ok=True)
     ckpt = os.path.join(out, "checkpoint.pkl")
     if getattr(a, "resume", None):
@@ -161,9 +162,9 @@ def _cmd_run(a) -> int:
 
 
 def _cmd_timestep(a) -> int:
-    from .build.agglomerate import generate
-    from .build.presets import preset
-    from .build.settle import simulation
+    from .granules.agglomerate import generate
+    from .granules.presets import preset
+    from .scenarios.setup import simulation
     p = preset(a.preset)
     sim = simulation(generate(p, seed=a.seed), p)
     adv = sim.advice

@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from dembpm import ParameterError
-from dembpm.build.presets import preset
-from dembpm.calibration.curves import Curve, average, curve, objective, read_csv
+from dembpm.granules.presets import preset
+from dembpm.calibration.objective import objective
+from dembpm.data.curves import Curve, average, curve, read_csv
 from dembpm.calibration.space import STUDY_SPACES, Parameter, ParameterSpace, study_space
 
 # paper-data.md Tables 4 and 5: (space, parameter, lo, hi)

@@ -8,10 +8,12 @@ import signal
 import numpy as np
 import pytest
 
-from dembpm.build.presets import preset
+from dembpm.granules.presets import preset
 from dembpm.calibration.calibrate import calibrate
-from dembpm.calibration.curves import Curve, objective
-from dembpm.calibration.evaluator import Evaluator, Interrupted
+from dembpm.calibration.objective import objective
+from dembpm.data.curves import Curve
+from dembpm.calibration.evaluator import Evaluator
+from dembpm.errors import Interrupted
 from dembpm.calibration.executors import local_executor
 from dembpm.calibration.problem import SPTProblem
 from dembpm.calibration.pso import PSOOptions

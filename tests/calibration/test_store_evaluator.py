@@ -10,7 +10,8 @@ import pytest
 from dembpm import ParameterError
 from dembpm.calibration import testfunctions as tf
 from dembpm.calibration.calibrate import calibrate
-from dembpm.calibration.evaluator import Evaluator, Interrupted
+from dembpm.calibration.evaluator import Evaluator
+from dembpm.errors import Interrupted
 from dembpm.calibration.executors import SerialExecutor, executor, local_executor
 from dembpm.calibration.problem import FunctionProblem
 from dembpm.calibration.pso import PSOOptions

@@ -56,7 +56,8 @@ def test_small_mpt(tmp_path):
 
 
 def test_resume_after_a_stop_is_bitwise_the_uninterrupted_run(tmp_path):
-    from dembpm.scenarios.runner import Interrupted, resume
+    from dembpm.errors import Interrupted
+    from dembpm.scenarios.runner import resume
     kw = dict(seed=4, velocity=0.2, max_strain=0.15, outputs=40)
     full = SPT("LF", **kw).run()
     ck = str(tmp_path / "ck.pkl")
@@ -99,7 +100,7 @@ def test_hdf5_and_paraview_files(spt_result):
 def test_spt_domain_leaves_room_for_ejected_fragments():
     """Fragments pushed sideways are a result: the domain reaches 10 granule diameters to each
     side of the granule (the engine's default would stop the run ~10 particle diameters out)."""
-    from dembpm.build.presets import preset
+    from dembpm.granules.presets import preset
     from dembpm.scenarios.spt import LATERAL
     sim, g, height = SPT(preset("LF", **{"structure.outer_diameter": 1.0e-3}), seed=1).build()
     lo, hi = sim.domain

@@ -85,7 +85,8 @@ def _executor(cfg):
 
 def cmd_calibrate(a) -> int:
     from .calibrate import calibrate
-    from .evaluator import Evaluator, Interrupted
+    from ..errors import Interrupted
+    from .evaluator import Evaluator
     from .report import calibration_report, write_json
     cfg, objs, out, store = _setup(a)
     problem, space = objs["problem"], objs["space"]
@@ -128,7 +129,8 @@ def cmd_calibrate(a) -> int:
 
 
 def cmd_sensitivity(a) -> int:
-    from .evaluator import Evaluator, Interrupted
+    from ..errors import Interrupted
+    from .evaluator import Evaluator
     from .report import sensitivity_report, write_json
     from .sensitivity import morris, one_at_a_time
     cfg, objs, out, store = _setup(a)

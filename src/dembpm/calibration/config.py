@@ -145,8 +145,8 @@ def resolve(raw: dict, base_dir: str = ".") -> dict:
 
 def build(cfg: dict) -> dict:
     """The objects a configuration describes: preset, space, curve, problem, PSO options."""
-    from ..build.presets import preset as get_preset
-    from .curves import curve as get_curve
+    from ..granules.presets import preset as get_preset
+    from ..data.curves import curve as get_curve
     from .problem import SPTProblem
     from .pso import PSOOptions
     from .space import ParameterSpace, study_space

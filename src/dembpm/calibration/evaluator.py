@@ -29,12 +29,10 @@ import os
 import socket
 import time
 
-from .._validate import ParameterError
+from ..errors import Interrupted, ParameterError
 from .store import Record, Store, evaluation_key
 
-
-class Interrupted(Exception):
-    """The study stopped before its end; everything finished is in the store."""
+__all__ = ["Evaluator", "Interrupted", "run_one"]
 
 
 def run_one(problem, values: dict, key: str, fingerprint: str, store: Store | None) -> Record:

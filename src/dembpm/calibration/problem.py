@@ -22,15 +22,16 @@ import numpy as np
 
 from .. import __version__
 from .. import _validate as V
-from ..build.presets import Preset, preset as get_preset
-from .curves import OBJECTIVES, Curve, objective
+from ..granules.presets import Preset, preset as get_preset
+from ..data.curves import Curve
+from .objective import OBJECTIVES, objective
 from .space import ParameterSpace
 
 _GRANULES: dict = {}      # per process: (structure, seed) -> Agglomerate (geometry only)
 
 
 def _granule(preset: Preset, seed: int):
-    from ..build.agglomerate import generate
+    from ..granules.agglomerate import generate
     key = (repr(preset.structure), int(seed))
     g = _GRANULES.get(key)
     if g is None:
@@ -72,7 +73,7 @@ class SPTProblem:
         self.space = space
         space.apply(self.preset, space.from_preset(self.preset))      # every key exists in the preset
         if curve is not None and not isinstance(curve, Curve):
-            raise V.ParameterError("curve must be a Curve (dembpm.calibration.curves.curve(...))")
+            raise V.ParameterError("curve must be a Curve (dembpm.data.curves.curve(...))")
         self.curve = curve
         if objective_kind not in OBJECTIVES:
             raise V.ParameterError(f"objective must be one of {OBJECTIVES}, got {objective_kind!r}")

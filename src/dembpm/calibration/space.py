@@ -1,5 +1,5 @@
 """Parameter spaces: named calibration parameters with bounds, optional log scale, mapped onto
-fields of a :class:`~dembpm.build.presets.Preset` (paper-data.md, Tables 4 and 5).
+fields of a :class:`~dembpm.granules.presets.Preset` (paper-data.md, Tables 4 and 5).
 
 A :class:`Parameter` sets one value on one or several preset fields (``keys``; several = a tied
 parameter, e.g. the breakage strain shared by the core–coating and coating–coating bonds).  Keys

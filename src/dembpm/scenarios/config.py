@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 
 from .._validate import ParameterError, config_value, read_toml, sections
-from ..build.presets import preset as get_preset
+from ..granules.presets import preset as get_preset
 
 INF = math.inf
 # key: (unit, lo, hi, type) ; type "num" | "int" | "str" | "dt" | "table"

@@ -6,14 +6,14 @@ import math
 import numpy as np
 
 from .. import _validate as V
-from ..build.agglomerate import generate
-from ..build.presets import Preset, preset as get_preset
-from ..build.settle import simulation
-from ..build.specimen import build_specimen
+from ..granules.agglomerate import generate
+from ..granules.presets import Preset, preset as get_preset
+from ..granules.specimen import build_specimen
 from .analysis import energy_absorbed, threshold_normalise, value_at
 from .result import Result
 from .runner import execute
-from .spt import quasi_static_ratio, series_of
+from .series import quasi_static_ratio, series_of
+from .setup import simulation
 
 
 class MPT:

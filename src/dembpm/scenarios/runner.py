@@ -14,19 +14,13 @@ import pickle
 import signal
 import time
 
+from ..errors import Interrupted, ParameterError
 from ..io.atomic import atomic_write
 from ..io.vtk import snapshot
 from .progress import Progress
 
 FORMAT = "dembpm-checkpoint-1"
-
-
-class Interrupted(Exception):
-    """The run was stopped (Ctrl-C or a stop request); ``state`` can be resumed."""
-
-    def __init__(self, state):
-        super().__init__(f"stopped at step {state['sim'].step} of {state['steps']}")
-        self.state = state
+__all__ = ["Interrupted", "execute", "load_checkpoint", "resume", "save_checkpoint"]
 
 
 def save_checkpoint(state: dict, path: str) -> str:
@@ -37,7 +31,6 @@ def save_checkpoint(state: dict, path: str) -> str:
 
 
 def load_checkpoint(path: str) -> dict:
-    from .._validate import ParameterError
     try:
         with open(path, "rb") as fh:
             state = pickle.load(fh)
@@ -94,7 +87,7 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
             if checkpoint:
                 save_checkpoint(state, checkpoint)
             if stop["flag"] or (stop_after is not None and sim.step >= stop_after and sim.step < steps):
-                raise Interrupted(state)
+                raise Interrupted(f"stopped at step {sim.step} of {steps}", state)
         if snap_every and snaps[-1]["step"] != sim.step:
             snaps.append(snapshot(sim))                # the final state
     finally:

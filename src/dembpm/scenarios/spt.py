@@ -6,13 +6,14 @@ import math
 import numpy as np
 
 from .. import _validate as V
-from ..build.agglomerate import Agglomerate, generate
-from ..build.presets import Preset, preset as get_preset
-from ..build.settle import simulation
+from ..granules.agglomerate import Agglomerate, generate
+from ..granules.presets import Preset, preset as get_preset
 from ..engine import PlaneWall
 from .analysis import crushing_point, energy_absorbed, initial_stiffness
 from .result import Result
 from .runner import execute
+from .series import quasi_static_ratio, series_of
+from .setup import simulation
 
 
 LATERAL = 10.0      # half-width of the SPT domain in granule diameters
@@ -76,34 +77,6 @@ class SPT:
         ``checkpoint_every`` outputs (resume with :func:`dembpm.scenarios.runner.resume`)."""
         state = execute(self.start(), callback, progress, checkpoint, checkpoint_every, stop_after)
         return self.result(state)
-
-
-def series_of(sim, punch=1, base=0):
-    o = sim.outputs
-    b0 = len(sim._bL)
-    return {
-        "time_s": np.array([x.time for x in o]),
-        "displacement_m": np.array([-x.wall_displacement[punch, 2] for x in o]),
-        "punch_force_N": np.array([x.wall_force_mean[punch, 2] for x in o]),
-        "base_force_N": np.array([-x.wall_force_mean[base, 2] for x in o]),
-        "active_bonds": np.array([x.active_bonds for x in o], dtype=np.int64),
-        "bonds_change_rel": np.array([(x.active_bonds - b0) / max(b0, 1) for x in o]),
-        "contacts": np.array([x.contacts for x in o], dtype=np.int64),
-        "overlap_mean_rel": np.array([x.overlap_mean_rel for x in o]),
-        "overlap_max_rel": np.array([x.overlap_max_rel for x in o]),
-        "kinetic_energy_J": np.array([x.kinetic_energy for x in o]),
-        "bond_energy_J": np.array([x.bond_energy for x in o]),
-        "contact_energy_J": np.array([x.contact_energy for x in o]),
-    }
-
-
-def quasi_static_ratio(s) -> float:
-    """Median kinetic / elastic energy over the loaded part of the run (small = quasi-static)."""
-    el = s["bond_energy_J"] + s["contact_energy_J"]
-    sel = s["punch_force_N"] > 0.05 * max(float(np.max(s["punch_force_N"])), 1e-300)
-    if not np.any(sel):
-        return float("nan")
-    return float(np.median(s["kinetic_energy_J"][sel] / np.maximum(el[sel], 1e-300)))
 
 
 def spt_result(sim, height, scen: SPT, wall_time) -> Result:

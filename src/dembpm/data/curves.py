@@ -1,5 +1,6 @@
-"""Experimental force–displacement curves and the calibration objective (paper-data.md:
-experimental reference curves; J(p) = Σᵢ [F_sim(xᵢ; p) − F_exp(xᵢ)]²).
+"""Experimental force–displacement curves: reading, averaging, and the study's averaged curves
+shipped with the package (theory.md, section 10).  Used by the scenarios' plots and by the
+calibration's objective alike.
 
 CSV format: ``#`` comment lines, then a header naming the columns with their units —
 ``displacement_mm`` or ``displacement_m``, and ``force_N`` (several force columns = several
@@ -16,7 +17,7 @@ from importlib import resources
 
 import numpy as np
 
-from .._validate import ParameterError
+from ..errors import ParameterError
 
 SHIPPED = {"coated": "spt_coated_average.csv", "uncoated": "spt_uncoated_average.csv"}
 _LENGTH = {"displacement_m": 1.0, "displacement_mm": 1e-3, "displacement_um": 1e-6}
@@ -119,30 +120,3 @@ def average(curves, points=None, beyond: str = "zero", name: str = "average") ->
     n = np.sum(np.isfinite(F), axis=0)
     keep = n > 0
     return Curve(x[keep], np.nanmean(F[:, keep], axis=0), name)
-
-
-# --------------------------------------------------------------------------- objective
-OBJECTIVES = ("sse", "nrmse")
-
-
-def simulated_at(u_sim, F_sim, x) -> np.ndarray:
-    """The simulated force [N] at the experimental displacements ``x`` [m] (linear interpolation;
-    a point beyond the simulated travel takes the last simulated force)."""
-    u_sim = np.asarray(u_sim, float)
-    F_sim = np.asarray(F_sim, float)
-    # the punch moves monotonically; guard against equal consecutive displacements
-    u_m = np.maximum.accumulate(u_sim)
-    return np.interp(x, u_m, F_sim)
-
-
-def objective(curve: Curve, u_sim, F_sim, kind: str = "sse") -> float:
-    """``sse``: J = Σᵢ [F_sim(xᵢ) − F_exp(xᵢ)]² [N²];  ``nrmse``: √(J/n) / max F_exp [-]."""
-    if kind not in OBJECTIVES:
-        raise ParameterError(f"objective must be one of {OBJECTIVES}, got {kind!r}")
-    if len(u_sim) < 2 or not np.all(np.isfinite(F_sim)):
-        return float("inf")
-    r = simulated_at(u_sim, F_sim, curve.displacement_m) - curve.force_N
-    J = float(np.sum(r * r))
-    if kind == "sse":
-        return J
-    return float(np.sqrt(J / len(r)) / max(float(np.max(np.abs(curve.force_N))), 1e-300))

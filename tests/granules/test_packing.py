@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from dembpm import ParameterError
-from dembpm.build.bonds import gap_window_pairs
-from dembpm.build.packing import pack_sphere, particle_count
+from dembpm.granules.bonds import gap_window_pairs
+from dembpm.granules.packing import pack_sphere, particle_count
 
 
 def test_particle_count_rule():

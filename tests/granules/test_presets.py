@@ -4,7 +4,7 @@ import json
 import pytest
 
 from dembpm import ParameterError
-from dembpm.build.presets import PRESETS, preset
+from dembpm.granules.presets import PRESETS, preset
 
 
 def test_table_values():

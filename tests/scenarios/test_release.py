@@ -1,7 +1,7 @@
 """A generated granule left alone: at the study's parameters it must not crack by itself."""
-from dembpm.build.agglomerate import generate
-from dembpm.build.presets import preset
-from dembpm.build.settle import settle
+from dembpm.granules.agglomerate import generate
+from dembpm.granules.presets import preset
+from dembpm.scenarios.release import settle
 
 
 def test_free_relaxed_lf_granule_stays_intact():

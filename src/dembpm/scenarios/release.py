@@ -1,24 +1,13 @@
-"""Mechanical state after generation: let a granule settle free (no walls, no gravity, bonds and
-contacts on) and report what breaks and the overlap left (issue: a granule must not break up
-or pre-crack by itself at the study's parameters)."""
+"""Release check: a granule left alone right after generation (no walls, no gravity, bonds and
+contacts on) — what breaks, how much it swells and what overlap is left.  At the study's
+parameters a granule must not break up or pre-crack by itself."""
 from __future__ import annotations
 
 import numpy as np
 
-from ..engine.simulation import Simulation
-from .agglomerate import Agglomerate
-from .presets import Preset
-
-
-def simulation(agg, preset: Preset, *, walls=(), dt=None, seed=None, threads=1, **kw) -> Simulation:
-    """An engine simulation of a granule (:class:`Agglomerate`) or a specimen with the preset's
-    materials, bond models and mass scaling (materials: 0 core, 1 coating if any, last the wall)."""
-    mats = preset.material_table()
-    ids = (0, 1) if preset.coating is not None else (0, 0)
-    kw.setdefault("gravity", (0.0, 0.0, -9.81))
-    return Simulation(agg.particles(ids), mats, bond_models=preset.bond_models(), bonds=agg.bonds(), walls=walls,
-                      dt=dt, mass_scaling=preset.mass_scaling, seed=getattr(agg, "seed", 0) if seed is None else seed,
-                      threads=threads, **kw)
+from ..granules.agglomerate import Agglomerate
+from ..granules.presets import Preset
+from .setup import simulation
 
 
 def settle(agg: Agglomerate, preset: Preset, steps: int = 20000, dt=None, threads=1) -> dict:

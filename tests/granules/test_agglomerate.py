@@ -6,8 +6,8 @@ import sys
 import numpy as np
 import pytest
 
-from dembpm.build.agglomerate import COATING_ID, Agglomerate, generate
-from dembpm.build.presets import preset
+from dembpm.granules.agglomerate import COATING_ID, Agglomerate, generate
+from dembpm.granules.presets import preset
 
 
 @pytest.fixture(scope="module")

@@ -3,10 +3,10 @@ import numpy as np
 import pytest
 
 from dembpm import ParameterError
-from dembpm.build.agglomerate import generate
-from dembpm.build.presets import preset
-from dembpm.build.settle import simulation
-from dembpm.build.specimen import build_specimen
+from dembpm.granules.agglomerate import generate
+from dembpm.granules.presets import preset
+from dembpm.scenarios.setup import simulation
+from dembpm.granules.specimen import build_specimen
 
 
 @pytest.fixture(scope="module")

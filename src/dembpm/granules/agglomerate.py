@@ -3,7 +3,7 @@ shell), their bonds by material pair, a summary, templates on disk, and engine o
 
 Generation (physics.md, agglomerate generation; Table 2):
 
-1. core: N = round((1 − φ)(D_core/d)³) spheres packed in the core sphere (build/packing.py);
+1. core: N = round((1 − φ)(D_core/d)³) spheres packed in the core sphere (granules/packing.py);
 2. HF only — shell: N_s = round((1 − φ_s)(D³ − D_core³)/d_s³) coating spheres placed at random
    fully inside the shell volume (between the core sphere D_core and the outer sphere D) and
    relaxed against each other and the (fixed) core, confined to that volume;

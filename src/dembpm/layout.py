@@ -1,0 +1,137 @@
+"""Named layouts of everything the compiled code indexes: one source for each slot, column,
+code and id.  Python fills the arrays through these names, kernels read them through these
+names; no literal index is used for any of them anywhere else.
+
+This module imports nothing: the physics laws (lowest layer), the engine and the diagnostics
+all read their ids from here.  Numba treats these module-level integers as compile-time
+constants, so naming them costs nothing in the kernels.
+"""
+
+# ---------------------------------------------------------------- contact models (per material pair)
+HERTZ_MINDLIN = 0          # theory.md (14)-(19), (21)-(23)
+HOOKE = 1                  # linear spring-dashpot, theory.md (20)-(23)
+CONTACT_MODEL_NAMES = {HERTZ_MINDLIN: "hertz-mindlin", HOOKE: "hooke"}
+
+# ---------------------------------------------------------------- pair table: (M, M, N_PAIR_COLUMNS) float64
+P_MODEL = 0                # contact model id (above), stored as a float
+P_ESTAR = 1                # E* [Pa], theory.md (10)
+P_GSTAR = 2                # G* [Pa], theory.md (10)
+P_BETA = 3                 # damping ratio β [-] from the restitution, theory.md (13)
+P_MU_S = 4                 # sliding friction μ_s [-]
+P_MU_R = 5                 # rolling friction μ_r [-]
+P_KN = 6                   # Hooke normal stiffness k_n [N/m] (0 for Hertz–Mindlin)
+P_KT = 7                   # Hooke tangential stiffness k_t [N/m] (0 for Hertz–Mindlin)
+N_PAIR_COLUMNS = 8
+
+# ---------------------------------------------------------------- bond laws and break causes
+ELASTIC = 0                # theory.md (37)
+ELASTO_PLASTIC = 1         # theory.md (38)
+MICRO_CRACKING = 2         # theory.md (39)
+LAW_NAMES = {ELASTIC: "elastic", ELASTO_PLASTIC: "elasto-plastic", MICRO_CRACKING: "micro-cracking"}
+
+CAUSE_NONE = 0             # bond state 0 = active; any other state is the cause of its break
+CAUSE_TENSION_STRAIN = 1
+CAUSE_COMPRESSION_STRAIN = 2
+CAUSE_NORMAL_STRESS = 3
+CAUSE_SHEAR_STRESS = 4
+CAUSE_NAMES = {CAUSE_TENSION_STRAIN: "tension strain", CAUSE_COMPRESSION_STRAIN: "compression strain",
+               CAUSE_NORMAL_STRESS: "normal stress", CAUSE_SHEAR_STRESS: "shear stress"}
+
+# ---------------------------------------------------------------- bond-type table: (T, N_TYPE_COLUMNS) float64
+T_LAW = 0                  # law id (above)
+T_E = 1                    # Young's modulus E_b [Pa]
+T_G = 2                    # shear modulus G_b [Pa]
+T_SIG_Y = 3                # tensile yield stress [Pa]
+T_SIG_YC = 4               # compressive yield stress [Pa]
+T_EPS_B = 5                # tensile breakage strain [-]
+T_EPS_BC = 6               # compressive breakage strain [-] (inf = off)
+T_SIG_MAX = 7              # elastic law: normal strength [Pa]
+T_TAU_MAX = 8              # elastic law: shear strength [Pa]
+T_W = 9                    # micro-cracking: damage factor scale W [-]
+T_SHEAR = 10               # elasto-plastic: shear cap on/off; micro-cracking: shear drop on/off
+N_TYPE_COLUMNS = 11
+
+# ---------------------------------------------------------------- float parameters fp (N_FP,)
+FP_DT = 0                  # time step [s]
+FP_GX = 1                  # gravity / mass scaling [m/s²], x, y, z in FP_GX .. FP_GX + 2
+FP_GY = 2
+FP_GZ = 3
+FP_SKIN = 4                # Verlet skin [m]
+FP_GUARD = 5               # overlap guard [fraction of the smaller radius]
+FP_LO = 6                  # domain lower corner [m], 3 slots FP_LO .. FP_LO + 2
+FP_HI = 9                  # domain upper corner [m], 3 slots
+FP_CELL = 12               # linked-cell edge [m], 3 slots
+N_FP = 15
+
+# ---------------------------------------------------------------- integer parameters and flags ip (N_IP,)
+IP_SEED = 0                # seed of every random draw
+IP_BONDED_CONTACTS = 1     # 1: contacts act between bonded particles
+IP_FIRST = 2               # 1 until the first step (half kick) is done
+IP_NCELL = 3               # cells per axis, 3 slots IP_NCELL .. IP_NCELL + 2
+IP_REBUILD = 6             # 1: rebuild the neighbour list before the next step
+IP_NREBUILD = 7            # rebuilds so far
+IP_RESUME_MID = 8          # 1: resume the interrupted step after its bond stage (log was full)
+IP_STAGES = 9              # stage mask (profiling; a normal run has ALL_STAGES)
+IP_NCOL = 10               # colours of the current contact-block colouring
+IP_PBLOCK = 11             # particles per particle block
+N_IP = 12
+
+# stage mask bits
+STAGE_CONTACTS = 1
+STAGE_BONDS = 2
+STAGE_INTEGRATE = 4
+ALL_STAGES = STAGE_CONTACTS | STAGE_BONDS | STAGE_INTEGRATE
+
+# ---------------------------------------------------------------- status vector (N_STATUS,) int64
+S_CODE = 0                 # status code (below)
+S_STEP = 1                 # step at which the code was set
+S_NEED = 2                 # size a buffer needs (overflow codes)
+S_I = 3                    # instability: internal slot of the particle
+S_CAUSE = 4                # instability cause (below)
+S_J = 5                    # instability: partner slot, −1 − wall, or NO_PARTNER
+S_LOGN = 6                 # entries in the broken-bond log
+S_RESUME = 7               # log full: bond index at which collecting resumes
+N_STATUS = 8
+
+# status codes (returned by the rebuild and set in S_CODE)
+ST_OK = 0
+ST_NBR_OVERFLOW = 1        # neighbour list too small: Python enlarges it, the step repeats
+ST_LIVE_OVERFLOW = 2       # live-history buffer too small: as above
+ST_LOG_FULL = 3            # broken-bond log full: Python enlarges it, the step resumes
+ST_UNSTABLE = 4            # NaN, domain or overlap guard: Python raises SimulationError
+ST_COLOR_FAIL = 5          # more than MAX_COLORS block colours needed
+
+MAX_COLORS = 64            # colours of a block colouring (bits of one uint64 mask)
+
+# instability causes (S_CAUSE)
+ERR_NONE = 0
+ERR_NAN = 1
+ERR_DOMAIN = 2
+ERR_OVERLAP = 3
+ERR_NAMES = {ERR_NAN: "NaN or Inf in position or velocity", ERR_DOMAIN: "particle left the domain",
+             ERR_OVERLAP: "overlap beyond the guard fraction of the radius"}
+NO_PARTNER = -(2 ** 40)    # partner of a NaN or domain error
+
+# per-block error record chunk_err (blocks, N_ERR)
+E_CODE = 0
+E_I = 1
+E_J = 2
+N_ERR = 3
+
+# ---------------------------------------------------------------- diagnostics vector (N_DIAG,) float64
+D_KE_TRANS = 0             # translational kinetic energy [J]
+D_KE_ROT = 1               # rotational kinetic energy [J]
+D_E_BOND = 2               # elastic energy in active bonds [J]
+D_E_CONTACT = 3            # elastic energy in contacts [J]
+D_N_BONDS = 4              # active bonds
+D_N_PP = 5                 # overlapping particle pairs
+D_N_PW = 6                 # overlapping particle-wall pairs
+D_OV_SUM = 7               # sum of overlaps [m]
+D_OV_MAX = 8               # largest overlap [m]
+D_PX = 9                   # linear momentum [kg m/s], 3 slots
+D_PY = 10
+D_PZ = 11
+D_LX = 12                  # angular momentum about the origin [kg m²/s], 3 slots
+D_LY = 13
+D_LZ = 14
+N_DIAG = 15

@@ -1,0 +1,33 @@
+"""Time series of a compression run shared by the SPT and the MPT: wall displacement and force,
+bond and contact counts, overlaps and energies at each output (SI units in the column names)."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def series_of(sim, punch=1, base=0):
+    o = sim.outputs
+    b0 = len(sim._bL)
+    return {
+        "time_s": np.array([x.time for x in o]),
+        "displacement_m": np.array([-x.wall_displacement[punch, 2] for x in o]),
+        "punch_force_N": np.array([x.wall_force_mean[punch, 2] for x in o]),
+        "base_force_N": np.array([-x.wall_force_mean[base, 2] for x in o]),
+        "active_bonds": np.array([x.active_bonds for x in o], dtype=np.int64),
+        "bonds_change_rel": np.array([(x.active_bonds - b0) / max(b0, 1) for x in o]),
+        "contacts": np.array([x.contacts for x in o], dtype=np.int64),
+        "overlap_mean_rel": np.array([x.overlap_mean_rel for x in o]),
+        "overlap_max_rel": np.array([x.overlap_max_rel for x in o]),
+        "kinetic_energy_J": np.array([x.kinetic_energy for x in o]),
+        "bond_energy_J": np.array([x.bond_energy for x in o]),
+        "contact_energy_J": np.array([x.contact_energy for x in o]),
+    }
+
+
+def quasi_static_ratio(s) -> float:
+    """Median kinetic / elastic energy over the loaded part of the run (small = quasi-static)."""
+    el = s["bond_energy_J"] + s["contact_energy_J"]
+    sel = s["punch_force_N"] > 0.05 * max(float(np.max(s["punch_force_N"])), 1e-300)
+    if not np.any(sel):
+        return float("nan")
+    return float(np.median(s["kinetic_energy_J"][sel] / np.maximum(el[sel], 1e-300)))
