@@ -57,9 +57,9 @@ def run_case(case: str, steps: int) -> dict:
     res["s_per_step"] = (time.perf_counter() - t0) / max(steps, 1)
     mem = sim.memory_bytes()
     res["engine_bytes"] = mem["total"]
-    res["n_particles"], res["n_bonds"] = len(sim._x), len(sim._bL)
-    res["bytes_per_particle"] = (mem["particles"] + mem["contacts"]) / len(sim._x)
-    res["bytes_per_bond"] = mem["bonds"] / max(len(sim._bL), 1)
+    res["n_particles"], res["n_bonds"] = sim.n_particles, sim.n_bonds
+    res["bytes_per_particle"] = (mem["particles"] + mem["contacts"]) / sim.n_particles
+    res["bytes_per_bond"] = mem["bonds"] / max(sim.n_bonds, 1)
     res["active_bonds"] = sim.outputs[-1].active_bonds
     res["peak_rss_bytes"] = rss()
     return res

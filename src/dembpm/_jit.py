@@ -9,6 +9,7 @@ Facts this relies on are in ``shared/reference/numba-notes.md``:
 * cached kernels must be module-level functions (closures never hit the cache).
 
 The Numba cache directory is keyed by a hash of the sources of the compiled code (physics/,
+layout.py,
 engine/, this module).  Numba's cache only
 checks the timestamp of the file that defines a kernel, not of the bodies it inlines from other
 modules, so a changed physics body could otherwise be served stale from the cache.
@@ -23,9 +24,9 @@ _PKG = Path(__file__).resolve().parent
 
 
 def _source_hash() -> str:
-    """Hash of the sources that compiled code is built from (physics/, engine/, this file)."""
+    """Hash of the sources that compiled code is built from (physics/, engine/, layout.py, this file)."""
     h = hashlib.sha1()
-    files = [_PKG / "_jit.py"] + sorted((_PKG / "physics").rglob("*.py")) + sorted((_PKG / "engine").rglob("*.py"))
+    files = [_PKG / "_jit.py", _PKG / "layout.py"] + sorted((_PKG / "physics").rglob("*.py")) + sorted((_PKG / "engine").rglob("*.py"))
     for p in files:
         h.update(p.relative_to(_PKG).as_posix().encode())
         h.update(p.read_bytes())

@@ -102,8 +102,8 @@ def _execute(scen, out, a, extra_config=None) -> int:
     sim = state["sim"]
     if not a.json:
         how = (f"from the advisor: {sim.advice}" if getattr(scen, "dt", None) is None else "given")
-        print(f"time step {sim.dt:.4e} s ({how}); {state['steps']} steps; {len(sim._x)} particles, "
-              f"{len(sim._bL)} bonds", flush=True)
+        print(f"time step {sim.dt:.4e} s ({how}); {state['steps']} steps; {sim.n_particles} particles, "
+              f"{sim.n_bonds} bonds", flush=True)
     try:
         execute(state, progress=not a.json, checkpoint=ckpt, checkpoint_every=a.checkpoint_every)
     except Interrupted:

@@ -12,24 +12,24 @@ import numpy as np  # noqa: E402
 from numba import cuda  # noqa: E402
 
 from dembpm.physics.bond import bond_step  # noqa: E402
-from dembpm.physics.contact import hertz_mindlin  # noqa: E402
+from dembpm.physics.contact import contact_force, hertz_row, hooke_row  # noqa: E402
 
-hm_dev = cuda.jit(device=True)(hertz_mindlin.py_func)
+hm_dev = cuda.jit(device=True)(contact_force.py_func)
 bs_dev = cuda.jit(device=True)(bond_step.py_func)
 N = 64
 rng = np.random.default_rng(int(sys.argv[1]) if len(sys.argv) > 1 else 0)
 A = rng.normal(size=(N, 24))
 n = A[:, 0:3] / np.linalg.norm(A[:, 0:3], axis=1, keepdims=True)
 A[:, 0:3] = n
-PAIR = (7e7, 2.8e7, -0.59, 0.5, 0.1)
+ROWS = (hertz_row(7e7, 2.8e7, -0.59, 0.5, 0.1), hooke_row(2e3, 6e2, -0.59, 0.5, 0.1))   # both contact models
 BT = (2.0, 5e8, 1.9e8, 2.5e6, 2.5e6, 0.0033, math.inf, math.inf, math.inf, 1.0, 1.0)
 
 
-def contact_args(a):
+def contact_args(a, k):
     return (a[0], a[1], a[2], 1e-6 * (1 + abs(a[3])), 1e-3, 0.8e-3, 4.4e-4, 1e-6,
             a[4] * 0.1, a[5] * 0.1, a[6] * 0.1, a[7] * 50, a[8] * 50, a[9] * 50,
             a[10] * 0.1, a[11] * 0.1, a[12] * 0.1, a[13] * 50, a[14] * 50, a[15] * 50,
-            a[16] * 1e-7, a[17] * 1e-7, a[18] * 1e-7, PAIR, 1e-7)
+            a[16] * 1e-7, a[17] * 1e-7, a[18] * 1e-7, ROWS[k % 2], 1e-7)
 
 
 def bond_args(a, k):
@@ -44,7 +44,7 @@ def gpu(A, outc, outb):
     i = cuda.grid(1)
     if i < A.shape[0]:
         a = A[i]
-        r = hm_dev(*contact_args(a))
+        r = hm_dev(*contact_args(a, i))
         for q in range(13):
             outc[i, q] = r[q]
         s = bs_dev(*bond_args(a, i))
@@ -55,7 +55,7 @@ def gpu(A, outc, outb):
 outc = np.zeros((N, 13))
 outb = np.zeros((N, 20))
 gpu[2, 32](A, outc, outb)
-refc = np.array([hertz_mindlin(*contact_args(A[i])) for i in range(N)])   # compiled CPU bodies
+refc = np.array([contact_force(*contact_args(A[i], i)) for i in range(N)])   # compiled CPU bodies
 refb = np.array([bond_step(*bond_args(A[i], i)) for i in range(N)])
 print("max_rel_diff", max(np.max(np.abs(outc - refc) / (np.abs(refc) + 1e-300)),
                           np.max(np.abs(outb - refb) / (np.abs(refb) + 1e-300))))

@@ -1,24 +1,25 @@
-"""Diagnostics computed at output intervals (serial, deterministic, outside the step loop)."""
+"""Diagnostics computed at output intervals (serial, deterministic, outside the step loop): energies
+(theory.md (19), (20), (36)), momenta, counts and overlaps into the vector named by ``D_*``
+(:mod:`dembpm.layout`)."""
 import math
 
 from .._jit import kernel
+from ..layout import (CAUSE_NONE, D_E_BOND, D_E_CONTACT, D_KE_ROT, D_KE_TRANS, D_LX, D_LY, D_LZ, D_N_BONDS,
+                      D_N_PP, D_N_PW, D_OV_MAX, D_OV_SUM, D_PX, D_PY, D_PZ, ELASTIC, T_E, T_G, T_LAW)
 from ..physics.bond import bond_energy
-from ..physics.contact import hertz_energy
+from ..physics.contact import contact_energy
 from ..physics.walls import wall_gap
-
-# indices of the output vector
-D_KE_TRANS, D_KE_ROT, D_E_BOND, D_E_CONTACT, D_N_BONDS, D_N_PP, D_N_PW, D_OV_SUM, D_OV_MAX = range(9)
-D_PX, D_PY, D_PZ, D_LX, D_LY, D_LZ = range(9, 15)
-N_DIAG = 15
+from .kernels import pair_row
 
 
 @kernel
 def diagnostics(P, NB, B, W, T, out):
     x, v, w, f, t, rad, mass, inertia, mat, fixed, fext, pid = P
-    nbr_off, nbr_j = NB[0], NB[1]   # half list: each pair once
+    (nbr_off, nbr_j, nbr_h, live_off, live_j, live_h, cnt, cell_of, order, cell_start, xref,
+     adj_off, adj_b, used, color_of, color_off, color_blocks) = NB      # half list: each pair once
     (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
      chunk_start, color_chunk, chunk_flag) = B
-    wkind, wp, wa, wr, wmat = W[0], W[1], W[2], W[3], W[4]
+    wkind, wp, wa, wr, wmat, st, sv, sn, wref, wv, wf_last, wf_sum, wf_chunk = W
     btab, ptab = T
     for k in range(out.shape[0]):
         out[k] = 0.0
@@ -45,7 +46,7 @@ def diagnostics(P, NB, B, W, T, out):
                 if ov <= 0.0:
                     continue
                 out[D_N_PP] += 1.0
-                out[D_E_CONTACT] += hertz_energy(ov, rad[i] * rad[j] / (rad[i] + rad[j]), ptab[mat[i], mat[j], 0])
+                out[D_E_CONTACT] += contact_energy(ov, rad[i] * rad[j] / (rad[i] + rad[j]), pair_row(ptab, mat[i], mat[j]))
             else:
                 k = -1 - j
                 gap, nx, ny, nz = wall_gap(wkind[k], wp[k, 0], wp[k, 1], wp[k, 2], wa[k, 0], wa[k, 1],
@@ -54,13 +55,13 @@ def diagnostics(P, NB, B, W, T, out):
                     continue
                 ov = -gap
                 out[D_N_PW] += 1.0
-                out[D_E_CONTACT] += hertz_energy(ov, rad[i], ptab[mat[i], wmat[k], 0])
+                out[D_E_CONTACT] += contact_energy(ov, rad[i], pair_row(ptab, mat[i], wmat[k]))
             out[D_OV_SUM] += ov
             if ov > ov_max:
                 ov_max = ov
     out[D_OV_MAX] = ov_max
     for b in range(bL.shape[0]):
-        if bstate[b] != 0:
+        if bstate[b] != CAUSE_NONE:
             continue
         out[D_N_BONDS] += 1.0
         L = bL[b]
@@ -70,7 +71,7 @@ def diagnostics(P, NB, B, W, T, out):
         dz = x[L, 2] - x[R, 2]
         eps = (math.sqrt(dx * dx + dy * dy + dz * dz) - bL0[b]) / bL0[b]
         ty = btype[b]
-        E = btab[ty, 1]
-        sig = E * (eps - bep[b]) if btab[ty, 0] != 0.0 else E * eps
-        out[D_E_BOND] += bond_energy(sig, E, btab[ty, 2], bd[b], bL0[b], bxi[b, 0], bxi[b, 1], bxi[b, 2],
+        E = btab[ty, T_E]
+        sig = E * (eps - bep[b]) if btab[ty, T_LAW] != ELASTIC else E * eps
+        out[D_E_BOND] += bond_energy(sig, E, btab[ty, T_G], bd[b], bL0[b], bxi[b, 0], bxi[b, 1], bxi[b, 2],
                                      bMn[b], bMt[b, 0], bMt[b, 1], bMt[b, 2])

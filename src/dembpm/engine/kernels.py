@@ -3,17 +3,20 @@
 :func:`run_steps` advances the system by up to ``nsteps`` steps without returning to Python.
 It returns early only when Python must act: a buffer is too small (neighbour list, live
 history, break log), or the run became unstable.  The loop order of one step is documented in
-:meth:`dembpm.engine.simulation.Simulation.run` and ARCHITECTURE.md.
+:meth:`dembpm.engine.simulation.Simulation.run` and ARCHITECTURE.md.  Every slot, column, code
+and id the loop indexes is named in :mod:`dembpm.layout`.
 
 Race-free, deterministic accumulation:
 
-* contacts: every particle computes its own directed contacts from the full Verlet list and
-  writes only its own force and torque (the pair's two directed computations are exact
-  negatives of each other, see physics/contact.py);
-* bonds: bonds are edge-coloured so that no two bonds of one colour share a particle; colours
-  run one after another, the bonds of a colour in parallel, each adding into its two particles;
-* reductions (wall reactions, errors, displacements) use fixed-size chunks whose partial
-  results are combined serially in chunk order.
+* contacts: a *half* Verlet list (pair (i, j > i) held by i, walls as entries −1 − wall); each
+  pair is computed once (:func:`contacts_of`, through the model dispatch
+  :func:`dembpm.physics.contact.contact_force`) and its force added to both particles.  Particles
+  are cut into fixed blocks of consecutive slots, the blocks coloured so that blocks of one
+  colour touch no common particle; colours run one after another, the blocks of a colour in
+  parallel, each block serially;
+* bonds: the same scheme with blocks of consecutive bonds (:func:`bond_block`);
+* reductions (wall reactions, errors, displacements) use the per-block partial results,
+  combined serially in block order.
 
 The summation order therefore never depends on the thread count: 1 and 2 threads give
 bitwise identical results.
@@ -24,11 +27,17 @@ import numpy as np
 from numba import prange
 
 from .._jit import inline_kernel, kernel, parallel_kernel
+from ..layout import (ALL_STAGES, CAUSE_NONE, E_CODE, E_I, E_J, ERR_DOMAIN, ERR_NAN, ERR_NONE,  # noqa: F401
+                      ERR_OVERLAP, FP_DT, FP_GUARD, FP_GX, FP_GY, FP_GZ, FP_HI, FP_LO, FP_SKIN,
+                      IP_BONDED_CONTACTS, IP_FIRST, IP_NCOL, IP_NREBUILD, IP_PBLOCK, IP_REBUILD,
+                      IP_RESUME_MID, IP_SEED, IP_STAGES, NO_PARTNER, P_BETA, P_ESTAR, P_GSTAR, P_KN, P_KT,
+                      P_MODEL, P_MU_R, P_MU_S, S_CAUSE, S_CODE, S_I, S_J, S_LOGN, S_NEED, S_RESUME, S_STEP,
+                      STAGE_BONDS, STAGE_CONTACTS, STAGE_INTEGRATE, ST_LOG_FULL, ST_OK, ST_UNSTABLE,
+                      T_E, T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX, T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W)
 from ..physics.bond import bond_step
-from ..physics.contact import hertz_mindlin
+from ..physics.contact import contact_force
 from ..physics.walls import schedule_velocity, wall_gap
-from .neighbor import IP_PBLOCK, rebuild
-
+from .neighbor import rebuild
 
 
 def block_sizes(n_particles: int, n_bonds: int) -> tuple[int, int]:
@@ -41,35 +50,20 @@ def block_sizes(n_particles: int, n_bonds: int) -> tuple[int, int]:
     return pb, bb
 
 
-# status codes
-ST_OK = 0
-ST_NBR_OVERFLOW = 1
-ST_LIVE_OVERFLOW = 2
-ST_LOG_FULL = 3
-ST_UNSTABLE = 4
-ST_COLOR_FAIL = 5
+@inline_kernel
+def pair_row(ptab, a, b):
+    """The pair-table row of materials a and b as a tuple in column order (indexable by the
+    ``P_*`` names of :mod:`dembpm.layout`)."""
+    return (ptab[a, b, P_MODEL], ptab[a, b, P_ESTAR], ptab[a, b, P_GSTAR], ptab[a, b, P_BETA],
+            ptab[a, b, P_MU_S], ptab[a, b, P_MU_R], ptab[a, b, P_KN], ptab[a, b, P_KT])
 
-# instability causes
-ERR_NONE = 0
-ERR_NAN = 1
-ERR_DOMAIN = 2
-ERR_OVERLAP = 3
-NO_PARTNER = -(2 ** 40)   # partner field of NaN/domain errors
 
-# fp (float parameters)
-FP_DT, FP_GX, FP_GY, FP_GZ, FP_SKIN, FP_GUARD = 0, 1, 2, 3, 4, 5
-# 6:9 domain lo, 9:12 domain hi, 12:15 cell size
-# ip (integer parameters / flags)
-IP_SEED, IP_BONDED_CONTACTS = 0, 1
-# 3:6 cells per axis
-IP_FIRST, IP_REBUILD, IP_NREBUILD, IP_RESUME_MID, IP_STAGES, IP_NCOL = 2, 6, 7, 8, 9, 10
-N_IP = 12   # 11: IP_PBLOCK
-# stage mask (profiling only; a normal run has all stages on)
-STAGE_CONTACTS, STAGE_BONDS, STAGE_INTEGRATE = 1, 2, 4
-ALL_STAGES = 7
-# status
-S_CODE, S_STEP, S_NEED, S_I, S_CAUSE, S_J, S_LOGN, S_RESUME = 0, 1, 2, 3, 4, 5, 6, 7
-N_STATUS = 8
+@inline_kernel
+def type_row(btab, ty):
+    """The bond-type row of type ``ty`` in the order :func:`dembpm.physics.bond.bond_step` takes."""
+    return (btab[ty, T_LAW], btab[ty, T_E], btab[ty, T_G], btab[ty, T_SIG_Y], btab[ty, T_SIG_YC],
+            btab[ty, T_EPS_B], btab[ty, T_EPS_BC], btab[ty, T_SIG_MAX], btab[ty, T_TAU_MAX], btab[ty, T_W],
+            btab[ty, T_SHEAR])
 
 
 @kernel
@@ -86,7 +80,7 @@ def collect_breaks(step, start, x, pid, B, LOG, status):
         if chunk_flag[ch] == 0 or chunk_start[ch + 1] <= start:
             continue
         for b in range(max(start, chunk_start[ch]), chunk_start[ch + 1]):
-            if bstate[b] == 0 or bbreak[b] != step:
+            if bstate[b] == CAUSE_NONE or bbreak[b] != step:
                 continue
             if nlog >= cap:
                 status[S_LOGN] = nlog
@@ -120,47 +114,44 @@ def bond_block(b0, b1, step, x, v, w, f, t, bL, bR, btype, bd, bL0, bxi, bMn, bM
     loop small enough for LLVM to optimise this hot loop well.)"""
     broke = 0
     for b in range(b0, b1):
-        if bstate[b] != 0:
+        if bstate[b] != CAUSE_NONE:
             continue
         L = bL[b]
         R = bR[b]
-        ty_ = btype[b]
-        r = bond_step(
+        (cause, eps, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz,
+         xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events) = bond_step(
             x[L, 0] - x[R, 0], x[L, 1] - x[R, 1], x[L, 2] - x[R, 2],
             v[L, 0], v[L, 1], v[L, 2], v[R, 0], v[R, 1], v[R, 2],
             w[L, 0], w[L, 1], w[L, 2], w[R, 0], w[R, 1], w[R, 2],
-            dt, bd[b], bL0[b],
-            (btab[ty_, 0], btab[ty_, 1], btab[ty_, 2], btab[ty_, 3], btab[ty_, 4],
-             btab[ty_, 5], btab[ty_, 6], btab[ty_, 7], btab[ty_, 8], btab[ty_, 9],
-             btab[ty_, 10]),
+            dt, bd[b], bL0[b], type_row(btab, btype[b]),
             (bxi[b, 0], bxi[b, 1], bxi[b, 2], bMn[b], bMt[b, 0], bMt[b, 1], bMt[b, 2],
              bep[b], float(bevents[b])), seed, bid[b])
-        bxi[b, 0] = r[11]
-        bxi[b, 1] = r[12]
-        bxi[b, 2] = r[13]
-        bMn[b] = r[14]
-        bMt[b, 0] = r[15]
-        bMt[b, 1] = r[16]
-        bMt[b, 2] = r[17]
-        bep[b] = r[18]
-        bevents[b] = int(r[19])
-        if r[0] > 0.0:
-            bstate[b] = np.int8(int(r[0]))
+        bxi[b, 0] = xix
+        bxi[b, 1] = xiy
+        bxi[b, 2] = xiz
+        bMn[b] = Mn
+        bMt[b, 0] = Mtx
+        bMt[b, 1] = Mty
+        bMt[b, 2] = Mtz
+        bep[b] = eps_p
+        bevents[b] = int(events)
+        if cause != CAUSE_NONE:
+            bstate[b] = np.int8(int(cause))
             bbreak[b] = step
             broke = 1
             continue
-        f[L, 0] += r[2]
-        f[L, 1] += r[3]
-        f[L, 2] += r[4]
-        f[R, 0] -= r[2]
-        f[R, 1] -= r[3]
-        f[R, 2] -= r[4]
-        t[L, 0] += r[5]
-        t[L, 1] += r[6]
-        t[L, 2] += r[7]
-        t[R, 0] += r[8]
-        t[R, 1] += r[9]
-        t[R, 2] += r[10]
+        f[L, 0] += FLx
+        f[L, 1] += FLy
+        f[L, 2] += FLz
+        f[R, 0] -= FLx
+        f[R, 1] -= FLy
+        f[R, 2] -= FLz
+        t[L, 0] += TLx
+        t[L, 1] += TLy
+        t[L, 2] += TLz
+        t[R, 0] += TRx
+        t[R, 1] += TRy
+        t[R, 2] += TRz
     return broke
 
 
@@ -201,23 +192,21 @@ def contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
             ov = rs - dd
             mj = mass[j]
             mt = mat[j]
-            res = hertz_mindlin(
+            Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel = contact_force(
                 ex * inv, ey * inv, ez * inv, ov, ri, rj, ri * rj / rs, mi * mj / (mi + mj),
                 v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
                 v[j, 0], v[j, 1], v[j, 2], w[j, 0], w[j, 1], w[j, 2],
-                nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2],
-                (ptab[mati, mt, 0], ptab[mati, mt, 1], ptab[mati, mt, 2],
-                 ptab[mati, mt, 3], ptab[mati, mt, 4]), dt)
-            f[j, 0] -= res[0]
-            f[j, 1] -= res[1]
-            f[j, 2] -= res[2]
-            t[j, 0] += res[6]
-            t[j, 1] += res[7]
-            t[j, 2] += res[8]
-            if ov > guard * min(ri, rj) and chunk_err[c, 0] == ERR_NONE:
-                chunk_err[c, 0] = ERR_OVERLAP
-                chunk_err[c, 1] = i
-                chunk_err[c, 2] = j
+                nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2], pair_row(ptab, mati, mt), dt)
+            f[j, 0] -= Fx
+            f[j, 1] -= Fy
+            f[j, 2] -= Fz
+            t[j, 0] += T2x
+            t[j, 1] += T2y
+            t[j, 2] += T2z
+            if ov > guard * min(ri, rj) and chunk_err[c, E_CODE] == ERR_NONE:
+                chunk_err[c, E_CODE] = ERR_OVERLAP
+                chunk_err[c, E_I] = i
+                chunk_err[c, E_J] = j
         else:
             k = -1 - j
             gap, nx, ny, nz = wall_gap(wkind[k], wp[k, 0], wp[k, 1], wp[k, 2],
@@ -229,29 +218,27 @@ def contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
                     nbr_h[e, 2] = 0.0
                 continue
             mt = wmat[k]
-            res = hertz_mindlin(
+            Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel = contact_force(
                 nx, ny, nz, -gap, ri, 0.0, ri, mi,
                 v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
                 wv[k, 0], wv[k, 1], wv[k, 2], 0.0, 0.0, 0.0,
-                nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2],
-                (ptab[mati, mt, 0], ptab[mati, mt, 1], ptab[mati, mt, 2],
-                 ptab[mati, mt, 3], ptab[mati, mt, 4]), dt)
-            wf_chunk[c, k, 0] -= res[0]
-            wf_chunk[c, k, 1] -= res[1]
-            wf_chunk[c, k, 2] -= res[2]
-            if -gap > guard * ri and chunk_err[c, 0] == ERR_NONE:
-                chunk_err[c, 0] = ERR_OVERLAP
-                chunk_err[c, 1] = i
-                chunk_err[c, 2] = j
-        fx += res[0]
-        fy += res[1]
-        fz += res[2]
-        tx += res[3]
-        ty += res[4]
-        tz += res[5]
-        nbr_h[e, 0] = res[9]
-        nbr_h[e, 1] = res[10]
-        nbr_h[e, 2] = res[11]
+                nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2], pair_row(ptab, mati, mt), dt)
+            wf_chunk[c, k, 0] -= Fx
+            wf_chunk[c, k, 1] -= Fy
+            wf_chunk[c, k, 2] -= Fz
+            if -gap > guard * ri and chunk_err[c, E_CODE] == ERR_NONE:
+                chunk_err[c, E_CODE] = ERR_OVERLAP
+                chunk_err[c, E_I] = i
+                chunk_err[c, E_J] = j
+        fx += Fx
+        fy += Fy
+        fz += Fz
+        tx += T1x
+        ty += T1y
+        tz += T1z
+        nbr_h[e, 0] = hx
+        nbr_h[e, 1] = hy
+        nbr_h[e, 2] = hz
     f[i, 0] += fx
     f[i, 1] += fy
     f[i, 2] += fz
@@ -283,8 +270,8 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
     gz = fp[FP_GZ]
     skin = fp[FP_SKIN]
     guard = fp[FP_GUARD]
-    lox, loy, loz = fp[6], fp[7], fp[8]
-    hix, hiy, hiz = fp[9], fp[10], fp[11]
+    lox, loy, loz = fp[FP_LO], fp[FP_LO + 1], fp[FP_LO + 2]
+    hix, hiy, hiz = fp[FP_HI], fp[FP_HI + 1], fp[FP_HI + 2]
     seed = ip[IP_SEED]
     has_fext = fext.shape[0] == n
     bonded_contacts = ip[IP_BONDED_CONTACTS] != 0
@@ -302,7 +289,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
             # 1. neighbour list
             if ip[IP_REBUILD] != 0:
                 code, need = rebuild(x, rad, NB, (bL, bR, bstate), (wkind, wp, wa, wr, wref), fp, ip)
-                if code != 0:
+                if code != ST_OK:
                     status[S_CODE] = code
                     status[S_STEP] = step
                     status[S_NEED] = need
@@ -342,7 +329,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                         wf_chunk[c, k, 0] = 0.0
                         wf_chunk[c, k, 1] = 0.0
                         wf_chunk[c, k, 2] = 0.0
-                    chunk_err[c, 0] = ERR_NONE
+                    chunk_err[c, E_CODE] = ERR_NONE
                     for i in range(c * pb, min(n, (c + 1) * pb)):
                         contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
                                     wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard)
@@ -405,16 +392,16 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                 x[i, 2] += dt * v[i, 2]
                 q = x[i, 0] + x[i, 1] + x[i, 2] + v[i, 0] + v[i, 1] + v[i, 2] + w[i, 0] + w[i, 1] + w[i, 2]
                 if not math.isfinite(q):
-                    if chunk_err[c, 0] == ERR_NONE or chunk_err[c, 0] == ERR_OVERLAP:
-                        chunk_err[c, 0] = ERR_NAN
-                        chunk_err[c, 1] = i
-                        chunk_err[c, 2] = NO_PARTNER
+                    if chunk_err[c, E_CODE] == ERR_NONE or chunk_err[c, E_CODE] == ERR_OVERLAP:
+                        chunk_err[c, E_CODE] = ERR_NAN
+                        chunk_err[c, E_I] = i
+                        chunk_err[c, E_J] = NO_PARTNER
                 elif (x[i, 0] < lox or x[i, 0] > hix or x[i, 1] < loy or x[i, 1] > hiy
                       or x[i, 2] < loz or x[i, 2] > hiz):
-                    if chunk_err[c, 0] == ERR_NONE or chunk_err[c, 0] == ERR_OVERLAP:
-                        chunk_err[c, 0] = ERR_DOMAIN
-                        chunk_err[c, 1] = i
-                        chunk_err[c, 2] = NO_PARTNER
+                    if chunk_err[c, E_CODE] == ERR_NONE or chunk_err[c, E_CODE] == ERR_OVERLAP:
+                        chunk_err[c, E_CODE] = ERR_DOMAIN
+                        chunk_err[c, E_I] = i
+                        chunk_err[c, E_J] = NO_PARTNER
                 ddx = x[i, 0] - xref[i, 0]
                 ddy = x[i, 1] - xref[i, 1]
                 ddz = x[i, 2] - xref[i, 2]
@@ -442,10 +429,10 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
         for c in range(npch):
             if chunk_disp[c] > half2:
                 ip[IP_REBUILD] = 1
-            if err == ERR_NONE and chunk_err[c, 0] != ERR_NONE:
-                err = chunk_err[c, 0]
-                status[S_I] = chunk_err[c, 1]
-                status[S_J] = chunk_err[c, 2]
+            if err == ERR_NONE and chunk_err[c, E_CODE] != ERR_NONE:
+                err = chunk_err[c, E_CODE]
+                status[S_I] = chunk_err[c, E_I]
+                status[S_J] = chunk_err[c, E_J]
         if err != ERR_NONE:
             status[S_CODE] = ST_UNSTABLE
             status[S_CAUSE] = err

@@ -1,11 +1,12 @@
 """Typed, frozen parameter objects (SI units) and the tables the kernels read.
 
 * :class:`Material`: a particle or wall material (density, Young's modulus, Poisson's ratio).
-* :class:`PairProperties`: restitution, sliding and rolling friction of a material pair.
+* :class:`PairProperties`: contact model, restitution, sliding and rolling friction of a
+  material pair (and the stiffnesses of the linear model).
 * :class:`BondModel`: a bond type — its law (elastic, elasto-plastic, micro-cracking) and
   parameters; ``G_b = E_b / (2 (1 + ν))``.
 * :class:`MaterialTable`: materials by id plus pair properties; builds the per-pair table of
-  E*, G*, β, μ_s, μ_r used by the contact kernel.
+  model id, E*, G*, β, μ_s, μ_r, k_n, k_t used by the contact kernel (columns ``P_*``).
 
 Every field is validated on construction; compiled code never sees invalid input.
 """
@@ -18,11 +19,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _validate as V
-from ..physics import bond as _bond
+from .. import layout as L
 from ..physics.contact import damping_beta, effective_moduli
 
-LAWS = {"elastic": _bond.ELASTIC, "elasto-plastic": _bond.ELASTO_PLASTIC,
-        "micro-cracking": _bond.MICRO_CRACKING}
+#: bond laws by name -> id (theory.md, section 5)
+LAWS = {name: law for law, name in L.LAW_NAMES.items()}
+#: contact models by name -> id (theory.md, section 2)
+CONTACT_MODELS = {name: model for model, name in L.CONTACT_MODEL_NAMES.items()}
+HOOKE_TANGENTIAL_RATIO = 2.0 / 7.0     # default k_t / k_n of the linear model (LAMMPS's default)
 
 
 @dataclass(frozen=True)
@@ -58,10 +62,16 @@ class Material:
 @dataclass(frozen=True)
 class PairProperties:
     """Contact properties of a material pair: restitution [-] in (0, 1], sliding and rolling
-    friction coefficients [-] ≥ 0."""
+    friction coefficients [-] ≥ 0, and the contact ``model``: ``"hertz-mindlin"`` (default,
+    stiffness from the materials' E and ν, theory.md (14)–(19)) or ``"hooke"`` (linear
+    spring–dashpot, theory.md (20)) with ``normal_stiffness`` k_n [N/m] and
+    ``tangential_stiffness`` k_t [N/m] (default 2/7 · k_n)."""
     restitution: float = 0.5
     sliding_friction: float = 0.5
     rolling_friction: float = 0.0
+    model: str = "hertz-mindlin"
+    normal_stiffness: float | None = None
+    tangential_stiffness: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "restitution", V.number("PairProperties.restitution", self.restitution,
@@ -70,8 +80,35 @@ class PairProperties:
             "PairProperties.sliding_friction", self.sliding_friction, "-", 0.0, math.inf, hi_open=True))
         object.__setattr__(self, "rolling_friction", V.number(
             "PairProperties.rolling_friction", self.rolling_friction, "-", 0.0, math.inf, hi_open=True))
+        if self.model not in CONTACT_MODELS:
+            raise V.ParameterError(f"PairProperties.model must be one of {sorted(CONTACT_MODELS)}, got {self.model!r}")
+        if CONTACT_MODELS[self.model] == L.HOOKE:
+            if self.normal_stiffness is None:
+                raise V.ParameterError("PairProperties.normal_stiffness (N/m) is required by the hooke model: "
+                                       "a number in (0, inf)")
+            kn = V.number("PairProperties.normal_stiffness", self.normal_stiffness, "N/m", 0.0, math.inf,
+                          lo_open=True, hi_open=True)
+            object.__setattr__(self, "normal_stiffness", kn)
+            kt = HOOKE_TANGENTIAL_RATIO * kn if self.tangential_stiffness is None else self.tangential_stiffness
+            object.__setattr__(self, "tangential_stiffness", V.number(
+                "PairProperties.tangential_stiffness", kt, "N/m", 0.0, math.inf, hi_open=True))
+        else:
+            for f in ("normal_stiffness", "tangential_stiffness"):
+                if getattr(self, f) is not None:
+                    raise V.ParameterError(f"PairProperties.{f} (N/m) applies to the hooke model only, not to "
+                                           f"{self.model!r}")
+
+    @property
+    def model_id(self) -> int:
+        return CONTACT_MODELS[self.model]
 
     def replace(self, **changes) -> "PairProperties":
+        if "model" in changes and changes["model"] != "hooke":        # stiffnesses belong to the linear model
+            changes.setdefault("normal_stiffness", None)
+            changes.setdefault("tangential_stiffness", None)
+        if "normal_stiffness" in changes and "tangential_stiffness" not in changes and self.model == "hooke" \
+                and self.tangential_stiffness == HOOKE_TANGENTIAL_RATIO * (self.normal_stiffness or 0.0):
+            changes["tangential_stiffness"] = None                    # keep the default ratio
         return dataclasses.replace(self, **changes)
 
 
@@ -135,21 +172,21 @@ class BondModel:
         return dataclasses.replace(self, **changes)
 
     def table_row(self) -> np.ndarray:
-        """The row of the compiled bond-type table (columns: physics.bond.T_*)."""
-        row = np.zeros(_bond.N_TYPE_COLUMNS)
-        row[_bond.T_LAW] = LAWS[self.law]
-        row[_bond.T_E] = self.youngs_modulus
-        row[_bond.T_G] = self.shear_modulus
-        row[_bond.T_SIG_Y] = self.yield_stress
-        row[_bond.T_SIG_YC] = self.yield_stress * self.compressive_yield_ratio
-        row[_bond.T_EPS_B] = self.breakage_strain
-        row[_bond.T_EPS_BC] = math.inf if self.compressive_breakage_strain is None else \
+        """The row of the compiled bond-type table (columns ``T_*`` of :mod:`dembpm.layout`)."""
+        row = np.zeros(L.N_TYPE_COLUMNS)
+        row[L.T_LAW] = LAWS[self.law]
+        row[L.T_E] = self.youngs_modulus
+        row[L.T_G] = self.shear_modulus
+        row[L.T_SIG_Y] = self.yield_stress
+        row[L.T_SIG_YC] = self.yield_stress * self.compressive_yield_ratio
+        row[L.T_EPS_B] = self.breakage_strain
+        row[L.T_EPS_BC] = math.inf if self.compressive_breakage_strain is None else \
             self.compressive_breakage_strain
-        row[_bond.T_SIG_MAX] = self.normal_strength
-        row[_bond.T_TAU_MAX] = self.shear_strength
-        row[_bond.T_W] = self.damage_scale
-        row[_bond.T_SHEAR] = float(self.shear_cap if self.law == "elasto-plastic" else
-                                   self.shear_drop if self.law == "micro-cracking" else 0)
+        row[L.T_SIG_MAX] = self.normal_strength
+        row[L.T_TAU_MAX] = self.shear_strength
+        row[L.T_W] = self.damage_scale
+        row[L.T_SHEAR] = float(self.shear_cap if self.law == "elasto-plastic" else
+                               self.shear_drop if self.law == "micro-cracking" else 0)
         return row
 
 
@@ -196,16 +233,31 @@ class MaterialTable:
         return self.pairs.get((min(a, b), max(a, b)), self.default_pair)
 
     def pair_table(self) -> np.ndarray:
-        """(M, M, 5) table of E*, G*, β, μ_s, μ_r, symmetric bit for bit."""
+        """(M, M, N_PAIR_COLUMNS) table, columns ``P_*`` of :mod:`dembpm.layout`: model id, E*, G*,
+        β, μ_s, μ_r, k_n, k_t; symmetric bit for bit."""
         m = len(self.materials)
-        tab = np.zeros((m, m, 5))
+        tab = np.zeros((m, m, L.N_PAIR_COLUMNS))
         for a in range(m):
             for b in range(a, m):
                 ma, mb = self.materials[a], self.materials[b]
                 Es, Gs = effective_moduli(ma.youngs_modulus, ma.poisson_ratio, mb.youngs_modulus,
                                           mb.poisson_ratio)
                 p = self.pair(a, b)
-                row = (Es, Gs, damping_beta(p.restitution), p.sliding_friction, p.rolling_friction)
+                row = np.zeros(L.N_PAIR_COLUMNS)
+                row[L.P_MODEL] = p.model_id
+                row[L.P_ESTAR] = Es
+                row[L.P_GSTAR] = Gs
+                row[L.P_BETA] = damping_beta(p.restitution)
+                row[L.P_MU_S] = p.sliding_friction
+                row[L.P_MU_R] = p.rolling_friction
+                if p.model_id == L.HOOKE:
+                    row[L.P_KN] = p.normal_stiffness
+                    row[L.P_KT] = p.tangential_stiffness
                 tab[a, b] = row
                 tab[b, a] = row
         return tab
+
+    def pairs_with_model(self, model: int) -> list:
+        """(a, b) material-id pairs, a ≤ b, whose contact model is ``model`` (a layout id)."""
+        m = len(self.materials)
+        return [(a, b) for a in range(m) for b in range(a, m) if self.pair(a, b).model_id == model]

@@ -1,4 +1,4 @@
-"""Linked cells [21] feeding a full Verlet list [27] with a skin, and bond colouring.
+"""Linked cells feeding a half Verlet list with a skin (theory.md (42)), and block colouring.
 
 The Verlet list is a *half* list in CSR form: particle i holds the pairs (i, j) with j > i,
 each with its tangential history; walls are entries too, encoded as j = −1 − wall.  Each pair
@@ -21,13 +21,9 @@ import numpy as np
 from numba import prange
 
 from .._jit import inline_kernel, kernel, parallel_kernel
+from ..layout import (CAUSE_NONE, FP_CELL, FP_LO, FP_SKIN, IP_BONDED_CONTACTS, IP_NCELL, IP_NCOL, IP_PBLOCK, MAX_COLORS,
+                      ST_COLOR_FAIL, ST_LIVE_OVERFLOW, ST_NBR_OVERFLOW, ST_OK)
 from ..physics.walls import wall_gap
-
-OK = 0
-NBR_OVERFLOW = 1
-LIVE_OVERFLOW = 2
-COLOR_FAIL = 5
-IP_PBLOCK = 11         # index of the particle block size in the integer parameters
 
 
 @inline_kernel
@@ -45,7 +41,7 @@ def cell_index(x, y, z, lo, cell, nc):
 def _bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
     for q in range(adj_off[i], adj_off[i + 1]):
         b = adj_b[q]
-        if bstate[b] == 0 and (bL[b] == j or bR[b] == j):
+        if bstate[b] == CAUSE_NONE and (bL[b] == j or bR[b] == j):
             return True
     return False
 
@@ -118,17 +114,17 @@ def _put(k, i, j, nbr_j, nbr_h, live_off, live_j, live_h):
 
 @parallel_kernel
 def rebuild(x, rad, NB, bonds, walls, fp, ip):
-    """Rebuild the full Verlet list. Returns (code, needed size)."""
+    """Rebuild the half Verlet list and colour its blocks. Returns (status code, needed size)."""
     (nbr_off, nbr_j, nbr_h, live_off, live_j, live_h, cnt, cell_of, order, cell_start, xref,
      adj_off, adj_b, used, color_of, color_off, color_blocks) = NB
     bL, bR, bstate = bonds
     wkind, wp, wa, wr, wref = walls
     n = x.shape[0]
-    skin = fp[4]
-    lo = fp[6:9]
-    cell = fp[12:15]
-    nc = ip[3:6]
-    exclude_bonded = ip[1] == 0
+    skin = fp[FP_SKIN]
+    lo = fp[FP_LO:FP_LO + 3]
+    cell = fp[FP_CELL:FP_CELL + 3]
+    nc = ip[IP_NCELL:IP_NCELL + 3]
+    exclude_bonded = ip[IP_BONDED_CONTACTS] == 0
 
     # 1. keep the non-zero tangential histories (pair identity -> history)
     for i in prange(n):
@@ -141,7 +137,7 @@ def rebuild(x, rad, NB, bonds, walls, fp, ip):
     for i in range(n):
         live_off[i + 1] = live_off[i] + cnt[i]
     if live_off[n] > live_j.shape[0]:
-        return LIVE_OVERFLOW, live_off[n]
+        return ST_LIVE_OVERFLOW, live_off[n]
     for i in prange(n):
         q = live_off[i]
         for e in range(nbr_off[i], nbr_off[i + 1]):
@@ -180,7 +176,7 @@ def rebuild(x, rad, NB, bonds, walls, fp, ip):
     for i in range(n):
         total += cnt[i]
     if total > nbr_j.shape[0]:
-        return NBR_OVERFLOW, total
+        return ST_NBR_OVERFLOW, total
     nbr_off[0] = 0
     for i in range(n):
         nbr_off[i + 1] = nbr_off[i] + cnt[i]
@@ -200,14 +196,14 @@ def rebuild(x, rad, NB, bonds, walls, fp, ip):
     # 5. colour the particle blocks for race-free scatter of pair forces
     ncol = color_contact_blocks(nbr_off, nbr_j, ip[IP_PBLOCK], used, color_of, color_off, color_blocks)
     if ncol < 0:
-        return COLOR_FAIL, 0
-    ip[10] = ncol
-    return OK, total
+        return ST_COLOR_FAIL, 0
+    ip[IP_NCOL] = ncol
+    return ST_OK, total
 
 
 @kernel
 def _first_free(mask):
-    for bit in range(64):
+    for bit in range(MAX_COLORS):
         if (mask >> np.uint64(bit)) & np.uint64(1) == np.uint64(0):
             return bit
     return -1
@@ -218,7 +214,7 @@ def color_contact_blocks(nbr_off, nbr_j, block_size, used, color_of, color_off, 
     """Greedy colouring of particle blocks [k·block_size, (k+1)·block_size): a block touches its
     particles and their partners j.  ``used`` (n, uint64) is scratch.  Fills color_off /
     color_blocks (blocks grouped by colour, ascending) and returns the number of colours, or
-    -1 if 64 colours do not suffice."""
+    -1 if MAX_COLORS colours do not suffice."""
     n = used.shape[0]
     nblk = color_of.shape[0]
     one = np.uint64(1)
@@ -269,7 +265,7 @@ def _group_by_color(color_of, ncol, color_off, color_blocks):
 @kernel
 def color_bond_blocks(bL, bR, block_start, n):
     """Greedy colouring of bond blocks [block_start[k], block_start[k+1]): blocks of one colour
-    share no particle. Returns the colour of each block (-1 everywhere if 64 do not suffice)."""
+    share no particle. Returns the colour of each block (-1 everywhere if MAX_COLORS do not suffice)."""
     nblk = block_start.shape[0] - 1
     used = np.zeros(n, dtype=np.uint64)
     col = np.empty(nblk, dtype=np.int64)

@@ -5,6 +5,7 @@ Python owns configuration, validation and buffer sizes; the compiled loop
 """
 from __future__ import annotations
 
+import logging
 import math
 import time as _time
 import warnings
@@ -13,19 +14,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _validate as V
+from .. import layout as L
 from .._jit import set_threads
-from ..physics import bond as _bond
 from . import kernels as K
-from .diagnostics import (D_E_BOND, D_E_CONTACT, D_KE_ROT, D_KE_TRANS, D_LX, D_LZ, D_N_BONDS, D_N_PP,
-                          D_N_PW, D_OV_MAX, D_OV_SUM, D_PX, D_PZ, N_DIAG, diagnostics)
+from .diagnostics import diagnostics
 from .materials import BondModel, MaterialTable
 from .neighbor import color_bond_blocks
 from .timestep import TimeStepWarning, advise
 from .walls import CylinderWall, PlaneWall
 
-INSTABILITY_CAUSES = {K.ERR_NAN: "NaN or Inf in position or velocity",
-                      K.ERR_DOMAIN: "particle left the domain",
-                      K.ERR_OVERLAP: "overlap beyond the guard fraction of the radius"}
+log = logging.getLogger(__name__)
 
 
 class SimulationError(RuntimeError):
@@ -160,12 +158,41 @@ class Simulation:
     every random draw), ``skin`` [m] (Verlet skin, default 0.2 × the smallest radius),
     ``domain`` ((lo, hi) corners [m]; a particle outside stops the run), ``overlap_guard``
     (an overlap beyond this fraction of the smaller radius stops the run), ``threads``.
+
+    Set-up runs in named steps (each a method below): check the inputs, choose the domain and
+    the linked cells, place the particles (Morton order), bonds (sorted, blocked, coloured),
+    walls, tables and parameters, neighbour buffers, time step.
     """
 
     def __init__(self, particles: Particles, materials: MaterialTable, *, bond_models=(), bonds=None,
                  walls=(), dt=None, gravity=(0.0, 0.0, -9.81), mass_scaling=1.0, seed=0, skin=None,
                  domain=None, contacts_between_bonded=True, overlap_guard=0.5, threads=1,
                  sort_particles=True, advisor_factor=0.1):
+        bonds = self._check_inputs(particles, materials, bond_models, bonds, walls)
+        self._check_settings(gravity, mass_scaling, seed, overlap_guard, threads, contacts_between_bonded)
+        rmin = float(particles.radius.min())
+        self.skin = 0.2 * rmin if skin is None else V.number("skin", skin, "m", 0.0, math.inf,
+                                                              lo_open=True, hi_open=True)
+        self.domain = self._choose_domain(particles, domain)
+        cell, ncell = self._choose_cells(len(particles), float(particles.radius.max()))
+        self._place_particles(particles, sort_particles)
+        self._pblock, self._bblock = K.block_sizes(len(particles), len(bonds))
+        self._init_bonds(bonds)
+        self._init_walls()
+        self._init_tables()
+        self._pack_parameters(cell, ncell)
+        self._alloc_buffers(ncell)
+        self._choose_time_step(dt, advisor_factor)
+        self.step = 0
+        self.outputs: list[Output] = []
+        self._interval_steps = 0
+        self.wall_time_s = 0.0
+        log.debug("simulation: %d particles, %d bonds, %d walls, dt %.4e s, %d cells", self.n_particles,
+                  self.n_bonds, len(self.walls), self.dt, int(np.prod(ncell)))
+
+    # ------------------------------------------------------------------ set-up steps
+    def _check_inputs(self, particles, materials, bond_models, bonds, walls) -> Bonds:
+        """Types, ids and counts of the inputs; sets materials, bond models and walls."""
         if not isinstance(particles, Particles):
             raise V.ParameterError("particles must be a dembpm.engine.Particles")
         if not isinstance(materials, MaterialTable):
@@ -184,7 +211,7 @@ class Simulation:
         if particles.material.max() >= nm:
             raise V.ParameterError(f"particles.material has id {particles.material.max()}, but only {nm} "
                                    "materials are defined")
-        wall_mats = [materials.index(w.material) for w in self.walls]
+        self._wall_material_ids = [materials.index(w.material) for w in self.walls]
         if len(bonds):
             if max(bonds.i.max(), bonds.j.max()) >= n:
                 raise V.ParameterError(f"bonds refer to particle ids up to {max(bonds.i.max(), bonds.j.max())}"
@@ -192,22 +219,23 @@ class Simulation:
             if bonds.model.max() >= len(self.bond_models):
                 raise V.ParameterError(f"bonds.model has id {bonds.model.max()}, but {len(self.bond_models)} "
                                        "bond models are defined")
+        return bonds
+
+    def _check_settings(self, gravity, mass_scaling, seed, overlap_guard, threads, contacts_between_bonded):
         self.mass_scaling = V.number("mass_scaling", mass_scaling, "-", 1.0, math.inf, hi_open=True)
-        g = np.asarray(V.vector("gravity", gravity, "m/s^2"))
-        self.gravity = g
+        self.gravity = np.asarray(V.vector("gravity", gravity, "m/s^2"))
         self.seed = V.integer("seed", seed, 0, 2 ** 63 - 1)
         self.overlap_guard = V.number("overlap_guard", overlap_guard, "fraction of radius", 0.0, 1.0,
                                       lo_open=True)
         self.threads = V.integer("threads", threads, 1)
         self.contacts_between_bonded = bool(contacts_between_bonded)
 
-        # ---- particles, sorted by cell for locality (pid = user id of each internal slot)
-        rmin, rmax = float(particles.radius.min()), float(particles.radius.max())
-        self.skin = 0.2 * rmin if skin is None else V.number("skin", skin, "m", 0.0, math.inf,
-                                                              lo_open=True, hi_open=True)
+    def _choose_domain(self, particles, domain) -> tuple:
+        """The (lo, hi) corners [m]: given, or the particles' box padded by half its size or 10
+        diameters (whichever is larger), widened to hold every cylinder wall."""
         x0 = particles.position
-        lo = x0.min(axis=0)
-        hi = x0.max(axis=0)
+        rmax = float(particles.radius.max())
+        lo, hi = x0.min(axis=0), x0.max(axis=0)
         if domain is None:
             pad = np.maximum(0.5 * (hi - lo), 10.0 * 2 * rmax)
             dlo, dhi = lo - pad, hi + pad
@@ -216,36 +244,42 @@ class Simulation:
                     c = np.asarray(w.point)
                     dlo = np.minimum(dlo, c - w.radius - 2 * rmax)
                     dhi = np.maximum(dhi, c + w.radius + 2 * rmax)
-        else:
-            try:
-                dlo, dhi = (np.asarray(V.vector("domain corner", c, "m")) for c in domain)
-            except (TypeError, ValueError):
-                raise V.ParameterError("domain must be ((xlo, ylo, zlo), (xhi, yhi, zhi)) in m") from None
-            if np.any(dhi <= dlo):
-                raise V.ParameterError(f"domain upper corner {dhi.tolist()} m must exceed the lower {dlo.tolist()} m")
-            if np.any(x0 < dlo) or np.any(x0 > dhi):
-                raise V.ParameterError("every particle must start inside the domain (m)")
-        self.domain = (dlo, dhi)
-        cell_min = 2.0 * rmax + self.skin
+            return dlo, dhi
+        try:
+            dlo, dhi = (np.asarray(V.vector("domain corner", c, "m")) for c in domain)
+        except (TypeError, ValueError):
+            raise V.ParameterError("domain must be ((xlo, ylo, zlo), (xhi, yhi, zhi)) in m") from None
+        if np.any(dhi <= dlo):
+            raise V.ParameterError(f"domain upper corner {dhi.tolist()} m must exceed the lower {dlo.tolist()} m")
+        if np.any(x0 < dlo) or np.any(x0 > dhi):
+            raise V.ParameterError("every particle must start inside the domain (m)")
+        return dlo, dhi
+
+    def _choose_cells(self, n: int, rmax: float) -> tuple:
+        """Linked cells of edge ≥ 2 R_max + skin, coarsened until there are at most max(2N, 4096)."""
+        dlo, dhi = self.domain
         extent = dhi - dlo
-        cell = np.array([cell_min] * 3)
+        cell = np.array([2.0 * rmax + self.skin] * 3)
         ncell = np.maximum(1, np.floor(extent / cell)).astype(np.int64)
         while np.prod(ncell) > max(2 * n, 4096):
             cell *= 1.25
             ncell = np.maximum(1, np.floor(extent / cell)).astype(np.int64)
-        cell = extent / ncell
-        if sort_particles:
-            perm = np.argsort(morton_key(x0, dlo, 2.0 * rmax), kind="stable")
-        else:
-            perm = np.arange(n)
+        return extent / ncell, ncell
+
+    def _place_particles(self, particles, sort_particles):
+        """Particle arrays in Morton order of their starting cells (slot -> user id: ``_perm``)."""
+        n = len(particles)
+        rmax = float(particles.radius.max())
+        x0 = particles.position
+        perm = (np.argsort(morton_key(x0, self.domain[0], 2.0 * rmax), kind="stable") if sort_particles
+                else np.arange(n))
         self._perm = perm                      # internal slot -> user id
         self._inv = np.empty(n, dtype=np.int64)
         self._inv[perm] = np.arange(n)         # user id -> internal slot
-        mats = materials.materials
-        dens = np.array([m.density for m in mats]) * self.mass_scaling
+        dens = np.array([m.density for m in self.materials.materials]) * self.mass_scaling
         r = particles.radius[perm].copy()
         mat = particles.material[perm].astype(np.int32)
-        mass = dens[mat] * 4.0 / 3.0 * math.pi * r ** 3
+        mass = dens[mat] * 4.0 / 3.0 * math.pi * r ** 3                # theory.md (1)
         self._x = particles.position[perm].copy()
         self._v = particles.velocity[perm].copy()
         self._w = particles.angular_velocity[perm].copy()
@@ -260,116 +294,35 @@ class Simulation:
                       else np.zeros((0, 3)))
         self._pid = perm.astype(np.int32)
 
-        # ---- bonds: L < R (internal slots), greedy edge colouring, grouped by colour
-        self._pblock, self._bblock = K.block_sizes(n, len(bonds))
-        self._init_bonds(bonds)
-
-        # ---- walls
-        nw = len(self.walls)
-        kmax = max([len(w.velocity.times) for w in self.walls] + [1])
-        self._wkind = np.array([w.kind for w in self.walls], dtype=np.int32)
-        self._wp = np.array([w.point for w in self.walls], dtype=float).reshape(nw, 3)
-        self._wp0 = self._wp.copy()
-        self._wa = np.array([w.axis for w in self.walls], dtype=float).reshape(nw, 3)
-        self._wr = np.array([w.radius for w in self.walls], dtype=float)
-        self._wmat = np.array(wall_mats, dtype=np.int32)
-        self._st = np.zeros((nw, kmax))
-        self._sv = np.zeros((nw, kmax, 3))
-        self._sn = np.zeros(nw, dtype=np.int32)
-        for k, w in enumerate(self.walls):
-            m = len(w.velocity.times)
-            self._st[k, :m] = w.velocity.times
-            self._sv[k, :m] = w.velocity.velocities
-            self._sn[k] = m
-        self._wref = self._wp.copy()
-        self._wv = np.zeros((nw, 3))
-        self._wf_last = np.zeros((nw, 3))
-        self._wf_sum = np.zeros((nw, 3))
-        npch = (n + self._pblock - 1) // self._pblock
-        self._wf_chunk = np.zeros((npch, nw, 3))
-        self._chunk_err = np.zeros((npch, 3), dtype=np.int64)
-        self._chunk_disp = np.zeros(npch)
-
-        # ---- tables and parameters
-        self._btab = (np.array([bm.table_row() for bm in self.bond_models]) if self.bond_models
-                      else np.zeros((1, _bond.N_TYPE_COLUMNS)))
-        self._ptab = materials.pair_table()
-        self._fp = np.zeros(15)
-        self._fp[K.FP_GX:K.FP_GZ + 1] = g / self.mass_scaling
-        self._fp[K.FP_SKIN] = self.skin
-        self._fp[K.FP_GUARD] = self.overlap_guard
-        self._fp[6:9] = dlo
-        self._fp[9:12] = dhi
-        self._fp[12:15] = cell
-        self._ip = np.zeros(K.N_IP, dtype=np.int64)
-        self._ip[K.IP_SEED] = self.seed
-        self._ip[K.IP_BONDED_CONTACTS] = int(self.contacts_between_bonded)
-        self._ip[K.IP_FIRST] = 1
-        self._ip[3:6] = ncell
-        self._ip[K.IP_REBUILD] = 1
-        self._ip[K.IP_STAGES] = K.ALL_STAGES
-        self._ip[K.IP_PBLOCK] = self._pblock
-        self._status = np.zeros(K.N_STATUS, dtype=np.int64)
-
-        # ---- neighbour buffers (sized here, enlarged on overflow)
-        self._nbr_off = np.zeros(n + 1, dtype=np.int64)
-        self._nbr_j = np.zeros(0, dtype=np.int32)
-        self._nbr_h = np.zeros((0, 3))
-        self._live_off = np.zeros(n + 1, dtype=np.int64)
-        self._live_j = np.zeros(0, dtype=np.int32)
-        self._live_h = np.zeros((0, 3))
-        self._cnt = np.zeros(n, dtype=np.int32)
-        self._cell_of = np.zeros(n, dtype=np.int32)
-        self._order = np.zeros(n, dtype=np.int32)
-        self._cell_start = np.zeros(int(np.prod(ncell)) + 1, dtype=np.int64)
-        self._xref = self._x.copy()
-        self._used = np.zeros(n, dtype=np.uint64)
-        self._color_of = np.zeros(npch, dtype=np.int64)
-        self._color_off = np.zeros(65, dtype=np.int64)
-        self._color_blocks = np.zeros(npch, dtype=np.int64)
-        self._log_alloc(max(256, len(self._bL) // 64))
-
-        # ---- time step
-        self.advice = self.time_step_advice(advisor_factor)
-        if dt is None:
-            self.dt = self.advice.advised_s
-        else:
-            self.dt = V.number("dt", dt, "s", 0.0, math.inf, lo_open=True, hi_open=True)
-            if self.dt > self.advice.advised_s:
-                warnings.warn(f"dt = {self.dt:.3e} s exceeds the {self.advice}", TimeStepWarning, stacklevel=2)
-        self._fp[K.FP_DT] = self.dt
-        self.step = 0
-        self.outputs: list[Output] = []
-        self._interval_steps = 0
-        self.wall_time_s = 0.0
-
-    # ------------------------------------------------------------------ set-up helpers
     def _init_bonds(self, bonds: Bonds):
+        """Bonds with L < R (internal slots), sorted by (L, R), cut into blocks of consecutive bonds,
+        the blocks greedily coloured (no two blocks of a colour share a particle) and grouped by
+        colour."""
         nb = len(bonds)
-        L = self._inv[bonds.i]
-        R = self._inv[bonds.j]
-        swap = L > R
-        L, R = np.where(swap, R, L), np.where(swap, L, R)
+        lft = self._inv[bonds.i]
+        rgt = self._inv[bonds.j]
+        swap = lft > rgt
+        lft, rgt = np.where(swap, rgt, lft), np.where(swap, lft, rgt)
         xu = self._x
-        dist = np.linalg.norm(xu[L] - xu[R], axis=1) if nb else np.zeros(0)
+        dist = np.linalg.norm(xu[lft] - xu[rgt], axis=1) if nb else np.zeros(0)
         model = bonds.model
         if bonds.diameter is not None:
             d = bonds.diameter.copy()
         else:
             dmod = np.array([bm.diameter for bm in self.bond_models])[model] if nb else np.zeros(0)
-            d = np.minimum(dmod, 2.0 * np.minimum(self._r[L], self._r[R]))
+            d = np.minimum(dmod, 2.0 * np.minimum(self._r[lft], self._r[rgt]))
         L0 = bonds.length.copy() if bonds.length is not None else dist
         if nb and np.any(L0 <= 0):
             raise V.ParameterError("bond length L0 (m) must be positive: two bonded particles coincide")
         ids = np.arange(nb, dtype=np.int64)
-        o = np.lexsort((R, L))
-        L, R, model, d, L0, ids = L[o], R[o], model[o], d[o], L0[o], ids[o]
-        # blocks of consecutive bonds, coloured so that blocks of one colour share no particle
+        o = np.lexsort((rgt, lft))
+        lft, rgt, model, d, L0, ids = lft[o], rgt[o], model[o], d[o], L0[o], ids[o]
         bstart = np.append(np.arange(0, nb, self._bblock), nb).astype(np.int64)
-        bcol = (color_bond_blocks(L.astype(np.int32), R.astype(np.int32), bstart, len(self._x))
+        bcol = (color_bond_blocks(lft.astype(np.int32), rgt.astype(np.int32), bstart, len(self._x))
                 if nb else np.zeros(0, np.int64))
         if nb and bcol[0] < 0:
-            raise V.ParameterError("bond blocks need more than 64 colours: too many bonds per particle")
+            raise V.ParameterError(f"bond blocks need more than {L.MAX_COLORS} colours: "
+                                   "too many bonds per particle")
         ncol = int(bcol.max()) + 1 if nb else 0
         blocks = np.argsort(bcol, kind="stable")
         o = np.concatenate([np.arange(bstart[k], bstart[k + 1]) for k in blocks]) if nb else np.zeros(0, int)
@@ -378,8 +331,8 @@ class Simulation:
         self._color_chunk = np.searchsorted(bcol[blocks], np.arange(ncol + 1)).astype(np.int64)
         self._chunk_flag = np.zeros(len(blocks), dtype=np.int8)
         self.n_colors = ncol
-        self._bL = L[o].astype(np.int32)
-        self._bR = R[o].astype(np.int32)
+        self._bL = lft[o].astype(np.int32)
+        self._bR = rgt[o].astype(np.int32)
         self._btype = model[o].astype(np.int32)
         self._bd = d[o]
         self._bL0 = L0[o]
@@ -405,6 +358,99 @@ class Simulation:
             self._adj_b = np.zeros(0, dtype=np.int32)
             self._adj_off = np.zeros(1, dtype=np.int64)
 
+    def _init_walls(self):
+        """Wall geometry, materials, velocity-schedule knots and reaction accumulators."""
+        nw = len(self.walls)
+        kmax = max([len(w.velocity.times) for w in self.walls] + [1])
+        self._wkind = np.array([w.kind for w in self.walls], dtype=np.int32)
+        self._wp = np.array([w.point for w in self.walls], dtype=float).reshape(nw, 3)
+        self._wp0 = self._wp.copy()
+        self._wa = np.array([w.axis for w in self.walls], dtype=float).reshape(nw, 3)
+        self._wr = np.array([w.radius for w in self.walls], dtype=float)
+        self._wmat = np.array(self._wall_material_ids, dtype=np.int32)
+        self._st = np.zeros((nw, kmax))
+        self._sv = np.zeros((nw, kmax, 3))
+        self._sn = np.zeros(nw, dtype=np.int32)
+        for k, w in enumerate(self.walls):
+            m = len(w.velocity.times)
+            self._st[k, :m] = w.velocity.times
+            self._sv[k, :m] = w.velocity.velocities
+            self._sn[k] = m
+        self._wref = self._wp.copy()
+        self._wv = np.zeros((nw, 3))
+        self._wf_last = np.zeros((nw, 3))
+        self._wf_sum = np.zeros((nw, 3))
+        npch = self._n_particle_blocks()
+        self._wf_chunk = np.zeros((npch, nw, 3))
+        self._chunk_err = np.zeros((npch, L.N_ERR), dtype=np.int64)
+        self._chunk_disp = np.zeros(npch)
+
+    def _init_tables(self):
+        """The bond-type table (columns ``T_*``) and the pair table (columns ``P_*``)."""
+        self._btab = (np.array([bm.table_row() for bm in self.bond_models]) if self.bond_models
+                      else np.zeros((1, L.N_TYPE_COLUMNS)))
+        self._ptab = self.materials.pair_table()
+
+    def _pack_parameters(self, cell, ncell):
+        """Float parameters ``fp`` (slots ``FP_*``), integer parameters ``ip`` (``IP_*``), status."""
+        dlo, dhi = self.domain
+        self._fp = np.zeros(L.N_FP)
+        self._fp[L.FP_GX:L.FP_GZ + 1] = self.gravity / self.mass_scaling        # theory.md (3)
+        self._fp[L.FP_SKIN] = self.skin
+        self._fp[L.FP_GUARD] = self.overlap_guard
+        self._fp[L.FP_LO:L.FP_LO + 3] = dlo
+        self._fp[L.FP_HI:L.FP_HI + 3] = dhi
+        self._fp[L.FP_CELL:L.FP_CELL + 3] = cell
+        self._ip = np.zeros(L.N_IP, dtype=np.int64)
+        self._ip[L.IP_SEED] = self.seed
+        self._ip[L.IP_BONDED_CONTACTS] = int(self.contacts_between_bonded)
+        self._ip[L.IP_FIRST] = 1
+        self._ip[L.IP_NCELL:L.IP_NCELL + 3] = ncell
+        self._ip[L.IP_REBUILD] = 1
+        self._ip[L.IP_STAGES] = L.ALL_STAGES
+        self._ip[L.IP_PBLOCK] = self._pblock
+        self._status = np.zeros(L.N_STATUS, dtype=np.int64)
+
+    def _alloc_buffers(self, ncell):
+        """Neighbour-list, cell, colouring and break-log buffers (enlarged on overflow)."""
+        n = len(self._x)
+        npch = self._n_particle_blocks()
+        self._nbr_off = np.zeros(n + 1, dtype=np.int64)
+        self._nbr_j = np.zeros(0, dtype=np.int32)
+        self._nbr_h = np.zeros((0, 3))
+        self._live_off = np.zeros(n + 1, dtype=np.int64)
+        self._live_j = np.zeros(0, dtype=np.int32)
+        self._live_h = np.zeros((0, 3))
+        self._cnt = np.zeros(n, dtype=np.int32)
+        self._cell_of = np.zeros(n, dtype=np.int32)
+        self._order = np.zeros(n, dtype=np.int32)
+        self._cell_start = np.zeros(int(np.prod(ncell)) + 1, dtype=np.int64)
+        self._xref = self._x.copy()
+        self._used = np.zeros(n, dtype=np.uint64)
+        self._color_of = np.zeros(npch, dtype=np.int64)
+        self._color_off = np.zeros(L.MAX_COLORS + 1, dtype=np.int64)
+        self._color_blocks = np.zeros(npch, dtype=np.int64)
+        self._log_alloc(max(256, len(self._bL) // 64))
+
+    def _choose_time_step(self, dt, advisor_factor):
+        """The advisor's step (theory.md (8)) or the given one, with a warning if it is larger."""
+        self.advice = self.time_step_advice(advisor_factor)
+        if dt is None:
+            if not math.isfinite(self.advice.advised_s):
+                raise V.ParameterError("dt (s) must be given: no contact model or bond of this system limits the "
+                                       "time step; a number in (0, inf)")
+            self.dt = self.advice.advised_s
+        else:
+            self.dt = V.number("dt", dt, "s", 0.0, math.inf, lo_open=True, hi_open=True)
+            if self.dt > self.advice.advised_s:
+                msg = f"dt = {self.dt:.3e} s exceeds the {self.advice}"
+                log.warning(msg)
+                warnings.warn(msg, TimeStepWarning, stacklevel=3)
+        self._fp[L.FP_DT] = self.dt
+
+    def _n_particle_blocks(self) -> int:
+        return (len(self._x) + self._pblock - 1) // self._pblock
+
     def _log_alloc(self, cap, keep=0):
         old = getattr(self, "_log", None)
         new = (np.zeros(cap, np.int64), np.zeros(cap, np.int32), np.zeros(cap, np.int32),
@@ -415,18 +461,34 @@ class Simulation:
         self._log = new
 
     def time_step_advice(self, factor=0.1):
-        """The advisor of physics.md for this system (uses mass-scaled densities)."""
+        """The advisor of theory.md (5)–(8) for this system (uses mass-scaled densities)."""
         mats = self.materials.materials
         rho = np.array([m.density for m in mats])[self._mat] * self.mass_scaling
         E = np.array([m.youngs_modulus for m in mats])[self._mat]
         nu = np.array([m.poisson_ratio for m in mats])[self._mat]
+        wall_mats = set(self._wall_material_ids)
+        hertz = set()
+        for a, b in self.materials.pairs_with_model(L.HERTZ_MINDLIN):
+            hertz.update((a, b))
+        in_hertz = np.isin(self._mat, sorted(hertz))
+        hooke = []          # (reduced mass of the lightest particles, k_n) of each Hooke pair present
+        present = set(np.unique(self._mat).tolist())
+        mmin = {k: float(self._m[self._mat == k].min()) for k in present}
+        for a, b in self.materials.pairs_with_model(L.HOOKE):
+            kn = self.materials.pair(a, b).normal_stiffness
+            for p, q in ((a, b), (b, a)):
+                if p in present and (q in present or q in wall_mats):
+                    ms = mmin[p] * mmin[q] / (mmin[p] + mmin[q]) if q in present else mmin[p]
+                    hooke.append((ms, kn))
+        bonds = {}
         if len(self._bL):
-            mmin = np.minimum(self._m[self._bL], self._m[self._bR])
-            Eb = np.array([bm.youngs_modulus for bm in self.bond_models])[self._btype]
-            Gb = np.array([bm.shear_modulus for bm in self.bond_models])[self._btype]
             area = math.pi * self._bd ** 2 / 4
-            return advise(self._r, rho, E, nu, mmin, Eb, Gb, area, self._bL0, factor=factor)
-        return advise(self._r, rho, E, nu, factor=factor)
+            bonds = dict(bond_m_min=np.minimum(self._m[self._bL], self._m[self._bR]),
+                         bond_E=np.array([bm.youngs_modulus for bm in self.bond_models])[self._btype],
+                         bond_G=np.array([bm.shear_modulus for bm in self.bond_models])[self._btype],
+                         bond_area=area, bond_L0=self._bL0)
+        return advise(self._r[in_hertz], rho[in_hertz], E[in_hertz], nu[in_hertz], **bonds,
+                      hooke_m_star=[h[0] for h in hooke], hooke_kn=[h[1] for h in hooke], factor=factor)
 
     # ------------------------------------------------------------------ compiled-call tuples
     def _tuples(self):
@@ -453,6 +515,7 @@ class Simulation:
         new_h[:old_h.shape[0]] = old_h
         setattr(self, name_j, new_j)
         setattr(self, name_h, new_h)
+        log.debug("%s enlarged to %d entries", name_j.strip("_"), cap)
 
     # ------------------------------------------------------------------ running
     def run(self, steps: int, output_interval: int | None = None, callback=None) -> list[Output]:
@@ -469,7 +532,8 @@ class Simulation:
             for each particle (parallel):  f_i = m_i g/s + f_ext,i ; T_i = 0
             for each particle-block colour:
                 for each block (parallel), particle i, entry (i, j > i) or wall:
-                    if overlap: Hertz–Mindlin once per pair: f_i += F, f_j -= F, T_i, T_j; history
+                    if overlap: contact_force once per pair, by the pair's model id (Hertz–Mindlin,
+                                Hooke): f_i += F, f_j -= F, T_i, T_j; history
                     else: history = 0             # forgotten on separation
             for each bond-block colour:
                 for each block (parallel), bond: kinematics, law, breakage; loads to L and R
@@ -494,44 +558,30 @@ class Simulation:
             done = K.run_steps(nrun, self.step, P, NB, B, W, T, S, self._log, self._fp, self._ip, self._status)
             self.step += done
             self._interval_steps += done
-            code = self._status[K.S_CODE]
-            self._status[K.S_CODE] = K.ST_OK
-            if code == K.ST_NBR_OVERFLOW:
-                self._grow("_nbr_j", "_nbr_h", self._status[K.S_NEED])
+            code = self._status[L.S_CODE]
+            self._status[L.S_CODE] = L.ST_OK
+            if code == L.ST_NBR_OVERFLOW:
+                self._grow("_nbr_j", "_nbr_h", self._status[L.S_NEED])
                 continue
-            if code == K.ST_LIVE_OVERFLOW:
-                self._grow("_live_j", "_live_h", self._status[K.S_NEED])
+            if code == L.ST_LIVE_OVERFLOW:
+                self._grow("_live_j", "_live_h", self._status[L.S_NEED])
                 continue
-            if code == K.ST_COLOR_FAIL:
-                raise SimulationError(f"step {self.step}: the contact blocks need more than 64 colours (a particle "
-                                      "has too many neighbours for the block size)", self.step, [], "colouring",
-                                      list(self.outputs))
-            if code == K.ST_LOG_FULL:
-                at = self._status[K.S_RESUME]
+            if code == L.ST_COLOR_FAIL:
+                raise SimulationError(f"step {self.step}: the contact blocks need more than {L.MAX_COLORS} colours "
+                                      "(a particle has too many neighbours for the block size)", self.step, [],
+                                      "colouring", list(self.outputs))
+            if code == L.ST_LOG_FULL:
+                at = self._status[L.S_RESUME]
                 while at >= 0:
-                    n = self._status[K.S_LOGN]
+                    n = self._status[L.S_LOGN]
                     self._log_alloc(2 * self._log[0].shape[0], keep=n)
                     P, NB, B, W, T, S = self._tuples()
                     at = K.collect_breaks(self.step, at, self._x, self._pid, B, self._log, self._status)
-                self._ip[K.IP_RESUME_MID] = 1
+                self._ip[L.IP_RESUME_MID] = 1
                 continue
-            if code == K.ST_UNSTABLE:
+            if code == L.ST_UNSTABLE:
                 self.wall_time_s += _time.perf_counter() - t_start
-                out = self._record()
-                if callback is not None:
-                    callback(self, out)
-                i, j = int(self._status[K.S_I]), int(self._status[K.S_J])
-                cause = INSTABILITY_CAUSES[int(self._status[K.S_CAUSE])]
-                parts = [int(self._pid[i])]
-                desc = f"particle {parts[0]}"
-                if j >= 0:
-                    parts.append(int(self._pid[j]))
-                    desc += f" and particle {parts[1]}"
-                elif j != K.NO_PARTNER:
-                    desc += f" and wall {-1 - j} ({self.walls[-1 - j].name})"
-                raise SimulationError(f"unstable at step {int(self._status[K.S_STEP])} "
-                                      f"(t = {self._status[K.S_STEP] * self.dt:.6e} s): {cause}: {desc}",
-                                      int(self._status[K.S_STEP]), parts, cause, list(self.outputs))
+                self._raise_unstable(callback)
             if self._interval_steps % interval == 0 or self.step == target:
                 out = self._record()
                 if callback is not None:
@@ -539,28 +589,113 @@ class Simulation:
         self.wall_time_s += _time.perf_counter() - t_start
         return self.outputs
 
-    def _record(self) -> Output:
+    def _raise_unstable(self, callback):
+        out = self._record()
+        if callback is not None:
+            callback(self, out)
+        i, j = int(self._status[L.S_I]), int(self._status[L.S_J])
+        cause = L.ERR_NAMES[int(self._status[L.S_CAUSE])]
+        parts = [int(self._pid[i])]
+        desc = f"particle {parts[0]}"
+        if j >= 0:
+            parts.append(int(self._pid[j]))
+            desc += f" and particle {parts[1]}"
+        elif j != L.NO_PARTNER:
+            desc += f" and wall {-1 - j} ({self.walls[-1 - j].name})"
+        step = int(self._status[L.S_STEP])
+        msg = f"unstable at step {step} (t = {step * self.dt:.6e} s): {cause}: {desc}"
+        log.error(msg)
+        raise SimulationError(msg, step, parts, cause, list(self.outputs))
+
+    def _diagnostics(self) -> Output:
         P, NB, B, W, T, S = self._tuples()
-        d = np.zeros(N_DIAG)
+        d = np.zeros(L.N_DIAG)
         diagnostics(P, NB, B, W, T, d)
-        nc = d[D_N_PP] + d[D_N_PW]
+        nc = d[L.D_N_PP] + d[L.D_N_PW]
         dmax = 2.0 * float(self._r.max())
-        ov_mean = d[D_OV_SUM] / nc if nc else 0.0
+        ov_mean = d[L.D_OV_SUM] / nc if nc else 0.0
         ns = max(self._interval_steps, 1)
-        out = Output(
+        return Output(
             step=self.step, time=self.step * self.dt,
-            kinetic_energy=d[D_KE_TRANS] + d[D_KE_ROT], kinetic_energy_rotational=d[D_KE_ROT],
-            bond_energy=d[D_E_BOND], contact_energy=d[D_E_CONTACT], active_bonds=int(d[D_N_BONDS]),
-            contacts=int(d[D_N_PP]), wall_contacts=int(d[D_N_PW]), overlap_mean=ov_mean,
-            overlap_max=d[D_OV_MAX], overlap_mean_rel=ov_mean / dmax, overlap_max_rel=d[D_OV_MAX] / dmax,
-            momentum=d[D_PX:D_PZ + 1].copy(), angular_momentum=d[D_LX:D_LZ + 1].copy(),
+            kinetic_energy=d[L.D_KE_TRANS] + d[L.D_KE_ROT], kinetic_energy_rotational=d[L.D_KE_ROT],
+            bond_energy=d[L.D_E_BOND], contact_energy=d[L.D_E_CONTACT], active_bonds=int(d[L.D_N_BONDS]),
+            contacts=int(d[L.D_N_PP]), wall_contacts=int(d[L.D_N_PW]), overlap_mean=ov_mean,
+            overlap_max=d[L.D_OV_MAX], overlap_mean_rel=ov_mean / dmax, overlap_max_rel=d[L.D_OV_MAX] / dmax,
+            momentum=d[L.D_PX:L.D_PZ + 1].copy(), angular_momentum=d[L.D_LX:L.D_LZ + 1].copy(),
             wall_position=self._wp.copy(), wall_displacement=self._wp - self._wp0,
             wall_force=self._wf_last.copy(), wall_force_mean=self._wf_sum / ns,
-            broken_bonds=int(self._status[K.S_LOGN]), rebuilds=int(self._ip[K.IP_NREBUILD]))
+            broken_bonds=int(self._status[L.S_LOGN]), rebuilds=int(self._ip[L.IP_NREBUILD]))
+
+    def _record(self) -> Output:
+        out = self._diagnostics()
         self._wf_sum[:] = 0.0
         self._interval_steps = 0
         self.outputs.append(out)
         return out
+
+    def current_output(self) -> Output:
+        """The diagnostics of the current state, without recording them (the running wall-force
+        mean is that of the steps since the last output)."""
+        return self._diagnostics()
+
+    def set_stages(self, contacts: bool = True, bonds: bool = True, integrate: bool = True) -> None:
+        """Profiling only: switch stages of the step off (a normal run has all on).  With
+        integration off the positions are frozen."""
+        self._ip[L.IP_STAGES] = ((L.STAGE_CONTACTS if contacts else 0) | (L.STAGE_BONDS if bonds else 0)
+                                 | (L.STAGE_INTEGRATE if integrate else 0))
+
+    # ------------------------------------------------------------------ counts and materials
+    @property
+    def n_particles(self) -> int:
+        return int(self._x.shape[0])
+
+    @property
+    def n_bonds(self) -> int:
+        """Bonds created (active or broken)."""
+        return int(self._bL.shape[0])
+
+    @property
+    def n_active_bonds(self) -> int:
+        return int(np.count_nonzero(self._bstate == L.CAUSE_NONE))
+
+    @property
+    def n_broken_bonds(self) -> int:
+        return int(self._status[L.S_LOGN])
+
+    @property
+    def rebuilds(self) -> int:
+        """Neighbour-list rebuilds so far."""
+        return int(self._ip[L.IP_NREBUILD])
+
+    @property
+    def neighbour_entries(self) -> int:
+        """Entries of the current half Verlet list (pairs within the skin, and wall entries)."""
+        return int(self._nbr_off[-1])
+
+    @property
+    def material(self) -> np.ndarray:
+        """Material id of each particle (user order)."""
+        return self._user(self._mat)
+
+    # ------------------------------------------------------------------ walls
+    @property
+    def wall_position(self) -> np.ndarray:
+        """Current reference point of each wall [m] (W×3)."""
+        return self._wp.copy()
+
+    @property
+    def wall_initial_position(self) -> np.ndarray:
+        """Reference point of each wall at the start [m] (W×3)."""
+        return self._wp0.copy()
+
+    @property
+    def wall_velocity(self) -> np.ndarray:
+        """Velocity of each wall [m/s] at the current time (W×3), from its schedule."""
+        return np.array([w.velocity.at(self.time) for w in self.walls]).reshape(len(self.walls), 3)
+
+    def wall_force(self):
+        """Reaction force [N] on each wall at the last step (W×3)."""
+        return self._wf_last.copy()
 
     # ------------------------------------------------------------------ state, user order
     @property
@@ -583,6 +718,7 @@ class Simulation:
 
     @property
     def angular_velocity(self):
+        """Angular velocities [rad/s] at the last half step."""
         return self._user(self._w)
 
     @property
@@ -628,27 +764,23 @@ class Simulation:
         I = math.pi * d ** 4 / 64
         n = self._x[self._bL] - self._x[self._bR]
         n = (n / np.linalg.norm(n, axis=1, keepdims=True))[s] if len(s) else np.zeros((0, 3))
-        E = self._btab[self._btype, _bond.T_E][s] if len(s) else np.zeros(0)
-        G = self._btab[self._btype, _bond.T_G][s] if len(s) else np.zeros(0)
+        E = self._btab[self._btype, L.T_E][s] if len(s) else np.zeros(0)
+        G = self._btab[self._btype, L.T_G][s] if len(s) else np.zeros(0)
         return dict(i=self._pid[self._bL][s], j=self._pid[self._bR][s], model=self._btype[s], diameter=d,
                     area=A, I=I, J=2 * I, L0=self._bL0[s], E=E, G=G, shear_displacement=self._bxi[s],
                     normal_moment=self._bMn[s][:, None] * n, tangential_moment=self._bMt[s],
-                    plastic_strain=self._bep[s], events=self._bevents[s], active=self._bstate[s] == 0,
+                    plastic_strain=self._bep[s], events=self._bevents[s], active=self._bstate[s] == L.CAUSE_NONE,
                     break_step=self._bbreak[s], break_cause=self._bstate[s].astype(np.int64))
 
     @property
     def broken_bonds(self) -> dict:
         """The broken-bond log: step, time [s], bond id, particles i and j (bond's ends, L/R),
         midpoint position [m], cause (text), strain at break [-]."""
-        n = int(self._status[K.S_LOGN])
+        n = int(self._status[L.S_LOGN])
         lstep, lbond, lL, lR, lpos, lcause, lstrain = (a[:n].copy() for a in self._log)
         return dict(step=lstep, time=lstep * self.dt, bond=lbond, i=lL, j=lR, position=lpos,
-                    cause=np.array([_bond.CAUSE_NAMES[int(c)] for c in lcause], dtype=object),
+                    cause=np.array([L.CAUSE_NAMES[int(c)] for c in lcause], dtype=object),
                     strain=lstrain)
-
-    def wall_force(self):
-        """Reaction force [N] on each wall at the last step (W×3)."""
-        return self._wf_last.copy()
 
     def contact_pairs(self) -> set:
         """Set of overlapping particle pairs (user ids, i < j) from the engine's neighbour list
@@ -674,6 +806,6 @@ class Simulation:
         bonds = sum(a.nbytes for a in (self._bL, self._bR, self._btype, self._bd, self._bL0, self._bxi, self._bMn,
                                        self._bMt, self._bep, self._bstate, self._bbreak, self._bevents, self._bid,
                                        self._chunk_start, self._chunk_flag, self._adj_b, self._bond_slot))
-        log = sum(a.nbytes for a in self._log)
-        return dict(particles=part, contacts=contacts, bonds=bonds, log=log,
-                    total=part + contacts + bonds + log)
+        log_ = sum(a.nbytes for a in self._log)
+        return dict(particles=part, contacts=contacts, bonds=bonds, log=log_,
+                    total=part + contacts + bonds + log_)

@@ -1,4 +1,4 @@
-"""The study's parameter sets as presets (paper-data.md, Tables 2–5).
+"""The study's parameter sets as presets (theory.md, section 10: Tables 1–5).
 
 A :class:`Preset` holds everything needed to build and simulate a granule: its structure
 (:class:`Structure`: particle diameters, packing porosities, bond windows and diameters, outer
@@ -12,7 +12,7 @@ Presets are frozen; ``preset.override(**{"bond.core-core.breakage_strain": 0.004
 Defaults that the study does not state, and how they were chosen:
 
 * outer diameter of LF/HF granules 2.28 mm: the LF count 0.64·(D/0.25 mm)³ = 484 implies it
-  (paper-data.md); uncoated: 2.16 mm (section 6.3);
+  (theory.md, section 10); uncoated: 2.16 mm (the study's section 6.3);
 * HF: core of 2.02 mm and a 0.13 mm shell of 0.1 mm coating spheres at porosity 0.5 —
   0.64·(2.02/0.25)³ + 0.5·(2.28³ − 2.02³)/0.1³ = 338 + 1805 = 2143 particles (Table 1: 2141);
   with the shell spheres kept fully inside the shell volume (agglomerate.py) this gives
@@ -116,9 +116,30 @@ class Preset:
         ``pair.poraver-steel.sliding_friction``), or a shortcut ``core_youngs_modulus`` /
         ``coating_youngs_modulus`` (sets the material and its bonds together, as the study ties them)."""
         p = self
+        grouped: dict = {}        # fields of one material pair change together (model + stiffnesses)
         for key, value in changes.items():
-            p = p._set(key, value)
+            parts = key.split(".")
+            if parts[0] == "pair" and len(parts) == 3:
+                grouped.setdefault(parts[1], {})[parts[2]] = value
+            else:
+                p = p._set(key, value)
+        for pair, fields in grouped.items():
+            p = p._set_pair(pair, fields)
         return p
+
+    def _set_pair(self, name: str, fields: dict) -> "Preset":
+        a, _, b = name.partition("-")
+        pairs = dict(self.pairs)
+        k = (a, b) if (a, b) in pairs else (b, a)
+        if k not in pairs:
+            raise V.ParameterError(f"preset {self.name}: unknown material pair {name!r}; known: "
+                                   f"{sorted(f'{x}-{y}' for x, y in pairs)}")
+        try:
+            pairs[k] = pairs[k].replace(**fields)
+        except TypeError:
+            raise V.ParameterError(f"preset {self.name}: unknown field in {sorted(fields)} of pair {name!r}; "
+                                   "see Preset.fields()") from None
+        return dataclasses.replace(self, pairs=pairs)
 
     def _set(self, key, value) -> "Preset":
         r = dataclasses.replace
@@ -143,13 +164,7 @@ class Preset:
                 bonds[parts[1]] = bonds[parts[1]].replace(**{parts[2]: value})
                 return r(self, bonds=bonds)
             if head == "pair" and len(parts) == 3:
-                a, b = parts[1].split("-", 1)
-                pairs = dict(self.pairs)
-                k = (a, b) if (a, b) in pairs else (b, a)
-                if k not in pairs:
-                    raise KeyError(parts[1])
-                pairs[k] = pairs[k].replace(**{parts[2]: value})
-                return r(self, pairs=pairs)
+                return self._set_pair(parts[1], {parts[2]: value})
         except (TypeError, KeyError, AttributeError):
             pass
         raise V.ParameterError(f"preset {self.name}: unknown field {key!r}; see Preset.fields()")
@@ -165,8 +180,12 @@ class Preset:
             "structure": {f.name + unit: getattr(s, f.name) for f in dataclasses.fields(s)
                           for unit in [("" if "porosity" in f.name else "_m")]},
             "materials": {"core": mat(self.core), "coating": mat(self.coating), "wall": mat(self.wall)},
-            "pairs": {f"{a}-{b}": {"restitution": p.restitution, "sliding_friction": p.sliding_friction,
-                                   "rolling_friction": p.rolling_friction} for (a, b), p in self.pairs.items()},
+            "pairs": {f"{a}-{b}": {"model": p.model, "restitution": p.restitution,
+                                   "sliding_friction": p.sliding_friction, "rolling_friction": p.rolling_friction,
+                                   **({"normal_stiffness_N_per_m": p.normal_stiffness,
+                                       "tangential_stiffness_N_per_m": p.tangential_stiffness}
+                                      if p.model == "hooke" else {})}
+                      for (a, b), p in self.pairs.items()},
             "bonds": {k: {"law": b.law, "youngs_modulus_Pa": b.youngs_modulus, "poisson_ratio": b.poisson_ratio,
                           "diameter_m": b.diameter, "yield_stress_Pa": b.yield_stress,
                           "breakage_strain": b.breakage_strain, "damage_scale": b.damage_scale}
@@ -179,7 +198,8 @@ class Preset:
     @staticmethod
     def fields() -> str:
         return ("structure.<field>, core.<field>, coating.<field>, wall.<field>, bond.<core-core|core-coating|"
-                "coating-coating>.<field>, pair.<a>-<b>.<restitution|sliding_friction|rolling_friction>, "
+                "coating-coating>.<field>, pair.<a>-<b>.<model|restitution|sliding_friction|rolling_friction|normal_stiffness|"
+                "tangential_stiffness>, "
                 "mass_scaling, core_youngs_modulus, coating_youngs_modulus")
 
 
@@ -214,7 +234,7 @@ def _coated(name, E_coat, E_core, mu_cc, mu_cs, mu_pc, eb_coat, eb_core, desc):
         bonds={"core-core": _bond(E_core, 0.30, st.core_bond_diameter, 2.5e6, eb_core, "core-core"),
                "core-coating": _bond(E_coat, 0.37, st.coating_bond_diameter, 6e6, eb_coat, "core-coating"),
                "coating-coating": _bond(E_coat, 0.37, st.coating_bond_diameter, 6e6, eb_coat, "coating-coating")},
-        description=desc, source="paper-data.md Tables 2-4")
+        description=desc, source="the study, Tables 2-4 (theory.md, section 10)")
 
 
 def _presets() -> dict:
@@ -229,11 +249,11 @@ def _presets() -> dict:
                      {(CORE, CORE): _pp(0.87), (CORE, STEEL): _pp(0.48)},
                      {"core-core": _bond(502e6, 0.30, lf_st.core_bond_diameter, 2.5e6, 0.0033, "core-core")},
                      description="low fidelity, coated granule modelled by its core structure only",
-                     source="paper-data.md Tables 2-4"),
+                     source="the study, Tables 2-4 (theory.md, section 10)"),
         "uncoated": Preset("uncoated", un_st, _core(400e6), None, _E_STEEL,
                            {(CORE, CORE): _pp(0.7518), (CORE, STEEL): _pp(0.7212)},
                            {"core-core": _bond(400e6, 0.30, un_st.core_bond_diameter, 9.2e6, 0.0045, "core-core")},
-                           description="uncoated Poraver granule (section 6.3)", source="paper-data.md Table 5"),
+                           description="uncoated Poraver granule (section 6.3)", source="the study, Table 5 (theory.md, section 10)"),
     }
 
 

@@ -1,5 +1,5 @@
 """MPT specimens: many copies of a granule template, randomly placed and oriented in a rigid
-cylinder on a base plate (physics.md, tests: MPT).
+cylinder on a base plate (theory.md, section 7).
 
 1. N from ``n_agglomerates`` or from a target mass (the study: 7.1 g) and the template's
    (unscaled) mass;
@@ -30,6 +30,9 @@ from .agglomerate import Agglomerate
 from .presets import Preset
 
 
+BASE_WALL, CYLINDER_WALL, PUNCH_WALL = 0, 1, 2      # order of Specimen.walls()
+
+
 @dataclass(frozen=True)
 class Specimen:
     position: np.ndarray          # N×3 [m]; base plate at z = 0, cylinder axis = z axis
@@ -54,7 +57,8 @@ class Specimen:
         return Bonds(self.bond_i, self.bond_j, self.bond_type, diameter=self.bond_diameter, length=self.bond_length)
 
     def walls(self, wall_material, punch_velocity=(0.0, 0.0, 0.0)):
-        """Base plate (z = 0), cylinder and punch (at the bed's top), all of ``wall_material``."""
+        """Base plate (z = 0), cylinder and punch (at the bed's top), all of ``wall_material``, in the
+        order ``BASE_WALL``, ``CYLINDER_WALL``, ``PUNCH_WALL``."""
         top = float(np.max(self.position[:, 2] + self.radius))
         return [PlaneWall((0, 0, 0), (0, 0, 1), material=wall_material, name="base"),
                 CylinderWall((0, 0, 0), (0, 0, 1), 0.5 * self.cylinder_diameter, material=wall_material,

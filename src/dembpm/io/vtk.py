@@ -83,6 +83,6 @@ def snapshot(sim) -> dict:
     x = sim.position
     length = np.linalg.norm(x[b["i"]] - x[b["j"]], axis=1) if len(b["i"]) else np.zeros(0)
     return {"time_s": sim.time, "step": sim.step, "position": x, "velocity": sim.velocity, "force": sim.force,
-            "radius": sim.radius, "material": sim._mat[sim._inv].astype(np.int32), "bond_i": b["i"].astype(np.int64),
+            "radius": sim.radius, "material": sim.material.astype(np.int32), "bond_i": b["i"].astype(np.int64),
             "bond_j": b["j"].astype(np.int64), "bond_strain": (length - b["L0"]) / b["L0"] if len(length)
             else np.zeros(0), "bond_active": b["active"]}

@@ -1,8 +1,8 @@
-"""Beam bonds between particle centres (physics.md, bonds [15]–[20]) and their laws [11]–[14].
+"""Beam bonds between particle centres (theory.md (27)–(36)) and their laws (37)–(41).
 
 Pure scalar functions returning tuples of floats (CPU and CUDA compatible, see contact.py).
 
-Conventions (physics.md): b = x_L − x_R, n = b/|b|; forces and torques returned act on L,
+Conventions (theory.md, section 4): b = x_L − x_R, n = b/|b|; forces and torques returned act on L,
 R receives the opposite force and the torque −M_n − M_t − (b/2 × F_t).
 
 Stored vectors are carried from the previous bond axis to the current one with a *proper*
@@ -18,39 +18,16 @@ dt·v during the last step, so no per-bond copy of the old axis needs to be stor
 
 The normal moment M_n stays parallel to n and is stored as its signed magnitude along n.
 
-Law ids (registry, see ARCHITECTURE.md "How to add a bond model"):
-0 elastic, 1 elasto-plastic, 2 micro-cracking.  Break causes: 0 none, 1 tension strain,
-2 compression strain, 3 normal stress, 4 shear stress.
+Law ids and break causes are named in :mod:`dembpm.layout` (registry, see ARCHITECTURE.md
+"How to add a bond model"); the bond-type table's columns too (``T_*``).
 """
 import math
 
 from .._jit import body, helper
+from ..layout import (CAUSE_COMPRESSION_STRAIN, CAUSE_NAMES, CAUSE_NONE, CAUSE_NORMAL_STRESS,  # noqa: F401
+                      CAUSE_SHEAR_STRESS, CAUSE_TENSION_STRAIN, ELASTIC, ELASTO_PLASTIC, MICRO_CRACKING)
 from .rng import uniform
 
-ELASTIC = 0
-ELASTO_PLASTIC = 1
-MICRO_CRACKING = 2
-
-CAUSE_NONE = 0
-CAUSE_TENSION_STRAIN = 1
-CAUSE_COMPRESSION_STRAIN = 2
-CAUSE_NORMAL_STRESS = 3
-CAUSE_SHEAR_STRESS = 4
-CAUSE_NAMES = {1: "tension strain", 2: "compression strain", 3: "normal stress", 4: "shear stress"}
-
-# columns of the bond-type table (one row per bond type, float64)
-T_LAW = 0
-T_E = 1            # Young's modulus E_b [Pa]
-T_G = 2            # shear modulus G_b [Pa]
-T_SIG_Y = 3        # tensile yield stress [Pa]
-T_SIG_YC = 4       # compressive yield stress [Pa]
-T_EPS_B = 5        # tensile breakage strain [-]
-T_EPS_BC = 6       # compressive breakage strain [-] (inf = off)
-T_SIG_MAX = 7      # elastic law: normal strength [Pa]
-T_TAU_MAX = 8      # elastic law: shear strength [Pa]
-T_W = 9            # micro-cracking: damage factor scale W
-T_SHEAR = 10       # elasto-plastic: shear cap on/off; micro-cracking: shear drop on/off
-N_TYPE_COLUMNS = 11
 
 
 @helper
@@ -85,7 +62,7 @@ def carry_vector(ux, uy, uz, onx, ony, onz, sx, sy, sz, c, k, nx, ny, nz, t, g):
 def beam_kinematics(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
                     wLx, wLy, wLz, wRx, wRy, wRz, dt, d, L0, E, G,
                     xix, xiy, xiz, Mn, Mtx, Mty, Mtz):
-    """Advance a bond's stored shear displacement and moments by one step [16]–[18].
+    """Advance a bond's stored shear displacement and moments by one step, theory.md (29)–(33).
 
     Returns (eps_T, l, nx, ny, nz, xix, xiy, xiz, Mn, Mtx, Mty, Mtz)."""
     l = math.sqrt(bx * bx + by * by + bz * bz)
@@ -129,12 +106,12 @@ def beam_kinematics(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
 
     A, I, J, Rb = section(d)
     iL0 = 1.0 / L0
-    xix -= (vrx - vn * nx) * dt                      # [16]
+    xix -= (vrx - vn * nx) * dt                      # (31)
     xiy -= (vry - vn * ny) * dt
     xiz -= (vrz - vn * nz) * dt
-    Mn -= G * J * iL0 * wn * dt                      # [17]
+    Mn -= G * J * iL0 * wn * dt                      # (32)
     kb = E * I * iL0 * dt
-    Mtx -= kb * (wrx - wn * nx)                      # [18]
+    Mtx -= kb * (wrx - wn * nx)                      # (33)
     Mty -= kb * (wry - wn * ny)
     Mtz -= kb * (wrz - wn * nz)
     eps = (l - L0) * iL0
@@ -143,14 +120,14 @@ def beam_kinematics(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
 
 @helper
 def plastic_law(law, eps, eps_p, E, sig_y, sig_yc, W, seed, bond_id, events):
-    """Normal stress of the elasto-plastic [11]–[13] or micro-cracking [14] law.
+    """Normal stress of the elasto-plastic (38) or micro-cracking (39) law (theory.md).
 
     Returns (sigma_b, eps_p, events).  Elasto-plastic: return mapping onto ±yield.  Micro-
     cracking: when the trial stress reaches the yield stress σ_y (or −σ_yc) the stress drops
     to η σ_y (or −η σ_yc), η = W·U with U = uniform(seed, bond id, event); ε_p is set so that
     E (ε_T − ε_p) equals the dropped stress."""
     sig = E * (eps - eps_p)
-    if law == 1:
+    if law == ELASTO_PLASTIC:
         if sig > sig_y:
             sig = sig_y
             eps_p = eps - sig_y / E
@@ -173,7 +150,7 @@ def plastic_law(law, eps, eps_p, E, sig_y, sig_yc, W, seed, bond_id, events):
 
 @helper
 def stress_measures(sig_b, A, I, J, Rb, Ftx, Fty, Ftz, Mn, Mtx, Mty, Mtz):
-    """[19, 20]: σ = F_n,signed/A + |M_t| R_b/I (tension positive), τ = |F_t|/A + |M_n| R_b/J."""
+    """theory.md (35): σ = F_n,signed/A + |M_t| R_b/I (tension positive), τ = |F_t|/A + |M_n| R_b/J."""
     mt = math.sqrt(Mtx * Mtx + Mty * Mty + Mtz * Mtz)
     ft = math.sqrt(Ftx * Ftx + Fty * Fty + Ftz * Ftz)
     return sig_b + mt * Rb / I, ft / A + abs(Mn) * Rb / J
@@ -181,7 +158,7 @@ def stress_measures(sig_b, A, I, J, Rb, Ftx, Fty, Ftz, Mn, Mtx, Mty, Mtz):
 
 @body
 def bond_energy(sig_b, E, G, d, L0, xix, xiy, xiz, Mn, Mtx, Mty, Mtz):
-    """Elastic energy of a bond: normal ½σ²AL0/E, shear ½(GA/L0)|ξ|², torsion ½M_n²L0/(GJ),
+    """Elastic energy of a bond, theory.md (36): normal ½σ²AL0/E, shear ½(GA/L0)|ξ|², torsion ½M_n²L0/(GJ),
     bending ½|M_t|²L0/(EI)."""
     A, I, J, Rb = section(d)
     e = 0.5 * sig_b * sig_b * A * L0 / E
@@ -210,20 +187,20 @@ def bond_step(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
         bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz, wLx, wLy, wLz, wRx, wRy, wRz,
         dt, d, L0, E, G, xix, xiy, xiz, Mn, Mtx, Mty, Mtz)
     A, I, J, Rb = section(d)
-    cause = 0.0
-    if law == 0.0:
+    cause = float(CAUSE_NONE)
+    if law == ELASTIC:
         sig = E * eps
     else:
-        if eps > eps_b:
-            cause = 1.0
+        if eps > eps_b:                                      # (40)
+            cause = float(CAUSE_TENSION_STRAIN)
         elif eps < -eps_bc:
-            cause = 2.0
+            cause = float(CAUSE_COMPRESSION_STRAIN)
         sig, eps_p, events = plastic_law(law, eps, eps_p, E, sig_y, sig_yc, W, seed, bond_id, events)
         if shear_opt != 0.0:
             lim = sig_y * L0 / G                             # |ξ_t| at which G|ξ_t|/L0 = σ_y
             xi2 = xix * xix + xiy * xiy + xiz * xiz
             if xi2 > lim * lim:                              # compare squares: no sqrt per step
-                if law == 1.0:
+                if law == ELASTO_PLASTIC:
                     s = lim / math.sqrt(xi2)                 # MUSEN's shear cap
                 else:
                     s = W * uniform(seed, bond_id, events)  # independent shear drop
@@ -235,13 +212,13 @@ def bond_step(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
     Ftx = kt * xix
     Fty = kt * xiy
     Ftz = kt * xiz
-    if law == 0.0:
+    if law == ELASTIC:                                       # (37)
         sigma, tau = stress_measures(sig, A, I, J, Rb, Ftx, Fty, Ftz, Mn, Mtx, Mty, Mtz)
         if sigma >= sig_max:
-            cause = 3.0
+            cause = float(CAUSE_NORMAL_STRESS)
         elif tau >= tau_max:
-            cause = 4.0
-    if cause > 0.0:
+            cause = float(CAUSE_SHEAR_STRESS)
+    if cause != CAUSE_NONE:
         return (cause, eps, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                 xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events)
     fn = -sig * A

@@ -1,31 +1,39 @@
-"""Hertz–Mindlin contact with restitution damping and rolling friction (physics.md, [3]–[10]).
+"""Contact models between spheres and with walls (theory.md, section 2).
 
 Each sub-model is a small pure function of scalars returning a tuple of floats: they compile
 with :data:`dembpm._jit.body` for the CPU kernels and with ``numba.cuda.jit(device=True)`` for a
-GPU kernel unchanged (no NumPy, no allocation).  :func:`hertz_mindlin` composes them for one
-contact: it returns the force on body 1 (body 2 receives the opposite force) and the torques on
-both bodies.  Each pair is computed once per step, by the kernel that owns the pair.
+GPU kernel unchanged (no NumPy, no allocation).  A model composes them for one contact: it
+returns the force on body 1 (body 2 receives the opposite force) and the torques on both
+bodies.  Each pair is computed once per step, by the kernel that owns the pair.
 
-Registry (ids used by the kernels, see ARCHITECTURE.md "How to add a contact model"):
+Registry: a contact model has an id (:mod:`dembpm.layout`, ``HERTZ_MINDLIN``, ``HOOKE``) stored
+per material pair in the pair table (column ``P_MODEL``); :func:`contact_force` and
+:func:`contact_energy` dispatch on it, and the kernels and diagnostics call only those two.
+See ARCHITECTURE.md "How to add a contact model".
 
-========================  ====  ==========================================
-sub-model                  id    function
-========================  ====  ==========================================
-normal: Hertz              0     :func:`hertz_normal`  [3, 4]
-damping: restitution       0     :func:`normal_damping`, :func:`tangential_damping` [8]
-tangential: Mindlin        0     :func:`mindlin_tangential`, :func:`coulomb_limit` [5]–[9]
-rolling: directional       0     :func:`rolling_torque` [10]
-========================  ====  ==========================================
+==================  ====  ===========================================================  ==========
+model               id    normal law / tangential stiffness                             theory.md
+==================  ====  ===========================================================  ==========
+``hertz-mindlin``   0     :func:`hertz_normal`, S_t = 8 G* a, damping factor 2√(5/6)   (14)–(19)
+``hooke``           1     k_n ξ_n, S_t = k_t, damping factor 2                          (20)
+==================  ====  ===========================================================  ==========
+
+Shared by both: contact-point velocity (12), history rotation (17), the tangential spring with
+its damping (18), the Coulomb limit (21), rolling friction (22) and the torques (23)
+(:func:`tangential_and_torques`).
 """
 import math
 
 from .._jit import body, helper
+from ..layout import (HERTZ_MINDLIN, HOOKE, P_BETA, P_ESTAR, P_GSTAR, P_KN, P_KT,  # noqa: F401
+                      P_MODEL, P_MU_R, P_MU_S)
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
-
+HERTZ_DAMPING = 2.0 * SQRT_5_6       # prefactor of the Hertz–Mindlin dashpots (15), (18)
+HOOKE_DAMPING = 2.0                  # prefactor of the linear dashpots (20): exact restitution e
 
 def damping_beta(restitution: float) -> float:
-    """β = ln e / sqrt(ln² e + π²) (negative; 0 for e = 1) — physics.md, damping."""
+    """β = ln e / sqrt(ln² e + π²) (negative; 0 for e = 1) — theory.md (13)."""
     if restitution >= 1.0:
         return 0.0
     le = math.log(restitution)
@@ -33,7 +41,7 @@ def damping_beta(restitution: float) -> float:
 
 
 def effective_moduli(E1, nu1, E2, nu2):
-    """E* and G* of a pair (physics.md, contact, first bullet). Symmetric in 1 <-> 2 bit for bit."""
+    """E* and G* of a pair, theory.md (10). Symmetric in 1 <-> 2 bit for bit."""
     a1 = (1.0 - nu1 * nu1) / E1
     a2 = (1.0 - nu2 * nu2) / E2
     g1 = 2.0 * (2.0 - nu1) * (1.0 + nu1) / E1
@@ -43,7 +51,7 @@ def effective_moduli(E1, nu1, E2, nu2):
 
 @helper
 def hertz_normal(overlap, Rstar, Estar):
-    """Hertz [3, 4]: elastic normal force magnitude (4/3) E* √R* ξ^{3/2}, S_n = 2 E* a and the
+    """Hertz, theory.md (14): elastic normal force magnitude (4/3) E* √R* ξ^{3/2}, S_n = 2 E* a and the
     contact radius a = √(R* ξ)."""
     a = math.sqrt(Rstar * overlap)
     return (4.0 / 3.0) * Estar * a * overlap, 2.0 * Estar * a, a
@@ -51,27 +59,28 @@ def hertz_normal(overlap, Rstar, Estar):
 
 @body
 def hertz_energy(overlap, Rstar, Estar):
-    """Elastic energy stored in a Hertz contact, (8/15) E* √R* ξ^{5/2}."""
+    """Elastic energy stored in a Hertz contact, (8/15) E* √R* ξ^{5/2} — theory.md (19)."""
     a = math.sqrt(Rstar * overlap)
     return (8.0 / 15.0) * Estar * a * overlap * overlap
 
 
 @helper
-def normal_damping(beta, Sn, mstar, vn):
-    """Normal damping [8] along n on body 1: −2√(5/6) β √(S_n m*) v_n (β < 0)."""
-    return -2.0 * SQRT_5_6 * beta * math.sqrt(Sn * mstar) * vn
+def dashpot(factor, beta, stiffness, mstar):
+    """Damping coefficient [kg/s] of a contact dashpot, −factor · β · √(S m*) (β ≤ 0): the force
+    on body 1 is this times the relative velocity — theory.md (15), (18), (20)."""
+    return -factor * beta * math.sqrt(stiffness * mstar)
 
 
 @helper
-def tangential_damping_coeff(beta, St, mstar):
-    """Tangential damping coefficient [8]: force on body 1 is −2√(5/6) β √(S_t m*) v_rel,t."""
-    return -2.0 * SQRT_5_6 * beta * math.sqrt(St * mstar)
+def linear_energy(overlap, kn):
+    """Elastic energy stored in a linear (Hooke) contact, ½ k_n ξ² — theory.md (20)."""
+    return 0.5 * kn * overlap * overlap
 
 
 @helper
 def rotate_history(hx, hy, hz, nx, ny, nz):
     """Project the stored tangential displacement onto the tangent plane of n and rescale it to
-    its previous length (MUSEN, physics.md tangential [5]–[7])."""
+    its previous length (MUSEN), theory.md (17)."""
     old2 = hx * hx + hy * hy + hz * hz
     if old2 == 0.0:
         return 0.0, 0.0, 0.0
@@ -88,7 +97,7 @@ def rotate_history(hx, hy, hz, nx, ny, nz):
 
 @helper
 def coulomb_limit(fx, fy, fz, fmax):
-    """Coulomb cap [9]: returns (scale, capped) with scale applied to the spring force."""
+    """Coulomb cap, theory.md (21): returns (scale, capped) with scale applied to the spring force."""
     f2 = fx * fx + fy * fy + fz * fz
     if f2 > fmax * fmax:
         return fmax / math.sqrt(f2), 1.0
@@ -97,7 +106,7 @@ def coulomb_limit(fx, fy, fz, fmax):
 
 @helper
 def rolling_torque(mu_r, R, fn_el, wx, wy, wz):
-    """Rolling friction [10]: M_r = −μ_r R |F_n,el| ω/|ω| on a body with its own spin ω."""
+    """Rolling friction, theory.md (22): M_r = −μ_r R |F_n,el| ω/|ω| on a body with its own spin ω."""
     w2 = wx * wx + wy * wy + wz * wz
     if w2 == 0.0:
         return 0.0, 0.0, 0.0
@@ -105,20 +114,10 @@ def rolling_torque(mu_r, R, fn_el, wx, wy, wz):
     return s * wx, s * wy, s * wz
 
 
-@body
-def hertz_mindlin(nx, ny, nz, overlap, R1, R2, Rstar, mstar,
-                  v1x, v1y, v1z, w1x, w1y, w1z,
-                  v2x, v2y, v2z, w2x, w2y, w2z,
-                  hx, hy, hz, pair, dt):
-    """One contact 1 -> 2 (n from 1 to 2, overlap > 0), physics.md [3]–[10].
-
-    Returns (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, Fn_el): the force on 1 (2
-    receives −F), the torques on 1 and 2 (R_i n × F_t plus each body's own rolling torque), the
-    updated stored tangential displacement and the elastic normal force magnitude.  A wall is
-    body 2 with R2 = 0, zero spin, Rstar = R1 and mstar = m1.  ``pair`` = (E*, G*, β, μ_s, μ_r).
-    """
-    Estar, Gstar, beta, mu_s, mu_r = pair
-    # relative velocity of the contact point, rotation included
+@helper
+def contact_velocity(nx, ny, nz, R1, R2, v1x, v1y, v1z, w1x, w1y, w1z, v2x, v2y, v2z, w2x, w2y, w2z):
+    """Relative velocity of the contact point, rotation included — theory.md (12).
+    Returns (v_n, v_t,x, v_t,y, v_t,z)."""
     r1x = R1 * nx
     r1y = R1 * ny
     r1z = R1 * nz
@@ -135,42 +134,45 @@ def hertz_mindlin(nx, ny, nz, overlap, R1, R2, Rstar, mstar,
     vry = (v2y + c2y) - (v1y + c1y)
     vrz = (v2z + c2z) - (v1z + c1z)
     vn = nx * vrx + ny * vry + nz * vrz
-    vtx = vrx - vn * nx
-    vty = vry - vn * ny
-    vtz = vrz - vn * nz
+    return vn, vrx - vn * nx, vry - vn * ny, vrz - vn * nz
 
-    # normal: Hertz + damping; force on 1 along n
-    fel, Sn, a = hertz_normal(overlap, Rstar, Estar)
-    fn = -fel + normal_damping(beta, Sn, mstar, vn)
-    Fnx = fn * nx
-    Fny = fn * ny
-    Fnz = fn * nz
 
-    # tangential: Mindlin spring on the rotated history, damping, Coulomb cap
-    hx, hy, hz = rotate_history(hx, hy, hz, nx, ny, nz)
-    hx += vtx * dt
-    hy += vty * dt
-    hz += vtz * dt
-    St = 8.0 * Gstar * a
-    sx = St * hx
-    sy = St * hy
-    sz = St * hz
-    scale, capped = coulomb_limit(sx, sy, sz, mu_s * abs(fn))
+@helper
+def tangential_force(sx, sy, sz, ux, uy, uz, St, damp, beta, mstar, vtx, vty, vtz, fmax):
+    """Tangential force from the spring force s = S_t ξ_t: spring plus damping (18), or the
+    Coulomb limit (21) with the history reset to F_t / S_t.  Returns (F_t, new ξ_t).
+    (Each branch returns: Numba's inliner rejects variables assigned in several branches.)"""
+    scale, capped = coulomb_limit(sx, sy, sz, fmax)
     if capped > 0.0:
         Ftx = sx * scale
         Fty = sy * scale
         Ftz = sz * scale
         if St > 0.0:
-            hx = Ftx / St
-            hy = Fty / St
-            hz = Ftz / St
-    else:
-        ct = tangential_damping_coeff(beta, St, mstar)
-        Ftx = sx + ct * vtx
-        Fty = sy + ct * vty
-        Ftz = sz + ct * vtz
+            return Ftx, Fty, Ftz, Ftx / St, Fty / St, Ftz / St
+        return Ftx, Fty, Ftz, ux, uy, uz
+    ct = dashpot(damp, beta, St, mstar)
+    return sx + ct * vtx, sy + ct * vty, sz + ct * vtz, ux, uy, uz
 
-    # torques: R_i n × F_t on both bodies, plus each body's rolling friction with its own spin
+
+@helper
+def tangential_and_torques(nx, ny, nz, fn, fel, St, damp, beta, mstar, mu_s, mu_r, R1, R2,
+                           vtx, vty, vtz, w1x, w1y, w1z, w2x, w2y, w2z, hx, hy, hz, dt):
+    """The part both contact models share, given the normal force ``fn`` on 1 along n, the elastic
+    normal force magnitude ``fel`` and the tangential stiffness ``St``: history rotation and
+    increment (17), spring with damping (18) or the Coulomb limit (21), torques (23) with each
+    body's rolling friction (22).  Returns the 13-tuple of :func:`hertz_mindlin`."""
+    Fnx = fn * nx
+    Fny = fn * ny
+    Fnz = fn * nz
+    rx_, ry_, rz_ = rotate_history(hx, hy, hz, nx, ny, nz)
+    ux = rx_ + vtx * dt
+    uy = ry_ + vty * dt
+    uz = rz_ + vtz * dt
+    sx = St * ux
+    sy = St * uy
+    sz = St * uz
+    Ftx, Fty, Ftz, gx, gy, gz = tangential_force(sx, sy, sz, ux, uy, uz, St, damp, beta, mstar,
+                                                 vtx, vty, vtz, mu_s * abs(fn))
     cx = ny * Ftz - nz * Fty
     cy = nz * Ftx - nx * Ftz
     cz = nx * Fty - ny * Ftx
@@ -179,4 +181,69 @@ def hertz_mindlin(nx, ny, nz, overlap, R1, R2, Rstar, mstar,
     return (Fnx + Ftx, Fny + Fty, Fnz + Ftz,
             R1 * cx + rx, R1 * cy + ry, R1 * cz + rz,
             R2 * cx + qx, R2 * cy + qy, R2 * cz + qz,
-            hx, hy, hz, fel)
+            gx, gy, gz, fel)
+
+
+@helper
+def normal_law(row, overlap, Rstar, mstar, vn):
+    """The normal sub-model of the pair's model (registry dispatch on ``row[P_MODEL]``): returns
+    (F_n on 1 along n, |F_n,el|, tangential stiffness S_t, dashpot prefactor).
+    Hertz–Mindlin: (14)–(16); Hooke: (20)."""
+    if row[P_MODEL] == HOOKE:
+        kn = row[P_KN]
+        fel = kn * overlap
+        return -fel + dashpot(HOOKE_DAMPING, row[P_BETA], kn, mstar) * vn, fel, row[P_KT], HOOKE_DAMPING
+    fel, Sn, a = hertz_normal(overlap, Rstar, row[P_ESTAR])
+    return -fel + dashpot(HERTZ_DAMPING, row[P_BETA], Sn, mstar) * vn, fel, 8.0 * row[P_GSTAR] * a, HERTZ_DAMPING
+
+
+@body
+def contact_force(nx, ny, nz, overlap, R1, R2, Rstar, mstar,
+                  v1x, v1y, v1z, w1x, w1y, w1z,
+                  v2x, v2y, v2z, w2x, w2y, w2z,
+                  hx, hy, hz, row, dt):
+    """One contact 1 -> 2 (n from 1 to 2, overlap > 0) with the model of its pair-table ``row``
+    (the N_PAIR_COLUMNS values in column order, :mod:`dembpm.layout`): the one entry point the
+    kernels call.  theory.md (12), (14)–(18) or (20), (21)–(23).
+
+    Returns (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, Fn_el): the force on 1 (2
+    receives −F), the torques on 1 and 2 (R_i n × F_t plus each body's own rolling torque), the
+    updated stored tangential displacement and the elastic normal force magnitude.  A wall is
+    body 2 with R2 = 0, zero spin, Rstar = R1 and mstar = m1."""
+    vn, vtx, vty, vtz = contact_velocity(nx, ny, nz, R1, R2, v1x, v1y, v1z, w1x, w1y, w1z,
+                                         v2x, v2y, v2z, w2x, w2y, w2z)
+    fn, fel, St, damp = normal_law(row, overlap, Rstar, mstar, vn)
+    return tangential_and_torques(nx, ny, nz, fn, fel, St, damp, row[P_BETA], mstar, row[P_MU_S], row[P_MU_R],
+                                  R1, R2, vtx, vty, vtz, w1x, w1y, w1z, w2x, w2y, w2z, hx, hy, hz, dt)
+
+
+def hertz_row(Estar, Gstar, beta, mu_s, mu_r) -> tuple:
+    """A pair-table row (column order) of a Hertz–Mindlin pair."""
+    return (float(HERTZ_MINDLIN), Estar, Gstar, beta, mu_s, mu_r, 0.0, 0.0)
+
+
+def hooke_row(kn, kt, beta, mu_s, mu_r) -> tuple:
+    """A pair-table row (column order) of a linear (Hooke) pair."""
+    return (float(HOOKE), 0.0, 0.0, beta, mu_s, mu_r, kn, kt)
+
+
+def hertz_mindlin(nx, ny, nz, overlap, R1, R2, Rstar, mstar, v1x, v1y, v1z, w1x, w1y, w1z,
+                  v2x, v2y, v2z, w2x, w2y, w2z, hx, hy, hz, pair, dt):
+    """:func:`contact_force` of a Hertz–Mindlin pair with ``pair`` = (E*, G*, β, μ_s, μ_r) (tests, GPU checks)."""
+    return contact_force(nx, ny, nz, overlap, R1, R2, Rstar, mstar, v1x, v1y, v1z, w1x, w1y, w1z,
+                         v2x, v2y, v2z, w2x, w2y, w2z, hx, hy, hz, hertz_row(*pair), dt)
+
+
+def hooke(nx, ny, nz, overlap, R1, R2, Rstar, mstar, v1x, v1y, v1z, w1x, w1y, w1z,
+          v2x, v2y, v2z, w2x, w2y, w2z, hx, hy, hz, pair, dt):
+    """:func:`contact_force` of a linear pair with ``pair`` = (k_n, k_t, β, μ_s, μ_r) (tests)."""
+    return contact_force(nx, ny, nz, overlap, R1, R2, Rstar, mstar, v1x, v1y, v1z, w1x, w1y, w1z,
+                         v2x, v2y, v2z, w2x, w2y, w2z, hx, hy, hz, hooke_row(*pair), dt)
+
+
+@body
+def contact_energy(overlap, Rstar, row):
+    """Elastic energy [J] stored in a contact with the model of its pair-table ``row``."""
+    if row[P_MODEL] == HOOKE:
+        return linear_energy(overlap, row[P_KN])
+    return hertz_energy(overlap, Rstar, row[P_ESTAR])

@@ -1,4 +1,4 @@
-"""Multi-particle compression test (physics.md, tests: MPT)."""
+"""Multi-particle compression test, theory.md (48)."""
 from __future__ import annotations
 
 import math
@@ -8,7 +8,7 @@ import numpy as np
 from .. import _validate as V
 from ..granules.agglomerate import generate
 from ..granules.presets import Preset, preset as get_preset
-from ..granules.specimen import build_specimen
+from ..granules.specimen import BASE_WALL as BASE, PUNCH_WALL as PUNCH, build_specimen
 from .analysis import energy_absorbed, threshold_normalise, value_at
 from .result import Result
 from .runner import execute
@@ -68,9 +68,9 @@ class MPT:
     def result(self, state) -> Result:
         sim = state["sim"]
         wall = state.get("wall_time_s", 0.0)
-        s = series_of(sim, punch=2, base=0)
-        top0 = float(sim._wp0[2, 2])
-        s["bed_height_m"] = np.array([o.wall_position[2, 2] for o in sim.outputs])
+        s = series_of(sim, punch=PUNCH, base=BASE)
+        top0 = float(sim.wall_initial_position[PUNCH, 2])
+        s["bed_height_m"] = np.array([o.wall_position[PUNCH, 2] for o in sim.outputs])
         area = math.pi * 0.25 * self.cylinder_diameter ** 2
         nz = threshold_normalise(s["displacement_m"], s["punch_force_N"], s["bed_height_m"], area, self.threshold)
         s["stress_Pa"] = nz.stress_Pa
@@ -80,8 +80,8 @@ class MPT:
             "stress_at_10pct_Pa": value_at(nz.strain, nz.stress_Pa, 0.10),
             "stress_at_20pct_Pa": value_at(nz.strain, nz.stress_Pa, 0.20),
             "energy_absorbed_J": energy_absorbed(s["displacement_m"], s["punch_force_N"]),
-            "broken_bonds": int(len(sim.broken_bonds["step"])), "n_particles": int(len(sim._x)),
-            "n_bonds": int(len(sim._bL)), "n_agglomerates": state["specimen_report"]["n_agglomerates"],
+            "broken_bonds": sim.n_broken_bonds, "n_particles": sim.n_particles,
+            "n_bonds": sim.n_bonds, "n_agglomerates": state["specimen_report"]["n_agglomerates"],
             "steps": int(sim.step),
             "dt_s": sim.dt, "wall_time_s": wall, "initial_bed_height_m": top0,
             "quasi_static_ratio": quasi_static_ratio(s), "specimen": state["specimen_report"],

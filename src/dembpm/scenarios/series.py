@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 
-def series_of(sim, punch=1, base=0):
+def series_of(sim, punch: int, base: int) -> dict:
+    """Series of the recorded outputs; ``punch`` and ``base`` are wall indices."""
     o = sim.outputs
-    b0 = len(sim._bL)
+    b0 = sim.n_bonds
     return {
         "time_s": np.array([x.time for x in o]),
         "displacement_m": np.array([-x.wall_displacement[punch, 2] for x in o]),

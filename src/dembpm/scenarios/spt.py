@@ -1,4 +1,4 @@
-"""Single-particle compression test (physics.md, tests: SPT)."""
+"""Single-particle compression test, theory.md (45), (46)."""
 from __future__ import annotations
 
 import math
@@ -17,6 +17,7 @@ from .setup import simulation
 
 
 LATERAL = 10.0      # half-width of the SPT domain in granule diameters
+BASE, PUNCH = 0, 1  # wall indices
 
 
 class SPT:
@@ -80,15 +81,15 @@ class SPT:
 
 
 def spt_result(sim, height, scen: SPT, wall_time) -> Result:
-    s = series_of(sim)
+    s = series_of(sim, punch=PUNCH, base=BASE)
     s["strain"] = s["displacement_m"] / height
     cp = crushing_point(s["displacement_m"], s["punch_force_N"], s["active_bonds"], drop=scen.drop)
     summary = {
         "crushing_force_N": cp.force_N, "crushing_displacement_m": cp.displacement_m, "crushing_rule": cp.rule,
         "stiffness_N_per_m": initial_stiffness(s["displacement_m"], s["punch_force_N"], 0.5 * cp.force_N),
         "energy_absorbed_J": energy_absorbed(s["displacement_m"], s["punch_force_N"]),
-        "broken_bonds": int(len(sim.broken_bonds["step"])), "n_particles": int(len(sim._x)),
-        "n_bonds": int(len(sim._bL)), "steps": int(sim.step), "dt_s": sim.dt, "wall_time_s": wall_time,
+        "broken_bonds": sim.n_broken_bonds, "n_particles": sim.n_particles,
+        "n_bonds": sim.n_bonds, "steps": int(sim.step), "dt_s": sim.dt, "wall_time_s": wall_time,
         "granule_height_m": height, "quasi_static_ratio": quasi_static_ratio(s),
     }
     config = {"scenario": "SPT", "preset": scen.preset.name, "seed": scen.seed, "velocity_m_per_s": scen.velocity,
