@@ -20,24 +20,30 @@ def materials(restitution=0.5, sliding=0.5, rolling=0.0, wall_restitution=None, 
     return MaterialTable((GRAIN, STEEL), {("grain", "grain"): pp, ("grain", "steel"): pw})
 
 
+def hooke_materials(kn=1e4, restitution=0.5, sliding=0.5, rolling=0.0, kt=None):
+    """Grain and steel with linear (Hooke) contacts grain–grain and grain–steel, stiffness kn [N/m]."""
+    pp = PairProperties(restitution, sliding, rolling, model="hooke", normal_stiffness=kn, tangential_stiffness=kt)
+    return MaterialTable((GRAIN, STEEL), {("grain", "grain"): pp, ("grain", "steel"): pp})
+
+
 def elastic_bond(E=1e8, nu=0.3, d=1e-3, **kw):
     return BondModel("elastic", E, nu, d, **kw)
 
 
-def two_spheres(R=1e-3, gap=1e-6, speed=0.1, restitution=0.5, dt=None, **kw):
+def two_spheres(R=1e-3, gap=1e-6, speed=0.1, restitution=0.5, dt=None, mats=None, **kw):
     """Two equal spheres on the x axis approaching head-on at ±speed."""
     x = [[0.0, 0.0, 0.0], [2 * R + gap, 0.0, 0.0]]
     v = [[speed, 0.0, 0.0], [-speed, 0.0, 0.0]]
     p = Particles(x, [R, R], [0, 0], velocity=v)
     kw.setdefault("gravity", (0, 0, 0))
-    return Simulation(p, materials(restitution), dt=dt, **kw)
+    return Simulation(p, mats or materials(restitution), dt=dt, **kw)
 
 
-def sphere_on_wall(R=1e-3, gap=1e-6, speed=0.1, restitution=0.5, dt=None, **kw):
+def sphere_on_wall(R=1e-3, gap=1e-6, speed=0.1, restitution=0.5, dt=None, mats=None, **kw):
     """A sphere above a steel plane z = 0, falling at ``speed`` (no gravity unless given)."""
     p = Particles([[0.0, 0.0, R + gap]], [R], [0], velocity=[[0.0, 0.0, -speed]])
     kw.setdefault("gravity", (0, 0, 0))
-    return Simulation(p, materials(restitution), walls=[PlaneWall((0, 0, 0), (0, 0, 1), material="steel")],
+    return Simulation(p, mats or materials(restitution), walls=[PlaneWall((0, 0, 0), (0, 0, 1), material="steel")],
                       dt=dt, **kw)
 
 

@@ -466,20 +466,28 @@ class Simulation:
         rho = np.array([m.density for m in mats])[self._mat] * self.mass_scaling
         E = np.array([m.youngs_modulus for m in mats])[self._mat]
         nu = np.array([m.poisson_ratio for m in mats])[self._mat]
-        wall_mats = set(self._wall_material_ids)
+        # contact pairs that can occur: two particles (two of one material for a like pair), or a
+        # particle and a wall
+        present = set(np.unique(self._mat).tolist())
         hertz = set()
         for a, b in self.materials.pairs_with_model(L.HERTZ_MINDLIN):
-            hertz.update((a, b))
+            for p, q in ((a, b), (b, a)):
+                if p in present and ((q in present and (q != p or np.count_nonzero(self._mat == p) > 1))
+                                     or q in self._wall_material_ids):
+                    hertz.add(p)
         in_hertz = np.isin(self._mat, sorted(hertz))
         hooke = []          # (reduced mass of the lightest particles, k_n) of each Hooke pair present
-        present = set(np.unique(self._mat).tolist())
+        count = {k: int(np.count_nonzero(self._mat == k)) for k in present}
         mmin = {k: float(self._m[self._mat == k].min()) for k in present}
         for a, b in self.materials.pairs_with_model(L.HOOKE):
             kn = self.materials.pair(a, b).normal_stiffness
             for p, q in ((a, b), (b, a)):
-                if p in present and (q in present or q in wall_mats):
-                    ms = mmin[p] * mmin[q] / (mmin[p] + mmin[q]) if q in present else mmin[p]
-                    hooke.append((ms, kn))
+                if p not in present:
+                    continue
+                if q in present and (q != p or count[p] > 1):          # two particles
+                    hooke.append((mmin[p] * mmin[q] / (mmin[p] + mmin[q]), kn))
+                if q in self._wall_material_ids:                       # a particle and a wall
+                    hooke.append((mmin[p], kn))
         bonds = {}
         if len(self._bL):
             area = math.pi * self._bd ** 2 / 4

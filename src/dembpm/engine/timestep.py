@@ -47,10 +47,11 @@ def bond_time(m_min, E, G, area, L0) -> float:
 
 
 def hooke_time(m_star, kn) -> float:
-    """theory.md (7): min over linear contact pairs of the undamped contact duration π √(m*/k_n) [s]."""
+    """theory.md (7): min over linear contact pairs of 2 √(m*/k_n) [s], the leapfrog stability
+    limit of the contact spring (the same form as the bond time (6))."""
     if np.size(m_star) == 0:
         return math.inf
-    return float(np.min(math.pi * np.sqrt(np.asarray(m_star, float) / np.asarray(kn, float))))
+    return float(np.min(2.0 * np.sqrt(np.asarray(m_star, float) / np.asarray(kn, float))))
 
 
 def advise(radius, density, youngs_modulus, poisson_ratio, bond_m_min=(), bond_E=(), bond_G=(),
