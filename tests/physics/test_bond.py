@@ -165,7 +165,7 @@ def test_one_bond_factory_gives_free_oscillation_at_axial_frequency():
     period = 2 * math.pi * math.sqrt(m / k)
     x0 = sim.position.copy()
     x0[0, 0] += 1e-7
-    sim._x[sim._inv[0], 0] = x0[0, 0]
+    sim.set_position(x0)
     xs = []
     n = int(2 * period / sim.dt)
     for _ in range(n):

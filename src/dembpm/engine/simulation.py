@@ -751,6 +751,16 @@ class Simulation:
     def inertia(self):
         return self._user(self._I)
 
+    def set_position(self, position):
+        """Overwrite positions [m] (user order, N×3); the neighbour list is rebuilt next step."""
+        n = len(self._x)
+        x = V.array("position", position, "m", (n, 3))
+        lo, hi = self.domain
+        if np.any(x < lo) or np.any(x > hi):
+            raise V.ParameterError("position: every particle must stay inside the domain (m)")
+        self._x[:] = x[self._perm]
+        self._ip[L.IP_REBUILD] = 1
+
     def set_velocity(self, velocity=None, angular_velocity=None):
         """Overwrite velocities [m/s] / angular velocities [rad/s] (user order, N×3)."""
         n = len(self._x)
