@@ -10,6 +10,7 @@ import json
 import sys
 
 from ._validate import ParameterError
+from .scenarios import defaults as D
 
 
 def _cmd_presets(a) -> int:
@@ -121,20 +122,21 @@ def _execute(scen, out, a, extra_config=None) -> int:
 
 
 def _common_sim(sp):
-    sp.add_argument("--preset", default="LF", help="HF-A, HF-B, LF or uncoated (default LF)")
-    sp.add_argument("--seed", type=int, default=0)
+    sp.add_argument("--preset", default=D.PRESET, help=f"HF-A, HF-B, LF or uncoated (default {D.PRESET})")
+    sp.add_argument("--seed", type=int, default=D.SEED, help=f"seed of the granule and every draw (default {D.SEED})")
     sp.add_argument("--dt", type=float, default=None, help="time step [s] (default: the advisor's)")
-    sp.add_argument("--threads", type=int, default=1)
-    sp.add_argument("--outputs", type=int, default=400, help="recorded points")
-    sp.add_argument("--snapshots", type=int, default=10, help="particle/bond snapshots (HDF5, ParaView)")
+    sp.add_argument("--threads", type=int, default=D.THREADS, help=f"worker threads (default {D.THREADS})")
+    sp.add_argument("--outputs", type=int, default=D.OUTPUTS, help=f"recorded points (default {D.OUTPUTS})")
+    sp.add_argument("--snapshots", type=int, default=D.SNAPSHOTS,
+                    help=f"particle/bond snapshots (HDF5, ParaView; default {D.SNAPSHOTS})")
     sp.add_argument("--out", default=None, help="results folder")
     sp.add_argument("--json", action="store_true", help="print the summary as JSON")
     _resume_args(sp)
 
 
 def _resume_args(sp):
-    sp.add_argument("--checkpoint-every", type=int, default=50, metavar="OUTPUTS",
-                    help="write a checkpoint every OUTPUTS outputs (default 50)")
+    sp.add_argument("--checkpoint-every", type=int, default=D.CHECKPOINT_EVERY, metavar="OUTPUTS",
+                    help=f"write a checkpoint every OUTPUTS outputs (default {D.CHECKPOINT_EVERY})")
     sp.add_argument("--resume", action="store_true", help="continue the run checkpointed in --out DIR")
 
 
@@ -201,7 +203,7 @@ def main(argv=None) -> int:
     sp.set_defaults(func=_cmd_presets)
     sa = sub.add_parser("agglomerate", help="build one granule and print its summary")
     sa.add_argument("--preset", required=True, help="HF-A, HF-B, LF or uncoated")
-    sa.add_argument("--seed", type=int, default=0)
+    sa.add_argument("--seed", type=int, default=D.SEED)
     sa.add_argument("--relax", choices=["free", "confined"], default="free",
                     help="free: relax without confinement, bonds at rest (default); confined: pre-stressed")
     sa.add_argument("--diameter", type=float, default=None, help="outer diameter [m]")
@@ -214,18 +216,26 @@ def main(argv=None) -> int:
     sa.set_defaults(func=_cmd_agglomerate)
     ss = sub.add_parser("spt", help="single-particle compression test")
     _common_sim(ss)
-    ss.add_argument("--velocity", type=float, default=0.01, help="punch velocity [m/s] (default 0.01)")
-    ss.add_argument("--max-strain", type=float, default=0.35, help="punch travel / granule height (default 0.35)")
+    ss.add_argument("--velocity", type=float, default=D.SPT_VELOCITY,
+                    help=f"punch velocity [m/s] (default {D.SPT_VELOCITY:g})")
+    ss.add_argument("--max-strain", type=float, default=D.SPT_MAX_STRAIN,
+                    help=f"punch travel / granule height [-] (default {D.SPT_MAX_STRAIN:g})")
     ss.set_defaults(func=_cmd_spt)
     sm = sub.add_parser("mpt", help="multi-particle compression test")
     _common_sim(sm)
     sm.add_argument("--agglomerates", type=int, default=None, help="number of granules (default: from --target-mass)")
-    sm.add_argument("--target-mass", type=float, default=None, help="specimen mass [kg] (default 7.1e-3)")
-    sm.add_argument("--cylinder-diameter", type=float, default=50e-3, help="inner diameter [m] (default 0.05)")
-    sm.add_argument("--height", type=float, default=14.3e-3, help="cylinder fill height [m] (default 0.0143)")
-    sm.add_argument("--velocity", type=float, default=0.1, help="punch velocity [m/s] (default 0.1)")
-    sm.add_argument("--displacement", type=float, default=11e-3, help="punch travel [m] (default 0.011)")
-    sm.add_argument("--threshold", type=float, default=1e3, help="strain threshold force [N] (default 1000)")
+    sm.add_argument("--target-mass", type=float, default=None,
+                    help=f"specimen mass [kg] (default {D.MPT_TARGET_MASS:g} without --agglomerates)")
+    sm.add_argument("--cylinder-diameter", type=float, default=D.MPT_CYLINDER_DIAMETER,
+                    help=f"inner diameter [m] (default {D.MPT_CYLINDER_DIAMETER:g})")
+    sm.add_argument("--height", type=float, default=D.MPT_HEIGHT,
+                    help=f"cylinder fill height [m] (default {D.MPT_HEIGHT:g})")
+    sm.add_argument("--velocity", type=float, default=D.MPT_VELOCITY,
+                    help=f"punch velocity [m/s] (default {D.MPT_VELOCITY:g})")
+    sm.add_argument("--displacement", type=float, default=D.MPT_DISPLACEMENT,
+                    help=f"punch travel [m] (default {D.MPT_DISPLACEMENT:g})")
+    sm.add_argument("--threshold", type=float, default=D.MPT_THRESHOLD,
+                    help=f"strain threshold force [N] (default {D.MPT_THRESHOLD:g})")
     sm.set_defaults(func=_cmd_mpt)
     sr = sub.add_parser("run", help="run a TOML configuration file")
     sr.add_argument("config")
@@ -234,8 +244,8 @@ def main(argv=None) -> int:
     _resume_args(sr)
     sr.set_defaults(func=_cmd_run)
     st = sub.add_parser("timestep", help="the time-step advisor for a preset")
-    st.add_argument("--preset", default="LF")
-    st.add_argument("--seed", type=int, default=0)
+    st.add_argument("--preset", default=D.PRESET)
+    st.add_argument("--seed", type=int, default=D.SEED)
     st.add_argument("--json", action="store_true")
     st.set_defaults(func=_cmd_timestep)
     sq = sub.add_parser("plot", help="plot one or several results folders (overlaid)")

@@ -67,6 +67,9 @@ import math
 import os
 
 from .._validate import ParameterError, config_value, read_toml, sections
+from ..scenarios import defaults as D
+
+DEFAULT_CURVE = "coated"              # the study's calibration target
 
 INF = math.inf
 # key: (unit, lo, hi, type): type num | num0 | int | str | bool | dt | list | table | base | pair
@@ -130,7 +133,7 @@ def resolve(raw: dict, base_dir: str = ".") -> dict:
     t = cfg["target"]
     if t.get("objective", "sse") not in ("sse", "nrmse"):
         raise ParameterError(f"[target] objective = {t['objective']!r} must be \"sse\" or \"nrmse\"")
-    c = t.get("curve", "coated")
+    c = t.get("curve", DEFAULT_CURVE)
     if c not in ("coated", "uncoated") and not os.path.isabs(c):
         c = os.path.join(base_dir, c)
     t["curve"] = c
@@ -150,7 +153,7 @@ def build(cfg: dict) -> dict:
     from .problem import SPTProblem
     from .pso import PSOOptions
     from .space import ParameterSpace, study_space
-    p = get_preset(cfg["preset"].get("name", "LF"), **cfg["preset"].get("overrides", {}))
+    p = get_preset(cfg["preset"].get("name", D.PRESET), **cfg["preset"].get("overrides", {}))
     sp = cfg["space"]
     params = []
     if "study" in sp:
@@ -164,14 +167,16 @@ def build(cfg: dict) -> dict:
     if not params:
         raise ParameterError("[space] give study = \"LF\" (etc.) and/or [[space.parameter]] tables")
     space = ParameterSpace(params, sp.get("study", "custom"))
-    cur = get_curve(cfg["target"].get("curve", "coated"))
+    cur = get_curve(cfg["target"].get("curve", DEFAULT_CURVE))
     if "max_displacement_m" in cfg["target"]:
         cur = cur.truncated(cfg["target"]["max_displacement_m"])
-    s = cfg["spt"]
-    problem = SPTProblem(p, space, cur, objective_kind=cfg["target"].get("objective", "sse"),
-                         seed=s.get("seed", 0), velocity=s.get("velocity_m_per_s", 0.01), dt=s.get("dt_s"),
-                         max_strain=s.get("max_strain"), outputs=s.get("outputs", 300), threads=s.get("threads", 1),
-                         name=cfg["study"].get("out", ""), post_crush=cfg["target"].get("post_crush", "zero"))
+    keys = {"seed": "seed", "velocity_m_per_s": "velocity", "dt_s": "dt", "max_strain": "max_strain",
+            "outputs": "outputs", "threads": "threads"}              # absent keys: SPTProblem's defaults
+    kw = {keys[k]: v for k, v in cfg["spt"].items() if k in keys}
+    for key, name in (("objective", "objective_kind"), ("post_crush", "post_crush")):
+        if key in cfg["target"]:
+            kw[name] = cfg["target"][key]
+    problem = SPTProblem(p, space, cur, name=cfg["study"].get("out", ""), **kw)
     o = {k: v for k, v in cfg["pso"].items() if k not in ("seed", "start_from_preset")}
     opts = PSOOptions(**o)
     sens = cfg["sensitivity"]

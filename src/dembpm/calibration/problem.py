@@ -24,6 +24,7 @@ from .. import __version__
 from .. import _validate as V
 from ..granules.presets import Preset, preset as get_preset
 from ..data.curves import Curve
+from ..scenarios import defaults as D
 from .objective import OBJECTIVES, objective
 from .space import ParameterSpace
 
@@ -64,7 +65,7 @@ class SPTProblem:
     The stored curve is always the raw one."""
 
     def __init__(self, preset, space: ParameterSpace, curve: Curve | None = None, *, objective_kind: str = "sse",
-                 seed: int = 0, velocity: float = 0.01, dt=None, max_strain: float | None = None,
+                 seed: int = D.SEED, velocity: float = D.SPT_VELOCITY, dt=None, max_strain: float | None = None,
                  outputs: int = 300, threads: int = 1, granule=None, name: str = "",
                  post_crush: str = "zero"):
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
@@ -91,7 +92,7 @@ class SPTProblem:
         g = self._granule()
         self.height = _height(g)
         if max_strain is None:
-            max_strain = (1.02 * float(curve.displacement_m[-1]) / self.height) if curve is not None else 0.35
+            max_strain = (1.02 * float(curve.displacement_m[-1]) / self.height) if curve is not None else D.SPT_MAX_STRAIN
         self.max_strain = V.number("max_strain", max_strain, "-", 0.0, 0.95, lo_open=True)
         if curve is not None and self.max_strain * self.height < curve.displacement_m[-1]:
             raise V.ParameterError(f"max_strain = {self.max_strain:g}: the punch travel "

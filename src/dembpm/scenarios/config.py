@@ -2,6 +2,8 @@
 
 Every key carries its unit in its name (``velocity_m_per_s``, ``dt_s``); a bad file gives an
 error naming the key, the value, its unit and the accepted range, and nothing is written.
+Every key is optional: an absent key takes the constructor's default
+(:mod:`dembpm.scenarios.defaults`); the values below are examples.
 
     [scenario]
     kind = "spt"                      # "spt" or "mpt"
@@ -38,6 +40,7 @@ import math
 
 from .._validate import ParameterError, config_value, read_toml, sections
 from ..granules.presets import preset as get_preset
+from . import defaults as D
 
 INF = math.inf
 # key: (unit, lo, hi, type) ; type "num" | "int" | "str" | "dt" | "table"
@@ -76,7 +79,7 @@ def resolve(raw: dict) -> dict:
     other = "mpt" if kind == "spt" else "spt"
     if other in cfg:
         raise ParameterError(f"[{other}] does not apply to a {kind} scenario")
-    name = cfg.get("preset", {}).get("name", "LF")
+    name = cfg.get("preset", {}).get("name", D.PRESET)
     overrides = dict(cfg.get("preset", {}).get("overrides", {}))
     if "mass_scaling" in cfg.get("simulation", {}):
         overrides["mass_scaling"] = cfg["simulation"]["mass_scaling"]
@@ -88,22 +91,27 @@ def resolve(raw: dict) -> dict:
     return cfg
 
 
+#: TOML key -> constructor keyword, per section (absent keys take the constructors' defaults,
+#: :mod:`dembpm.scenarios.defaults`)
+KEYWORDS = {
+    "simulation": {"seed": "seed", "dt_s": "dt", "threads": "threads", "outputs": "outputs",
+                   "overlap_guard": "overlap_guard", "snapshots": "snapshots"},
+    "spt": {"velocity_m_per_s": "velocity", "max_strain": "max_strain"},
+    "mpt": {"n_agglomerates": "n_agglomerates", "target_mass_kg": "target_mass",
+            "cylinder_diameter_m": "cylinder_diameter", "height_m": "height", "velocity_m_per_s": "velocity",
+            "displacement_m": "displacement", "threshold_N": "threshold"},
+}
+
+
 def scenario_from(cfg: dict):
     """The SPT or MPT object described by a resolved configuration."""
     from .mpt import MPT
     from .spt import SPT
     p = get_preset(cfg["preset"]["name"], **cfg["preset"]["overrides"])
-    sim = cfg.get("simulation", {})
-    common = dict(seed=sim.get("seed", 0), dt=sim.get("dt_s"), threads=sim.get("threads", 1),
-                  outputs=sim.get("outputs", 400))
-    for k in ("overlap_guard", "snapshots"):
-        if k in sim:
-            common[k] = sim[k]
-    if cfg["scenario"]["kind"] == "spt":
-        s = cfg.get("spt", {})
-        return SPT(p, velocity=s.get("velocity_m_per_s", 0.01), max_strain=s.get("max_strain", 0.35), **common)
-    m = cfg.get("mpt", {})
-    return MPT(p, n_agglomerates=m.get("n_agglomerates"), target_mass=m.get("target_mass_kg"),
-               cylinder_diameter=m.get("cylinder_diameter_m", 50e-3), height=m.get("height_m", 14.3e-3),
-               velocity=m.get("velocity_m_per_s", 0.1), displacement=m.get("displacement_m", 11e-3),
-               threshold=m.get("threshold_N", 1e3), **common)
+    kind = cfg["scenario"]["kind"]
+    kw = {}
+    for section in ("simulation", kind):
+        for key, value in cfg.get(section, {}).items():
+            if key in KEYWORDS[section]:
+                kw[KEYWORDS[section][key]] = value
+    return (SPT if kind == "spt" else MPT)(p, **kw)

@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 from .. import _validate as V
+from . import defaults as D
 from ..granules.agglomerate import generate
 from ..granules.presets import Preset, preset as get_preset
 from ..granules.specimen import BASE_WALL as BASE, PUNCH_WALL as PUNCH, build_specimen
@@ -23,13 +24,14 @@ class MPT:
     ``threshold`` [N] (study: 1 kN), relative to the bed height then; stress = F / cross-section.
     A scaled-down cylinder makes CPU-sized MPTs possible (stress stays force per cross-section)."""
 
-    def __init__(self, preset="LF", *, n_agglomerates: int | None = None, target_mass: float | None = None,
-                 cylinder_diameter: float = 50e-3, height: float = 14.3e-3, velocity: float = 0.1,
-                 displacement: float = 11e-3, threshold: float = 1e3, seed: int = 0, dt=None, outputs: int = 400,
-                 threads: int = 1, overlap_guard: float = 0.95, snapshots: int = 10):
+    def __init__(self, preset=D.PRESET, *, n_agglomerates: int | None = None, target_mass: float | None = None,
+                 cylinder_diameter: float = D.MPT_CYLINDER_DIAMETER, height: float = D.MPT_HEIGHT,
+                 velocity: float = D.MPT_VELOCITY, displacement: float = D.MPT_DISPLACEMENT,
+                 threshold: float = D.MPT_THRESHOLD, seed: int = D.SEED, dt=None, outputs: int = D.OUTPUTS,
+                 threads: int = D.THREADS, overlap_guard: float = D.OVERLAP_GUARD, snapshots: int = D.SNAPSHOTS):
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         if n_agglomerates is None and target_mass is None:
-            target_mass = 7.1e-3
+            target_mass = D.MPT_TARGET_MASS
         self.n_agglomerates, self.target_mass = n_agglomerates, target_mass
         self.cylinder_diameter = V.number("cylinder_diameter", cylinder_diameter, "m", 0.0, math.inf, lo_open=True)
         self.height = V.number("height", height, "m", 0.0, math.inf, lo_open=True)
@@ -61,7 +63,7 @@ class MPT:
                 "snapshot_every": max(self.outputs // self.snapshots, 1) if self.snapshots else 0}
 
     def run(self, callback=None, progress: bool = False, checkpoint: str | None = None,
-            checkpoint_every: int = 50, stop_after: int | None = None) -> Result:
+            checkpoint_every: int = D.CHECKPOINT_EVERY, stop_after: int | None = None) -> Result:
         state = execute(self.start(), callback, progress, checkpoint, checkpoint_every, stop_after)
         return self.result(state)
 

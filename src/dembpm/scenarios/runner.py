@@ -17,6 +17,7 @@ import time
 from ..errors import Interrupted, ParameterError
 from ..io.atomic import atomic_write
 from ..io.vtk import snapshot
+from . import defaults as D
 from .progress import Progress
 
 FORMAT = "dembpm-checkpoint-1"
@@ -41,7 +42,8 @@ def load_checkpoint(path: str) -> dict:
     return state
 
 
-def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpoint_every=50, stop_after=None):
+def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpoint_every=D.CHECKPOINT_EVERY,
+            stop_after=None):
     """Advance ``state['sim']`` to ``state['steps']`` in chunks of ``checkpoint_every`` outputs.
     ``stop_after``: stop (as on Ctrl-C) at the first output boundary at or after this step —
     for tests and batch schedulers."""
@@ -96,7 +98,7 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
     return state
 
 
-def resume(path: str, callback=None, progress=False, checkpoint_every=50):
+def resume(path: str, callback=None, progress=False, checkpoint_every=D.CHECKPOINT_EVERY):
     """Continue a checkpointed run to its end and return its :class:`Result`."""
     state = load_checkpoint(path)
     execute(state, callback, progress, checkpoint=path, checkpoint_every=checkpoint_every)

@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 from .. import _validate as V
+from . import defaults as D
 from ..granules.agglomerate import Agglomerate, generate
 from ..granules.presets import Preset, preset as get_preset
 from ..engine import PlaneWall
@@ -26,9 +27,10 @@ class SPT:
     height; study: 0.35).  ``dt`` [s]: None = the advisor's step.  ``outputs``: number of
     recorded points."""
 
-    def __init__(self, preset="LF", *, seed: int = 0, velocity: float = 0.01, max_strain: float = 0.35,
-                 dt=None, outputs: int = 400, threads: int = 1, granule: Agglomerate | None = None,
-                 overlap_guard: float = 0.95, drop: float = 0.3, snapshots: int = 10):
+    def __init__(self, preset=D.PRESET, *, seed: int = D.SEED, velocity: float = D.SPT_VELOCITY,
+                 max_strain: float = D.SPT_MAX_STRAIN, dt=None, outputs: int = D.OUTPUTS, threads: int = D.THREADS,
+                 granule: Agglomerate | None = None, overlap_guard: float = D.OVERLAP_GUARD, drop: float = D.SPT_DROP,
+                 snapshots: int = D.SNAPSHOTS):
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         self.seed = V.integer("seed", seed, 0)
         self.velocity = V.number("velocity", velocity, "m/s", 0.0, math.inf, lo_open=True, hi_open=True)
@@ -73,7 +75,7 @@ class SPT:
         return r
 
     def run(self, callback=None, progress: bool = False, checkpoint: str | None = None,
-            checkpoint_every: int = 50, stop_after: int | None = None) -> Result:
+            checkpoint_every: int = D.CHECKPOINT_EVERY, stop_after: int | None = None) -> Result:
         """Run to the end and return the result.  ``checkpoint``: a path written atomically every
         ``checkpoint_every`` outputs (resume with :func:`dembpm.scenarios.runner.resume`)."""
         state = execute(self.start(), callback, progress, checkpoint, checkpoint_every, stop_after)

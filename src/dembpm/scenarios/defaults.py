@@ -1,0 +1,22 @@
+"""Default settings of the scenarios (SI units): the one source that the constructors
+(:class:`~dembpm.scenarios.SPT`, :class:`~dembpm.scenarios.MPT`), the command line and the TOML
+schema read.  Values follow the study (theory.md, section 10) unless noted."""
+
+PRESET = "LF"                  # parameter set
+SEED = 0                       # fixes the granule, the specimen and every random draw
+THREADS = 1                    # single-threaded by default (safe on shared machines)
+OUTPUTS = 400                  # recorded points of a run
+SNAPSHOTS = 10                 # particle/bond snapshots (HDF5, ParaView)
+OVERLAP_GUARD = 0.95           # fraction of the smaller radius beyond which a run stops
+CHECKPOINT_EVERY = 50          # outputs between checkpoints
+
+SPT_VELOCITY = 0.01            # m/s, punch (study: 10 mm/s)
+SPT_MAX_STRAIN = 0.35          # punch travel / granule height (study)
+SPT_DROP = 0.3                 # force drop that marks the crushing point, theory.md (46)
+
+MPT_TARGET_MASS = 7.1e-3       # kg of granules (study), used when no count is given
+MPT_CYLINDER_DIAMETER = 50e-3  # m, inner diameter (study)
+MPT_HEIGHT = 14.3e-3           # m, fill height (the study's bed height)
+MPT_VELOCITY = 0.1             # m/s, punch (study)
+MPT_DISPLACEMENT = 11e-3       # m, punch travel (study)
+MPT_THRESHOLD = 1e3            # N, force from which strain is counted (study)
