@@ -23,6 +23,10 @@ P_KN = 6                   # Hooke normal stiffness k_n [N/m] (0 for Hertz–Min
 P_KT = 7                   # Hooke tangential stiffness k_t [N/m] (0 for Hertz–Mindlin)
 N_PAIR_COLUMNS = 8
 
+# ---------------------------------------------------------------- wall kinds, theory.md (24), (25)
+PLANE = 0                  # infinite plane through p, normal a towards the particles
+CYLINDER = 1               # inner surface of a cylinder, axis through p along a, radius R_c
+
 # ---------------------------------------------------------------- bond laws and break causes
 ELASTIC = 0                # theory.md (37)
 ELASTO_PLASTIC = 1         # theory.md (38)

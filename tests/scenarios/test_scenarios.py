@@ -92,9 +92,44 @@ def test_hdf5_and_paraview_files(spt_result):
         root = ET.parse(os.path.join(folder, "paraview", f)).getroot()
         piece = next(root.iter("Piece"))
         assert int(piece.get("NumberOfPoints")) == r.summary["n_particles"]
-        assert {a.get("Name") for a in root.iter("DataArray")} >= {"radius", "velocity", "force", "material"}
+        assert {a.get("Name") for a in root.iter("DataArray")} >= {"radius", "velocity", "angular_velocity",
+                                                                     "force", "material"}
     bonds = ET.parse(os.path.join(folder, "paraview", "bonds_00000.vtp")).getroot()
     assert int(next(bonds.iter("Piece")).get("NumberOfLines")) == r.summary["n_bonds"]
+    # walls: one disc per plate, in the plate's plane at the time of the snapshot (the punch moves)
+    walls = [d.get("file") for d in ET.parse(os.path.join(folder, "paraview", "walls.pvd")).getroot().iter("DataSet")]
+    assert len(walls) == len(r.snapshots)
+    for f, snap in zip((walls[0], walls[-1]), (r.snapshots[0], r.snapshots[-1])):
+        root = ET.parse(os.path.join(folder, "paraview", f)).getroot()
+        assert int(next(root.iter("Piece")).get("NumberOfPolys")) == 2
+        z = _points(root)[:, 2]
+        n = len(z) // 2
+        assert np.allclose(z[:n], snap["wall_position"][0, 2], rtol=0, atol=1e-12)       # base
+        assert np.allclose(z[n:], snap["wall_position"][1, 2], rtol=0, atol=1e-12)       # punch
+    assert r.snapshots[-1]["wall_position"][1, 2] < r.snapshots[0]["wall_position"][1, 2]
+
+
+def _points(root):
+    import base64
+    arr = next(a for a in root.iter("DataArray") if a.get("Name") == "Points")
+    raw = base64.b64decode(arr.text)[4:]
+    return np.frombuffer(raw, dtype=np.float64).reshape(-1, 3)
+
+
+def test_cylinder_wall_surface():
+    """A cylinder wall is drawn as its surface: every point at the cylinder's radius from its axis,
+    spanning the plates along the axis; plates are discs of the cylinder's radius."""
+    from dembpm.io.vtk import SEGMENTS, wall_surfaces
+    snap = {"position": np.array([[0.0, 0.0, 1e-3], [1e-3, 0.0, 2e-3]]), "radius": np.array([2e-4, 2e-4]),
+            "wall_kind": np.array([0, 1, 0]), "wall_position": np.array([[0, 0, 0.0], [0, 0, 0.0], [0, 0, 4e-3]]),
+            "wall_axis": np.array([[0, 0, 1.0], [0, 0, 1.0], [0, 0, -1.0]]), "wall_radius": np.array([0, 5e-3, 0])}
+    pts, polys, ids = wall_surfaces(snap)
+    assert ids.count(1) == SEGMENTS and ids.count(0) == 1 and ids.count(2) == 1
+    cyl = np.unique(np.concatenate([polys[k] for k in range(len(ids)) if ids[k] == 1]))
+    assert np.allclose(np.hypot(pts[cyl, 0], pts[cyl, 1]), 5e-3, rtol=1e-12)
+    assert pts[cyl, 2].min() <= 0.0 and pts[cyl, 2].max() >= 4e-3
+    disc = polys[ids.index(2)]
+    assert np.allclose(np.hypot(pts[disc, 0], pts[disc, 1]), 5e-3, rtol=1e-12) and np.allclose(pts[disc, 2], 4e-3)
 
 
 def test_spt_domain_leaves_room_for_ejected_fragments():

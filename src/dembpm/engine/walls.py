@@ -1,4 +1,4 @@
-"""Rigid walls with prescribed velocity schedules (physics.md: a wall is body 2, R₂ = m₂ = ∞)."""
+"""Rigid walls with prescribed velocity schedules, theory.md (24)–(26)."""
 from __future__ import annotations
 
 import math
@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _validate as V
-from ..physics.walls import CYLINDER, PLANE
+from ..layout import CYLINDER, PLANE
 
 
 @dataclass(frozen=True)

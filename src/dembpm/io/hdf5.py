@@ -34,8 +34,9 @@ def write_results(path: str, result, snapshots=(), version: str = "") -> str:
                 h = s.create_group(f"{k:05d}")
                 h.attrs["time_s"] = snap["time_s"]
                 h.attrs["step"] = snap["step"]
-                for name in ("position", "velocity", "force", "radius", "material", "bond_i", "bond_j",
-                             "bond_strain", "bond_active"):
+                for name in ("position", "velocity", "angular_velocity", "force", "radius", "material", "bond_i",
+                             "bond_j", "bond_strain", "bond_active", "wall_kind", "wall_position", "wall_axis",
+                             "wall_radius"):
                     h.create_dataset(name, data=np.asarray(snap[name]), compression="gzip", compression_opts=1)
     return atomic_write(path, write)
 

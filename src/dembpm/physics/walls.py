@@ -1,14 +1,13 @@
-"""Geometry of rigid walls (physics.md: a wall is body 2 with R2 = ∞, m2 = ∞).
+"""Geometry of rigid walls, theory.md (24)–(26) (a wall is body 2 with R₂ = ∞, m₂ = ∞).
 
-Kinds: 0 = infinite plane through p with unit normal a pointing to the particles' side;
-1 = inner surface of a cylinder with axis through p along unit a and radius Rc.
+Kinds (:mod:`dembpm.layout`): ``PLANE``, an infinite plane through p with unit normal a pointing
+to the particles' side; ``CYLINDER``, the inner surface of a cylinder with axis through p along
+unit a and radius Rc.
 """
 import math
 
 from .._jit import body
-
-PLANE = 0
-CYLINDER = 1
+from ..layout import PLANE
 
 
 @body
@@ -18,7 +17,7 @@ def wall_gap(kind, px, py, pz, ax, ay, az, Rc, x, y, z, R):
     dx = x - px
     dy = y - py
     dz = z - pz
-    if kind == 0:
+    if kind == PLANE:
         dist = dx * ax + dy * ay + dz * az
         return dist - R, -ax, -ay, -az
     h = dx * ax + dy * ay + dz * az

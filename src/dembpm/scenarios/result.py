@@ -35,7 +35,7 @@ class Result:
 
     def write(self, folder: str) -> dict:
         """Write series.csv, broken_bonds.csv, summary.json, results.h5 (HDF5: series, log, metadata,
-        snapshots) and paraview/ (particles/bonds .vtp + .pvd collections), each atomically."""
+        snapshots) and paraview/ (particles, bonds and walls: .vtp + .pvd collections), each atomically."""
         os.makedirs(folder, exist_ok=True)
         paths = {"series": os.path.join(folder, "series.csv"),
                  "broken_bonds": os.path.join(folder, "broken_bonds.csv"),
@@ -58,6 +58,7 @@ class Result:
             times = [s["time_s"] for s in self.snapshots]
             paths["paraview"] = vtk.write_collection(pv, times, "particles")
             vtk.write_collection(pv, times, "bonds")
+            vtk.write_collection(pv, times, "walls")
         return paths
 
     @classmethod
