@@ -58,7 +58,7 @@ def _cmd_agglomerate(a) -> int:
     return 0
 
 
-def _finish(result, out, as_json) -> int:
+def _finish(result, out, as_json, run_log=None) -> int:
     import os
     from .io.atomic import write_text
     from .scenarios import plots
@@ -69,6 +69,8 @@ def _finish(result, out, as_json) -> int:
         paths["plot_stress"], paths["plot_bonds"] = plots.mpt_plots(
             [result], os.path.join(out, "stress_strain.png"), os.path.join(out, "bonds_overlap.png"))
     paths["config"] = write_text(os.path.join(out, "config.json"), json.dumps(result.config, indent=2, default=str))
+    if run_log:
+        paths["run_log"] = run_log
     if as_json:
         print(json.dumps(result.summary, default=float))
     else:
@@ -88,37 +90,41 @@ def _finish(result, out, as_json) -> int:
 
 
 def _execute(scen, out, a, extra_config=None) -> int:
-    """Run (or resume) a scenario into ``out`` with checkpoints; Ctrl-C stops cleanly."""
+    """Run (or resume) a scenario into ``out`` with checkpoints and a run log; Ctrl-C stops cleanly."""
     import os
     from .errors import Interrupted
+    from .io.runlog import RunLog
     from .scenarios.runner import execute, load_checkpoint
-    os.makedirs(out, exist_ok=True)
     ckpt = os.path.join(out, "checkpoint.pkl")
-    if getattr(a, "resume", None):
-        state = load_checkpoint(ckpt)
-        scen = state["scenario"]
-        print(f"resuming {ckpt} at step {state['sim'].step} of {state['steps']}")
-    else:
-        state = scen.start()
-    sim = state["sim"]
-    if not a.json:
-        how = (f"from the advisor: {sim.advice}" if getattr(scen, "dt", None) is None else "given")
-        print(f"time step {sim.dt:.4e} s ({how}); {state['steps']} steps; {sim.n_particles} particles, "
-              f"{sim.n_bonds} bonds", flush=True)
-    try:
-        execute(state, progress=not a.json, checkpoint=ckpt, checkpoint_every=a.checkpoint_every)
-    except Interrupted:
+    with RunLog(out, keep_previous=bool(getattr(a, "resume", None))) as runlog:   # written once out exists
+        if getattr(a, "resume", None):
+            state = load_checkpoint(ckpt)
+            scen = state["scenario"]
+        else:
+            state = scen.start()             # validated and built before anything is written
+        os.makedirs(out, exist_ok=True)
+        sim = state["sim"]
+        if getattr(a, "resume", None):
+            print(f"resuming {ckpt} at step {sim.step} of {state['steps']}")
+        if not a.json:
+            how = (f"from the advisor: {sim.advice}" if getattr(scen, "dt", None) is None else "given")
+            print(f"time step {sim.dt:.4e} s ({how}); {state['steps']} steps; {sim.n_particles} particles, "
+                  f"{sim.n_bonds} bonds", flush=True)
+        try:
+            execute(state, progress=not a.json, checkpoint=ckpt, checkpoint_every=a.checkpoint_every,
+                    after_chunk=runlog.write)
+        except Interrupted:
+            r = scen.result(state)
+            if extra_config:
+                r.config.update(extra_config)
+            r.write(out)
+            print(f"\nstopped at step {state['sim'].step} of {state['steps']}: results so far and checkpoint in "
+                  f"{os.path.abspath(out)}; continue with --resume {out}", file=sys.stderr)
+            return 130
         r = scen.result(state)
         if extra_config:
             r.config.update(extra_config)
-        r.write(out)
-        print(f"\nstopped at step {state['sim'].step} of {state['steps']}: results so far and checkpoint in "
-              f"{os.path.abspath(out)}; continue with --resume {out}", file=sys.stderr)
-        return 130
-    r = scen.result(state)
-    if extra_config:
-        r.config.update(extra_config)
-    return _finish(r, out, a.json)
+        return _finish(r, out, a.json, runlog.path)
 
 
 def _common_sim(sp):

@@ -74,6 +74,11 @@ def test_cli_run_writes_results_and_bad_config_writes_nothing(tmp_path):
         assert (out / f).exists(), f
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["resolved_config"]["simulation"]["seed"] == 3
+    log = (out / "run.log").read_text()
+    import dembpm
+    assert log.startswith(f"dembpm {dembpm.__version__}\ncommand: ") and " run " in log.splitlines()[1]
+    assert "host: " in log and "numba " in log
+    assert "granule LF seed 3" in log and "SPT finished:" in log and "us/step" in log
     bad_out = tmp_path / "bad"
     r = run_cli("run", write(tmp_path, GOOD.replace("max_strain = 0.1", "max_strain = 7"), "bad.toml"),
                 "--out", str(bad_out))

@@ -83,7 +83,24 @@ def _executor(cfg):
         yield ex
 
 
-def cmd_calibrate(a) -> int:
+def _logged(fn):
+    """Run a command with an ExitStack on which it opens the results folder's run log."""
+    def run(a) -> int:
+        with contextlib.ExitStack() as stack:
+            return fn(a, stack)
+    run.__name__ = run.__qualname__ = fn.__name__.lstrip("_")
+    run.__doc__ = fn.__doc__
+    return run
+
+
+def _open_out(out, stack):
+    from ..io.runlog import RunLog
+    os.makedirs(out, exist_ok=True)
+    return stack.enter_context(RunLog(out))
+
+
+@_logged
+def cmd_calibrate(a, stack) -> int:
     from .calibrate import calibrate
     from ..errors import Interrupted
     from .evaluator import Evaluator
@@ -91,7 +108,7 @@ def cmd_calibrate(a) -> int:
     cfg, objs, out, store = _setup(a)
     problem, space = objs["problem"], objs["space"]
     unit = "N²" if problem.objective_kind == "sse" else "(-)"
-    os.makedirs(out, exist_ok=True)
+    runlog = _open_out(out, stack)
     write_json(os.path.join(out, "study.json"), {"command": "calibrate", "config": cfg, "problem": problem.describe(),
                                                  "fingerprint": problem.fingerprint(), "store": os.path.abspath(store)})
     prog = Progress(a.json)
@@ -110,6 +127,7 @@ def cmd_calibrate(a) -> int:
         except (Interrupted, KeyboardInterrupt) as e:
             return _stopped(e, ev, store)
     paths = calibration_report(res, problem, out)
+    paths["run_log"] = runlog.path
     if a.json:
         print(json.dumps(res.to_dict(), default=float))
         return 0
@@ -128,7 +146,8 @@ def cmd_calibrate(a) -> int:
     return 0
 
 
-def cmd_sensitivity(a) -> int:
+@_logged
+def cmd_sensitivity(a, stack) -> int:
     from ..errors import Interrupted
     from .evaluator import Evaluator
     from .report import sensitivity_report, write_json
@@ -138,7 +157,7 @@ def cmd_sensitivity(a) -> int:
     s = cfg["sensitivity"]
     method = s.get("method", "both")
     base = space.from_preset(objs["preset"]) if s.get("base", "preset") == "preset" else s["base"]
-    os.makedirs(out, exist_ok=True)
+    runlog = _open_out(out, stack)
     write_json(os.path.join(out, "study.json"), {"command": "sensitivity", "config": cfg,
                                                  "problem": problem.describe(), "store": os.path.abspath(store)})
     n_oat = 1 + 2 * len(space) if method in ("oat", "both") else 0
@@ -161,6 +180,7 @@ def cmd_sensitivity(a) -> int:
     if not a.json and sys.stderr.isatty():
         print(file=sys.stderr)                      # end the progress line
     paths = sensitivity_report(oat, mor, out)
+    paths["run_log"] = runlog.path
     if a.json:
         print(json.dumps({"oat": None if oat is None else oat.to_dict(),
                           "morris": None if mor is None else mor.to_dict()}, default=float))

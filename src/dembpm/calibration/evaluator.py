@@ -24,6 +24,7 @@ propagates and nothing is stored.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import logging
 import math
 import os
 import socket
@@ -33,6 +34,7 @@ from ..errors import Interrupted, ParameterError
 from .store import Record, Store, evaluation_key
 
 __all__ = ["Evaluator", "Interrupted", "run_one"]
+log = logging.getLogger(__name__)
 
 
 def run_one(problem, values: dict, key: str, fingerprint: str, store: Store | None) -> Record:
@@ -108,6 +110,9 @@ class Evaluator:
         if todo:
             self._compute(todo, out)
         self.served += len(keys) - len(todo)      # from the store, or a repeat within the batch
+        failed = sum(1 for k in keys if out[k].status != "ok")
+        log.info("batch of %d points: %d computed, %d from the store or repeated, %d failed; %d computed in all",
+                 len(keys), len(todo), len(keys) - len(todo), failed, self.computed)
         return [out[k] for k in keys]
 
     def _notify(self, rec):

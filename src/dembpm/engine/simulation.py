@@ -443,9 +443,7 @@ class Simulation:
         else:
             self.dt = V.number("dt", dt, "s", 0.0, math.inf, lo_open=True, hi_open=True)
             if self.dt > self.advice.advised_s:
-                msg = f"dt = {self.dt:.3e} s exceeds the {self.advice}"
-                log.warning(msg)
-                warnings.warn(msg, TimeStepWarning, stacklevel=3)
+                warnings.warn(f"dt = {self.dt:.3e} s exceeds the {self.advice}", TimeStepWarning, stacklevel=3)
         self._fp[L.FP_DT] = self.dt
 
     def _n_particle_blocks(self) -> int:

@@ -18,6 +18,7 @@ Generation (physics.md, agglomerate generation; Table 2):
 from __future__ import annotations
 
 import json
+import logging
 import math
 from dataclasses import dataclass
 
@@ -34,6 +35,7 @@ from .presets import PAIR_KINDS, Preset
 CORE_ID, COATING_ID = 0, 1
 TYPE_NAMES = PAIR_KINDS           # bond type ids: 0 core-core, 1 core-coating, 2 coating-coating
 FORMAT = "dembpm-agglomerate-1"
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -193,4 +195,5 @@ def generate(preset: Preset, seed: int = 0, relax_mode: str = "free", outer_diam
     preset_st = preset if st is preset.structure else preset.override(
         **{"structure.outer_diameter": st.outer_diameter, "structure.shell_thickness": st.shell_thickness})
     i, j, bt, d, L0 = make_bonds(x, r, mat, preset_st)
+    log.info("granule %s seed %d (%s): %d particles, %d bonds", preset.name, seed, relax_mode, len(r), len(i))
     return Agglomerate(x, r, mat, i, j, bt, d, L0, preset.name, seed, relax_mode)

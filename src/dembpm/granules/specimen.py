@@ -16,6 +16,7 @@ of its centre).  Seeded: the same seed gives the same specimen.
 """
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, field
 
@@ -31,6 +32,7 @@ from .presets import Preset
 
 
 BASE_WALL, CYLINDER_WALL, PUNCH_WALL = 0, 1, 2      # order of Specimen.walls()
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -145,4 +147,6 @@ def build_specimen(template: Agglomerate, preset: Preset, *, n_agglomerates: int
         "overlapping_pairs": int(len(ov)),
         "pre_compressed": bool(len(ov) and ov.max() > tol * 2 * Ra),
     })
+    log.info("specimen: %d granules, %d particles, %d bonds in a %.4g m x %.4g m cylinder", K, len(spec.radius),
+             len(spec.bond_i), Dc, H)
     return spec

@@ -10,6 +10,7 @@ uninterrupted one (tested).
 """
 from __future__ import annotations
 
+import logging
 import pickle
 import signal
 import time
@@ -21,6 +22,7 @@ from . import defaults as D
 from .progress import Progress
 
 FORMAT = "dembpm-checkpoint-1"
+log = logging.getLogger(__name__)
 __all__ = ["Interrupted", "execute", "load_checkpoint", "resume", "save_checkpoint"]
 
 
@@ -43,10 +45,11 @@ def load_checkpoint(path: str) -> dict:
 
 
 def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpoint_every=D.CHECKPOINT_EVERY,
-            stop_after=None):
+            stop_after=None, after_chunk=None):
     """Advance ``state['sim']`` to ``state['steps']`` in chunks of ``checkpoint_every`` outputs.
     ``stop_after``: stop (as on Ctrl-C) at the first output boundary at or after this step —
-    for tests and batch schedulers."""
+    for tests and batch schedulers.  ``after_chunk()`` is called after each chunk (and its
+    checkpoint), e.g. to rewrite the run log."""
     sim, steps, every = state["sim"], state["steps"], state["every"]
     if stop_after is not None:                 # stop on an output boundary: nothing extra recorded
         stop_after = -(-int(stop_after) // every) * every
@@ -76,6 +79,9 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
     except ValueError:           # not in the main thread: no handler, Ctrl-C behaves as usual
         old = None
     t0 = time.perf_counter()
+    name = state["scenario"].__class__.__name__
+    log.info("%s from step %d to %d (dt %.4e s, output every %d steps): %d particles, %d bonds, %d walls",
+             name, sim.step, steps, sim.dt, every, sim.n_particles, sim.n_bonds, len(sim.walls))
     try:
         chunk = every * max(int(checkpoint_every), 1)
         while sim.step < steps:
@@ -86,12 +92,23 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
                 sim.run(n, output_interval=every, callback=cb)
             state["wall_time_s"] = state.get("wall_time_s", 0.0) + time.perf_counter() - t0
             t0 = time.perf_counter()
+            o = sim.outputs[-1] if sim.outputs else None
+            log.info("step %d of %d (%.1f %%), %.1f s; %d active bonds, %d broken", sim.step, steps,
+                     100.0 * sim.step / max(steps, 1), state["wall_time_s"], o.active_bonds if o else sim.n_bonds,
+                     sim.n_broken_bonds)
             if checkpoint:
                 save_checkpoint(state, checkpoint)
+                log.info("checkpoint %s", checkpoint)
+            if after_chunk is not None:
+                after_chunk()
             if stop["flag"] or (stop_after is not None and sim.step >= stop_after and sim.step < steps):
+                log.warning("stopped at step %d of %d", sim.step, steps)
                 raise Interrupted(f"stopped at step {sim.step} of {steps}", state)
         if snap_every and snaps[-1]["step"] != sim.step:
             snaps.append(snapshot(sim))                # the final state
+        wall = state.get("wall_time_s", 0.0)
+        log.info("%s finished: %d steps in %.1f s (%.1f us/step)", name, sim.step, wall,
+                 1e6 * wall / max(sim.step, 1))
     finally:
         if old is not None:
             signal.signal(signal.SIGINT, old)
