@@ -1,4 +1,4 @@
-"""Benchmark scenes: LF granules (the LF preset: paper-data.md Tables 2–4) between two plates."""
+"""Benchmark scenes: LF granules (the LF preset: the study's Tables 2–4, docs/theory.md section 10) between two plates."""
 from __future__ import annotations
 
 import numpy as np

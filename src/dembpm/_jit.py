@@ -1,6 +1,6 @@
 """Numba configuration shared by every compiled function of dembpm.
 
-Facts this relies on are in ``shared/reference/numba-notes.md``:
+Facts this relies on (measured on the project machines; see ARCHITECTURE.md, Numba notes):
 
 * element bodies are compiled with ``inline='always'`` and ``error_model='numpy'`` (together
   they halve the step time); ``fastmath`` is *not* used because it reassociates sums and breaks

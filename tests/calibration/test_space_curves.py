@@ -10,7 +10,7 @@ from dembpm.calibration.objective import objective
 from dembpm.data.curves import Curve, average, curve, read_csv
 from dembpm.calibration.space import STUDY_SPACES, Parameter, ParameterSpace, study_space
 
-# paper-data.md Tables 4 and 5: (space, parameter, lo, hi)
+# the study's Tables 4 and 5 (docs/theory.md section 10): (space, parameter, lo, hi)
 DOMAINS = [
     ("LF", "E_poraver", 1e8, 1e10), ("LF", "eb_poraver_poraver", 1e-5, 1e-2),
     ("HF-A", "E_coating", 1e9, 9e9), ("HF-A", "E_poraver", 1e8, 1e9),

@@ -1,6 +1,6 @@
 """Head-on impacts: measured restitution against the pair's coefficient e.
 
-Justification of the tolerance: integrating the contact law of physics.md exactly (an ODE
+Justification of the tolerance: integrating the contact law of theory.md (14)–(15) exactly (an ODE
 solve with rtol 1e-11, below) gives a restitution equal to e to 1e-8 — the √(5/6) damping of
 Hertz contacts is exact.  The engine's leapfrog evaluates damping with the half-step velocity,
 a first-order lag: the error is ≤ 0.01 at the advised step (0.1 × Rayleigh) and falls ten-fold

@@ -1,4 +1,4 @@
-"""Presets carry the study's values (paper-data.md Tables 2–5) and override field by field."""
+"""Presets carry the study's values (the study's Tables 2–5, docs/theory.md section 10) and override field by field."""
 import json
 
 import pytest

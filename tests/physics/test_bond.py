@@ -1,4 +1,4 @@
-"""Beam bonds and their laws through the engine (physics.md [15]–[20], [11]–[14])."""
+"""Beam bonds and their laws through the engine (theory.md (27)–(40))."""
 import math
 
 import numpy as np

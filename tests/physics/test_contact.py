@@ -1,4 +1,4 @@
-"""Contact sub-models against their analytic forms (physics.md [3]–[10])."""
+"""Contact sub-models against their analytic forms (theory.md (10)–(23))."""
 import math
 
 import numpy as np

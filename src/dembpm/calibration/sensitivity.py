@@ -1,4 +1,4 @@
-"""Sensitivity analysis (paper-data.md: sensitivity study).
+"""Sensitivity analysis, theory.md (52).
 
 * :func:`one_at_a_time` — the study's method: from a base point, each parameter in turn is
   multiplied and divided by ``factor`` (10); the relative change of the crushing force and of

@@ -1,5 +1,5 @@
 """Parameter spaces: named calibration parameters with bounds, optional log scale, mapped onto
-fields of a :class:`~dembpm.granules.presets.Preset` (paper-data.md, Tables 4 and 5).
+fields of a :class:`~dembpm.granules.presets.Preset` (the study's Tables 4 and 5, theory.md section 10).
 
 A :class:`Parameter` sets one value on one or several preset fields (``keys``; several = a tied
 parameter, e.g. the breakage strain shared by the core–coating and coating–coating bonds).  Keys
@@ -201,7 +201,7 @@ _COAT_BONDS = ("bond.core-coating.breakage_strain", "bond.coating-coating.breaka
 
 
 def study_space(name: str, log: bool = True) -> ParameterSpace:
-    """The search domains of paper-data.md Tables 4 (HF-A, HF-B, LF) and 5 (uncoated).
+    """The search domains of the study's Tables 4 (HF-A, HF-B, LF) and 5 (uncoated).
 
     Young's moduli and breakage strains span one to four decades and are searched on a log
     scale (``log=False``: linear, as MATLAB's particleswarm would search the raw values)."""

@@ -114,7 +114,7 @@ class PairProperties:
 
 @dataclass(frozen=True)
 class BondModel:
-    """A bond type (physics.md, bond constitutive models).
+    """A bond type (theory.md, section 5: bond laws).
 
     law: "elastic" | "elasto-plastic" | "micro-cracking".
     youngs_modulus [Pa] and poisson_ratio [-] give E_b and G_b = E_b / (2(1+ν)).

@@ -436,9 +436,6 @@ class Simulation:
         """The advisor's step (theory.md (8)) or the given one, with a warning if it is larger."""
         self.advice = self.time_step_advice(advisor_factor)
         if dt is None:
-            if not math.isfinite(self.advice.advised_s):
-                raise V.ParameterError("dt (s) must be given: no contact model or bond of this system limits the "
-                                       "time step; a number in (0, inf)")
             self.dt = self.advice.advised_s
         else:
             self.dt = V.number("dt", dt, "s", 0.0, math.inf, lo_open=True, hi_open=True)
@@ -493,6 +490,8 @@ class Simulation:
                          bond_E=np.array([bm.youngs_modulus for bm in self.bond_models])[self._btype],
                          bond_G=np.array([bm.shear_modulus for bm in self.bond_models])[self._btype],
                          bond_area=area, bond_L0=self._bL0)
+        if not in_hertz.any() and not hooke and not bonds:
+            in_hertz[:] = True               # nothing can touch: the particles' own Rayleigh time
         return advise(self._r[in_hertz], rho[in_hertz], E[in_hertz], nu[in_hertz], **bonds,
                       hooke_m_star=[h[0] for h in hooke], hooke_kn=[h[1] for h in hooke], factor=factor)
 

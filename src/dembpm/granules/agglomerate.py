@@ -1,7 +1,7 @@
 """Agglomerates (granules) of bonded spheres: LF / uncoated (core only) and HF (core + coating
 shell), their bonds by material pair, a summary, templates on disk, and engine objects.
 
-Generation (physics.md, agglomerate generation; Table 2):
+Generation (theory.md, section 7; the study's Table 2):
 
 1. core: N = round((1 − φ)(D_core/d)³) spheres packed in the core sphere (granules/packing.py);
 2. HF only — shell: N_s = round((1 − φ_s)(D³ − D_core³)/d_s³) coating spheres placed at random

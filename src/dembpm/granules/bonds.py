@@ -1,4 +1,4 @@
-"""Bond generation by the surface-gap window (physics.md, agglomerate generation; Table 2)."""
+"""Bond generation by the surface-gap window (theory.md (44); the study's Table 2)."""
 from __future__ import annotations
 
 import numpy as np

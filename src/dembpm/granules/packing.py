@@ -1,4 +1,4 @@
-"""Random packing of equal spheres inside a sphere (physics.md, agglomerate generation).
+"""Random packing of equal spheres inside a sphere (theory.md (43) and section 7).
 
 N = round((1 − φ)·(D/d)³) particles of diameter d are placed uniformly at random inside the
 sphere of diameter D (centres within D/2 − d/2) and pushed apart by overlap relaxation: each

@@ -1,4 +1,4 @@
-"""Analysis of force–displacement curves (physics.md: tests and diagnostics). SI units."""
+"""Analysis of force–displacement curves, theory.md (45)–(49). SI units."""
 from __future__ import annotations
 
 from dataclasses import dataclass

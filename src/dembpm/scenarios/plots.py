@@ -18,7 +18,7 @@ def spt_plot(results, path, labels=None, experiment="coated"):
         cp = r.summary.get("crushing_displacement_m")
         if cp is not None and np.isfinite(cp):
             ax.plot([cp * 1e3], [r.summary["crushing_force_N"]], "o", color="C%d" % k)
-    if experiment:                          # the shipped averaged curve (paper-data.md)
+    if experiment:                          # the shipped averaged curve (theory.md, section 10)
         from ..data.curves import curve
         c = curve(experiment)
         ax.plot(c.displacement_m * 1e3, c.force_N, "k--", label=f"experiment ({experiment} avg.)")
