@@ -98,9 +98,21 @@ class PairProperties:
                     raise V.ParameterError(f"PairProperties.{f} (N/m) applies to the hooke model only, not to "
                                            f"{self.model!r}")
 
+    #: units of the fields that have one (the others are dimensionless or names)
+    UNITS = {"normal_stiffness": "N_per_m", "tangential_stiffness": "N_per_m"}
+
     @property
     def model_id(self) -> int:
         return CONTACT_MODELS[self.model]
+
+    def to_dict(self) -> dict:
+        """The fields that are set, units in the key names (``normal_stiffness_N_per_m``)."""
+        out = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if v is not None:
+                out[f.name + ("_" + self.UNITS[f.name] if f.name in self.UNITS else "")] = v
+        return out
 
     def replace(self, **changes) -> "PairProperties":
         if "model" in changes and changes["model"] != "hooke":        # stiffnesses belong to the linear model

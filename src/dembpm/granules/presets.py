@@ -180,12 +180,7 @@ class Preset:
             "structure": {f.name + unit: getattr(s, f.name) for f in dataclasses.fields(s)
                           for unit in [("" if "porosity" in f.name else "_m")]},
             "materials": {"core": mat(self.core), "coating": mat(self.coating), "wall": mat(self.wall)},
-            "pairs": {f"{a}-{b}": {"model": p.model, "restitution": p.restitution,
-                                   "sliding_friction": p.sliding_friction, "rolling_friction": p.rolling_friction,
-                                   **({"normal_stiffness_N_per_m": p.normal_stiffness,
-                                       "tangential_stiffness_N_per_m": p.tangential_stiffness}
-                                      if p.model == "hooke" else {})}
-                      for (a, b), p in self.pairs.items()},
+            "pairs": {f"{a}-{b}": p.to_dict() for (a, b), p in self.pairs.items()},
             "bonds": {k: {"law": b.law, "youngs_modulus_Pa": b.youngs_modulus, "poisson_ratio": b.poisson_ratio,
                           "diameter_m": b.diameter, "yield_stress_Pa": b.yield_stress,
                           "breakage_strain": b.breakage_strain, "damage_scale": b.damage_scale}
