@@ -46,15 +46,19 @@ def _cmd_agglomerate(a) -> int:
     print(f"  diameter    {s['diameter_m'] * 1e3:.4f} mm")
     print(f"  porosity    {s['porosity']:.4f} (of the outer sphere)")
     print(f"  coordination {s['coordination']:.3f} bonds per particle")
-    print(f"  overlap     mean {100 * s['overlap_mean_rel']:.4f} %, max {100 * s['overlap_max_rel']:.4f} % "
-          "of the largest particle diameter")
+    print(f"  overlap     {s['contacts']} overlapping pairs; mean {100 * s['overlap_mean_rel']:.3f} %, p90 "
+          f"{100 * s['overlap_p90_rel']:.3f} %, p99 {100 * s['overlap_p99_rel']:.3f} %, max "
+          f"{100 * s['overlap_max_rel']:.3f} % of the largest particle diameter")
     for k in ("template", "png"):
         if k in s:
             print(f"  {k:11s} {s[k]}")
     if "settle" in s:
         st = s["settle"]
-        print(f"  settled {st['steps']} steps (dt {st['dt_s']:.2e} s): {st['broken_bonds']} bonds broke, "
-              f"mean overlap {100 * st['overlap_mean_rel']:.4f} %")
+        print(f"  released   {st['steps']} steps of {st['dt_s']:.2e} s free (no walls, no gravity): "
+              f"{st['broken_bonds']} of {st['n_bonds']} bonds broke ({100 * st['broken_fraction']:.2f} %); "
+              f"outer diameter {100 * st['diameter_change_rel']:+.3f} %; mean overlap "
+              f"{100 * st['overlap_mean_rel']:.3f} %, max {100 * st['overlap_max_rel']:.3f} %; kinetic energy "
+              f"{st['kinetic_energy_J']:.3e} J")
     return 0
 
 
@@ -210,14 +214,16 @@ def main(argv=None) -> int:
     sa = sub.add_parser("agglomerate", help="build one granule and print its summary")
     sa.add_argument("--preset", required=True, help="HF-A, HF-B, LF or uncoated")
     sa.add_argument("--seed", type=int, default=D.SEED)
-    sa.add_argument("--relax", choices=["free", "confined"], default="free",
-                    help="free: relax without confinement, bonds at rest (default); confined: pre-stressed")
+    sa.add_argument("--relax", choices=["force-biased", "free", "confined"], default=None,
+                    help="packing (default: the preset's, force-biased as the study: bonds on the packing as "
+                         "generated); free: relaxed free, bonds at rest; confined: deep residual overlaps")
     sa.add_argument("--diameter", type=float, default=None, help="outer diameter [m]")
     sa.add_argument("--shell", type=float, default=None, help="coating shell thickness [m] (HF)")
     sa.add_argument("--save", default=None, help="write the granule as a template (.npz)")
     sa.add_argument("--png", default=None, help="write a cross-section picture (PNG)")
-    sa.add_argument("--settle", type=int, default=0, metavar="STEPS", help="settle free for STEPS steps and report")
-    sa.add_argument("--dt", type=float, default=None, help="time step for --settle [s] (default: advised)")
+    sa.add_argument("--settle", type=int, nargs="?", const=20000, default=0, metavar="STEPS",
+                    help="release check: run the granule free for STEPS steps (default 20000) and report")
+    sa.add_argument("--dt", type=float, default=None, help="time step for --settle [s] (default: the advisor's)")
     sa.add_argument("--json", action="store_true", help="print the summary as JSON")
     sa.set_defaults(func=_cmd_agglomerate)
     ss = sub.add_parser("spt", help="single-particle compression test")

@@ -21,10 +21,30 @@ def hf():
 
 
 def test_table1_lf_counts(lf):
+    """The default (force-biased) LF granule: Table 1 counts, the nominal diameter, and the
+    overlap distribution of MUSEN's generator (its granule: 1664 overlapping pairs, mean 2.0 %,
+    p90 3.8 %, p99 5.7 %, max 7.2 % of d; measured here for seed 1: 1645, 1.87, 3.53, 5.38, 7.35 %)."""
     s = lf.summary()
+    assert s["relax"] == "force-biased"
     assert abs(s["n_particles"] - 484) <= 0.03 * 484
+    assert abs(s["n_bonds"] - 3180) <= 0.03 * 3180            # measured 3147 (−1.0 %)
+    assert abs(s["diameter_m"] / 2.28e-3 - 1) < 0.01
+    assert 1500 <= s["contacts"] <= 1800
+    assert 0.015 <= s["overlap_mean_rel"] <= 0.025 and 0.03 <= s["overlap_p90_rel"] <= 0.045
+    assert 0.045 <= s["overlap_p99_rel"] <= 0.07 and 0.06 <= s["overlap_max_rel"] <= 0.10
+
+
+def test_free_packing_bonds_at_rest():
+    s = generate(preset("LF"), seed=1, relax_mode="free").summary()
+    assert s["relax"] == "free" and s["overlap_max_rel"] < 2e-3   # bonds created at rest
     assert abs(s["n_bonds"] - 3180) <= 0.10 * 3180
-    assert s["overlap_max_rel"] < 2e-3                       # bonds created at rest
+
+
+def test_packing_is_a_preset_field():
+    p = preset("LF", **{"structure.packing": "free"})
+    assert generate(p, seed=3).relax == "free"
+    with pytest.raises(Exception, match="structure.packing must be one of"):
+        preset("LF", **{"structure.packing": "loose"})
 
 
 def test_table1_hf_particle_count(hf):

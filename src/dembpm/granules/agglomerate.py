@@ -7,10 +7,16 @@ Generation (theory.md, section 7; the study's Table 2):
 2. HF only — shell: N_s = round((1 − φ_s)(D³ − D_core³)/d_s³) coating spheres placed at random
    fully inside the shell volume (between the core sphere D_core and the outer sphere D) and
    relaxed against each other and the (fixed) core, confined to that volume;
-3. ``relax="free"`` (default): the whole granule relaxes without confinement until the largest
-   overlap is below 0.1 % of the smallest diameter, so that bonds are created at rest
-   ("bonds after settling");  ``relax="confined"`` keeps the confined packing with its residual
-   overlaps (~3 % mean, ~15 % max of d at porosity 0.36): its bonds start pre-stressed;
+3. the packing (``relax_mode``, default the preset's ``structure.packing``):
+   ``"force-biased"`` (default of every study preset) — MUSEN's force-biased generator
+   (granules/force_biased.py), stopped by its iteration limit with small overlaps over many pairs
+   (LF: ~1650 overlapping pairs, mean 1.9 %, max ~7–9 % of d); the bonds are made on that packing
+   as generated (pre-stressed), as the study did;
+   ``"free"`` — overlap relaxation, then the whole granule relaxes without confinement until the
+   largest overlap is below 0.1 % of the smallest diameter, so that bonds are created at rest
+   (a deviation from the study: the LF granule grows to ~2.40 mm, ~6 % fewer bonds);
+   ``"confined"`` keeps the confined overlap-relaxed packing with its residual overlaps
+   (~3 % mean, ~15 % max of d): few but deep overlaps, most bonds break on release;
 4. bonds: every pair whose surface gap lies in the window of its material pair (core–core:
    core window; pairs with a coating sphere: coating window), diameter = the pair's bond
    diameter capped at the smaller particle's diameter, L0 = centre distance.
@@ -29,12 +35,14 @@ from .. import _validate as V
 from ..engine.simulation import Bonds, Particles
 from ..io.atomic import atomic_write
 from .bonds import gap_window_pairs
+from .force_biased import force_biased
 from .packing import pack_sphere, particle_count, relax
-from .presets import PAIR_KINDS, Preset
+from .presets import PACKINGS, PAIR_KINDS, Preset
 
 CORE_ID, COATING_ID = 0, 1
 TYPE_NAMES = PAIR_KINDS           # bond type ids: 0 core-core, 1 core-coating, 2 coating-coating
 FORMAT = "dembpm-agglomerate-1"
+RELAX_MODES = PACKINGS          # see presets.PACKINGS
 log = logging.getLogger(__name__)
 
 
@@ -51,7 +59,7 @@ class Agglomerate:
     bond_length: np.ndarray     # L0 [m]
     preset: str = ""
     seed: int = 0
-    relax: str = "free"
+    relax: str = "force-biased"
 
     def __len__(self):
         return len(self.radius)
@@ -93,6 +101,8 @@ class Agglomerate:
             "coordination": 2.0 * self.n_bonds / len(r),
             "contacts": int(len(ov)),
             "overlap_mean_rel": float(ov.mean() / dmax) if len(ov) else 0.0,
+            "overlap_p90_rel": float(np.percentile(ov, 90) / dmax) if len(ov) else 0.0,
+            "overlap_p99_rel": float(np.percentile(ov, 99) / dmax) if len(ov) else 0.0,
             "overlap_max_rel": float(ov.max() / dmax) if len(ov) else 0.0,
         }
 
@@ -146,11 +156,13 @@ def make_bonds(position, radius, material, preset: Preset):
     return i, j, btype.astype(np.int64), d, L0
 
 
-def generate(preset: Preset, seed: int = 0, relax_mode: str = "free", outer_diameter: float | None = None,
+def generate(preset: Preset, seed: int = 0, relax_mode: str | None = None, outer_diameter: float | None = None,
              shell_thickness: float | None = None) -> Agglomerate:
     """Build one granule of ``preset`` (diameter and shell thickness overridable) with ``seed``."""
-    if relax_mode not in ("free", "confined"):
-        raise V.ParameterError(f"relax must be 'free' or 'confined', got {relax_mode!r}")
+    if relax_mode is None:
+        relax_mode = preset.structure.packing
+    if relax_mode not in RELAX_MODES:
+        raise V.ParameterError(f"relax must be one of {RELAX_MODES}, got {relax_mode!r}")
     st = preset.structure
     if outer_diameter is not None or shell_thickness is not None:
         st = preset.override(**{k: v for k, v in (("structure.outer_diameter", outer_diameter),
@@ -158,8 +170,10 @@ def generate(preset: Preset, seed: int = 0, relax_mode: str = "free", outer_diam
                                 if v is not None}).structure
     seed = V.integer("seed", seed, 0)
     free = relax_mode == "free"
+    fb = relax_mode == "force-biased"
     dc = st.core_particle_diameter
-    core = pack_sphere(st.core_diameter, dc, st.core_porosity, seed=seed, free=free and not st.coated)
+    core = pack_sphere(st.core_diameter, dc, st.core_porosity, seed=seed, free=free and not st.coated,
+                       method="force-biased" if fb else "overlap")
     x = core.position
     r = core.radius
     mat = np.zeros(len(r), dtype=np.int64)
@@ -187,7 +201,10 @@ def generate(preset: Preset, seed: int = 0, relax_mode: str = "free", outer_diam
             f = np.clip(q, lo_c, hi_c) / np.maximum(q, 1e-300)
             pos[mob] *= f[:, None]
 
-        relax(x, r, 2000, 1e-3 * ds, mobile=mobile, confine=band)
+        if fb:                                   # around the fixed core, inside the shell volume
+            x = force_biased(x, r, r_out, r_in=r_in, mobile=mobile).position
+        else:
+            relax(x, r, 2000, 1e-3 * ds, mobile=mobile, confine=band)
         if free:
             relax(x, r, 20000, 1e-3 * ds)
     if free:

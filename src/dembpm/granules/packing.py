@@ -83,11 +83,19 @@ def relax(x, radius, iterations, tol, mobile=None, confine=None):
 
 def pack_sphere(outer_diameter: float, particle_diameter: float, porosity: float, seed: int = 0,
                 free: bool = True, tol: float = 1e-3, confined_iter: int = 2000,
-                max_free_iter: int = 20000, diameter_std: float = 0.0) -> Packing:
+                max_free_iter: int = 20000, diameter_std: float = 0.0, method: str = "overlap",
+                max_iter: int = 100_000, target: float = 1e-7) -> Packing:
     """Pack spheres of diameter ``particle_diameter`` [m] (or, with ``diameter_std`` > 0 [m], a
     normal size distribution truncated to ±50 % of the mean) in a sphere of ``outer_diameter`` [m]
     at ``porosity``.  Equal spheres: N by the porosity rule; a distribution: diameters are drawn
-    until the solid volume (1 − φ)·πD³/6 is reached."""
+    until the solid volume (1 − φ)·πD³/6 is reached.
+
+    ``method="overlap"``: confined then (``free``) free overlap relaxation, as described above;
+    ``method="force-biased"``: MUSEN's force-biased generator (:mod:`.force_biased`), stopped by
+    ``max_iter`` iterations or the largest overlap falling below ``target`` [m]; ``free``,
+    ``tol`` and the relaxation limits do not apply."""
+    if method not in ("overlap", "force-biased"):
+        raise V.ParameterError(f"method must be 'overlap' or 'force-biased', got {method!r}")
     D = V.number("outer_diameter", outer_diameter, "m", 0.0, np.inf, lo_open=True, hi_open=True)
     d = V.number("particle_diameter", particle_diameter, "m", 0.0, D, lo_open=True)
     phi = V.number("porosity", porosity, "-", 0.0, 1.0, lo_open=True, hi_open=True)
@@ -107,9 +115,14 @@ def pack_sphere(outer_diameter: float, particle_diameter: float, porosity: float
         raise V.ParameterError(f"porosity {phi:g} leaves no particle of diameter {d:g} m in D = {D:g} m")
     radius = 0.5 * dia_p
     rmax = 0.5 * D - radius
-    u = rng.normal(size=(n, 3))
-    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
-    x = u * (rmax * rng.random(n) ** (1.0 / 3.0))[:, None]
+    x = random_in_ball(rng, rmax)
+    if method == "force-biased":
+        from .force_biased import force_biased
+        fb = force_biased(x, radius, 0.5 * D, max_iter=max_iter, target=target)
+        x = fb.position
+        st = _overlaps(x, radius, d)
+        dia = 2.0 * float(np.max(np.linalg.norm(x, axis=1) + radius))
+        return Packing(x, radius, dia, D, st[0], st[1], fb.iterations)
 
     def inside(pos, mobile):
         q = np.linalg.norm(pos, axis=1)
@@ -120,9 +133,23 @@ def pack_sphere(outer_diameter: float, particle_diameter: float, porosity: float
     if free:
         it += relax(x, radius, max_free_iter, tol * d)
         x -= x.mean(axis=0)
+    st = _overlaps(x, radius, d)
+    dia = 2.0 * float(np.max(np.linalg.norm(x, axis=1) + radius))
+    return Packing(x, radius, dia, D, st[0], st[1], it)
+
+
+def random_in_ball(rng, rmax) -> np.ndarray:
+    """Centres uniform in the balls of radii ``rmax`` [m] about the origin (one per particle)."""
+    n = len(rmax)
+    u = rng.normal(size=(n, 3))
+    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
+    return u * (rmax * rng.random(n) ** (1.0 / 3.0))[:, None]
+
+
+def _overlaps(x, radius, d) -> tuple:
+    """(mean, max) overlap of the overlapping pairs relative to d."""
     pairs = cKDTree(x).query_pairs(2.0 * float(radius.max()), output_type="ndarray")
     ov = (radius[pairs[:, 0]] + radius[pairs[:, 1]] - np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1)
           if len(pairs) else np.zeros(1))
     ov = ov[ov > 0] if np.any(ov > 0) else np.zeros(1)
-    dia = 2.0 * float(np.max(np.linalg.norm(x, axis=1) + radius))
-    return Packing(x, radius, dia, D, float(ov.mean() / d), float(ov.max() / d), it)
+    return float(ov.mean() / d), float(ov.max() / d)

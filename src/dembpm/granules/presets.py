@@ -31,6 +31,10 @@ from .. import _validate as V
 from ..engine.materials import BondModel, Material, MaterialTable, PairProperties
 
 CORE, COATING, STEEL = "poraver", "coating", "steel"
+#: packings of a granule: "force-biased" (the study's: MUSEN's generator, bonds on the packing as
+#: generated, pre-stressed), "free" (relaxed free, bonds at rest: a deviation from the study),
+#: "confined" (overlap relaxation inside the sphere, deep residual overlaps)
+PACKINGS = ("force-biased", "free", "confined")
 PAIR_KINDS = ("core-core", "core-coating", "coating-coating")
 
 
@@ -47,6 +51,7 @@ class Structure:
     coating_gap: tuple = (-0.05e-3, 0.05e-3)  # window of bonds with a coating particle
     core_bond_diameter: float = 0.25e-3
     coating_bond_diameter: float = 0.1e-3
+    packing: str = "force-biased"             # how the granule is packed: agglomerate.RELAX_MODES
 
     def __post_init__(self):
         pos = dict(lo=0.0, hi=float("inf"), lo_open=True, hi_open=True)
@@ -63,6 +68,8 @@ class Structure:
             if lo > hi:
                 raise V.ParameterError(f"structure.{f} = ({lo:g}, {hi:g}) m: the lower gap must not exceed the upper")
             object.__setattr__(self, f, (lo, hi))
+        if self.packing not in PACKINGS:
+            raise V.ParameterError(f"structure.packing must be one of {PACKINGS}, got {self.packing!r}")
         if self.core_diameter <= self.core_particle_diameter:
             raise V.ParameterError("structure: the core (outer_diameter − 2·shell_thickness, m) must exceed one "
                                    "core particle diameter")
@@ -178,7 +185,7 @@ class Preset:
             "name": self.name, "description": self.description, "source": self.source,
             "mass_scaling": self.mass_scaling,
             "structure": {f.name + unit: getattr(s, f.name) for f in dataclasses.fields(s)
-                          for unit in [("" if "porosity" in f.name else "_m")]},
+                          for unit in [("" if "porosity" in f.name or f.name == "packing" else "_m")]},
             "materials": {"core": mat(self.core), "coating": mat(self.coating), "wall": mat(self.wall)},
             "pairs": {f"{a}-{b}": p.to_dict() for (a, b), p in self.pairs.items()},
             "bonds": {k: {"law": b.law, "youngs_modulus_Pa": b.youngs_modulus, "poisson_ratio": b.poisson_ratio,

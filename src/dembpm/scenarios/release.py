@@ -26,4 +26,5 @@ def settle(agg: Agglomerate, preset: Preset, steps: int = 20000, dt=None, thread
         "diameter_change_rel": (2 * float(np.max(np.linalg.norm(x - x.mean(0), axis=1) + agg.radius))
                                 / agg.diameter - 1.0),
         "micro_crack_events": int(sim.bond_state()["events"].sum()),
+        "diameter_m": float(agg.diameter), "nominal_diameter_m": float(preset.structure.outer_diameter),
     }
