@@ -3,6 +3,10 @@
     python benchmarks/seeded_runs.py capture before.npz     # on the old code
     python benchmarks/seeded_runs.py capture after.npz      # on the new code
     python benchmarks/seeded_runs.py compare before.npz after.npz
+    python benchmarks/seeded_runs.py capture after.npz --packing free   # granules packed another way
+
+(``--packing free`` rebuilds the granules as the default did before the force-biased packing,
+so that engine changes can be compared with runs captured on that code.)
 
 Runs an LF SPT (seed 1, 50 mm/s to 30 % strain: bonds break), a short HF-A SPT (seed 2) and a
 4-granule LF MPT in a 6 mm cylinder (seed 3), and stores every series and the broken-bond log.
@@ -15,12 +19,15 @@ import sys
 import numpy as np
 
 
-def capture(path: str) -> None:
+def capture(path: str, packing: str | None = None) -> None:
+    from dembpm.granules.presets import preset
     from dembpm.scenarios import MPT, SPT
+    over = {} if packing is None else {"structure.packing": packing}
+    lf, hf = preset("LF", **over), preset("HF-A", **over)
     arrays = {}
-    runs = {"spt": SPT("LF", seed=1, velocity=0.05, max_strain=0.3, outputs=60, snapshots=0),
-            "hf": SPT("HF-A", seed=2, velocity=0.05, max_strain=0.05, outputs=20, snapshots=0),
-            "mpt": MPT("LF", n_agglomerates=4, cylinder_diameter=6e-3, height=6e-3, velocity=0.5,
+    runs = {"spt": SPT(lf, seed=1, velocity=0.05, max_strain=0.3, outputs=60, snapshots=0),
+            "hf": SPT(hf, seed=2, velocity=0.05, max_strain=0.05, outputs=20, snapshots=0),
+            "mpt": MPT(lf, n_agglomerates=4, cylinder_diameter=6e-3, height=6e-3, velocity=0.5,
                        displacement=0.3e-3, outputs=20, seed=3, snapshots=0)}
     for name, scen in runs.items():
         r = scen.run()
@@ -44,8 +51,8 @@ def compare(a_path: str, b_path: str) -> int:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) == 3 and sys.argv[1] == "capture":
-        capture(sys.argv[2])
+    if len(sys.argv) in (3, 5) and sys.argv[1] == "capture":
+        capture(sys.argv[2], sys.argv[4] if len(sys.argv) == 5 and sys.argv[3] == "--packing" else None)
     elif len(sys.argv) == 4 and sys.argv[1] == "compare":
         sys.exit(compare(sys.argv[2], sys.argv[3]))
     else:

@@ -86,7 +86,8 @@ def _finish(result, out, as_json, run_log=None) -> int:
         else:
             print(f"threshold at {s['threshold_displacement_m'] * 1e3:.4f} mm; stress at 10 % / 20 % strain: "
                   f"{s['stress_at_10pct_Pa'] / 1e6:.4g} / {s['stress_at_20pct_Pa'] / 1e6:.4g} MPa")
-        print(f"{s['steps']} steps of {s['dt_s']:.3e} s in {s['wall_time_s']:.1f} s; broken bonds {s['broken_bonds']}")
+        print(f"{s['steps']} steps of {s['dt_s']:.3e} s in {s['wall_time_s']:.1f} s; broken bonds {s['broken_bonds']}; "
+              f"particles removed (left the domain) {s.get('removed_particles', 0)}")
         print(f"results: {os.path.abspath(out)}")
         for k, v in paths.items():
             print(f"  {k:13s} {v}")

@@ -38,8 +38,16 @@ CAUSE_TENSION_STRAIN = 1
 CAUSE_COMPRESSION_STRAIN = 2
 CAUSE_NORMAL_STRESS = 3
 CAUSE_SHEAR_STRESS = 4
+CAUSE_LEFT_DOMAIN = 5      # one of its particles left the domain and was removed
 CAUSE_NAMES = {CAUSE_TENSION_STRAIN: "tension strain", CAUSE_COMPRESSION_STRAIN: "compression strain",
-               CAUSE_NORMAL_STRESS: "normal stress", CAUSE_SHEAR_STRESS: "shear stress"}
+               CAUSE_NORMAL_STRESS: "normal stress", CAUSE_SHEAR_STRESS: "shear stress",
+               CAUSE_LEFT_DOMAIN: "left domain"}
+
+# ---------------------------------------------------------------- particle motion state (array ``fixed``, int8)
+MOTION_FREE = 0            # integrates its forces
+MOTION_FIXED = 1           # moves with its prescribed velocity, ignores forces
+MOTION_REMOVED = 2         # left the domain: removed (no contacts, no bonds, no motion)
+MOTION_LEAVING = 3         # left the domain in this step (transient, within one step)
 
 # ---------------------------------------------------------------- bond-type table: (T, N_TYPE_COLUMNS) float64
 T_LAW = 0                  # law id (above)
@@ -65,7 +73,9 @@ FP_GUARD = 5               # overlap guard [fraction of the smaller radius]
 FP_LO = 6                  # domain lower corner [m], 3 slots FP_LO .. FP_LO + 2
 FP_HI = 9                  # domain upper corner [m], 3 slots
 FP_CELL = 12               # linked-cell edge [m], 3 slots
-N_FP = 15
+FP_REMOVED_KE = 15         # kinetic energy carried off by removed particles [J]
+FP_REMOVED_P = 16          # momentum carried off by removed particles [kg m/s], 3 slots
+N_FP = 19
 
 # ---------------------------------------------------------------- integer parameters and flags ip (N_IP,)
 IP_SEED = 0                # seed of every random draw
@@ -78,7 +88,8 @@ IP_RESUME_MID = 8          # 1: resume the interrupted step after its bond stage
 IP_STAGES = 9              # stage mask (profiling; a normal run has ALL_STAGES)
 IP_NCOL = 10               # colours of the current contact-block colouring
 IP_PBLOCK = 11             # particles per particle block
-N_IP = 12
+IP_REMOVE_ESCAPED = 12     # 1: a particle leaving the domain is removed (MUSEN); 0: the run stops
+N_IP = 13
 
 # stage mask bits
 STAGE_CONTACTS = 1
@@ -95,7 +106,8 @@ S_CAUSE = 4                # instability cause (below)
 S_J = 5                    # instability: partner slot, −1 − wall, or NO_PARTNER
 S_LOGN = 6                 # entries in the broken-bond log
 S_RESUME = 7               # log full: bond index at which collecting resumes
-N_STATUS = 8
+S_NREMOVED = 8             # particles removed so far (left the domain)
+N_STATUS = 9
 
 # status codes (returned by the rebuild and set in S_CODE)
 ST_OK = 0
@@ -120,7 +132,8 @@ NO_PARTNER = -(2 ** 40)    # partner of a NaN or domain error
 E_CODE = 0
 E_I = 1
 E_J = 2
-N_ERR = 3
+E_LEFT = 3                 # particles of the block that left the domain in this step
+N_ERR = 4
 
 # ---------------------------------------------------------------- diagnostics vector (N_DIAG,) float64
 D_KE_TRANS = 0             # translational kinetic energy [J]

@@ -22,7 +22,9 @@ from dembpm.calibration.space import Parameter, ParameterSpace
 from dembpm.calibration.store import Store
 from dembpm.cli import main
 
-SMALL = preset("LF", **{"structure.outer_diameter": 1.0e-3})
+# the free packing: this small granule's tolerances were measured on it; a 1 mm force-biased
+# granule of 41 spheres is too loosely held for a curve that discriminates E (J 8e-5 N² at +10 %)
+SMALL = preset("LF", **{"structure.outer_diameter": 1.0e-3, "structure.packing": "free"})
 # one decade around the truth for each (CI time); the study's LF domain is 2 and 3 decades
 SPACE = ParameterSpace([Parameter("E_poraver", "core_youngs_modulus", 2e8, 2e9, "Pa", log=True),
                         Parameter("eb_poraver_poraver", "bond.core-core.breakage_strain", 1e-3, 1e-2, log=True)])

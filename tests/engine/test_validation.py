@@ -86,9 +86,10 @@ def test_overlap_guard_names_step_and_particles():
     assert seen == [1]                       # what was computed was still written out
 
 
-def test_leaving_domain_names_particle():
+def test_leaving_domain_names_particle_when_removal_is_off():
     p = Particles([[0, 0, 0], [5e-3, 0, 0]], [1e-3, 1e-3], [0, 0], velocity=[[0, 0, 0], [0, 50.0, 0]])
-    sim = Simulation(p, materials(), gravity=(0, 0, 0), domain=((-0.01, -0.01, -0.01), (0.01, 0.01, 0.01)))
+    sim = Simulation(p, materials(), gravity=(0, 0, 0), domain=((-0.01, -0.01, -0.01), (0.01, 0.01, 0.01)),
+                     remove_escaped=False)
     sim.run(10, output_interval=10)
     with pytest.raises(SimulationError, match="left the domain: particle 1") as ei:
         sim.run(100000, output_interval=1000)

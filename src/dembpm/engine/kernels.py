@@ -27,7 +27,9 @@ import numpy as np
 from numba import prange
 
 from .._jit import inline_kernel, kernel, parallel_kernel
-from ..layout import (ALL_STAGES, CAUSE_NONE, E_CODE, E_I, E_J, ERR_DOMAIN, ERR_NAN, ERR_NONE,  # noqa: F401
+from ..layout import (ALL_STAGES, CAUSE_LEFT_DOMAIN, CAUSE_NONE, E_CODE, E_I, E_J, E_LEFT,  # noqa: F401
+                      ERR_DOMAIN, ERR_NAN, ERR_NONE, FP_REMOVED_KE, FP_REMOVED_P, IP_REMOVE_ESCAPED,
+                      MOTION_FREE, MOTION_LEAVING, MOTION_REMOVED, S_NREMOVED,
                       ERR_OVERLAP, FP_DT, FP_GUARD, FP_GX, FP_GY, FP_GZ, FP_HI, FP_LO, FP_SKIN,
                       IP_BONDED_CONTACTS, IP_FIRST, IP_NCOL, IP_NREBUILD, IP_PBLOCK, IP_REBUILD,
                       IP_RESUME_MID, IP_SEED, IP_STAGES, NO_PARTNER, P_BETA, P_ESTAR, P_GSTAR, P_KN, P_KT,
@@ -107,7 +109,7 @@ def collect_breaks(step, start, x, pid, B, LOG, status):
 
 
 @kernel
-def bond_block(b0, b1, step, x, v, w, f, t, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak,
+def bond_block(b0, b1, step, x, v, w, f, t, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak,
                bevents, bid, btab, dt, seed):
     """Bonds b0 … b1-1 of one block, serially: kinematics, law, breakage; loads added to both
     particles.  Returns 1 if a bond broke.  (Not inlined: one call per block keeps the step
@@ -118,6 +120,11 @@ def bond_block(b0, b1, step, x, v, w, f, t, bL, bR, btype, bd, bL0, bxi, bMn, bM
             continue
         L = bL[b]
         R = bR[b]
+        if fixed[L] == MOTION_REMOVED or fixed[R] == MOTION_REMOVED:     # removed with its particle
+            bstate[b] = np.int8(CAUSE_LEFT_DOMAIN)
+            bbreak[b] = step
+            broke = 1
+            continue
         (cause, eps, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz,
          xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events) = bond_step(
             x[L, 0] - x[R, 0], x[L, 1] - x[R, 1], x[L, 2] - x[R, 2],
@@ -275,6 +282,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
     seed = ip[IP_SEED]
     has_fext = fext.shape[0] == n
     bonded_contacts = ip[IP_BONDED_CONTACTS] != 0
+    remove_escaped = ip[IP_REMOVE_ESCAPED] != 0
     stages = ip[IP_STAGES]
     do_contacts = (stages & STAGE_CONTACTS) != 0
     do_bonds = (stages & STAGE_BONDS) != 0
@@ -288,7 +296,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
         if not resume_mid:
             # 1. neighbour list
             if ip[IP_REBUILD] != 0:
-                code, need = rebuild(x, rad, NB, (bL, bR, bstate), (wkind, wp, wa, wr, wref), fp, ip)
+                code, need = rebuild(x, rad, NB, (bL, bR, bstate, fixed), (wkind, wp, wa, wr, wref), fp, ip)
                 if code != ST_OK:
                     status[S_CODE] = code
                     status[S_STEP] = step
@@ -338,7 +346,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
             for col in range(ncol if do_bonds else 0):
                 for ch in prange(color_chunk[col], color_chunk[col + 1]):
                     chunk_flag[ch] = bond_block(chunk_start[ch], chunk_start[ch + 1], step, x, v, w, f, t,
-                                                bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak,
+                                                fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak,
                                                 bevents, bid, btab, dt, seed)
 
             # 4. broken-bond log (serial, in bond order)
@@ -377,8 +385,11 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
         h = 0.5 * dt if ip[IP_FIRST] != 0 else dt
         for c in prange(npch if do_integrate else 0):
             dmax = 0.0
+            chunk_err[c, E_LEFT] = 0
             for i in range(c * pb, min(n, (c + 1) * pb)):
-                if fixed[i] == 0:
+                if fixed[i] == MOTION_REMOVED:
+                    continue
+                if fixed[i] == MOTION_FREE:
                     km = h / mass[i]
                     ki = h / inertia[i]
                     v[i, 0] += km * f[i, 0]
@@ -398,7 +409,10 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                         chunk_err[c, E_J] = NO_PARTNER
                 elif (x[i, 0] < lox or x[i, 0] > hix or x[i, 1] < loy or x[i, 1] > hiy
                       or x[i, 2] < loz or x[i, 2] > hiz):
-                    if chunk_err[c, E_CODE] == ERR_NONE or chunk_err[c, E_CODE] == ERR_OVERLAP:
+                    if remove_escaped:                      # removed at the end of this step
+                        fixed[i] = MOTION_LEAVING
+                        chunk_err[c, E_LEFT] += 1
+                    elif chunk_err[c, E_CODE] == ERR_NONE or chunk_err[c, E_CODE] == ERR_OVERLAP:
                         chunk_err[c, E_CODE] = ERR_DOMAIN
                         chunk_err[c, E_I] = i
                         chunk_err[c, E_J] = NO_PARTNER
@@ -424,7 +438,29 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
             if ddx * ddx + ddy * ddy + ddz * ddz > half2:
                 ip[IP_REBUILD] = 1
 
-        # 8. rebuild flag, instability
+        # 8. particles that left the domain: removed (serial, block order); their bonds break
+        #    with cause "left domain" in the next bond stage
+        if remove_escaped:
+            for c in range(npch if do_integrate else 0):
+                if chunk_err[c, E_LEFT] == 0:
+                    continue
+                for i in range(c * pb, min(n, (c + 1) * pb)):
+                    if fixed[i] != MOTION_LEAVING:
+                        continue
+                    mi = mass[i]
+                    fp[FP_REMOVED_KE] += 0.5 * mi * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2]) \
+                        + 0.5 * inertia[i] * (w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2])
+                    for q in range(3):
+                        fp[FP_REMOVED_P + q] += mi * v[i, q]
+                        v[i, q] = 0.0
+                        w[i, q] = 0.0
+                        f[i, q] = 0.0
+                        t[i, q] = 0.0
+                    fixed[i] = MOTION_REMOVED
+                    status[S_NREMOVED] += 1
+                ip[IP_REBUILD] = 1
+
+        # 9. rebuild flag, instability
         err = ERR_NONE
         for c in range(npch):
             if chunk_disp[c] > half2:

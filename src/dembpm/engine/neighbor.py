@@ -21,7 +21,7 @@ import numpy as np
 from numba import prange
 
 from .._jit import inline_kernel, kernel, parallel_kernel
-from ..layout import (CAUSE_NONE, FP_CELL, FP_LO, FP_SKIN, IP_BONDED_CONTACTS, IP_NCELL, IP_NCOL, IP_PBLOCK, MAX_COLORS,
+from ..layout import (CAUSE_NONE, MOTION_REMOVED, FP_CELL, FP_LO, FP_SKIN, IP_BONDED_CONTACTS, IP_NCELL, IP_NCOL, IP_PBLOCK, MAX_COLORS,
                       ST_COLOR_FAIL, ST_LIVE_OVERFLOW, ST_NBR_OVERFLOW, ST_OK)
 from ..physics.walls import wall_gap
 
@@ -48,9 +48,12 @@ def _bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
 
 @inline_kernel
 def _scan(i, fill, start, x, rad, cell_start, order, lo, cell, nc, skin, exclude_bonded,
-          adj_off, adj_b, bL, bR, bstate, wkind, wp, wa, wr,
+          adj_off, adj_b, bL, bR, bstate, fixed, wkind, wp, wa, wr,
           nbr_j, nbr_h, live_off, live_j, live_h):
-    """Count (fill = False) or write (fill = True, from index start) the entries of particle i."""
+    """Count (fill = False) or write (fill = True, from index start) the entries of particle i
+    (none for a removed particle, and none with one)."""
+    if fixed[i] == MOTION_REMOVED:
+        return 0
     xi = x[i, 0]
     yi = x[i, 1]
     zi = x[i, 2]
@@ -72,7 +75,7 @@ def _scan(i, fill, start, x, rad, cell_start, order, lo, cell, nc, skin, exclude
                 c = (qz * nc[1] + qy) * nc[0] + qx
                 for q in range(cell_start[c], cell_start[c + 1]):
                     j = order[q]
-                    if j <= i:
+                    if j <= i or fixed[j] == MOTION_REMOVED:
                         continue
                     ex = x[j, 0] - xi
                     ey = x[j, 1] - yi
@@ -117,7 +120,7 @@ def rebuild(x, rad, NB, bonds, walls, fp, ip):
     """Rebuild the half Verlet list and colour its blocks. Returns (status code, needed size)."""
     (nbr_off, nbr_j, nbr_h, live_off, live_j, live_h, cnt, cell_of, order, cell_start, xref,
      adj_off, adj_b, used, color_of, color_off, color_blocks) = NB
-    bL, bR, bstate = bonds
+    bL, bR, bstate, fixed = bonds
     wkind, wp, wa, wr, wref = walls
     n = x.shape[0]
     skin = fp[FP_SKIN]
@@ -170,7 +173,7 @@ def rebuild(x, rad, NB, bonds, walls, fp, ip):
     # 3. count entries; check capacity before touching the current list
     for i in prange(n):
         cnt[i] = _scan(i, False, 0, x, rad, cell_start, order, lo, cell, nc, skin, exclude_bonded,
-                       adj_off, adj_b, bL, bR, bstate, wkind, wp, wa, wr,
+                       adj_off, adj_b, bL, bR, bstate, fixed, wkind, wp, wa, wr,
                        nbr_j, nbr_h, live_off, live_j, live_h)
     total = 0
     for i in range(n):
@@ -184,7 +187,7 @@ def rebuild(x, rad, NB, bonds, walls, fp, ip):
     # 4. fill, carrying history by pair identity
     for i in prange(n):
         _scan(i, True, nbr_off[i], x, rad, cell_start, order, lo, cell, nc, skin, exclude_bonded,
-              adj_off, adj_b, bL, bR, bstate, wkind, wp, wa, wr,
+              adj_off, adj_b, bL, bR, bstate, fixed, wkind, wp, wa, wr,
               nbr_j, nbr_h, live_off, live_j, live_h)
         xref[i, 0] = x[i, 0]
         xref[i, 1] = x[i, 1]

@@ -128,6 +128,9 @@ class Output:
     wall_force_mean: np.ndarray      # W×3 mean over the output interval [N]
     broken_bonds: int                # bonds broken since the start
     rebuilds: int                    # neighbour-list rebuilds since the start
+    removed_particles: int = 0       # particles removed since the start (left the domain)
+    removed_kinetic_energy: float = 0.0   # kinetic energy they carried off [J]
+    removed_momentum: np.ndarray = None   # momentum they carried off [kg m/s]
 
 
 def morton_key(x, lo, h):
@@ -156,8 +159,10 @@ class Simulation:
     Parameters (SI units): ``dt`` [s] (``None`` = the advisor's value), ``gravity`` [m/s²]
     (before mass scaling), ``mass_scaling`` s ≥ 1 (densities ×s, gravity ÷s), ``seed`` (fixes
     every random draw), ``skin`` [m] (Verlet skin, default 0.2 × the smallest radius),
-    ``domain`` ((lo, hi) corners [m]; a particle outside stops the run), ``overlap_guard``
-    (an overlap beyond this fraction of the smaller radius stops the run), ``threads``.
+    ``domain`` ((lo, hi) corners [m]), ``remove_escaped`` (a particle that leaves the domain is
+    removed with its bonds, cause "left domain", and the run goes on, as in MUSEN — default; False:
+    the run stops with a :class:`SimulationError`), ``overlap_guard`` (an overlap beyond this
+    fraction of the smaller radius stops the run), ``threads``.
 
     Set-up runs in named steps (each a method below): check the inputs, choose the domain and
     the linked cells, place the particles (Morton order), bonds (sorted, blocked, coloured),
@@ -167,9 +172,10 @@ class Simulation:
     def __init__(self, particles: Particles, materials: MaterialTable, *, bond_models=(), bonds=None,
                  walls=(), dt=None, gravity=(0.0, 0.0, -9.81), mass_scaling=1.0, seed=0, skin=None,
                  domain=None, contacts_between_bonded=True, overlap_guard=0.5, threads=1,
-                 sort_particles=True, advisor_factor=0.1):
+                 sort_particles=True, advisor_factor=0.1, remove_escaped=True):
         bonds = self._check_inputs(particles, materials, bond_models, bonds, walls)
         self._check_settings(gravity, mass_scaling, seed, overlap_guard, threads, contacts_between_bonded)
+        self.remove_escaped = bool(remove_escaped)
         rmin = float(particles.radius.min())
         self.skin = 0.2 * rmin if skin is None else V.number("skin", skin, "m", 0.0, math.inf,
                                                               lo_open=True, hi_open=True)
@@ -409,6 +415,7 @@ class Simulation:
         self._ip[L.IP_REBUILD] = 1
         self._ip[L.IP_STAGES] = L.ALL_STAGES
         self._ip[L.IP_PBLOCK] = self._pblock
+        self._ip[L.IP_REMOVE_ESCAPED] = int(self.remove_escaped)
         self._status = np.zeros(L.N_STATUS, dtype=np.int64)
 
     def _alloc_buffers(self, ncell):
@@ -541,12 +548,15 @@ class Simulation:
                                 Hooke): f_i += F, f_j -= F, T_i, T_j; history
                     else: history = 0             # forgotten on separation
             for each bond-block colour:
-                for each block (parallel), bond: kinematics, law, breakage; loads to L and R
+                for each block (parallel), bond: (an end removed? break "left domain") kinematics, law,
+                                                 breakage; loads to L and R
             log the bonds broken in this step     # (log full -> return; Python enlarges it)
             wall reactions: last value, running sum (serial over blocks)
             for each particle (parallel): v += h f/m, ω += h T/I, x += dt v   # h = dt/2 first step
                 check NaN/Inf, domain; displacement since the last rebuild
             walls: p += dt v_w(t + dt/2)
+            particles that left the domain: removed (serial; energy and momentum booked, rebuild);
+                their bonds break with cause "left domain" in the next bond stage
             set the rebuild flag; stop with an error on instability
 
         Python is entered only at output intervals and on buffer overflow.
@@ -629,10 +639,16 @@ class Simulation:
             momentum=d[L.D_PX:L.D_PZ + 1].copy(), angular_momentum=d[L.D_LX:L.D_LZ + 1].copy(),
             wall_position=self._wp.copy(), wall_displacement=self._wp - self._wp0,
             wall_force=self._wf_last.copy(), wall_force_mean=self._wf_sum / ns,
-            broken_bonds=int(self._status[L.S_LOGN]), rebuilds=int(self._ip[L.IP_NREBUILD]))
+            broken_bonds=int(self._status[L.S_LOGN]), rebuilds=int(self._ip[L.IP_NREBUILD]),
+            removed_particles=int(self._status[L.S_NREMOVED]), removed_kinetic_energy=float(self._fp[L.FP_REMOVED_KE]),
+            removed_momentum=self._fp[L.FP_REMOVED_P:L.FP_REMOVED_P + 3].copy())
 
     def _record(self) -> Output:
         out = self._diagnostics()
+        before = self.outputs[-1].removed_particles if self.outputs else 0
+        if out.removed_particles > before:
+            log.info("step %d: %d particle(s) left the domain and were removed (%d in all)", self.step,
+                     out.removed_particles - before, out.removed_particles)
         self._wf_sum[:] = 0.0
         self._interval_steps = 0
         self.outputs.append(out)
@@ -666,6 +682,16 @@ class Simulation:
     @property
     def n_broken_bonds(self) -> int:
         return int(self._status[L.S_LOGN])
+
+    @property
+    def n_removed(self) -> int:
+        """Particles removed so far (they left the domain)."""
+        return int(self._status[L.S_NREMOVED])
+
+    @property
+    def removed(self) -> np.ndarray:
+        """True for each particle (user order) that was removed."""
+        return self._user(self._fixed == L.MOTION_REMOVED)
 
     @property
     def rebuilds(self) -> int:

@@ -82,7 +82,7 @@ class MPT:
             "stress_at_10pct_Pa": value_at(nz.strain, nz.stress_Pa, 0.10),
             "stress_at_20pct_Pa": value_at(nz.strain, nz.stress_Pa, 0.20),
             "energy_absorbed_J": energy_absorbed(s["displacement_m"], s["punch_force_N"]),
-            "broken_bonds": sim.n_broken_bonds, "n_particles": sim.n_particles,
+            "broken_bonds": sim.n_broken_bonds, "removed_particles": sim.n_removed, "n_particles": sim.n_particles,
             "n_bonds": sim.n_bonds, "n_agglomerates": state["specimen_report"]["n_agglomerates"],
             "steps": int(sim.step),
             "dt_s": sim.dt, "wall_time_s": wall, "initial_bed_height_m": top0,

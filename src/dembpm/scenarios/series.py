@@ -22,6 +22,7 @@ def series_of(sim, punch: int, base: int) -> dict:
         "kinetic_energy_J": np.array([x.kinetic_energy for x in o]),
         "bond_energy_J": np.array([x.bond_energy for x in o]),
         "contact_energy_J": np.array([x.contact_energy for x in o]),
+        "removed_particles": np.array([x.removed_particles for x in o], dtype=np.int64),
     }
 
 

@@ -90,7 +90,7 @@ def spt_result(sim, height, scen: SPT, wall_time) -> Result:
         "crushing_force_N": cp.force_N, "crushing_displacement_m": cp.displacement_m, "crushing_rule": cp.rule,
         "stiffness_N_per_m": initial_stiffness(s["displacement_m"], s["punch_force_N"], 0.5 * cp.force_N),
         "energy_absorbed_J": energy_absorbed(s["displacement_m"], s["punch_force_N"]),
-        "broken_bonds": sim.n_broken_bonds, "n_particles": sim.n_particles,
+        "broken_bonds": sim.n_broken_bonds, "removed_particles": sim.n_removed, "n_particles": sim.n_particles,
         "n_bonds": sim.n_bonds, "steps": int(sim.step), "dt_s": sim.dt, "wall_time_s": wall_time,
         "granule_height_m": height, "quasi_static_ratio": quasi_static_ratio(s),
     }
