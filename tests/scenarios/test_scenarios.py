@@ -144,3 +144,16 @@ def test_spt_domain_leaves_room_for_ejected_fragments():
     assert np.all(c[:2] - lo[:2] >= LATERAL * D * 0.999) and np.all(hi[:2] - c[:2] >= LATERAL * D * 0.999)
     zlo = float(np.min(g.position[:, 2] - g.radius))
     assert lo[2] < zlo and hi[2] > zlo + height
+
+
+def test_spt_plot_draws_the_matching_experimental_curve(tmp_path, monkeypatch):
+    import dembpm.data.curves as curves
+    from dembpm.scenarios import Result, plots
+    asked = []
+    real = curves.curve
+    monkeypatch.setattr(curves, "curve", lambda name: asked.append(name) or real(name))
+    series = {"displacement_m": np.array([0.0, 1e-4, 2e-4]), "punch_force_N": np.array([0.0, 1.0, 2.0])}
+    for preset_name, want in (("uncoated", "uncoated"), ("LF", "coated"), ("HF-A", "coated")):
+        r = Result("SPT", series, {}, {"crushing_displacement_m": 2e-4, "crushing_force_N": 2.0}, {"preset": preset_name})
+        plots.spt_plot([r], str(tmp_path / f"{preset_name}.png"))
+        assert asked[-1] == want

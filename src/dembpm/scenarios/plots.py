@@ -9,7 +9,12 @@ from ..io.atomic import pyplot, save_png
 
 
 
-def spt_plot(results, path, labels=None, experiment="coated"):
+def spt_plot(results, path, labels=None, experiment="auto"):
+    """Force–displacement of SPT results with the study's averaged experimental curve:
+    ``experiment`` "coated", "uncoated", None (no curve) or "auto" (uncoated for the uncoated
+    preset, else coated)."""
+    if experiment == "auto":
+        experiment = "uncoated" if results and results[0].config.get("preset") == "uncoated" else "coated"
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for k, r in enumerate(results):
