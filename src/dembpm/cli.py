@@ -163,7 +163,7 @@ def _cmd_mpt(a) -> int:
     scen = MPT(a.preset, n_agglomerates=a.agglomerates, target_mass=a.target_mass,
                cylinder_diameter=a.cylinder_diameter, height=a.height, velocity=a.velocity,
                displacement=a.displacement, threshold=a.threshold, seed=a.seed, dt=a.dt, threads=a.threads,
-               outputs=a.outputs, snapshots=a.snapshots)
+               outputs=a.outputs, snapshots=a.snapshots, bed=a.bed, settled_fraction=a.settled_fraction)
     return _execute(scen, a.out or f"results/mpt_{a.preset}_seed{a.seed}", a)
 
 
@@ -249,6 +249,11 @@ def main(argv=None) -> int:
                     help=f"punch travel [m] (default {D.MPT_DISPLACEMENT:g})")
     sm.add_argument("--threshold", type=float, default=D.MPT_THRESHOLD,
                     help=f"strain threshold force [N] (default {D.MPT_THRESHOLD:g})")
+    sm.add_argument("--bed", choices=["packed", "poured"], default=D.MPT_BED,
+                    help=f"packed in the cylinder, or poured: settled under gravity first (default {D.MPT_BED})")
+    sm.add_argument("--settled-fraction", type=float, default=D.MPT_SETTLED_FRACTION,
+                    help="poured bed: settled when the kinetic energy is below this fraction of the potential "
+                         f"energy released [-] (default {D.MPT_SETTLED_FRACTION:g})")
     sm.set_defaults(func=_cmd_mpt)
     sr = sub.add_parser("run", help="run a TOML configuration file")
     sr.add_argument("config")

@@ -157,3 +157,32 @@ def test_spt_plot_draws_the_matching_experimental_curve(tmp_path, monkeypatch):
         r = Result("SPT", series, {}, {"crushing_displacement_m": 2e-4, "crushing_force_N": 2.0}, {"preset": preset_name})
         plots.spt_plot([r], str(tmp_path / f"{preset_name}.png"))
         assert asked[-1] == want
+
+
+def test_poured_bed_settles_before_the_punch_moves():
+    """bed="poured": a loose pile of non-touching granules falls and settles under gravity in the
+    cylinder; the punch starts on the bed's top once the translational kinetic energy is below
+    the stated fraction of the potential energy released.  (Small free-packed 1 mm granules keep
+    it short: ~0.1 s of simulated settling.)"""
+    from dembpm.granules.presets import preset
+    from dembpm.scenarios import MPT
+    p = preset("LF", **{"structure.outer_diameter": 1.0e-3, "structure.packing": "free"})
+    m = MPT(p, n_agglomerates=3, cylinder_diameter=2.6e-3, height=3e-3, velocity=0.1, displacement=0.05e-3,
+            threshold=0.5, seed=2, outputs=10, snapshots=0, bed="poured", settled_fraction=0.05)
+    st = m.start()
+    sim, rep = st["sim"], st["specimen_report"]["poured"]
+    assert rep["kinetic_energy_translational_J"] < 0.05 * rep["potential_energy_released_J"]
+    assert rep["potential_energy_released_J"] > 0 and rep["settling_steps"] == sim.step > 0
+    assert sim.n_particles == 3 * 41 and st["specimen_report"]["n_agglomerates"] == 3
+    x, r = sim.position, sim.radius
+    assert np.all(np.hypot(x[:, 0], x[:, 1]) + r <= 1.3e-3 * (1 + 0.02))     # inside the cylinder
+    assert np.all(x[:, 2] - r >= -0.02 * 2 * r.max())                         # on or above the base
+    top = float(np.max(x[:, 2] + r))
+    assert rep["bed_height_m"] == top and sim.wall_position[2, 2] == top
+    assert sim.wall_velocity[2].tolist() == [0.0, 0.0, -0.1] and sim.outputs == []
+    assert 0.05 < rep["packing_fraction"] < 0.7           # measured 0.15 for these three granules
+    from dembpm.scenarios.runner import execute           # the compression runs on
+    execute(st)
+    res = m.result(st)
+    assert res.series["displacement_m"][-1] == pytest.approx(0.05e-3, rel=0.05)
+    assert res.summary["specimen"]["poured"]["bed_height_m"] == top

@@ -721,8 +721,28 @@ class Simulation:
 
     @property
     def wall_velocity(self) -> np.ndarray:
-        """Velocity of each wall [m/s] at the current time (W×3), from its schedule."""
-        return np.array([w.velocity.at(self.time) for w in self.walls]).reshape(len(self.walls), 3)
+        """Velocity of each wall [m/s] at the current time (W×3), from its schedule (the compiled
+        loop's rule)."""
+        from ..physics.walls import schedule_velocity
+        return np.array([schedule_velocity(self._st[k], self._sv[k], self._sn[k], self.time)
+                         for k in range(len(self.walls))], dtype=float).reshape(len(self.walls), 3)
+
+    def set_wall_motion(self, k: int, point=None, velocity=None, reset_reference: bool = True) -> None:
+        """Move wall ``k`` to ``point`` [m] and/or give it a constant ``velocity`` [m/s] from now on
+        (e.g. the punch after a bed has settled); ``reset_reference``: displacements count from
+        here.  The neighbour list is rebuilt next step."""
+        k = V.integer("wall index", k, 0, len(self.walls) - 1)
+        if point is not None:
+            self._wp[k] = V.vector(f"{self.walls[k].name}.point", point, "m")
+        if velocity is not None:
+            v = V.vector(f"{self.walls[k].name}.velocity", velocity, "m/s")
+            self._st[k, :] = 0.0
+            self._sv[k, :] = 0.0
+            self._sv[k, 0] = v
+            self._sn[k] = 1
+        if reset_reference:
+            self._wp0[k] = self._wp[k]
+        self._ip[L.IP_REBUILD] = 1
 
     def wall_force(self):
         """Reaction force [N] on each wall at the last step (W×3)."""

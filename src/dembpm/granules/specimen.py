@@ -97,11 +97,43 @@ def _relax_spheres(c, Ra, r_allowed, z_lo, z_hi, max_iter, tol):
     return it, ov
 
 
+def _loose_column(rng, K, Ra, r_allowed, gap, attempts=200) -> np.ndarray:
+    """Centres of K non-overlapping bounding spheres (radius Ra, clearance ``gap`` [m]) in a column
+    of radius ``r_allowed`` over the base, placed one by one at random (random sequential
+    addition, the column growing a layer at a time when no place is found): a loose pile to pour."""
+    c = np.zeros((K, 3))
+    top = 3.0 * Ra
+    dmin2 = (2.0 * Ra + gap) ** 2
+    for k in range(K):
+        while True:
+            rr = r_allowed * np.sqrt(rng.random(attempts))
+            th = 2 * math.pi * rng.random(attempts)
+            z = Ra + gap + (top - Ra - gap) * rng.random(attempts)
+            cand = np.stack([rr * np.cos(th), rr * np.sin(th), z], axis=1)
+            if k:
+                d2 = np.min(np.sum((cand[:, None, :] - c[None, :k, :]) ** 2, axis=2), axis=1)
+                ok = np.nonzero(d2 >= dmin2)[0]
+            else:
+                ok = np.arange(attempts)
+            if len(ok):
+                c[k] = cand[ok[np.argmin(cand[ok, 2])]]           # the lowest free place found
+                break
+            top += Ra
+    return c
+
+
 def build_specimen(template: Agglomerate, preset: Preset, *, n_agglomerates: int | None = None,
                    target_mass: float | None = None, cylinder_diameter: float = 50e-3, height: float = 14.3e-3,
-                   seed: int = 0, max_iter: int = 2000, tol: float = 1e-3) -> Specimen:
+                   seed: int = 0, max_iter: int = 2000, tol: float = 1e-3, placement: str = "packed") -> Specimen:
     """Fill a cylinder (inner diameter [m], height [m]) with copies of ``template``.
-    Give ``n_agglomerates`` or ``target_mass`` [kg] (unscaled, e.g. 7.1e-3)."""
+    Give ``n_agglomerates`` or ``target_mass`` [kg] (unscaled, e.g. 7.1e-3).
+
+    ``placement="packed"``: centres in the cylinder of ``height`` pushed apart (this module's
+    docstring); ``"poured"``: a loose pile for pouring under gravity — bounding spheres that do
+    not touch (clearance 5 % of their diameter), each placed at the lowest free place of a few
+    hundred random tries, the pile as tall as it needs to be (``height`` is then not a limit)."""
+    if placement not in ("packed", "poured"):
+        raise V.ParameterError(f"placement must be 'packed' or 'poured', got {placement!r}")
     Dc = V.number("cylinder_diameter", cylinder_diameter, "m", 0.0, math.inf, lo_open=True, hi_open=True)
     H = V.number("height", height, "m", 0.0, math.inf, lo_open=True, hi_open=True)
     seed = V.integer("seed", seed, 0)
@@ -115,13 +147,18 @@ def build_specimen(template: Agglomerate, preset: Preset, *, n_agglomerates: int
     x0 = template.position - template.position.mean(axis=0)
     Ra = float(np.max(np.linalg.norm(x0, axis=1) + template.radius))
     r_allowed = 0.5 * Dc - Ra
-    if r_allowed <= 0 or H < 2 * Ra:
+    if r_allowed <= 0 or (H < 2 * Ra and placement == "packed"):
         raise V.ParameterError(f"cylinder {Dc:g} m x {H:g} m is too small for a granule of diameter {2 * Ra:g} m")
     rng = np.random.default_rng(seed)
-    rr = r_allowed * np.sqrt(rng.random(K))
-    th = 2 * math.pi * rng.random(K)
-    c = np.stack([rr * np.cos(th), rr * np.sin(th), Ra + (H - 2 * Ra) * rng.random(K)], axis=1)
-    it, ov = _relax_spheres(c, Ra, r_allowed, Ra, H - Ra, max_iter, tol * 2 * Ra)
+    if placement == "poured":
+        c = _loose_column(rng, K, Ra, r_allowed, 0.1 * Ra)
+        it, ov = 0, np.zeros(0)
+        H = float(np.max(c[:, 2]) + Ra)
+    else:
+        rr = r_allowed * np.sqrt(rng.random(K))
+        th = 2 * math.pi * rng.random(K)
+        c = np.stack([rr * np.cos(th), rr * np.sin(th), Ra + (H - 2 * Ra) * rng.random(K)], axis=1)
+        it, ov = _relax_spheres(c, Ra, r_allowed, Ra, H - Ra, max_iter, tol * 2 * Ra)
     rot = Rotation.random(K, random_state=np.random.default_rng([seed, 7])).as_matrix()
 
     n, nb = len(template), template.n_bonds
@@ -145,7 +182,7 @@ def build_specimen(template: Agglomerate, preset: Preset, *, n_agglomerates: int
         "agglomerate_overlap_mean_rel": float(ov.mean() / (2 * Ra)) if len(ov) else 0.0,
         "agglomerate_overlap_max_rel": float(ov.max() / (2 * Ra)) if len(ov) else 0.0,
         "overlapping_pairs": int(len(ov)),
-        "pre_compressed": bool(len(ov) and ov.max() > tol * 2 * Ra),
+        "pre_compressed": bool(len(ov) and ov.max() > tol * 2 * Ra), "placement": placement,
     })
     log.info("specimen: %d granules, %d particles, %d bonds in a %.4g m x %.4g m cylinder", K, len(spec.radius),
              len(spec.bond_i), Dc, H)

@@ -33,6 +33,8 @@ Every key is optional: an absent key takes the constructor's default
     velocity_m_per_s = 0.1
     displacement_m = 0.011
     threshold_N = 1000.0
+    bed = "packed"                    # or "poured": settled under gravity before the punch moves
+    settled_fraction = 0.001          # poured: kinetic / released potential energy [-]
 """
 from __future__ import annotations
 
@@ -56,7 +58,8 @@ SCHEMA = {
     "mpt": {"n_agglomerates": ("count", 1, 10 ** 7, "int"), "target_mass_kg": ("kg", 0.0, INF, "num"),
             "cylinder_diameter_m": ("m", 0.0, INF, "num"), "height_m": ("m", 0.0, INF, "num"),
             "velocity_m_per_s": ("m/s", 0.0, INF, "num"), "displacement_m": ("m", 0.0, INF, "num"),
-            "threshold_N": ("N", 0.0, INF, "num")},
+            "threshold_N": ("N", 0.0, INF, "num"), "bed": ("", None, None, "str"),
+            "settled_fraction": ("-", 0.0, 1.0, "num"), "max_settle_time_s": ("s", 0.0, INF, "num")},
 }
 
 
@@ -99,7 +102,8 @@ KEYWORDS = {
     "spt": {"velocity_m_per_s": "velocity", "max_strain": "max_strain"},
     "mpt": {"n_agglomerates": "n_agglomerates", "target_mass_kg": "target_mass",
             "cylinder_diameter_m": "cylinder_diameter", "height_m": "height", "velocity_m_per_s": "velocity",
-            "displacement_m": "displacement", "threshold_N": "threshold"},
+            "displacement_m": "displacement", "threshold_N": "threshold", "bed": "bed",
+            "settled_fraction": "settled_fraction", "max_settle_time_s": "max_settle_time"},
 }
 
 

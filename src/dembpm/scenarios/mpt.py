@@ -1,7 +1,9 @@
 """Multi-particle compression test, theory.md (48)."""
 from __future__ import annotations
 
+import logging
 import math
+import time
 
 import numpy as np
 
@@ -16,19 +18,30 @@ from .runner import execute
 from .series import quasi_static_ratio, series_of
 from .setup import simulation
 
+log = logging.getLogger(__name__)
+
 
 class MPT:
     """A specimen of granules in a rigid cylinder (inner diameter [m], height [m]) on a base
     plate; a punch starting on the bed moves down at ``velocity`` [m/s] (study: 0.1) for
     ``displacement`` [m] (study: 11 mm).  Strain is counted from the punch force reaching
     ``threshold`` [N] (study: 1 kN), relative to the bed height then; stress = F / cross-section.
-    A scaled-down cylinder makes CPU-sized MPTs possible (stress stays force per cross-section)."""
+    A scaled-down cylinder makes CPU-sized MPTs possible (stress stays force per cross-section).
+
+    ``bed="packed"`` (default): granules placed in the cylinder of ``height`` (pushed apart, residual
+    overlaps kept as pre-compression), the punch on the bed from the start.  ``bed="poured"``: a
+    loose pile of non-touching granules (random orientations) falls and settles under gravity first
+    (:meth:`pour`: until the translational kinetic energy is below ``settled_fraction`` of the
+    potential energy released, within ``max_settle_time`` [s]); then the punch starts on the bed's
+    top.  The bed report (height, packing fraction, settling time and cost) is in the summary."""
 
     def __init__(self, preset=D.PRESET, *, n_agglomerates: int | None = None, target_mass: float | None = None,
                  cylinder_diameter: float = D.MPT_CYLINDER_DIAMETER, height: float = D.MPT_HEIGHT,
                  velocity: float = D.MPT_VELOCITY, displacement: float = D.MPT_DISPLACEMENT,
                  threshold: float = D.MPT_THRESHOLD, seed: int = D.SEED, dt=None, outputs: int = D.OUTPUTS,
-                 threads: int = D.THREADS, overlap_guard: float = D.OVERLAP_GUARD, snapshots: int = D.SNAPSHOTS):
+                 threads: int = D.THREADS, overlap_guard: float = D.OVERLAP_GUARD, snapshots: int = D.SNAPSHOTS,
+                 bed: str = D.MPT_BED, settled_fraction: float = D.MPT_SETTLED_FRACTION,
+                 max_settle_time: float = D.MPT_MAX_SETTLE_TIME):
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         if n_agglomerates is None and target_mass is None:
             target_mass = D.MPT_TARGET_MASS
@@ -45,21 +58,66 @@ class MPT:
         # an over-filled cylinder (the study's 2306 LF granules in 14 mm) starts with granules
         # interpenetrating by up to ~8 % of their diameter: the guard must let that start
         self.overlap_guard = overlap_guard
+        if bed not in ("packed", "poured"):
+            raise V.ParameterError(f"bed must be 'packed' or 'poured', got {bed!r}")
+        self.bed = bed
+        self.settled_fraction = V.number("settled_fraction", settled_fraction, "-", 0.0, 1.0, lo_open=True)
+        self.max_settle_time = V.number("max_settle_time", max_settle_time, "s", 0.0, math.inf, lo_open=True,
+                                        hi_open=True)
 
     def build(self):
         g = generate(self.preset, seed=self.seed)
         spec = build_specimen(g, self.preset, n_agglomerates=self.n_agglomerates, target_mass=self.target_mass,
-                              cylinder_diameter=self.cylinder_diameter, height=self.height, seed=self.seed)
-        sim = simulation(spec, self.preset, walls=spec.walls(self.preset.wall.name,
-                                                              punch_velocity=(0, 0, -self.velocity)),
+                              cylinder_diameter=self.cylinder_diameter, height=self.height, seed=self.seed,
+                              placement=self.bed)
+        punch = (0, 0, 0) if self.bed == "poured" else (0, 0, -self.velocity)    # poured: waits for the bed
+        sim = simulation(spec, self.preset, walls=spec.walls(self.preset.wall.name, punch_velocity=punch),
                          dt=self.dt, seed=self.seed, threads=self.threads, overlap_guard=self.overlap_guard)
         return sim, spec
 
+    def pour(self, sim) -> dict:
+        """Let a loose pile fall and settle under gravity in the cylinder (punch at rest above it)
+        until its translational kinetic energy is below ``settled_fraction`` of the potential
+        energy released (the simulation's own energies; the rotational part is left out: rolling
+        friction applied in full keeps resting spheres' spins oscillating, theory.md (22)); then
+        put the punch on the bed's top and start it.  Returns the bed report."""
+        t0 = time.perf_counter()
+        z0 = sim.position[:, 2].copy()
+        weight = sim.mass * abs(float(sim.gravity[2])) / sim.mass_scaling        # true weights [N]
+        chunk = max(int(round(1e-3 / sim.dt)), 1)                              # check every 1 ms
+        released = ke = 0.0
+        while True:
+            out = sim.run(chunk, output_interval=chunk)[-1]
+            released = float(np.sum(weight * (z0 - sim.position[:, 2])))
+            ke = out.kinetic_energy - out.kinetic_energy_rotational
+            if released > 0 and ke < self.settled_fraction * released:
+                break
+            if sim.time > self.max_settle_time:
+                raise V.ParameterError(f"the poured bed did not settle within max_settle_time = "
+                                       f"{self.max_settle_time:g} s (kinetic energy {ke:.3e} J, released "
+                                       f"{released:.3e} J): raise max_settle_time (s) or settled_fraction (-)")
+        x, r = sim.position, sim.radius
+        top = float(np.max(x[:, 2] + r))
+        sim.set_wall_motion(PUNCH, point=(0.0, 0.0, top), velocity=(0.0, 0.0, -self.velocity))
+        sim.outputs.clear()                    # the series starts with the compression
+        area = math.pi * 0.25 * self.cylinder_diameter ** 2
+        report = {"bed_height_m": top, "packing_fraction": float(np.sum(4 / 3 * math.pi * r ** 3)) / (area * top),
+                  "settling_time_s": sim.time, "settling_steps": sim.step,
+                  "settling_wall_time_s": time.perf_counter() - t0, "kinetic_energy_translational_J": ke,
+                  "potential_energy_released_J": released, "settled_fraction": self.settled_fraction}
+        log.info("poured bed settled after %.4g s (%d steps, %.1f s wall): height %.4g m, packing fraction %.3f",
+                 sim.time, sim.step, report["settling_wall_time_s"], top, report["packing_fraction"])
+        return report
+
     def start(self) -> dict:
         sim, spec = self.build()
-        steps = int(math.ceil(self.displacement / self.velocity / sim.dt))
-        return {"scenario": self, "sim": sim, "steps": steps, "every": max(steps // self.outputs, 1),
-                "specimen_report": spec.report,
+        report = dict(spec.report)
+        if self.bed == "poured":
+            report["poured"] = self.pour(sim)
+            report["bed_height_m"] = report["poured"]["bed_height_m"]
+        steps = sim.step + int(math.ceil(self.displacement / self.velocity / sim.dt))
+        return {"scenario": self, "sim": sim, "steps": steps, "every": max((steps - sim.step) // self.outputs, 1),
+                "specimen_report": report,
                 "snapshot_every": max(self.outputs // self.snapshots, 1) if self.snapshots else 0}
 
     def run(self, callback=None, progress: bool = False, checkpoint: str | None = None,
