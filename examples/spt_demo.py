@@ -2,7 +2,7 @@
 
     python examples/spt_demo.py [--out DIR]
 
-One LF granule (the study's Tables 2–4, docs/theory.md section 10: 485 Poraver spheres, ~3000 bonds, E = 502 MPa,
+One LF granule (the study's Tables 2–4, docs/theory.md section 10: 485 Poraver spheres, ~3150 bonds, E = 502 MPa,
 breakage strain 0.0033) between steel plates, punch at 10 mm/s to 35 % strain, with the
 advised time step.  Writes series.csv, summary.json and force_displacement.png.
 """

@@ -16,7 +16,8 @@ Defaults that the study does not state, and how they were chosen:
 * HF: core of 2.02 mm and a 0.13 mm shell of 0.1 mm coating spheres at porosity 0.5 —
   0.64·(2.02/0.25)³ + 0.5·(2.28³ − 2.02³)/0.1³ = 338 + 1805 = 2143 particles (Table 1: 2141);
   with the shell spheres kept fully inside the shell volume (agglomerate.py) this gives
-  ~9220 bonds (Table 1: 8685, +6 %) for HF and 2997 (3180, −6 %) for LF, over seeds 1–3;
+  8746 bonds (Table 1: 8685, +0.7 %) for HF and 3138–3147 (3180, −1 %) for LF on the force-biased
+  packing (LF seeds 1–3, HF seed 1; the free packing gave ~9220 and 2997);
 * steel walls: E = 210 GPa, ν = 0.3, ρ = 7850 kg/m³;
 * bonds involving a coating particle use the coating window (±0.05 mm) and diameter 0.1 mm;
 * Poisson's ratio of a bond = that of its material (coating bonds: coating).
