@@ -92,6 +92,10 @@ class MPT:
             ke = out.kinetic_energy - out.kinetic_energy_rotational
             if released > 0 and ke < self.settled_fraction * released:
                 break
+            if sim.step % (20 * chunk) == 0:
+                log.info("pouring: t = %.4g s, kinetic / released energy %.3g (target %g), %.1f s wall", sim.time,
+                         ke / released if released > 0 else float("inf"), self.settled_fraction,
+                         time.perf_counter() - t0)
             if sim.time > self.max_settle_time:
                 raise V.ParameterError(f"the poured bed did not settle within max_settle_time = "
                                        f"{self.max_settle_time:g} s (kinetic energy {ke:.3e} J, released "
