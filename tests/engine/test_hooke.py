@@ -89,8 +89,10 @@ def test_pair_properties_validation():
     with pytest.raises(ParameterError, match="applies to the hooke model only"):
         PairProperties(normal_stiffness=1e4)
     p = PairProperties(model="hooke", normal_stiffness=7e3)
-    assert p.tangential_stiffness == pytest.approx(2e3, rel=1e-12)
-    assert p.replace(normal_stiffness=1.4e4).tangential_stiffness == pytest.approx(4e3, rel=1e-12)
+    assert p.effective_tangential_stiffness == pytest.approx(2e3, rel=1e-12)
+    assert p.replace(normal_stiffness=1.4e4).effective_tangential_stiffness == pytest.approx(4e3, rel=1e-12)
+    assert PairProperties(model="hooke", normal_stiffness=7e3, tangential_stiffness=1e3).replace(
+        normal_stiffness=1.4e4).effective_tangential_stiffness == 1e3           # a given k_t is kept
     assert p.replace(model="hertz-mindlin").normal_stiffness is None
 
 

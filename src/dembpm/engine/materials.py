@@ -89,9 +89,10 @@ class PairProperties:
             kn = V.number("PairProperties.normal_stiffness", self.normal_stiffness, "N/m", 0.0, math.inf,
                           lo_open=True, hi_open=True)
             object.__setattr__(self, "normal_stiffness", kn)
-            kt = HOOKE_TANGENTIAL_RATIO * kn if self.tangential_stiffness is None else self.tangential_stiffness
-            object.__setattr__(self, "tangential_stiffness", V.number(
-                "PairProperties.tangential_stiffness", kt, "N/m", 0.0, math.inf, hi_open=True))
+            if self.tangential_stiffness is not None:          # None: 2/7 of k_n (effective_tangential_stiffness)
+                object.__setattr__(self, "tangential_stiffness", V.number(
+                    "PairProperties.tangential_stiffness", self.tangential_stiffness, "N/m", 0.0, math.inf,
+                    hi_open=True))
         else:
             for f in ("normal_stiffness", "tangential_stiffness"):
                 if getattr(self, f) is not None:
@@ -105,11 +106,20 @@ class PairProperties:
     def model_id(self) -> int:
         return CONTACT_MODELS[self.model]
 
+    @property
+    def effective_tangential_stiffness(self) -> float | None:
+        """k_t [N/m] of the hooke model: the given one, or 2/7 · k_n."""
+        if self.normal_stiffness is None:
+            return None
+        return HOOKE_TANGENTIAL_RATIO * self.normal_stiffness if self.tangential_stiffness is None \
+            else self.tangential_stiffness
+
     def to_dict(self) -> dict:
-        """The fields that are set, units in the key names (``normal_stiffness_N_per_m``)."""
+        """The fields that are set (the effective k_t of a hooke pair), units in the key names
+        (``normal_stiffness_N_per_m``)."""
         out = {}
         for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
+            v = self.effective_tangential_stiffness if f.name == "tangential_stiffness" else getattr(self, f.name)
             if v is not None:
                 out[f.name + ("_" + self.UNITS[f.name] if f.name in self.UNITS else "")] = v
         return out
@@ -118,9 +128,6 @@ class PairProperties:
         if "model" in changes and changes["model"] != "hooke":        # stiffnesses belong to the linear model
             changes.setdefault("normal_stiffness", None)
             changes.setdefault("tangential_stiffness", None)
-        if "normal_stiffness" in changes and "tangential_stiffness" not in changes and self.model == "hooke" \
-                and self.tangential_stiffness == HOOKE_TANGENTIAL_RATIO * (self.normal_stiffness or 0.0):
-            changes["tangential_stiffness"] = None                    # keep the default ratio
         return dataclasses.replace(self, **changes)
 
 
@@ -264,12 +271,7 @@ class MaterialTable:
                 row[L.P_MU_R] = p.rolling_friction
                 if p.model_id == L.HOOKE:
                     row[L.P_KN] = p.normal_stiffness
-                    row[L.P_KT] = p.tangential_stiffness
+                    row[L.P_KT] = p.effective_tangential_stiffness
                 tab[a, b] = row
                 tab[b, a] = row
         return tab
-
-    def pairs_with_model(self, model: int) -> list:
-        """(a, b) material-id pairs, a ≤ b, whose contact model is ``model`` (a layout id)."""
-        m = len(self.materials)
-        return [(a, b) for a in range(m) for b in range(a, m) if self.pair(a, b).model_id == model]

@@ -468,28 +468,17 @@ class Simulation:
         rho = np.array([m.density for m in mats])[self._mat] * self.mass_scaling
         E = np.array([m.youngs_modulus for m in mats])[self._mat]
         nu = np.array([m.poisson_ratio for m in mats])[self._mat]
-        # contact pairs that can occur: two particles (two of one material for a like pair), or a
-        # particle and a wall
-        present = set(np.unique(self._mat).tolist())
-        hertz = set()
-        for a, b in self.materials.pairs_with_model(L.HERTZ_MINDLIN):
-            for p, q in ((a, b), (b, a)):
-                if p in present and ((q in present and (q != p or np.count_nonzero(self._mat == p) > 1))
-                                     or q in self._wall_material_ids):
-                    hertz.add(p)
+        mmin = {k: float(self._m[self._mat == k].min()) for k in np.unique(self._mat).tolist()}
+        hertz = set()       # particle materials in Hertz–Mindlin contacts that can occur
+        hooke = []          # (reduced mass of the lightest particles, k_n) of each Hooke contact
+        for p, q, wall in self._possible_contacts():
+            props = self.materials.pair(p, q)
+            if props.model_id == L.HERTZ_MINDLIN:
+                hertz.update((p,) if wall else (p, q))
+            elif props.model_id == L.HOOKE:
+                ms = mmin[p] if wall else mmin[p] * mmin[q] / (mmin[p] + mmin[q])
+                hooke.append((ms, props.normal_stiffness))
         in_hertz = np.isin(self._mat, sorted(hertz))
-        hooke = []          # (reduced mass of the lightest particles, k_n) of each Hooke pair present
-        count = {k: int(np.count_nonzero(self._mat == k)) for k in present}
-        mmin = {k: float(self._m[self._mat == k].min()) for k in present}
-        for a, b in self.materials.pairs_with_model(L.HOOKE):
-            kn = self.materials.pair(a, b).normal_stiffness
-            for p, q in ((a, b), (b, a)):
-                if p not in present:
-                    continue
-                if q in present and (q != p or count[p] > 1):          # two particles
-                    hooke.append((mmin[p] * mmin[q] / (mmin[p] + mmin[q]), kn))
-                if q in self._wall_material_ids:                       # a particle and a wall
-                    hooke.append((mmin[p], kn))
         bonds = {}
         if len(self._bL):
             area = math.pi * self._bd ** 2 / 4
@@ -501,6 +490,15 @@ class Simulation:
             in_hertz[:] = True               # nothing can touch: the particles' own Rayleigh time
         return advise(self._r[in_hertz], rho[in_hertz], E[in_hertz], nu[in_hertz], **bonds,
                       hooke_m_star=[h[0] for h in hooke], hooke_kn=[h[1] for h in hooke], factor=factor)
+
+    def _possible_contacts(self) -> list:
+        """(p, q, wall) for every material pair whose contact can occur: two particles of materials
+        p ≤ q (two of them for a like pair), or a particle of material p and a wall of material q."""
+        ids, counts = np.unique(self._mat, return_counts=True)
+        count = dict(zip(ids.tolist(), counts.tolist()))
+        out = [(p, q, False) for p in count for q in count if p < q or (p == q and count[p] > 1)]
+        out += [(p, q, True) for p in count for q in sorted(set(self._wall_material_ids))]
+        return out
 
     # ------------------------------------------------------------------ compiled-call tuples
     def _tuples(self):
