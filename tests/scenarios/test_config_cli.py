@@ -95,6 +95,10 @@ def test_cli_spt_and_plot(tmp_path):
     r = run_cli("plot", str(out), str(out), "--out", str(png))
     assert r.returncode == 0, r.stderr
     assert png.read_bytes()[:4] == b"\x89PNG"
+    for bad in (tmp_path / "none", tmp_path):            # missing folder; a folder without results
+        r = run_cli("plot", str(bad))
+        assert r.returncode == 2 and "results folder" in r.stderr and "Traceback" not in r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1
     r = run_cli("timestep", "--preset", "LF", "--json")
     assert r.returncode == 0 and json.loads(r.stdout)["advised_s"] > 0
     assert not [f for f in os.listdir(out) if f.startswith(".tmp-")]

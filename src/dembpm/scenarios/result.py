@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import ParameterError
 from ..io.atomic import write_text
 
 
@@ -63,10 +64,23 @@ class Result:
 
     @classmethod
     def read(cls, folder: str) -> "Result":
-        with open(os.path.join(folder, "summary.json"), encoding="utf-8") as fh:
-            doc = json.load(fh)
-        series = _read_csv(os.path.join(folder, "series.csv"))
-        raw = _read_csv(os.path.join(folder, "broken_bonds.csv"), text=("cause",))
+        """A results folder written by :meth:`write`; a missing or unreadable one is a
+        :class:`~dembpm.errors.ParameterError` naming the folder."""
+        if not os.path.isdir(folder):
+            raise ParameterError(f"results folder {folder!r} does not exist (give a folder written by "
+                                 "dembpm spt/mpt/run)")
+        try:
+            with open(os.path.join(folder, "summary.json"), encoding="utf-8") as fh:
+                doc = json.load(fh)
+            series = _read_csv(os.path.join(folder, "series.csv"))
+            raw = _read_csv(os.path.join(folder, "broken_bonds.csv"), text=("cause",))
+            return cls._from_parts(doc, series, raw)
+        except (OSError, ValueError, KeyError, IndexError) as e:
+            raise ParameterError(f"results folder {folder!r} is not a complete dembpm results folder "
+                                 f"(summary.json, series.csv, broken_bonds.csv): {e}") from None
+
+    @classmethod
+    def _from_parts(cls, doc, series, raw) -> "Result":
         log = {"step": raw["step"].astype(np.int64), "time": raw["time_s"], "bond": raw["bond"].astype(np.int64),
                "i": raw["particle_i"].astype(np.int64), "j": raw["particle_j"].astype(np.int64),
                "position": np.stack([raw["x_m"], raw["y_m"], raw["z_m"]], axis=1) if len(raw["x_m"])
