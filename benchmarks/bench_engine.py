@@ -1,6 +1,6 @@
 """Engine benchmark: µs per step, ns per particle-step and per bond-step, memory.
 
-    python benchmarks/bench_engine.py --scene agg1|grid100 --threads N [--steps K] [--json]
+    python benchmarks/bench_engine.py --scene agg1|grid100 --threads N [--steps K] [--packing free] [--json]
 
 Scenes (benchmarks/scenes.py): one LF agglomerate of ~484 spheres / ~3180 bonds between two
 steel plates, punch at 10 mm/s, dt = 5e-8 s; or 100 of them side by side.  After a warm-up
@@ -40,11 +40,13 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--steps", type=int, default=None, help="timed steps per repeat")
     ap.add_argument("--no-split", action="store_true", help="skip the per-stage breakdown")
+    ap.add_argument("--packing", choices=["force-biased", "free", "confined"], default=None,
+                    help="granule packing (default the preset's; free: the scenes measured before force-biased)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     a = ap.parse_args(argv)
     steps = a.steps or (2000 if a.scene == "agg1" else 100)
     t_build = time.perf_counter()
-    sim = scene(a.scene, threads=a.threads)
+    sim = scene(a.scene, threads=a.threads, packing=a.packing)
     t_build = time.perf_counter() - t_build
     n, nb = sim.n_particles, sim.n_bonds
     per_step = timed(sim, steps)

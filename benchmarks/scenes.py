@@ -9,10 +9,11 @@ from dembpm.granules.presets import preset
 from dembpm.engine import Bonds, Particles, PlaneWall, Simulation
 
 
-def scene(name: str, seed: int = 1, threads: int = 1, dt: float = 5e-8):
+def scene(name: str, seed: int = 1, threads: int = 1, dt: float = 5e-8, packing: str | None = None):
     """'agg1': one LF granule; 'grid100': 10 x 10 of them side by side (random orientations);
-    a steel base plate and a punch moving down at 10 mm/s."""
-    p = preset("LF")
+    a steel base plate and a punch moving down at 10 mm/s.  ``packing``: the granules' packing
+    (default the preset's, force-biased; "free" gives the scenes measured before it)."""
+    p = preset("LF", **({} if packing is None else {"structure.packing": packing}))
     g = generate(p, seed=seed)
     if name == "agg1":
         offsets = np.zeros((1, 3))
