@@ -163,7 +163,7 @@ def _cmd_mpt(a) -> int:
     scen = MPT(a.preset, n_agglomerates=a.agglomerates, target_mass=a.target_mass,
                cylinder_diameter=a.cylinder_diameter, height=a.height, velocity=a.velocity,
                displacement=a.displacement, threshold=a.threshold, seed=a.seed, dt=a.dt, threads=a.threads,
-               outputs=a.outputs, snapshots=a.snapshots, bed=a.bed, settled_fraction=a.settled_fraction)
+               outputs=a.outputs, snapshots=a.snapshots, bed=a.bed, settled_fraction=a.settled_fraction, pour=a.pour)
     return _execute(scen, a.out or f"results/mpt_{a.preset}_seed{a.seed}", a)
 
 
@@ -254,6 +254,9 @@ def main(argv=None) -> int:
     sm.add_argument("--settled-fraction", type=float, default=D.MPT_SETTLED_FRACTION,
                     help="poured bed: settled when the kinetic energy is below this fraction of the potential "
                          f"energy released [-] (default {D.MPT_SETTLED_FRACTION:g})")
+    sm.add_argument("--pour", choices=["spheres", "granules"], default=D.MPT_POUR,
+                    help="poured bed: each granule falls as one sphere first, then the bonded granules settle "
+                         f"where those came to rest (spheres), or the bonded granules fall (default {D.MPT_POUR})")
     sm.set_defaults(func=_cmd_mpt)
     sr = sub.add_parser("run", help="run a TOML configuration file")
     sr.add_argument("config")

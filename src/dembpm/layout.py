@@ -89,7 +89,8 @@ IP_STAGES = 9              # stage mask (profiling; a normal run has ALL_STAGES)
 IP_NCOL = 10               # colours of the current contact-block colouring
 IP_PBLOCK = 11             # particles per particle block
 IP_REMOVE_ESCAPED = 12     # 1: a particle leaving the domain is removed (MUSEN); 0: the run stops
-N_IP = 13
+IP_ROLLING_LIMIT = 13      # 1: the rolling torque never reverses a spin within a step (22a); 0: in full (MUSEN)
+N_IP = 14
 
 # stage mask bits
 STAGE_CONTACTS = 1
@@ -152,3 +153,9 @@ D_LX = 12                  # angular momentum about the origin [kg m²/s], 3 slo
 D_LY = 13
 D_LZ = 14
 N_DIAG = 15
+
+# ---------------------------------------------------------------- torque accumulator t (N, N_TORQUE)
+TQ_X = 0                   # torque [N m], x, y, z in TQ_X .. TQ_X + 2 (rolling torque included)
+TQ_ROLL = 3                # Σ over the particle's contacts of μ_r R |F_n,el| [N m]: the rolling part's
+                           # magnitude, along −ω/|ω| (theory.md (22)); the integrator limits it (22a)
+N_TORQUE = 4

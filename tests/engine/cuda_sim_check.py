@@ -12,10 +12,12 @@ import numpy as np  # noqa: E402
 from numba import cuda  # noqa: E402
 
 from dembpm.physics.bond import bond_step  # noqa: E402
-from dembpm.physics.contact import contact_force, hertz_row, hooke_row  # noqa: E402
+from dembpm.physics.contact import contact_force, hertz_row, hooke_row, limited_spin  # noqa: E402
 
 hm_dev = cuda.jit(device=True)(contact_force.py_func)
 bs_dev = cuda.jit(device=True)(bond_step.py_func)
+ls_dev = cuda.jit(device=True)(limited_spin.py_func)
+NC = 15                                  # contact_force's outputs
 N = 64
 rng = np.random.default_rng(int(sys.argv[1]) if len(sys.argv) > 1 else 0)
 A = rng.normal(size=(N, 24))
@@ -39,25 +41,35 @@ def bond_args(a, k):
                  a[21] * 1e-9, 0.0, 0.0), 7, k)
 
 
+def spin_args(a):        # spins, kicks and rolling parts of every regime: full, cut, none
+    return (a[0] * 20, a[1] * 20, a[2] * 20, a[3] * 5, a[4] * 5, a[5] * 5, abs(a[6]) * 30)
+
+
 @cuda.jit
-def gpu(A, outc, outb):
+def gpu(A, outc, outb, outs):
     i = cuda.grid(1)
     if i < A.shape[0]:
         a = A[i]
         r = hm_dev(*contact_args(a, i))
-        for q in range(13):
+        for q in range(NC):
             outc[i, q] = r[q]
+        u = ls_dev(*spin_args(a))
+        for q in range(3):
+            outs[i, q] = u[q]
         s = bs_dev(*bond_args(a, i))
         for q in range(20):
             outb[i, q] = s[q]
 
 
-outc = np.zeros((N, 13))
+outc = np.zeros((N, NC))
 outb = np.zeros((N, 20))
-gpu[2, 32](A, outc, outb)
+outs = np.zeros((N, 3))
+gpu[2, 32](A, outc, outb, outs)
 refc = np.array([contact_force(*contact_args(A[i], i)) for i in range(N)])   # compiled CPU bodies
 refb = np.array([bond_step(*bond_args(A[i], i)) for i in range(N)])
+refs = np.array([limited_spin(*spin_args(A[i])) for i in range(N)])
 print("max_rel_diff", max(np.max(np.abs(outc - refc) / (np.abs(refc) + 1e-300)),
-                          np.max(np.abs(outb - refb) / (np.abs(refb) + 1e-300))))
+                          np.max(np.abs(outb - refb) / (np.abs(refb) + 1e-300)),
+                          np.max(np.abs(outs - refs) / (np.abs(refs) + 1e-300))))
 print("broken", int(np.sum(refb[:, 0] > 0)), "intact", int(np.sum(refb[:, 0] == 0)))
-print("bitwise_equal", bool(np.array_equal(outc, refc) and np.array_equal(outb, refb)))
+print("bitwise_equal", bool(np.array_equal(outc, refc) and np.array_equal(outb, refb) and np.array_equal(outs, refs)))

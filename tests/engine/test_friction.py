@@ -10,7 +10,7 @@ from factories import GRAIN, STEEL, sphere_on_wall
 R, G_ACC = 1e-3, 9.81
 
 
-def resting_sphere(mu_s, mu_r, v0=(0, 0, 0), w0=(0, 0, 0)):
+def resting_sphere(mu_s, mu_r, v0=(0, 0, 0), w0=(0, 0, 0), **kw):
     """A sphere resting on a plane at its static Hertz overlap, gravity on."""
     sim = sphere_on_wall(R=R, speed=0.0, restitution=0.5, gravity=(0, 0, -G_ACC))
     m = sim.mass[0]
@@ -20,7 +20,7 @@ def resting_sphere(mu_s, mu_r, v0=(0, 0, 0), w0=(0, 0, 0)):
     from factories import materials
     p = Particles([[0, 0, R - xi]], [R], [0], velocity=[v0], angular_velocity=[w0])
     return Simulation(p, materials(0.5, mu_s, mu_r), walls=[PlaneWall((0, 0, 0), (0, 0, 1), material="steel")],
-                      gravity=(0, 0, -G_ACC), dt=sim.dt)
+                      gravity=(0, 0, -G_ACC), dt=sim.dt, **kw)
 
 
 def test_sliding_deceleration_is_mu_g():
@@ -55,3 +55,29 @@ def test_rolling_friction_decelerates_spin():
     alpha = (w_b - w_a) / (t1 - t0)
     assert alpha == pytest.approx(-2.5 * mu_r * G_ACC / R, rel=0.01)
     assert np.linalg.norm(sim.velocity[0, :2]) < 1e-9
+
+
+def test_rolling_friction_stops_a_spin_instead_of_reversing_it():
+    """theory.md (22a): once the constant rolling torque has brought the spin down, the last step
+    cuts it to what stops the spin — the sphere then rests with ω = 0, step after step.  Applied
+    in full (``rolling_limit=False``, MUSEN's rule) the torque flips the spin every step instead."""
+    mu_r, w0 = 0.1, 50.0
+    t_stop = w0 / (2.5 * mu_r * G_ACC / R)                        # ≈ 0.2 s
+    sim = resting_sphere(0.5, mu_r, w0=(0, 0, w0))
+    n = int(1.2 * t_stop / sim.dt)
+    sim.run(n)
+    assert sim.angular_velocity[0, 2] == 0.0
+    spins = []
+    for _ in range(5):
+        sim.run(1)
+        spins.append(sim.angular_velocity[0, 2])
+    assert spins == [0.0] * 5
+    full = resting_sphere(0.5, mu_r, w0=(0, 0, w0), rolling_limit=False)
+    full.run(n)
+    spins = []
+    for _ in range(6):
+        full.run(1)
+        spins.append(full.angular_velocity[0, 2])
+    step = 2.5 * mu_r * G_ACC / R * full.dt                       # the spin lost per step
+    assert all(a * b < 0 for a, b in zip(spins, spins[1:]))      # reverses every step
+    assert max(abs(x) for x in spins) < 1.01 * step

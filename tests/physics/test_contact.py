@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from dembpm.physics.contact import (damping_beta, effective_moduli, hertz_mindlin, hertz_normal,
-                                    rolling_torque)
+                                    limited_spin, rolling_torque)
 
 E1, NU1, E2, NU2 = 1e8, 0.3, 210e9, 0.28
 
@@ -104,3 +104,25 @@ def test_rolling_torque():
     t = rolling_torque(0.1, 1e-3, 2.0, 0.0, 0.0, -7.0)
     assert t == pytest.approx((0.0, 0.0, 0.1 * 1e-3 * 2.0), rel=1e-15)
     assert rolling_torque(0.1, 1e-3, 2.0, 0.0, 0.0, 0.0) == (0.0, 0.0, 0.0)
+
+
+def test_limited_spin_cuts_only_the_rolling_torque_that_would_reverse_the_spin():
+    """theory.md (22a): w + d to the bit when the full kick keeps the spin's sense; the component
+    along ω̂ brought to 0 when the rolling part would reverse it; no rolling torque at all when
+    the other torques reverse the spin by themselves."""
+    w = np.array([3.0, -4.0, 12.0])                     # |w| = 13
+    u = w / 13.0
+    d_other = np.array([0.5, 0.2, -0.1])
+    for droll, regime in ((2.0, "full"), (20.0, "cut")):
+        d = d_other - droll * u                         # the whole kick, rolling part included
+        got = np.array(limited_spin(*w, *d, droll))
+        if regime == "full":
+            assert got.tolist() == (w + d).tolist()
+        else:
+            a = w + d_other
+            assert got @ u == pytest.approx(0.0, abs=1e-12)
+            assert got == pytest.approx(a - (a @ u) * u, rel=1e-12)     # the rest of the spin is kept
+    d_other = -2.0 * w                                  # other torques reverse the spin alone
+    got = np.array(limited_spin(*w, *(d_other - 5.0 * u), 5.0))
+    assert got == pytest.approx(w + d_other, rel=1e-12)
+    assert limited_spin(0.0, 0.0, 0.0, 1.0, 2.0, 3.0, 4.0) == (1.0, 2.0, 3.0)   # no spin: no rolling torque

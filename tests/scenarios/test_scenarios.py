@@ -159,21 +159,33 @@ def test_spt_plot_draws_the_matching_experimental_curve(tmp_path, monkeypatch):
         assert asked[-1] == want
 
 
-def test_poured_bed_settles_before_the_punch_moves():
+@pytest.mark.parametrize("pour", ["spheres", "granules"])
+def test_poured_bed_settles_before_the_punch_moves(pour):
     """bed="poured": a loose pile of non-touching granules falls and settles under gravity in the
-    cylinder; the punch starts on the bed's top once the translational kinetic energy is below
-    the stated fraction of the potential energy released.  (Small free-packed 1 mm granules keep
-    it short: ~0.1 s of simulated settling.)"""
+    cylinder (pour="spheres": as one sphere each first, then as bonded granules); the punch starts
+    on the bed's top once the granules' centre-of-mass kinetic energy is below the stated fraction
+    of the potential energy released.  (Small free-packed 1 mm granules keep it short.)"""
     from dembpm.granules.presets import preset
     from dembpm.scenarios import MPT
+    from dembpm.scenarios.pour import centre_of_mass_kinetic_energy
     p = preset("LF", **{"structure.outer_diameter": 1.0e-3, "structure.packing": "free"})
     m = MPT(p, n_agglomerates=3, cylinder_diameter=2.6e-3, height=3e-3, velocity=0.1, displacement=0.05e-3,
-            threshold=0.5, seed=2, outputs=10, snapshots=0, bed="poured", settled_fraction=0.05)
+            threshold=0.5, seed=2, outputs=10, snapshots=0, bed="poured", settled_fraction=0.05, pour=pour)
     st = m.start()
     sim, rep = st["sim"], st["specimen_report"]["poured"]
-    assert rep["kinetic_energy_translational_J"] < 0.05 * rep["potential_energy_released_J"]
-    assert rep["potential_energy_released_J"] > 0 and rep["settling_steps"] == sim.step > 0
+    assert rep["pour"] == pour and ("spheres_stage" in rep) == (pour == "spheres")
+    group = np.repeat(np.arange(3), 41)
+    ke = centre_of_mass_kinetic_energy(sim.mass, sim.velocity, group, 3)
+    assert ke == pytest.approx(rep["kinetic_energy_centres_of_mass_J"], rel=1e-12)
+    assert ke < 0.05 * rep["potential_energy_released_J"] and rep["potential_energy_released_J"] > 0
+    assert rep["settling_steps"] >= rep["granules_stage"]["steps"] == sim.step > 0
+    if pour == "spheres":          # the spheres fell first: the energy is counted from the loose pile
+        s1 = rep["spheres_stage"]
+        assert s1["n_particles"] == 3 and s1["steps"] > 0
+        assert rep["potential_energy_released_J"] > s1["potential_energy_released_J"] > 0
+        assert rep["settling_steps"] == s1["steps"] + sim.step
     assert sim.n_particles == 3 * 41 and st["specimen_report"]["n_agglomerates"] == 3
+    assert rep["mass_kg"] == pytest.approx(np.sum(sim.mass) / p.mass_scaling, rel=1e-9)
     x, r = sim.position, sim.radius
     assert np.all(np.hypot(x[:, 0], x[:, 1]) + r <= 1.3e-3 * (1 + 0.02))     # inside the cylinder
     assert np.all(x[:, 2] - r >= -0.02 * 2 * r.max())                         # on or above the base

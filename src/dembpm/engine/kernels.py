@@ -32,12 +32,13 @@ from ..layout import (ALL_STAGES, CAUSE_LEFT_DOMAIN, CAUSE_NONE, E_CODE, E_I, E_
                       MOTION_FREE, MOTION_LEAVING, MOTION_REMOVED, S_NREMOVED,
                       ERR_OVERLAP, FP_DT, FP_GUARD, FP_GX, FP_GY, FP_GZ, FP_HI, FP_LO, FP_SKIN,
                       IP_BONDED_CONTACTS, IP_FIRST, IP_NCOL, IP_NREBUILD, IP_PBLOCK, IP_REBUILD,
-                      IP_RESUME_MID, IP_SEED, IP_STAGES, NO_PARTNER, P_BETA, P_ESTAR, P_GSTAR, P_KN, P_KT,
+                      IP_RESUME_MID, IP_ROLLING_LIMIT, IP_SEED, IP_STAGES, NO_PARTNER, P_BETA, P_ESTAR, P_GSTAR, P_KN, P_KT,
                       P_MODEL, P_MU_R, P_MU_S, S_CAUSE, S_CODE, S_I, S_J, S_LOGN, S_NEED, S_RESUME, S_STEP,
                       STAGE_BONDS, STAGE_CONTACTS, STAGE_INTEGRATE, ST_LOG_FULL, ST_OK, ST_UNSTABLE,
-                      T_E, T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX, T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W)
+                      T_E, T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX, T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W,
+                      TQ_ROLL)
 from ..physics.bond import bond_step
-from ..physics.contact import contact_force
+from ..physics.contact import contact_force, limited_spin
 from ..physics.walls import schedule_velocity, wall_gap
 from .neighbor import rebuild
 
@@ -179,6 +180,7 @@ def contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
     tx = 0.0
     ty = 0.0
     tz = 0.0
+    troll = 0.0
     for e in range(nbr_off[i], nbr_off[i + 1]):
         j = nbr_j[e]
         if j >= 0:
@@ -199,7 +201,7 @@ def contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
             ov = rs - dd
             mj = mass[j]
             mt = mat[j]
-            Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel = contact_force(
+            Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel, mr1, mr2 = contact_force(
                 ex * inv, ey * inv, ez * inv, ov, ri, rj, ri * rj / rs, mi * mj / (mi + mj),
                 v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
                 v[j, 0], v[j, 1], v[j, 2], w[j, 0], w[j, 1], w[j, 2],
@@ -210,6 +212,7 @@ def contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
             t[j, 0] += T2x
             t[j, 1] += T2y
             t[j, 2] += T2z
+            t[j, TQ_ROLL] += mr2
             if ov > guard * min(ri, rj) and chunk_err[c, E_CODE] == ERR_NONE:
                 chunk_err[c, E_CODE] = ERR_OVERLAP
                 chunk_err[c, E_I] = i
@@ -225,7 +228,7 @@ def contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
                     nbr_h[e, 2] = 0.0
                 continue
             mt = wmat[k]
-            Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel = contact_force(
+            Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel, mr1, mr2 = contact_force(
                 nx, ny, nz, -gap, ri, 0.0, ri, mi,
                 v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
                 wv[k, 0], wv[k, 1], wv[k, 2], 0.0, 0.0, 0.0,
@@ -243,6 +246,7 @@ def contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
         tx += T1x
         ty += T1y
         tz += T1z
+        troll += mr1
         nbr_h[e, 0] = hx
         nbr_h[e, 1] = hy
         nbr_h[e, 2] = hz
@@ -252,6 +256,7 @@ def contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
     t[i, 0] += tx
     t[i, 1] += ty
     t[i, 2] += tz
+    t[i, TQ_ROLL] += troll
 
 
 @parallel_kernel
@@ -283,6 +288,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
     has_fext = fext.shape[0] == n
     bonded_contacts = ip[IP_BONDED_CONTACTS] != 0
     remove_escaped = ip[IP_REMOVE_ESCAPED] != 0
+    rolling_limit = ip[IP_ROLLING_LIMIT] != 0
     stages = ip[IP_STAGES]
     do_contacts = (stages & STAGE_CONTACTS) != 0
     do_bonds = (stages & STAGE_BONDS) != 0
@@ -327,6 +333,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                     t[i, 0] = 0.0
                     t[i, 1] = 0.0
                     t[i, 2] = 0.0
+                    t[i, TQ_ROLL] = 0.0
 
             # 2b. contacts, block colour by block colour: each pair once, added to both bodies
             ncc = ip[IP_NCOL] if do_contacts else 0
@@ -395,9 +402,13 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                     v[i, 0] += km * f[i, 0]
                     v[i, 1] += km * f[i, 1]
                     v[i, 2] += km * f[i, 2]
-                    w[i, 0] += ki * t[i, 0]
-                    w[i, 1] += ki * t[i, 1]
-                    w[i, 2] += ki * t[i, 2]
+                    if rolling_limit:
+                        w[i, 0], w[i, 1], w[i, 2] = limited_spin(w[i, 0], w[i, 1], w[i, 2], ki * t[i, 0],
+                                                                 ki * t[i, 1], ki * t[i, 2], ki * t[i, TQ_ROLL])
+                    else:
+                        w[i, 0] += ki * t[i, 0]
+                        w[i, 1] += ki * t[i, 1]
+                        w[i, 2] += ki * t[i, 2]
                 x[i, 0] += dt * v[i, 0]
                 x[i, 1] += dt * v[i, 1]
                 x[i, 2] += dt * v[i, 2]

@@ -161,7 +161,9 @@ class Simulation:
     every random draw), ``skin`` [m] (Verlet skin, default 0.2 × the smallest radius),
     ``domain`` ((lo, hi) corners [m]), ``remove_escaped`` (a particle that leaves the domain is
     removed with its bonds, cause "left domain", and the run goes on, as in MUSEN — default; False:
-    the run stops with a :class:`SimulationError`), ``overlap_guard`` (an overlap beyond this
+    the run stops with a :class:`SimulationError`), ``rolling_limit`` (the rolling-friction torque
+    resists a spin but never reverses it within a step, theory.md (22a) — default; False: applied
+    in full, as MUSEN does), ``overlap_guard`` (an overlap beyond this
     fraction of the smaller radius stops the run), ``threads``.
 
     Set-up runs in named steps (each a method below): check the inputs, choose the domain and
@@ -172,10 +174,11 @@ class Simulation:
     def __init__(self, particles: Particles, materials: MaterialTable, *, bond_models=(), bonds=None,
                  walls=(), dt=None, gravity=(0.0, 0.0, -9.81), mass_scaling=1.0, seed=0, skin=None,
                  domain=None, contacts_between_bonded=True, overlap_guard=0.5, threads=1,
-                 sort_particles=True, advisor_factor=0.1, remove_escaped=True):
+                 sort_particles=True, advisor_factor=0.1, remove_escaped=True, rolling_limit=True):
         bonds = self._check_inputs(particles, materials, bond_models, bonds, walls)
         self._check_settings(gravity, mass_scaling, seed, overlap_guard, threads, contacts_between_bonded)
         self.remove_escaped = bool(remove_escaped)
+        self.rolling_limit = bool(rolling_limit)
         rmin = float(particles.radius.min())
         self.skin = 0.2 * rmin if skin is None else V.number("skin", skin, "m", 0.0, math.inf,
                                                               lo_open=True, hi_open=True)
@@ -290,7 +293,7 @@ class Simulation:
         self._v = particles.velocity[perm].copy()
         self._w = particles.angular_velocity[perm].copy()
         self._f = np.zeros((n, 3))
-        self._t = np.zeros((n, 3))
+        self._t = np.zeros((n, L.N_TORQUE))       # columns TQ_*: torque, rolling part's size
         self._r = r
         self._m = mass
         self._I = 0.4 * mass * r ** 2
@@ -416,6 +419,7 @@ class Simulation:
         self._ip[L.IP_STAGES] = L.ALL_STAGES
         self._ip[L.IP_PBLOCK] = self._pblock
         self._ip[L.IP_REMOVE_ESCAPED] = int(self.remove_escaped)
+        self._ip[L.IP_ROLLING_LIMIT] = int(self.rolling_limit)
         self._status = np.zeros(L.N_STATUS, dtype=np.int64)
 
     def _alloc_buffers(self, ncell):
@@ -550,7 +554,8 @@ class Simulation:
                                                  breakage; loads to L and R
             log the bonds broken in this step     # (log full -> return; Python enlarges it)
             wall reactions: last value, running sum (serial over blocks)
-            for each particle (parallel): v += h f/m, ω += h T/I, x += dt v   # h = dt/2 first step
+            for each particle (parallel): v += h f/m, x += dt v               # h = dt/2 first step
+                ω += h T/I, the rolling part cut so that it does not reverse ω (22a)
                 check NaN/Inf, domain; displacement since the last rebuild
             walls: p += dt v_w(t + dt/2)
             particles that left the domain: removed (serial; energy and momentum booked, rebuild);
@@ -777,7 +782,7 @@ class Simulation:
 
     @property
     def torque(self):
-        return self._user(self._t)
+        return self._user(self._t[:, L.TQ_X:L.TQ_X + 3])
 
     @property
     def radius(self):

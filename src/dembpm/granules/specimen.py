@@ -92,9 +92,13 @@ def _relax_spheres(c, Ra, r_allowed, z_lo, z_hi, max_iter, tol):
         np.add.at(dx, pairs[:, 1], push)
         c += dx
         confine(c)
+    return it, _overlaps(c, Ra)
+
+
+def _overlaps(c, Ra) -> np.ndarray:
+    """Overlaps [m] of the bounding spheres (radius Ra) centred at ``c`` that overlap."""
     pairs = cKDTree(c).query_pairs(2.0 * Ra, output_type="ndarray")
-    ov = 2.0 * Ra - np.linalg.norm(c[pairs[:, 1]] - c[pairs[:, 0]], axis=1) if len(pairs) else np.zeros(0)
-    return it, ov
+    return 2.0 * Ra - np.linalg.norm(c[pairs[:, 1]] - c[pairs[:, 0]], axis=1) if len(pairs) else np.zeros(0)
 
 
 def _loose_column(rng, K, Ra, r_allowed, gap, attempts=200) -> np.ndarray:
@@ -124,20 +128,28 @@ def _loose_column(rng, K, Ra, r_allowed, gap, attempts=200) -> np.ndarray:
 
 def build_specimen(template: Agglomerate, preset: Preset, *, n_agglomerates: int | None = None,
                    target_mass: float | None = None, cylinder_diameter: float = 50e-3, height: float = 14.3e-3,
-                   seed: int = 0, max_iter: int = 2000, tol: float = 1e-3, placement: str = "packed") -> Specimen:
+                   seed: int = 0, max_iter: int = 2000, tol: float = 1e-3, placement: str = "packed",
+                   centers: np.ndarray | None = None) -> Specimen:
     """Fill a cylinder (inner diameter [m], height [m]) with copies of ``template``.
     Give ``n_agglomerates`` or ``target_mass`` [kg] (unscaled, e.g. 7.1e-3).
 
     ``placement="packed"``: centres in the cylinder of ``height`` pushed apart (this module's
     docstring); ``"poured"``: a loose pile for pouring under gravity — bounding spheres that do
     not touch (clearance 5 % of their diameter), each placed at the lowest free place of a few
-    hundred random tries, the pile as tall as it needs to be (``height`` is then not a limit)."""
-    if placement not in ("packed", "poured"):
-        raise V.ParameterError(f"placement must be 'packed' or 'poured', got {placement!r}")
+    hundred random tries, the pile as tall as it needs to be (``height`` is then not a limit);
+    ``"given"``: the granules' centres are ``centers`` (K×3 [m], e.g. where the spheres of a poured
+    bed came to rest, :mod:`dembpm.scenarios.pour`), each inside the cylinder and above the base."""
+    if placement not in ("packed", "poured", "given"):
+        raise V.ParameterError(f"placement must be 'packed', 'poured' or 'given', got {placement!r}")
+    if (placement == "given") != (centers is not None):
+        raise V.ParameterError("centers (m) are given exactly when placement is 'given'")
     Dc = V.number("cylinder_diameter", cylinder_diameter, "m", 0.0, math.inf, lo_open=True, hi_open=True)
     H = V.number("height", height, "m", 0.0, math.inf, lo_open=True, hi_open=True)
     seed = V.integer("seed", seed, 0)
     m_agg = template.mass(preset)
+    if placement == "given":
+        centers = V.array("centers", centers, "m", (-1, 3))
+        n_agglomerates, target_mass = len(centers), None
     if (n_agglomerates is None) == (target_mass is None):
         raise V.ParameterError("give exactly one of n_agglomerates (count) and target_mass (kg)")
     if n_agglomerates is None:
@@ -150,7 +162,20 @@ def build_specimen(template: Agglomerate, preset: Preset, *, n_agglomerates: int
     if r_allowed <= 0 or (H < 2 * Ra and placement == "packed"):
         raise V.ParameterError(f"cylinder {Dc:g} m x {H:g} m is too small for a granule of diameter {2 * Ra:g} m")
     rng = np.random.default_rng(seed)
-    if placement == "poured":
+    if placement == "given":
+        c = centers.copy()
+        rr = np.hypot(c[:, 0], c[:, 1])
+        if np.any(rr > r_allowed + 0.02 * Ra) or np.any(c[:, 2] < 0.98 * Ra):
+            raise V.ParameterError(f"centers (m) must keep every granule (bounding radius {Ra:g} m) inside the "
+                                   f"cylinder of diameter {Dc:g} m and above the base (2 % of the radius tolerated)")
+        # settled spheres press into the walls by their contact overlap: project them back inside
+        f = np.minimum(1.0, r_allowed / np.maximum(rr, 1e-300))
+        c[:, 0] *= f
+        c[:, 1] *= f
+        c[:, 2] = np.maximum(c[:, 2], Ra)
+        it, ov = 0, _overlaps(c, Ra)
+        H = float(np.max(c[:, 2]) + Ra)
+    elif placement == "poured":
         c = _loose_column(rng, K, Ra, r_allowed, 0.1 * Ra)
         it, ov = 0, np.zeros(0)
         H = float(np.max(c[:, 2]) + Ra)

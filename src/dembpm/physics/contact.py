@@ -160,7 +160,7 @@ def tangential_and_torques(nx, ny, nz, fn, fel, St, damp, beta, mstar, mu_s, mu_
     """The part both contact models share, given the normal force ``fn`` on 1 along n, the elastic
     normal force magnitude ``fel`` and the tangential stiffness ``St``: history rotation and
     increment (17), spring with damping (18) or the Coulomb limit (21), torques (23) with each
-    body's rolling friction (22).  Returns the 13-tuple of :func:`hertz_mindlin`."""
+    body's rolling friction (22).  Returns the 15-tuple of :func:`contact_force`."""
     Fnx = fn * nx
     Fny = fn * ny
     Fnz = fn * nz
@@ -181,7 +181,36 @@ def tangential_and_torques(nx, ny, nz, fn, fel, St, damp, beta, mstar, mu_s, mu_
     return (Fnx + Ftx, Fny + Fty, Fnz + Ftz,
             R1 * cx + rx, R1 * cy + ry, R1 * cz + rz,
             R2 * cx + qx, R2 * cy + qy, R2 * cz + qz,
-            gx, gy, gz, fel)
+            gx, gy, gz, fel, mu_r * R1 * fel, mu_r * R2 * fel)
+
+
+@body
+def limited_spin(wx, wy, wz, dx, dy, dz, droll):
+    """The spin after one kick, theory.md (22a): ``w`` the spin before, ``d`` = (h/I) T the kick
+    of the whole torque (rolling part −M_r ω̂ included, ω̂ = w/|w|), ``droll`` = (h/I) M_r its
+    rolling part's size.  The rolling torque resists but never reverses the spin: if the full kick
+    would carry the spin component along ω̂ below zero, the rolling torque is cut to what brings
+    it to zero (and to nothing if the other torques reverse it by themselves).  Unlimited, the
+    result is w + d to the bit."""
+    nx = wx + dx
+    ny = wy + dy
+    nz = wz + dz
+    w2 = wx * wx + wy * wy + wz * wz
+    if droll <= 0.0 or w2 == 0.0:
+        return nx, ny, nz
+    inv = 1.0 / math.sqrt(w2)
+    ux = wx * inv
+    uy = wy * inv
+    uz = wz * inv
+    ax = nx + droll * ux               # the spin without the rolling torque
+    ay = ny + droll * uy
+    az = nz + droll * uz
+    s = ax * ux + ay * uy + az * uz
+    if s >= droll:
+        return nx, ny, nz
+    if s > 0.0:
+        return ax - s * ux, ay - s * uy, az - s * uz
+    return ax, ay, az
 
 
 @helper
@@ -206,9 +235,10 @@ def contact_force(nx, ny, nz, overlap, R1, R2, Rstar, mstar,
     (the N_PAIR_COLUMNS values in column order, :mod:`dembpm.layout`): the one entry point the
     kernels call.  theory.md (12), (14)–(18) or (20), (21)–(23).
 
-    Returns (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, Fn_el): the force on 1 (2
-    receives −F), the torques on 1 and 2 (R_i n × F_t plus each body's own rolling torque), the
-    updated stored tangential displacement and the elastic normal force magnitude.  A wall is
+    Returns (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, Fn_el, Mr1, Mr2): the force on
+    1 (2 receives −F), the torques on 1 and 2 (R_i n × F_t plus each body's own rolling torque), the
+    updated stored tangential displacement, the elastic normal force magnitude and the sizes
+    μ_r R_i |F_n,el| of the two rolling torques (for the spin limit (22a) of the integrator).  A wall is
     body 2 with R2 = 0, zero spin, Rstar = R1 and mstar = m1."""
     vn, vtx, vty, vtz = contact_velocity(nx, ny, nz, R1, R2, v1x, v1y, v1z, w1x, w1y, w1z,
                                          v2x, v2y, v2z, w2x, w2y, w2z)

@@ -35,6 +35,7 @@ Every key is optional: an absent key takes the constructor's default
     threshold_N = 1000.0
     bed = "packed"                    # or "poured": settled under gravity before the punch moves
     settled_fraction = 0.001          # poured: kinetic / released potential energy [-]
+    pour = "spheres"                  # poured: each granule falls as one sphere first, or "granules"
 """
 from __future__ import annotations
 
@@ -59,6 +60,7 @@ SCHEMA = {
             "cylinder_diameter_m": ("m", 0.0, INF, "num"), "height_m": ("m", 0.0, INF, "num"),
             "velocity_m_per_s": ("m/s", 0.0, INF, "num"), "displacement_m": ("m", 0.0, INF, "num"),
             "threshold_N": ("N", 0.0, INF, "num"), "bed": ("", None, None, "str"),
+            "pour": ("", None, None, "str"),
             "settled_fraction": ("-", 0.0, 1.0, "num"), "max_settle_time_s": ("s", 0.0, INF, "num")},
 }
 
@@ -102,7 +104,7 @@ KEYWORDS = {
     "spt": {"velocity_m_per_s": "velocity", "max_strain": "max_strain"},
     "mpt": {"n_agglomerates": "n_agglomerates", "target_mass_kg": "target_mass",
             "cylinder_diameter_m": "cylinder_diameter", "height_m": "height", "velocity_m_per_s": "velocity",
-            "displacement_m": "displacement", "threshold_N": "threshold", "bed": "bed",
+            "displacement_m": "displacement", "threshold_N": "threshold", "bed": "bed", "pour": "pour",
             "settled_fraction": "settled_fraction", "max_settle_time_s": "max_settle_time"},
 }
 

@@ -22,4 +22,5 @@ MPT_DISPLACEMENT = 11e-3       # m, punch travel (study)
 MPT_THRESHOLD = 1e3            # N, force from which strain is counted (study)
 MPT_BED = "packed"             # "packed" (placed in the cylinder) or "poured" (settled under gravity)
 MPT_SETTLED_FRACTION = 1e-3    # poured bed: settled when kinetic energy < this x potential energy released
+MPT_POUR = "spheres"           # poured bed: "spheres" (each granule falls as one sphere first) or "granules"
 MPT_MAX_SETTLE_TIME = 1.0      # s (simulated): a poured bed that has not settled by then is an error

@@ -16,6 +16,7 @@ from .analysis import energy_absorbed, threshold_normalise, value_at
 from .result import Result
 from .runner import execute
 from .series import quasi_static_ratio, series_of
+from .pour import POUR_MODES, pour_proxies, settle
 from .setup import simulation
 
 log = logging.getLogger(__name__)
@@ -31,9 +32,12 @@ class MPT:
     ``bed="packed"`` (default): granules placed in the cylinder of ``height`` (pushed apart, residual
     overlaps kept as pre-compression), the punch on the bed from the start.  ``bed="poured"``: a
     loose pile of non-touching granules (random orientations) falls and settles under gravity first
-    (:meth:`pour`: until the translational kinetic energy is below ``settled_fraction`` of the
-    potential energy released, within ``max_settle_time`` [s]); then the punch starts on the bed's
-    top.  The bed report (height, packing fraction, settling time and cost) is in the summary."""
+    (:meth:`pour`: until the kinetic energy of the granules' centres of mass is below ``settled_fraction`` of the
+    potential energy released, within ``max_settle_time`` [s] per stage); then the punch starts on
+    the bed's top.  ``pour="spheres"`` (default) lets each granule fall as one sphere first and
+    places the granules where those came to rest; ``pour="granules"`` pours the bonded granules
+    from the start (:mod:`dembpm.scenarios.pour`).  The bed report (height, packing fraction,
+    settling time and cost of each stage) is in the summary."""
 
     def __init__(self, preset=D.PRESET, *, n_agglomerates: int | None = None, target_mass: float | None = None,
                  cylinder_diameter: float = D.MPT_CYLINDER_DIAMETER, height: float = D.MPT_HEIGHT,
@@ -41,7 +45,7 @@ class MPT:
                  threshold: float = D.MPT_THRESHOLD, seed: int = D.SEED, dt=None, outputs: int = D.OUTPUTS,
                  threads: int = D.THREADS, overlap_guard: float = D.OVERLAP_GUARD, snapshots: int = D.SNAPSHOTS,
                  bed: str = D.MPT_BED, settled_fraction: float = D.MPT_SETTLED_FRACTION,
-                 max_settle_time: float = D.MPT_MAX_SETTLE_TIME):
+                 max_settle_time: float = D.MPT_MAX_SETTLE_TIME, pour: str = D.MPT_POUR):
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         if n_agglomerates is None and target_mass is None:
             target_mass = D.MPT_TARGET_MASS
@@ -61,63 +65,75 @@ class MPT:
         if bed not in ("packed", "poured"):
             raise V.ParameterError(f"bed must be 'packed' or 'poured', got {bed!r}")
         self.bed = bed
+        if pour not in POUR_MODES:
+            raise V.ParameterError(f"pour must be one of {', '.join(POUR_MODES)}, got {pour!r}")
+        self.pour_mode = pour
         self.settled_fraction = V.number("settled_fraction", settled_fraction, "-", 0.0, 1.0, lo_open=True)
         self.max_settle_time = V.number("max_settle_time", max_settle_time, "s", 0.0, math.inf, lo_open=True,
                                         hi_open=True)
 
     def build(self):
+        """The engine simulation and the specimen, the punch at rest above a poured bed (it starts
+        in :meth:`start`) or on a packed one.  ``pour="spheres"`` settles the granules' spheres
+        here (:func:`~dembpm.scenarios.pour.pour_proxies`) and places the granules where they
+        came to rest; its report is in ``spec.report["poured_spheres"]``."""
         g = generate(self.preset, seed=self.seed)
+        kw = dict(cylinder_diameter=self.cylinder_diameter, height=self.height, seed=self.seed)
         spec = build_specimen(g, self.preset, n_agglomerates=self.n_agglomerates, target_mass=self.target_mass,
-                              cylinder_diameter=self.cylinder_diameter, height=self.height, seed=self.seed,
-                              placement=self.bed)
+                              placement=self.bed, **kw)
+        stage1 = None
+        if self.bed == "poured" and self.pour_mode == "spheres":
+            Ra = 0.5 * spec.report["agglomerate_diameter_m"]
+            c, stage1 = pour_proxies(spec.centers, Ra, g.mass(self.preset), self.preset,
+                                     cylinder_diameter=self.cylinder_diameter, seed=self.seed,
+                                     fraction=self.settled_fraction, max_time=self.max_settle_time,
+                                     threads=self.threads)
+            stage1["start_height_m"] = spec.report["height_m"]
+            spec = build_specimen(g, self.preset, placement="given", centers=c, **kw)
+            spec.report["poured_spheres"] = stage1
         punch = (0, 0, 0) if self.bed == "poured" else (0, 0, -self.velocity)    # poured: waits for the bed
         sim = simulation(spec, self.preset, walls=spec.walls(self.preset.wall.name, punch_velocity=punch),
                          dt=self.dt, seed=self.seed, threads=self.threads, overlap_guard=self.overlap_guard)
         return sim, spec
 
-    def pour(self, sim) -> dict:
-        """Let a loose pile fall and settle under gravity in the cylinder (punch at rest above it)
-        until its translational kinetic energy is below ``settled_fraction`` of the potential
-        energy released (the simulation's own energies; the rotational part is left out: rolling
-        friction applied in full keeps resting spheres' spins oscillating, theory.md (22)); then
-        put the punch on the bed's top and start it.  Returns the bed report."""
-        t0 = time.perf_counter()
-        z0 = sim.position[:, 2].copy()
-        weight = sim.mass * abs(float(sim.gravity[2])) / sim.mass_scaling        # true weights [N]
-        chunk = max(int(round(1e-3 / sim.dt)), 1)                              # check every 1 ms
-        released = ke = 0.0
-        while True:
-            out = sim.run(chunk, output_interval=chunk)[-1]
-            released = float(np.sum(weight * (z0 - sim.position[:, 2])))
-            ke = out.kinetic_energy - out.kinetic_energy_rotational
-            if released > 0 and ke < self.settled_fraction * released:
-                break
-            if sim.step % (20 * chunk) == 0:
-                log.info("pouring: t = %.4g s, kinetic / released energy %.3g (target %g), %.1f s wall", sim.time,
-                         ke / released if released > 0 else float("inf"), self.settled_fraction,
-                         time.perf_counter() - t0)
-            if sim.time > self.max_settle_time:
-                raise V.ParameterError(f"the poured bed did not settle within max_settle_time = "
-                                       f"{self.max_settle_time:g} s (kinetic energy {ke:.3e} J, released "
-                                       f"{released:.3e} J): raise max_settle_time (s) or settled_fraction (-)")
+    def pour(self, sim, spec) -> dict:
+        """Let the granules settle under gravity in the cylinder (punch at rest above them) until
+        the kinetic energy of their centres of mass is below ``settled_fraction`` of the potential
+        energy released (theory.md (44b), counted from the loose pile: with ``pour="spheres"``
+        the spheres' stage is included); then put the punch on the bed's top and start it.
+        Returns the bed report: height, packing fraction, settling time, steps and wall time of
+        each stage."""
+        stage1 = spec.report.get("poured_spheres")
+        before = stage1["potential_energy_released_J"] if stage1 else 0.0
+        stage = settle(sim, spec.agglomerate, len(spec.centers), fraction=self.settled_fraction,
+                       max_time=self.max_settle_time, released_before=before, label="pouring (granules)")
         x, r = sim.position, sim.radius
         top = float(np.max(x[:, 2] + r))
         sim.set_wall_motion(PUNCH, point=(0.0, 0.0, top), velocity=(0.0, 0.0, -self.velocity))
         sim.outputs.clear()                    # the series starts with the compression
         area = math.pi * 0.25 * self.cylinder_diameter ** 2
-        report = {"bed_height_m": top, "packing_fraction": float(np.sum(4 / 3 * math.pi * r ** 3)) / (area * top),
-                  "settling_time_s": sim.time, "settling_steps": sim.step,
-                  "settling_wall_time_s": time.perf_counter() - t0, "kinetic_energy_translational_J": ke,
-                  "potential_energy_released_J": released, "settled_fraction": self.settled_fraction}
-        log.info("poured bed settled after %.4g s (%d steps, %.1f s wall): height %.4g m, packing fraction %.3f",
-                 sim.time, sim.step, report["settling_wall_time_s"], top, report["packing_fraction"])
+        stages = ([stage1] if stage1 else []) + [stage]
+        report = {"pour": self.pour_mode, "bed_height_m": top,
+                  "packing_fraction": float(np.sum(4 / 3 * math.pi * r ** 3)) / (area * top),
+                  "mass_kg": spec.report["mass_kg"],
+                  "settling_time_s": sum(st["time_s"] for st in stages),
+                  "settling_steps": sum(st["steps"] for st in stages),
+                  "settling_wall_time_s": sum(st["wall_time_s"] for st in stages),
+                  "kinetic_energy_centres_of_mass_J": stage["kinetic_energy_J"],
+                  "potential_energy_released_J": stage["potential_energy_released_J"],
+                  "settled_fraction": self.settled_fraction, "granules_stage": stage}
+        if stage1:
+            report["spheres_stage"] = stage1
+        log.info("poured bed settled (%s) after %.4g s (%d steps, %.1f s wall): height %.4g m, packing fraction "
+                 "%.3f", self.pour_mode, report["settling_time_s"], report["settling_steps"],
+                 report["settling_wall_time_s"], top, report["packing_fraction"])
         return report
 
     def start(self) -> dict:
         sim, spec = self.build()
-        report = dict(spec.report)
+        report = {k: v for k, v in spec.report.items() if k != "poured_spheres"}
         if self.bed == "poured":
-            report["poured"] = self.pour(sim)
+            report["poured"] = self.pour(sim, spec)
             report["bed_height_m"] = report["poured"]["bed_height_m"]
         steps = sim.step + int(math.ceil(self.displacement / self.velocity / sim.dt))
         return {"scenario": self, "sim": sim, "steps": steps, "every": max((steps - sim.step) // self.outputs, 1),
