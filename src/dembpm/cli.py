@@ -94,6 +94,31 @@ def _finish(result, out, as_json, run_log=None) -> int:
     return 0
 
 
+def _start_showing_progress(scen, quiet: bool):
+    """``scen.start()`` with the long preparation steps (a poured bed's settling) reported on
+    stderr as they go, unless ``quiet``; the bed report is printed when it is done."""
+    import logging
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setLevel(logging.INFO)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    logger = logging.getLogger("dembpm.scenarios.pour")
+    old_level = logger.level
+    if not quiet:
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+    try:
+        state = scen.start()
+    finally:
+        logger.removeHandler(handler)
+        logger.setLevel(old_level)
+    bed = state.get("specimen_report", {}).get("poured")
+    if bed and not quiet:
+        print(f"poured bed ({bed['pour']}): height {bed['bed_height_m'] * 1e3:.3f} mm, packing fraction "
+              f"{bed['packing_fraction']:.3f}, settled in {bed['settling_time_s'] * 1e3:.1f} ms simulated "
+              f"({bed['settling_steps']} steps, {bed['settling_wall_time_s']:.0f} s wall)", flush=True)
+    return state
+
+
 def _execute(scen, out, a, extra_config=None) -> int:
     """Run (or resume) a scenario into ``out`` with checkpoints and a run log; Ctrl-C stops cleanly."""
     import os
@@ -106,7 +131,7 @@ def _execute(scen, out, a, extra_config=None) -> int:
             state = load_checkpoint(ckpt)
             scen = state["scenario"]
         else:
-            state = scen.start()             # validated and built before anything is written
+            state = _start_showing_progress(scen, quiet=a.json)   # built before anything is written
         os.makedirs(out, exist_ok=True)
         sim = state["sim"]
         if getattr(a, "resume", None):

@@ -127,3 +127,45 @@ def test_ctrl_c_stops_cleanly_and_resume_equals_the_uninterrupted_run(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (out / "series.csv").read_text() == (ref / "series.csv").read_text()
     assert (out / "broken_bonds.csv").read_text() == (ref / "broken_bonds.csv").read_text()
+
+
+POURED = """
+[scenario]
+kind = "mpt"
+[preset]
+name = "LF"
+[preset.overrides]
+"structure.outer_diameter" = 1.0e-3
+"structure.packing" = "free"
+[simulation]
+seed = 2
+outputs = 10
+snapshots = 0
+[mpt]
+n_agglomerates = 3
+cylinder_diameter_m = 2.6e-3
+height_m = 3e-3
+velocity_m_per_s = 0.1
+displacement_m = 0.05e-3
+threshold_N = 0.5
+bed = "poured"
+pour = "spheres"
+settled_fraction = 0.05
+"""
+
+
+def test_cli_poured_bed_reports_its_settling_as_it_goes(tmp_path):
+    """A poured bed's settling is the long part of preparing an MPT: each stage's progress goes
+    to stderr before the results folder exists, the bed's height and cost to stdout."""
+    out = tmp_path / "mpt"
+    r = run_cli("run", write(tmp_path, POURED), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "pouring (spheres): settled after" in r.stderr and "pouring (granules): settled after" in r.stderr
+    assert "poured bed (spheres): height" in r.stdout
+    s = json.loads((out / "summary.json").read_text())
+    bed = s["summary"]["specimen"]["poured"]
+    assert bed["pour"] == "spheres" and bed["spheres_stage"]["n_particles"] == 3
+    r = run_cli("run", write(tmp_path, POURED.replace('pour = "spheres"', 'pour = "sphere"'), "bad.toml"),
+                "--out", str(tmp_path / "bad"))
+    assert r.returncode == 2 and "pour" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "bad").exists()

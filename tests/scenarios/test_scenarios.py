@@ -177,7 +177,8 @@ def test_poured_bed_settles_before_the_punch_moves(pour):
     group = np.repeat(np.arange(3), 41)
     ke = centre_of_mass_kinetic_energy(sim.mass, sim.velocity, group, 3)
     assert ke == pytest.approx(rep["kinetic_energy_centres_of_mass_J"], rel=1e-12)
-    assert ke < 0.05 * rep["potential_energy_released_J"] and rep["potential_energy_released_J"] > 0
+    own = rep["granules_stage"]["potential_energy_released_J"]          # the granules' own stage
+    assert own > 0 and ke < 0.05 * own
     assert rep["settling_steps"] >= rep["granules_stage"]["steps"] == sim.step > 0
     if pour == "spheres":          # the spheres fell first: the energy is counted from the loose pile
         s1 = rep["spheres_stage"]

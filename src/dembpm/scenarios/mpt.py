@@ -99,14 +99,13 @@ class MPT:
     def pour(self, sim, spec) -> dict:
         """Let the granules settle under gravity in the cylinder (punch at rest above them) until
         the kinetic energy of their centres of mass is below ``settled_fraction`` of the potential
-        energy released (theory.md (44b), counted from the loose pile: with ``pour="spheres"``
-        the spheres' stage is included); then put the punch on the bed's top and start it.
+        energy released, stage by stage (theory.md (44b): with ``pour="spheres"`` the bonded
+        granules must come to rest from their own sag on the spheres' bed too); then put the punch on the bed's top and start it.
         Returns the bed report: height, packing fraction, settling time, steps and wall time of
         each stage."""
         stage1 = spec.report.get("poured_spheres")
-        before = stage1["potential_energy_released_J"] if stage1 else 0.0
         stage = settle(sim, spec.agglomerate, len(spec.centers), fraction=self.settled_fraction,
-                       max_time=self.max_settle_time, released_before=before, label="pouring (granules)")
+                       max_time=self.max_settle_time, label="pouring (granules)")
         x, r = sim.position, sim.radius
         top = float(np.max(x[:, 2] + r))
         sim.set_wall_motion(PUNCH, point=(0.0, 0.0, top), velocity=(0.0, 0.0, -self.velocity))
@@ -120,7 +119,7 @@ class MPT:
                   "settling_steps": sum(st["steps"] for st in stages),
                   "settling_wall_time_s": sum(st["wall_time_s"] for st in stages),
                   "kinetic_energy_centres_of_mass_J": stage["kinetic_energy_J"],
-                  "potential_energy_released_J": stage["potential_energy_released_J"],
+                  "potential_energy_released_J": sum(st["potential_energy_released_J"] for st in stages),
                   "settled_fraction": self.settled_fraction, "granules_stage": stage}
         if stage1:
             report["spheres_stage"] = stage1

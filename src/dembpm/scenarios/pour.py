@@ -33,6 +33,7 @@ from ..granules.presets import Preset
 log = logging.getLogger(__name__)
 
 POUR_MODES = ("spheres", "granules")
+LOG_EVERY_S = 10.0            # wall seconds between progress lines while settling
 
 
 def centre_of_mass_kinetic_energy(mass: np.ndarray, velocity: np.ndarray, group: np.ndarray,
@@ -46,24 +47,25 @@ def centre_of_mass_kinetic_energy(mass: np.ndarray, velocity: np.ndarray, group:
 
 
 def settle(sim: Simulation, group: np.ndarray, n_groups: int, *, fraction: float, max_time: float,
-           released_before: float = 0.0, label: str = "pouring") -> dict:
+           label: str = "pouring") -> dict:
     """Run ``sim`` (under gravity) until the granules' centre-of-mass kinetic energy is below
-    ``fraction`` of the potential energy released, counted from the positions at the call plus
-    ``released_before`` [J] (an earlier stage's); checked every millisecond of simulated time.
-    A bed still moving after ``max_time`` [s] of this stage is a :class:`ParameterError`."""
+    ``fraction`` of the potential energy released since the call (in this stage: a stage that
+    starts on an already settled bed must still come to rest from its own sag); checked every
+    millisecond of simulated time.  A bed still moving after ``max_time`` [s] of this stage is a
+    :class:`ParameterError`."""
     t0, step0, time0 = time.perf_counter(), sim.step, sim.time
     z0 = sim.position[:, 2].copy()
     weight = sim.mass * abs(float(sim.gravity[2])) / sim.mass_scaling        # true weights [N]
     chunk = max(int(round(1e-3 / sim.dt)), 1)
-    k = 0
+    last = t0
     while True:
         sim.run(chunk, output_interval=chunk)
-        k += 1
-        released = released_before + float(np.sum(weight * (z0 - sim.position[:, 2])))
+        released = float(np.sum(weight * (z0 - sim.position[:, 2])))
         ke = centre_of_mass_kinetic_energy(sim.mass, sim.velocity, group, n_groups)
         if released > 0 and ke < fraction * released:
             break
-        if k % 20 == 0:
+        if time.perf_counter() - last > LOG_EVERY_S:
+            last = time.perf_counter()
             log.info("%s: t = %.4g s, kinetic / released energy %.3g (target %g), %.1f s wall", label,
                      sim.time - time0, ke / released if released > 0 else float("inf"), fraction,
                      time.perf_counter() - t0)
@@ -71,6 +73,8 @@ def settle(sim: Simulation, group: np.ndarray, n_groups: int, *, fraction: float
             raise V.ParameterError(f"the poured bed did not settle within max_settle_time = {max_time:g} s "
                                    f"({label}: centre-of-mass kinetic energy {ke:.3e} J, released {released:.3e} J): "
                                    f"raise max_settle_time (s) or settled_fraction (-)")
+    log.info("%s: settled after %.4g s (%d steps, %.1f s wall), kinetic / released energy %.3g", label,
+             sim.time - time0, sim.step - step0, time.perf_counter() - t0, ke / released)
     return {"time_s": sim.time - time0, "steps": sim.step - step0, "dt_s": sim.dt,
             "wall_time_s": time.perf_counter() - t0, "kinetic_energy_J": ke, "potential_energy_released_J": released,
             "n_particles": sim.n_particles}
