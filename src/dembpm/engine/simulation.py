@@ -747,6 +747,12 @@ class Simulation:
             self._wp0[k] = self._wp[k]
         self._ip[L.IP_REBUILD] = 1
 
+    def set_gravity(self, gravity) -> None:
+        """Gravity [m/s²] (before mass scaling: the loop applies gravity / mass_scaling) from the
+        next step on."""
+        self.gravity = np.asarray(V.vector("gravity", gravity, "m/s^2"))
+        self._fp[L.FP_GX:L.FP_GZ + 1] = self.gravity / self.mass_scaling        # theory.md (3)
+
     def wall_force(self):
         """Reaction force [N] on each wall at the last step (W×3)."""
         return self._wf_last.copy()

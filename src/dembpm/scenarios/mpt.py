@@ -16,7 +16,8 @@ from .analysis import energy_absorbed, threshold_normalise, value_at
 from .result import Result
 from .runner import execute
 from .series import quasi_static_ratio, series_of
-from .pour import POUR_MODES, pour_proxies, settle
+from .pour import MIN_DROP_DIAMETERS, POUR_MODES, pour_proxies, settle
+from .release import at_rest
 from .setup import simulation
 
 log = logging.getLogger(__name__)
@@ -78,6 +79,11 @@ class MPT:
         here (:func:`~dembpm.scenarios.pour.pour_proxies`) and places the granules where they
         came to rest; its report is in ``spec.report["poured_spheres"]``."""
         g = generate(self.preset, seed=self.seed)
+        rest = None
+        if self.bed == "poured":         # the template at rest after its release (44d)
+            g, rest = at_rest(g, self.preset, dt=self.dt)
+            log.info("template at rest after %.3g s of release: %d bonds broken, diameter %+.3f %%", rest["time_s"],
+                     rest["broken_bonds"], 100 * rest["diameter_change_rel"])
         kw = dict(cylinder_diameter=self.cylinder_diameter, height=self.height, seed=self.seed)
         spec = build_specimen(g, self.preset, n_agglomerates=self.n_agglomerates, target_mass=self.target_mass,
                               placement=self.bed, **kw)
@@ -91,6 +97,8 @@ class MPT:
             stage1["start_height_m"] = spec.report["height_m"]
             spec = build_specimen(g, self.preset, placement="given", centers=c, **kw)
             spec.report["poured_spheres"] = stage1
+        if rest is not None:
+            spec.report["template_at_rest"] = rest
         punch = (0, 0, 0) if self.bed == "poured" else (0, 0, -self.velocity)    # poured: waits for the bed
         sim = simulation(spec, self.preset, walls=spec.walls(self.preset.wall.name, punch_velocity=punch),
                          dt=self.dt, seed=self.seed, threads=self.threads, overlap_guard=self.overlap_guard)
@@ -104,8 +112,12 @@ class MPT:
         Returns the bed report: height, packing fraction, settling time, steps and wall time of
         each stage."""
         stage1 = spec.report.get("poured_spheres")
+        g_run = sim.gravity.copy()
+        sim.set_gravity(g_run * sim.mass_scaling)        # the pour falls at the true acceleration (44b)
         stage = settle(sim, spec.agglomerate, len(spec.centers), fraction=self.settled_fraction,
-                       max_time=self.max_settle_time, label="pouring (granules)")
+                       max_time=self.max_settle_time, min_drop=MIN_DROP_DIAMETERS * 2 * float(np.min(sim.radius)),
+                       label="pouring (granules)")
+        sim.set_gravity(g_run)
         x, r = sim.position, sim.radius
         top = float(np.max(x[:, 2] + r))
         sim.set_wall_motion(PUNCH, point=(0.0, 0.0, top), velocity=(0.0, 0.0, -self.velocity))
@@ -120,7 +132,8 @@ class MPT:
                   "settling_wall_time_s": sum(st["wall_time_s"] for st in stages),
                   "kinetic_energy_centres_of_mass_J": stage["kinetic_energy_J"],
                   "potential_energy_released_J": sum(st["potential_energy_released_J"] for st in stages),
-                  "settled_fraction": self.settled_fraction, "granules_stage": stage}
+                  "settled_fraction": self.settled_fraction, "granules_stage": stage,
+                  "pour_acceleration_m_per_s2": float(np.linalg.norm(g_run))}
         if stage1:
             report["spheres_stage"] = stage1
         log.info("poured bed settled (%s) after %.4g s (%d steps, %.1f s wall): height %.4g m, packing fraction "

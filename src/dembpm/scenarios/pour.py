@@ -33,7 +33,9 @@ from ..granules.presets import Preset
 log = logging.getLogger(__name__)
 
 POUR_MODES = ("spheres", "granules")
-LOG_EVERY_S = 10.0            # wall seconds between progress lines while settling
+MIN_DROP_DIAMETERS = 0.05    # granules' stage: energy floor of (44b), a sinking of 5 % of the smallest sphere
+LOG_EVERY_S = 10.0
+G = 9.81                      # m/s²: a pour falls at the true acceleration (44b)            # wall seconds between progress lines while settling
 
 
 def centre_of_mass_kinetic_energy(mass: np.ndarray, velocity: np.ndarray, group: np.ndarray,
@@ -47,22 +49,24 @@ def centre_of_mass_kinetic_energy(mass: np.ndarray, velocity: np.ndarray, group:
 
 
 def settle(sim: Simulation, group: np.ndarray, n_groups: int, *, fraction: float, max_time: float,
-           label: str = "pouring") -> dict:
+           min_drop: float = 0.0, label: str = "pouring") -> dict:
     """Run ``sim`` (under gravity) until the granules' centre-of-mass kinetic energy is below
     ``fraction`` of the potential energy released since the call (in this stage: a stage that
-    starts on an already settled bed must still come to rest from its own sag); checked every
-    millisecond of simulated time.  A bed still moving after ``max_time`` [s] of this stage is a
-    :class:`ParameterError`."""
+    starts on an already settled bed must still come to rest from its own sag), or of the
+    potential energy of the whole load sinking by ``min_drop`` [m] if that is larger (a bed that
+    barely sags); checked every millisecond of simulated time.  A bed still moving after
+    ``max_time`` [s] of this stage is a :class:`ParameterError`."""
     t0, step0, time0 = time.perf_counter(), sim.step, sim.time
     z0 = sim.position[:, 2].copy()
     weight = sim.mass * abs(float(sim.gravity[2])) / sim.mass_scaling        # true weights [N]
+    floor = float(np.sum(weight)) * min_drop
     chunk = max(int(round(1e-3 / sim.dt)), 1)
     last = t0
     while True:
         sim.run(chunk, output_interval=chunk)
         released = float(np.sum(weight * (z0 - sim.position[:, 2])))
         ke = centre_of_mass_kinetic_energy(sim.mass, sim.velocity, group, n_groups)
-        if released > 0 and ke < fraction * released:
+        if ke < fraction * max(released, floor) and max(released, floor) > 0:
             break
         if time.perf_counter() - last > LOG_EVERY_S:
             last = time.perf_counter()
@@ -77,7 +81,7 @@ def settle(sim: Simulation, group: np.ndarray, n_groups: int, *, fraction: float
              sim.time - time0, sim.step - step0, time.perf_counter() - t0, ke / released)
     return {"time_s": sim.time - time0, "steps": sim.step - step0, "dt_s": sim.dt,
             "wall_time_s": time.perf_counter() - t0, "kinetic_energy_J": ke, "potential_energy_released_J": released,
-            "n_particles": sim.n_particles}
+            "n_particles": sim.n_particles, "min_drop_m": min_drop}
 
 
 def proxy_material_table(preset: Preset, granule_mass: float, bounding_radius: float):
@@ -104,7 +108,8 @@ def pour_proxies(centres: np.ndarray, bounding_radius: float, granule_mass: floa
              CylinderWall((0, 0, 0), (0, 0, 1), 0.5 * cylinder_diameter, material=preset.wall.name, name="cylinder"),
              PlaneWall((0, 0, top), (0, 0, -1), material=preset.wall.name, name="lid")]
     sim = Simulation(Particles(centres, np.full(K, bounding_radius), np.full(K, mid)), table, walls=walls,
-                     mass_scaling=preset.mass_scaling, seed=seed, threads=threads)
+                     mass_scaling=preset.mass_scaling, seed=seed, threads=threads,
+                     gravity=(0.0, 0.0, -G * preset.mass_scaling))                  # falls at g (44b)
     rep = settle(sim, np.arange(K), K, fraction=fraction, max_time=max_time, label="pouring (spheres)")
     c = sim.position
     rep["bed_height_m"] = float(np.max(c[:, 2]) + bounding_radius)
