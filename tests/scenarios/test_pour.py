@@ -46,5 +46,5 @@ def test_proxy_spheres_fall_into_the_cylinder_and_come_to_rest():
     assert np.all(c[:, 2] >= Ra * (1 - 0.02)) and np.all(c[:, 2] < c0[:, 2])
     assert np.min(c[:, 2]) == pytest.approx(Ra, rel=0.02)          # the lowest rests on the base
     assert rep["bed_height_m"] < 4.8e-3 + Ra
-    weight = g.mass(p) * 9.81
+    weight = g.mass(p) * p.mass_scaling * 9.81          # the pour falls at g: scaled masses, true g (44b)
     assert rep["potential_energy_released_J"] == pytest.approx(weight * np.sum(c0[:, 2] - c[:, 2]), rel=1e-9)

@@ -54,3 +54,25 @@ def test_free_relaxed_hf_granule_stays_intact():
     p = preset("HF-A")
     r = settle(generate(p, seed=1, relax_mode="free"), p, steps=1000, dt=5e-8)
     assert r["broken_bonds"] == 0 and r["micro_crack_events"] == 0
+
+
+def test_template_at_rest_keeps_its_bonds_and_no_longer_swells():
+    """(44d): the LF granule after 2 ms of release, taken at rest, keeps every bond and its L0 as
+    generated, is centred, and left free again barely moves (the release's swelling and ringing
+    are behind it)."""
+    import numpy as np
+    from dembpm.scenarios.release import at_rest
+    from dembpm.scenarios.setup import simulation
+    p = preset("LF")
+    g = generate(p, seed=1)
+    rest, rep = at_rest(g, p)
+    assert rep["broken_bonds"] == 0 and rest.n_bonds == g.n_bonds
+    assert np.array_equal(rest.bond_length, g.bond_length) and np.array_equal(rest.bond_i, g.bond_i)
+    assert 0 < rep["diameter_change_rel"] < 0.005
+    assert np.abs(rest.position.mean(axis=0)).max() < 1e-12
+    assert not np.array_equal(rest.position, g.position - g.position.mean(axis=0))
+    ke = []
+    for agg in (g, rest):
+        sim = simulation(agg, p, gravity=(0.0, 0.0, 0.0))
+        ke.append(sim.run(1000, output_interval=1000)[-1].kinetic_energy)
+    assert ke[1] < 1e-2 * ke[0]                 # measured 4.7e-14 J against 2.2e-11 J
