@@ -175,3 +175,13 @@ def test_cli_bad_config_names_the_key(tmp_path, capsys, edit, replacement, expec
     err = capsys.readouterr().err
     assert expected in err, err
     assert not (tmp_path / "x").exists()                                # nothing written
+
+
+def test_fingerprint_changes_with_the_simulation_code(monkeypatch):
+    """A stored run made by other simulation code must not be served as current: the problem's
+    fingerprint holds the digest of the sources the result depends on."""
+    import dembpm.calibration.problem as P
+    pr = SPTProblem(SMALL, SPACE, None, **SETTINGS)
+    before = pr.fingerprint()
+    monkeypatch.setattr(P, "code_digest", lambda: "0" * 16)
+    assert pr.fingerprint() != before

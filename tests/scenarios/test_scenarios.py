@@ -193,6 +193,8 @@ def test_poured_bed_settles_before_the_punch_moves(pour):
     top = float(np.max(x[:, 2] + r))
     assert rep["bed_height_m"] == top and sim.wall_position[2, 2] == top
     assert sim.wall_velocity[2].tolist() == [0.0, 0.0, -0.1] and sim.outputs == []
+    assert sim.gravity.tolist() == [0.0, 0.0, -9.81]       # poured at g, compressed at g / mass scaling again
+    assert st["specimen_report"]["template_at_rest"]["broken_bonds"] == 0
     assert 0.05 < rep["packing_fraction"] < 0.7           # measured 0.15 for these three granules
     from dembpm.scenarios.runner import execute           # the compression runs on
     execute(st)

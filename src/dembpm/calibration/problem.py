@@ -40,6 +40,23 @@ def _granule(preset: Preset, seed: int):
     return g
 
 
+def code_digest() -> str:
+    """Digest of the sources a simulation's result depends on (physics, engine, granules,
+    scenarios, data, layout, the JIT settings): part of a problem's fingerprint, so that a
+    stored run made by other code is never served as a current one — the package version alone
+    does not change with every commit."""
+    import dembpm
+    from pathlib import Path
+    root = Path(dembpm.__file__).resolve().parent
+    h = hashlib.sha256()
+    files = [root / "_jit.py", root / "layout.py"] + [f for d in ("physics", "engine", "granules", "scenarios", "data")
+                                                     for f in sorted((root / d).rglob("*.py"))]
+    for f in files:
+        h.update(f.relative_to(root).as_posix().encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def _digest(obj) -> str:
     return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:24]
 
@@ -104,7 +121,8 @@ class SPTProblem:
 
     def describe(self) -> dict:
         g = self._granule()
-        return {"problem": "SPT", "name": self.name, "dembpm": __version__, "preset": self.preset.to_dict(),
+        return {"problem": "SPT", "name": self.name, "dembpm": __version__, "code": code_digest(),
+                "preset": self.preset.to_dict(),
                 "space": self.space.to_dict(),
                 "curve": None if self.curve is None else {"name": self.curve.name, "digest": self.curve.digest(),
                                                           "points": len(self.curve.displacement_m)},
@@ -118,7 +136,7 @@ class SPTProblem:
 
     def fingerprint(self) -> str:
         """What determines the *simulation*: preset, parameter names → preset fields, SPT
-        settings, granule, dembpm version.  Not the thread count (results are bitwise the same
+        settings, granule, dembpm version and the digest of the simulation code.  Not the thread count (results are bitwise the same
         on any), nor the bounds, the target curve or the objective: stored runs are re-scored
         (:meth:`score`), so a new target, objective or narrower domain reuses them."""
         d = self.describe()
