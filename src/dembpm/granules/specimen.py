@@ -62,10 +62,15 @@ class Specimen:
         """Base plate (z = 0), cylinder and punch (at the bed's top), all of ``wall_material``, in the
         order ``BASE_WALL``, ``CYLINDER_WALL``, ``PUNCH_WALL``."""
         top = float(np.max(self.position[:, 2] + self.radius))
-        return [PlaneWall((0, 0, 0), (0, 0, 1), material=wall_material, name="base"),
-                CylinderWall((0, 0, 0), (0, 0, 1), 0.5 * self.cylinder_diameter, material=wall_material,
-                             name="cylinder"),
-                PlaneWall((0, 0, top), (0, 0, -1), material=wall_material, velocity=punch_velocity, name="punch")]
+        return cylinder_walls(self.cylinder_diameter, top, wall_material, punch_velocity)
+
+
+def cylinder_walls(cylinder_diameter: float, top: float, wall_material, punch_velocity=(0.0, 0.0, 0.0)) -> list:
+    """Base plate (z = 0), cylinder (inner diameter [m], axis z) and punch (at ``top`` [m], facing
+    down), in the order ``BASE_WALL``, ``CYLINDER_WALL``, ``PUNCH_WALL``."""
+    return [PlaneWall((0, 0, 0), (0, 0, 1), material=wall_material, name="base"),
+            CylinderWall((0, 0, 0), (0, 0, 1), 0.5 * cylinder_diameter, material=wall_material, name="cylinder"),
+            PlaneWall((0, 0, top), (0, 0, -1), material=wall_material, velocity=punch_velocity, name="punch")]
 
 
 def _relax_spheres(c, Ra, r_allowed, z_lo, z_hi, max_iter, tol):

@@ -27,8 +27,8 @@ from .. import _validate as V
 from ..engine import Simulation
 from ..engine.materials import MaterialTable
 from ..engine.simulation import Particles
-from ..engine.walls import CylinderWall, PlaneWall
 from ..granules.presets import Preset
+from ..granules.specimen import cylinder_walls
 
 log = logging.getLogger(__name__)
 
@@ -104,9 +104,7 @@ def pour_proxies(centres: np.ndarray, bounding_radius: float, granule_mass: floa
     table, mid = proxy_material_table(preset, granule_mass, bounding_radius)
     K = len(centres)
     top = float(np.max(centres[:, 2])) + 2.0 * bounding_radius
-    walls = [PlaneWall((0, 0, 0), (0, 0, 1), material=preset.wall.name, name="base"),
-             CylinderWall((0, 0, 0), (0, 0, 1), 0.5 * cylinder_diameter, material=preset.wall.name, name="cylinder"),
-             PlaneWall((0, 0, top), (0, 0, -1), material=preset.wall.name, name="lid")]
+    walls = cylinder_walls(cylinder_diameter, top, preset.wall.name)      # the punch at rest as a lid
     sim = Simulation(Particles(centres, np.full(K, bounding_radius), np.full(K, mid)), table, walls=walls,
                      mass_scaling=preset.mass_scaling, seed=seed, threads=threads,
                      gravity=(0.0, 0.0, -G * preset.mass_scaling))                  # falls at g (44b)
