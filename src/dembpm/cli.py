@@ -66,32 +66,49 @@ def _finish(result, out, as_json, run_log=None) -> int:
     import os
     from .io.atomic import write_text
     from .scenarios import plots
+    from .io.jsontext import json_text
     paths = result.write(out)
     if result.kind == "SPT":
         paths["plot"] = plots.spt_plot([result], os.path.join(out, "force_displacement.png"))
     else:
         paths["plot_stress"], paths["plot_bonds"] = plots.mpt_plots(
             [result], os.path.join(out, "stress_strain.png"), os.path.join(out, "bonds_overlap.png"))
-    paths["config"] = write_text(os.path.join(out, "config.json"), json.dumps(result.config, indent=2, default=str))
+    paths["config"] = write_text(os.path.join(out, "config.json"), json_text(result.config, indent=2))
     if run_log:
         paths["run_log"] = run_log
     if as_json:
-        print(json.dumps(result.summary, default=float))
+        print(json_text(result.summary))
     else:
         s = result.summary
         if result.kind == "SPT":
-            print(f"crushing point ({s['crushing_rule']}): {s['crushing_force_N']:.3f} N at "
-                  f"{s['crushing_displacement_m'] * 1e3:.4f} mm; stiffness {s['stiffness_N_per_m']:.4g} N/m; "
-                  f"energy {s['energy_absorbed_J']:.4g} J")
+            if s.get("crushing_force_N") is None:
+                print("crushing point: none (see the warning below)")
+            else:
+                print(f"crushing point ({s['crushing_rule']}): {s['crushing_force_N']:.3f} N at "
+                      f"{s['crushing_displacement_m'] * 1e3:.4f} mm; stiffness {_num(s.get('stiffness_N_per_m'))} "
+                      f"N/m; energy {s['energy_absorbed_J']:.4g} J")
         else:
-            print(f"threshold at {s['threshold_displacement_m'] * 1e3:.4f} mm; stress at 10 % / 20 % strain: "
-                  f"{s['stress_at_10pct_Pa'] / 1e6:.4g} / {s['stress_at_20pct_Pa'] / 1e6:.4g} MPa")
+            thr = (f"{s['threshold_N']:g} N" if s.get("threshold_rule") == "force" else
+                   f"{s['threshold_stress_Pa'] / 1e6:.4g} MPa = {s['threshold_N']:.4g} N")
+            if s.get("threshold_displacement_m") is None:
+                print(f"threshold ({thr}) not reached; largest stress {s['max_stress_Pa'] / 1e6:.4g} MPa")
+            else:
+                print(f"threshold ({thr}) at {s['threshold_displacement_m'] * 1e3:.4f} mm; stress at 10 % / 20 % "
+                      f"strain: {_num(s['stress_at_10pct_Pa'], 1e-6)} / {_num(s['stress_at_20pct_Pa'], 1e-6)} MPa "
+                      f"(run ended at {100 * s['strain_reached']:.3g} % strain)")
         print(f"{s['steps']} steps of {s['dt_s']:.3e} s in {s['wall_time_s']:.1f} s; broken bonds {s['broken_bonds']}; "
               f"particles removed (left the domain) {s.get('removed_particles', 0)}")
         print(f"results: {os.path.abspath(out)}")
         for k, v in paths.items():
             print(f"  {k:13s} {v}")
+    for w in result.summary.get("warnings", []):
+        print(f"dembpm: warning: {w}", file=sys.stderr)
     return 0
+
+
+def _num(v, factor=1.0) -> str:
+    """A summary value for a person: 'n/a' for one the run could not give (null)."""
+    return "n/a" if v is None else f"{v * factor:.4g}"
 
 
 def _start_showing_progress(scen, quiet: bool):
@@ -111,7 +128,15 @@ def _start_showing_progress(scen, quiet: bool):
     finally:
         logger.removeHandler(handler)
         logger.setLevel(old_level)
-    bed = state.get("specimen_report", {}).get("poured")
+    rep = state.get("specimen_report", {})
+    if rep.get("placement") == "packed" and not quiet:       # the pre-compression report
+        print(f"specimen: {rep['n_agglomerates']} granules, {rep['n_particles']} particles, {rep['n_bonds']} bonds in "
+              f"a {rep['cylinder_diameter_m'] * 1e3:.4g} mm x {rep['height_m'] * 1e3:.4g} mm cylinder (packing "
+              f"fraction {rep['packing_fraction']:.3f}); pre-compression: "
+              + (f"{rep['overlapping_pairs']} granule pairs overlap, mean {100 * rep['agglomerate_overlap_mean_rel']:.2f} "
+                 f"%, max {100 * rep['agglomerate_overlap_max_rel']:.2f} % of the granule diameter"
+                 if rep.get("pre_compressed") else "none (no granules overlap)"), flush=True)
+    bed = rep.get("poured")
     if bed and not quiet:
         print(f"poured bed ({bed['pour']}): height {bed['bed_height_m'] * 1e3:.3f} mm, packing fraction "
               f"{bed['packing_fraction']:.3f}, settled in {bed['settling_time_s'] * 1e3:.1f} ms simulated "
@@ -157,10 +182,20 @@ def _execute(scen, out, a, extra_config=None) -> int:
         return _finish(r, out, a.json, runlog.path)
 
 
+def _dt(text):
+    """--dt: a number [s] or 'advised' (None: the advisor's step)."""
+    if text == "advised":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--dt {text!r} must be a time step in s or 'advised'") from None
+
+
 def _common_sim(sp):
     sp.add_argument("--preset", default=D.PRESET, help=f"HF-A, HF-B, LF or uncoated (default {D.PRESET})")
     sp.add_argument("--seed", type=int, default=D.SEED, help=f"seed of the granule and every draw (default {D.SEED})")
-    sp.add_argument("--dt", type=float, default=None, help="time step [s] (default: the advisor's)")
+    sp.add_argument("--dt", type=_dt, default=None, help="time step [s] or 'advised' (default: the advisor's)")
     sp.add_argument("--threads", type=int, default=D.THREADS, help=f"worker threads (default {D.THREADS})")
     sp.add_argument("--outputs", type=int, default=D.OUTPUTS, help=f"recorded points (default {D.OUTPUTS})")
     sp.add_argument("--snapshots", type=int, default=D.SNAPSHOTS,
@@ -183,11 +218,80 @@ def _cmd_spt(a) -> int:
     return _execute(scen, a.out or f"results/spt_{a.preset}_seed{a.seed}", a)
 
 
+#: ``dembpm mpt`` flag -> ([section], key) of the configuration file, for --study overrides
+_MPT_KEYS = {"preset": ("preset", "name"), "seed": ("simulation", "seed"), "dt": ("simulation", "dt_s"),
+             "threads": ("simulation", "threads"), "outputs": ("simulation", "outputs"),
+             "snapshots": ("simulation", "snapshots"), "agglomerates": ("mpt", "n_agglomerates"),
+             "target_mass": ("mpt", "target_mass_kg"), "cylinder_diameter": ("mpt", "cylinder_diameter_m"),
+             "height": ("mpt", "height_m"), "velocity": ("mpt", "velocity_m_per_s"),
+             "displacement": ("mpt", "displacement_m"), "threshold": ("mpt", "threshold_N"),
+             "threshold_stress": ("mpt", "threshold_stress_Pa"), "bed": ("mpt", "bed"),
+             "settled_fraction": ("mpt", "settled_fraction"), "pour": ("mpt", "pour")}
+#: settings that replace one another: giving the first drops the others from a study's file
+_REPLACES = {"agglomerates": ("target_mass_kg",), "target_mass": ("n_agglomerates",),
+             "threshold": ("threshold_stress_Pa",), "threshold_stress": ("threshold_N",)}
+
+
+def _given_flags(a) -> set:
+    """The destinations of the flags the user typed on this subcommand (not their defaults)."""
+    import argparse
+    sp, argv = a._parser, a._argv
+    saved = [(act, act.default) for act in sp._actions]
+    for act, _ in saved:
+        act.default = argparse.SUPPRESS
+    try:
+        ns, _ = sp.parse_known_args(argv[argv.index(a.cmd) + 1:])
+    finally:
+        for act, d in saved:
+            act.default = d
+    return set(vars(ns))
+
+
+def _study_config(a) -> dict:
+    """A study variant's configuration with the flags the user typed applied on top, and --scale."""
+    from .scenarios import study
+    raw = study.raw(a.study)
+    given = _given_flags(a)
+    for dest, (section, key) in _MPT_KEYS.items():
+        if dest in given:
+            table = raw.setdefault(section, {})
+            for other in _REPLACES.get(dest, ()):
+                table.pop(other, None)
+            v = getattr(a, dest)
+            table[key] = "advised" if (dest == "dt" and v is None) else v
+    if a.scale is not None:
+        raw.setdefault("study", {})["scale"] = a.scale
+    return raw
+
+
 def _cmd_mpt(a) -> int:
     from .scenarios import MPT
+    if a.study == "list":
+        from .scenarios import study
+        for name in study.names():
+            print(f"{name:14s} {study.raw(name)['study']['title']}")
+            print("    " + study.header(name).replace("\n", "\n    "))
+        return 0
+    if a.study or a.scale is not None:
+        from .scenarios.config import resolve, scenario_from
+        if a.study:
+            raw = _study_config(a)
+        else:                                   # --scale on the flags' own specimen
+            raw = {"scenario": {"kind": "mpt"}, "study": {"scale": a.scale}}
+            for dest, (section, key) in _MPT_KEYS.items():
+                v = getattr(a, dest)
+                if v is not None:
+                    raw.setdefault(section, {})[key] = v
+        cfg = resolve(raw)
+        scen = scenario_from(cfg)
+        name = a.study or "flags"
+        out = a.out or raw.get("scenario", {}).get("out") or f"results/mpt_{name}"
+        if cfg.get("study", {}).get("scale") is not None and not a.out:
+            out += f"_scale{cfg['study']['scale']:g}"
+        return _execute(scen, out, a, {"resolved_config": cfg})
     scen = MPT(a.preset, n_agglomerates=a.agglomerates, target_mass=a.target_mass,
                cylinder_diameter=a.cylinder_diameter, height=a.height, velocity=a.velocity,
-               displacement=a.displacement, threshold=a.threshold, seed=a.seed, dt=a.dt, threads=a.threads,
+               displacement=a.displacement, threshold=a.threshold, threshold_stress=a.threshold_stress, seed=a.seed, dt=a.dt, threads=a.threads,
                outputs=a.outputs, snapshots=a.snapshots, bed=a.bed, settled_fraction=a.settled_fraction, pour=a.pour)
     return _execute(scen, a.out or f"results/mpt_{a.preset}_seed{a.seed}", a)
 
@@ -272,8 +376,14 @@ def main(argv=None) -> int:
                     help=f"punch velocity [m/s] (default {D.MPT_VELOCITY:g})")
     sm.add_argument("--displacement", type=float, default=D.MPT_DISPLACEMENT,
                     help=f"punch travel [m] (default {D.MPT_DISPLACEMENT:g})")
-    sm.add_argument("--threshold", type=float, default=D.MPT_THRESHOLD,
-                    help=f"strain threshold force [N] (default {D.MPT_THRESHOLD:g})")
+    th = sm.add_mutually_exclusive_group()
+    th.add_argument("--threshold-stress", type=float, default=None, metavar="PA",
+                    help="strain is counted from this punch stress [Pa] (default "
+                         f"{D.MPT_THRESHOLD_STRESS:.6g} Pa: the study's {D.MPT_STUDY_THRESHOLD_N:g} N on its "
+                         f"{D.MPT_CYLINDER_DIAMETER * 1e3:g} mm cylinder, the same on any cylinder)")
+    th.add_argument("--threshold", type=float, default=None, metavar="N",
+                    help="strain is counted from this punch force [N] instead (the study's rule only on its "
+                         "50 mm cylinder)")
     sm.add_argument("--bed", choices=["packed", "poured"], default=D.MPT_BED,
                     help=f"packed in the cylinder, or poured: settled under gravity first (default {D.MPT_BED})")
     sm.add_argument("--settled-fraction", type=float, default=D.MPT_SETTLED_FRACTION,
@@ -282,7 +392,13 @@ def main(argv=None) -> int:
     sm.add_argument("--pour", choices=["spheres", "granules"], default=D.MPT_POUR,
                     help="poured bed: each granule falls as one sphere first, then the bonded granules settle "
                          f"where those came to rest (spheres), or the bonded granules fall (default {D.MPT_POUR})")
-    sm.set_defaults(func=_cmd_mpt)
+    sm.add_argument("--study", default=None, metavar="NAME",
+                    help="run one of the study's MPT variants (examples/mpt_study/NAME.toml; 'list' shows them "
+                         "with their size, memory and wall-time estimates); flags you give replace its values")
+    sm.add_argument("--scale", type=float, default=None, metavar="F",
+                    help="scaled-down specimen, 0 < F <= 1: granule count x F, cylinder diameter x sqrt(F), same "
+                         "height and stress (theory.md (48b))")
+    sm.set_defaults(func=_cmd_mpt, _parser=sm)
     sr = sub.add_parser("run", help="run a TOML configuration file")
     sr.add_argument("config")
     sr.add_argument("--out", default=None)
@@ -301,11 +417,16 @@ def main(argv=None) -> int:
     from .calibration.cli import add_parsers
     add_parsers(sub)
     a = ap.parse_args(argv)
+    a._argv = list(sys.argv[1:] if argv is None else argv)
     try:
         return a.func(a)
     except ParameterError as e:
         print(f"dembpm: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:                  # output piped into e.g. `head`, which stopped reading
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

@@ -169,3 +169,19 @@ def test_cli_poured_bed_reports_its_settling_as_it_goes(tmp_path):
                 "--out", str(tmp_path / "bad"))
     assert r.returncode == 2 and "pour" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "bad").exists()
+
+
+def test_cli_mpt_with_an_unreached_threshold_warns_and_writes_nulls(tmp_path):
+    """A scaled-down MPT that never reaches the threshold stress: the run ends normally with a
+    warning on stderr, ``null`` (not NaN) in summary.json and a stress plot that is not empty."""
+    out = tmp_path / "mpt"
+    r = run_cli("mpt", "--preset", "LF", "--agglomerates", "2", "--cylinder-diameter", "5e-3", "--height", "5e-3",
+                "--displacement", "2e-5", "--outputs", "4", "--snapshots", "0", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "threshold (0.5093 MPa" in r.stdout and "not reached" in r.stdout
+    assert "warning: the threshold (0.5093 MPa" in r.stderr and "never reached" in r.stderr
+    text = (out / "summary.json").read_text()
+    assert "NaN" not in text
+    s = json.loads(text)["summary"]
+    assert s["threshold_reached"] is False and s["stress_at_20pct_Pa"] is None and s["warnings"]
+    assert (out / "stress_strain.png").stat().st_size > 10_000

@@ -13,7 +13,7 @@ EXPECTED = {
     SPT: dict(preset=D.PRESET, seed=D.SEED, velocity=D.SPT_VELOCITY, max_strain=D.SPT_MAX_STRAIN, outputs=D.OUTPUTS,
               threads=D.THREADS, overlap_guard=D.OVERLAP_GUARD, drop=D.SPT_DROP, snapshots=D.SNAPSHOTS),
     MPT: dict(preset=D.PRESET, seed=D.SEED, cylinder_diameter=D.MPT_CYLINDER_DIAMETER, height=D.MPT_HEIGHT,
-              velocity=D.MPT_VELOCITY, displacement=D.MPT_DISPLACEMENT, threshold=D.MPT_THRESHOLD,
+              velocity=D.MPT_VELOCITY, displacement=D.MPT_DISPLACEMENT, threshold=None, threshold_stress=None,
               outputs=D.OUTPUTS, threads=D.THREADS, overlap_guard=D.OVERLAP_GUARD, snapshots=D.SNAPSHOTS),
 }
 
@@ -47,7 +47,8 @@ def _parser_defaults(cmd):
     ("spt", SPT, dict(preset="preset", seed="seed", velocity="velocity", max_strain="max_strain",
                       outputs="outputs", threads="threads", snapshots="snapshots")),
     ("mpt", MPT, dict(preset="preset", seed="seed", cylinder_diameter="cylinder_diameter", height="height",
-                      velocity="velocity", displacement="displacement", threshold="threshold", outputs="outputs",
+                      velocity="velocity", displacement="displacement", threshold="threshold", threshold_stress="threshold_stress",
+                      outputs="outputs",
                       threads="threads", snapshots="snapshots"))])
 def test_cli_defaults_are_the_constructors(cmd, cls, names):
     got = _parser_defaults(cmd)

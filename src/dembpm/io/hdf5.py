@@ -7,6 +7,7 @@ import json
 import numpy as np
 
 from .atomic import atomic_write
+from .jsontext import json_text
 
 
 def write_results(path: str, result, snapshots=(), version: str = "") -> str:
@@ -17,8 +18,8 @@ def write_results(path: str, result, snapshots=(), version: str = "") -> str:
             f.attrs["format"] = "dembpm-results-1"
             f.attrs["kind"] = result.kind
             f.attrs["dembpm_version"] = version
-            f.attrs["config_json"] = json.dumps(result.config, default=str)
-            f.attrs["summary_json"] = json.dumps(result.summary, default=float)
+            f.attrs["config_json"] = json_text(result.config)
+            f.attrs["summary_json"] = json_text(result.summary)
             f.attrs["seed"] = int(result.config.get("seed", 0))
             f.attrs["dt_s"] = float(result.summary.get("dt_s", 0.0))
             g = f.create_group("series")

@@ -9,6 +9,12 @@ Every key is optional: an absent key takes the constructor's default
     kind = "spt"                      # "spt" or "mpt"
     out = "results/spt_lf"            # results folder
 
+    [study]                           # optional: a variant of the study (the files in examples/mpt_study)
+    name = "lf2306"
+    title = "LF, 2306 granules, 14.3 mm tall bed"
+    figures = "Figs. 9-10"
+    scale = 0.02                      # mpt: granule count x f, cylinder diameter x sqrt(f), theory.md (48b)
+
     [preset]
     name = "LF"                       # HF-A, HF-B, LF, uncoated
     [preset.overrides]                # any Preset.override key, e.g.
@@ -32,7 +38,8 @@ Every key is optional: an absent key takes the constructor's default
     height_m = 0.0143
     velocity_m_per_s = 0.1
     displacement_m = 0.011
-    threshold_N = 1000.0
+    threshold_stress_Pa = 509295.8    # strain counted from this punch stress (default: the study's
+                                      # 1 kN on 50 mm); or threshold_N = 1000.0 for a fixed force
     bed = "packed"                    # or "poured": settled under gravity before the punch moves
     settled_fraction = 0.001          # poured: kinetic / released potential energy [-]
     pour = "spheres"                  # poured: each granule falls as one sphere first, or "granules"
@@ -49,6 +56,8 @@ INF = math.inf
 # key: (unit, lo, hi, type) ; type "num" | "int" | "str" | "dt" | "table"
 SCHEMA = {
     "scenario": {"kind": ("", None, None, "str"), "out": ("", None, None, "str")},
+    "study": {"name": ("", None, None, "str"), "title": ("", None, None, "str"), "figures": ("", None, None, "str"),
+              "scale": ("-", 0.0, 1.0, "num")},
     "preset": {"name": ("", None, None, "str"), "overrides": ("", None, None, "table")},
     "simulation": {"dt_s": ("s", 0.0, INF, "dt"), "seed": ("", 0, 2 ** 63 - 1, "int"),
                    "mass_scaling": ("-", 0.0, INF, "num"),
@@ -59,7 +68,7 @@ SCHEMA = {
     "mpt": {"n_agglomerates": ("count", 1, 10 ** 7, "int"), "target_mass_kg": ("kg", 0.0, INF, "num"),
             "cylinder_diameter_m": ("m", 0.0, INF, "num"), "height_m": ("m", 0.0, INF, "num"),
             "velocity_m_per_s": ("m/s", 0.0, INF, "num"), "displacement_m": ("m", 0.0, INF, "num"),
-            "threshold_N": ("N", 0.0, INF, "num"), "bed": ("", None, None, "str"),
+            "threshold_N": ("N", 0.0, INF, "num"), "threshold_stress_Pa": ("Pa", 0.0, INF, "num"), "bed": ("", None, None, "str"),
             "pour": ("", None, None, "str"),
             "settled_fraction": ("-", 0.0, 1.0, "num"), "max_settle_time_s": ("s", 0.0, INF, "num")},
 }
@@ -91,9 +100,35 @@ def resolve(raw: dict) -> dict:
     p = get_preset(name, **overrides)                     # validates names and values
     cfg["preset"] = {"name": name, "overrides": overrides, "values": p.to_dict()}
     m = cfg.get("mpt", {})
+    if "scale" in cfg.get("study", {}):
+        _scale(cfg, cfg["study"]["scale"])
     if "n_agglomerates" in m and "target_mass_kg" in m:
         raise ParameterError("[mpt] give n_agglomerates or target_mass_kg, not both")
+    if "threshold_N" in m and "threshold_stress_Pa" in m:
+        raise ParameterError("[mpt] give threshold_stress_Pa (a stress, Pa) or threshold_N (a force, N), not both")
     return cfg
+
+
+def _scale(cfg: dict, f: float) -> None:
+    """A scaled study specimen, theory.md (48b): granule count (or mass) x f, cylinder diameter x
+    sqrt(f), height, punch and threshold stress unchanged; the unscaled values are kept in
+    ``[study] unscaled``.  A threshold given as a force would change meaning: refused."""
+    if cfg["scenario"]["kind"] != "mpt":
+        raise ParameterError("[study] scale applies to an mpt scenario only")
+    m = cfg.setdefault("mpt", {})
+    if "threshold_N" in m:
+        raise ParameterError("[study] scale with [mpt] threshold_N: a force threshold does not scale with the "
+                             "cylinder; give threshold_stress_Pa (Pa) instead")
+    if "n_agglomerates" not in m and "target_mass_kg" not in m:
+        m["target_mass_kg"] = D.MPT_TARGET_MASS
+    d = m.get("cylinder_diameter_m", D.MPT_CYLINDER_DIAMETER)
+    cfg["study"]["unscaled"] = {k: m[k] for k in ("n_agglomerates", "target_mass_kg") if k in m}
+    cfg["study"]["unscaled"]["cylinder_diameter_m"] = d
+    if "n_agglomerates" in m:
+        m["n_agglomerates"] = max(1, int(round(f * m["n_agglomerates"])))
+    else:
+        m["target_mass_kg"] = f * m["target_mass_kg"]
+    m["cylinder_diameter_m"] = d * math.sqrt(f)
 
 
 #: TOML key -> constructor keyword, per section (absent keys take the constructors' defaults,
@@ -104,7 +139,8 @@ KEYWORDS = {
     "spt": {"velocity_m_per_s": "velocity", "max_strain": "max_strain"},
     "mpt": {"n_agglomerates": "n_agglomerates", "target_mass_kg": "target_mass",
             "cylinder_diameter_m": "cylinder_diameter", "height_m": "height", "velocity_m_per_s": "velocity",
-            "displacement_m": "displacement", "threshold_N": "threshold", "bed": "bed", "pour": "pour",
+            "displacement_m": "displacement", "threshold_N": "threshold",
+            "threshold_stress_Pa": "threshold_stress", "bed": "bed", "pour": "pour",
             "settled_fraction": "settled_fraction", "max_settle_time_s": "max_settle_time"},
 }
 

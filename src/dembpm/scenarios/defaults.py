@@ -19,7 +19,11 @@ MPT_CYLINDER_DIAMETER = 50e-3  # m, inner diameter (study)
 MPT_HEIGHT = 14.3e-3           # m, fill height (the study's bed height)
 MPT_VELOCITY = 0.1             # m/s, punch (study)
 MPT_DISPLACEMENT = 11e-3       # m, punch travel (study)
-MPT_THRESHOLD = 1e3            # N, force from which strain is counted (study)
+MPT_STUDY_THRESHOLD_N = 1e3    # N, force from which the study counts strain, on its 50 mm cylinder
+# Pa, the same threshold as a stress (1 kN on the 50 mm cylinder = 0.509 MPa): the default for any
+# cylinder, so that a scaled-down cylinder counts strain from the same stress (theory.md (48))
+MPT_THRESHOLD_STRESS = MPT_STUDY_THRESHOLD_N / (3.141592653589793 * 0.25 * MPT_CYLINDER_DIAMETER ** 2)
+MPT_REPORT_STRAINS = (0.10, 0.20)  # strains from the threshold at which the summary gives the stress
 MPT_BED = "packed"             # "packed" (placed in the cylinder) or "poured" (settled under gravity)
 MPT_SETTLED_FRACTION = 1e-3    # poured bed: settled when kinetic energy < this x potential energy released
 MPT_POUR = "spheres"           # poured bed: "spheres" (each granule falls as one sphere first) or "granules"

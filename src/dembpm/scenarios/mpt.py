@@ -26,9 +26,13 @@ log = logging.getLogger(__name__)
 class MPT:
     """A specimen of granules in a rigid cylinder (inner diameter [m], height [m]) on a base
     plate; a punch starting on the bed moves down at ``velocity`` [m/s] (study: 0.1) for
-    ``displacement`` [m] (study: 11 mm).  Strain is counted from the punch force reaching
-    ``threshold`` [N] (study: 1 kN), relative to the bed height then; stress = F / cross-section.
-    A scaled-down cylinder makes CPU-sized MPTs possible (stress stays force per cross-section).
+    ``displacement`` [m] (study: 11 mm).  Strain is counted from the punch stress reaching
+    ``threshold_stress`` [Pa] (default 0.509 MPa: the study's 1 kN on its 50 mm cylinder, theory.md
+    (48a)), relative to the bed height then; give ``threshold`` [N] instead for a fixed force.
+    Stress = F / cross-section.  A scaled-down cylinder makes CPU-sized MPTs possible: stress and
+    strain origin stay those of the study's cylinder.  A run that never reaches the threshold, or
+    ends before a requested strain, reports ``null`` for what it cannot give and says so in
+    ``summary["warnings"]``.
 
     ``bed="packed"`` (default): granules placed in the cylinder of ``height`` (pushed apart, residual
     overlaps kept as pre-compression), the punch on the bed from the start.  ``bed="poured"``: a
@@ -43,7 +47,7 @@ class MPT:
     def __init__(self, preset=D.PRESET, *, n_agglomerates: int | None = None, target_mass: float | None = None,
                  cylinder_diameter: float = D.MPT_CYLINDER_DIAMETER, height: float = D.MPT_HEIGHT,
                  velocity: float = D.MPT_VELOCITY, displacement: float = D.MPT_DISPLACEMENT,
-                 threshold: float = D.MPT_THRESHOLD, seed: int = D.SEED, dt=None, outputs: int = D.OUTPUTS,
+                 threshold: float | None = None, threshold_stress: float | None = None, seed: int = D.SEED, dt=None, outputs: int = D.OUTPUTS,
                  threads: int = D.THREADS, overlap_guard: float = D.OVERLAP_GUARD, snapshots: int = D.SNAPSHOTS,
                  bed: str = D.MPT_BED, settled_fraction: float = D.MPT_SETTLED_FRACTION,
                  max_settle_time: float = D.MPT_MAX_SETTLE_TIME, pour: str = D.MPT_POUR):
@@ -55,7 +59,19 @@ class MPT:
         self.height = V.number("height", height, "m", 0.0, math.inf, lo_open=True)
         self.velocity = V.number("velocity", velocity, "m/s", 0.0, math.inf, lo_open=True, hi_open=True)
         self.displacement = V.number("displacement", displacement, "m", 0.0, self.height, lo_open=True)
-        self.threshold = V.number("threshold", threshold, "N", 0.0, math.inf, hi_open=True)
+        area = math.pi * 0.25 * self.cylinder_diameter ** 2
+        if threshold is not None and threshold_stress is not None:
+            raise V.ParameterError("give the strain threshold as a force (threshold, N) or as a stress "
+                                   "(threshold_stress, Pa), not both")
+        if threshold is not None:
+            self.threshold_rule = "force"
+            self.threshold = V.number("threshold", threshold, "N", 0.0, math.inf, hi_open=True)
+            self.threshold_stress = self.threshold / area
+        else:
+            self.threshold_rule = "stress"
+            self.threshold_stress = V.number("threshold_stress", D.MPT_THRESHOLD_STRESS if threshold_stress is None
+                                             else threshold_stress, "Pa", 0.0, math.inf, hi_open=True)
+            self.threshold = self.threshold_stress * area       # N on this cylinder (48a)
         self.seed = V.integer("seed", seed, 0)
         self.outputs = V.integer("outputs", outputs, 2)
         self.dt, self.threads = dt, threads
@@ -72,6 +88,11 @@ class MPT:
         self.settled_fraction = V.number("settled_fraction", settled_fraction, "-", 0.0, 1.0, lo_open=True)
         self.max_settle_time = V.number("max_settle_time", max_settle_time, "s", 0.0, math.inf, lo_open=True,
                                         hi_open=True)
+
+    def _threshold_text(self) -> str:
+        if self.threshold_rule == "force":
+            return f"{self.threshold:g} N"
+        return f"{self.threshold_stress / 1e6:.4g} MPa = {self.threshold:.4g} N on this cylinder"
 
     def build(self):
         """The engine simulation and the specimen, the punch at rest above a poured bed (it starts
@@ -157,30 +178,62 @@ class MPT:
         state = execute(self.start(), callback, progress, checkpoint, checkpoint_every, stop_after)
         return self.result(state)
 
+    def analyse(self, u, force, height):
+        """The MPT normalisation (48)/(48a) of a punch displacement [m], force [N] and bed height
+        [m] series with this test's threshold and cylinder: the :class:`Normalised` series and
+        the summary entries — threshold (rule, force, stress, reached, where), the strain reached,
+        the stress at :data:`~dembpm.scenarios.defaults.MPT_REPORT_STRAINS`, the largest stress —
+        with ``None`` for what the run could not give and a warning saying why."""
+        area = math.pi * 0.25 * self.cylinder_diameter ** 2
+        nz = threshold_normalise(u, force, height, area, self.threshold)
+        reached = nz.index >= 0
+        warnings = []
+        e_end = float(np.nanmax(nz.strain)) if reached else None
+        smax = float(np.max(nz.stress_Pa, initial=0.0))
+        at = {}
+        for level in D.MPT_REPORT_STRAINS:
+            v = value_at(nz.strain, nz.stress_Pa, level) if reached else float("nan")
+            at[level] = v if math.isfinite(v) else None
+            if reached and at[level] is None:
+                warnings.append(f"stress at {100 * level:g} % strain: not reached (the run ended at "
+                                f"{100 * e_end:.3g} % strain from the threshold); run a longer --displacement")
+        if not reached:
+            warnings.append(
+                f"the threshold ({self._threshold_text()}) was never reached: the largest punch stress was "
+                f"{smax / 1e6:.4g} MPa ({smax * area:.4g} N), so no strain is counted and no stress at a strain "
+                "is given; lower the threshold (--threshold-stress PA) or run a longer --displacement")
+        found = {"threshold_rule": self.threshold_rule, "threshold_N": self.threshold,
+                 "threshold_stress_Pa": self.threshold_stress, "threshold_reached": reached,
+                 "threshold_displacement_m": nz.displacement_m if reached else None,
+                 "threshold_bed_height_m": nz.bed_height_m if reached else None,
+                 "strain_reached": e_end, "max_stress_Pa": smax, "warnings": warnings}
+        for level in D.MPT_REPORT_STRAINS:
+            found[f"stress_at_{100 * level:.0f}pct_Pa"] = at[level]
+        return nz, found
+
     def result(self, state) -> Result:
         sim = state["sim"]
         wall = state.get("wall_time_s", 0.0)
         s = series_of(sim, punch=PUNCH, base=BASE)
         top0 = float(sim.wall_initial_position[PUNCH, 2])
         s["bed_height_m"] = np.array([o.wall_position[PUNCH, 2] for o in sim.outputs])
-        area = math.pi * 0.25 * self.cylinder_diameter ** 2
-        nz = threshold_normalise(s["displacement_m"], s["punch_force_N"], s["bed_height_m"], area, self.threshold)
+        nz, found = self.analyse(s["displacement_m"], s["punch_force_N"], s["bed_height_m"])
         s["stress_Pa"] = nz.stress_Pa
         s["strain"] = nz.strain
         summary = {
-            "threshold_displacement_m": nz.displacement_m, "threshold_bed_height_m": nz.bed_height_m,
-            "stress_at_10pct_Pa": value_at(nz.strain, nz.stress_Pa, 0.10),
-            "stress_at_20pct_Pa": value_at(nz.strain, nz.stress_Pa, 0.20),
+            **{k: v for k, v in found.items() if k != "warnings"},
             "energy_absorbed_J": energy_absorbed(s["displacement_m"], s["punch_force_N"]),
             "broken_bonds": sim.n_broken_bonds, "removed_particles": sim.n_removed, "n_particles": sim.n_particles,
             "n_bonds": sim.n_bonds, "n_agglomerates": state["specimen_report"]["n_agglomerates"],
             "steps": int(sim.step),
             "dt_s": sim.dt, "wall_time_s": wall, "initial_bed_height_m": top0,
             "quasi_static_ratio": quasi_static_ratio(s), "specimen": state["specimen_report"],
+            "warnings": found["warnings"],
         }
         config = {"scenario": "MPT", "preset": self.preset.name, "seed": self.seed,
                   "velocity_m_per_s": self.velocity, "displacement_m": self.displacement,
-                  "threshold_N": self.threshold, "cylinder_diameter_m": self.cylinder_diameter,
+                  "threshold_rule": self.threshold_rule, "threshold_N": self.threshold,
+                  "threshold_stress_Pa": self.threshold_stress, "cylinder_diameter_m": self.cylinder_diameter,
                   "height_m": self.height, "dt_s": sim.dt, "threads": self.threads,
                   "preset_values": self.preset.to_dict()}
         return Result("MPT", s, sim.broken_bonds, summary, config, list(state.get("snapshots", [])))

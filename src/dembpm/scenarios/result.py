@@ -11,6 +11,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..io.atomic import write_text
+from ..io.jsontext import finite_or_null, json_text  # noqa: F401  (re-exported)
 
 
 def _csv(columns: dict) -> str:
@@ -48,7 +49,7 @@ class Result:
                 "z_m": log["position"][:, 2], "cause": log["cause"], "strain": log["strain"]}
         write_text(paths["broken_bonds"], _csv(cols))
         doc = {"kind": self.kind, "summary": self.summary, "config": self.config}
-        write_text(paths["summary"], json.dumps(doc, indent=2, default=_jsonable))
+        write_text(paths["summary"], json_text(doc, indent=2))
         from .. import __version__
         from ..io import hdf5, vtk
         paths["hdf5"] = hdf5.write_results(os.path.join(folder, "results.h5"), self, self.snapshots, __version__)

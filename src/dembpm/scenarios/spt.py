@@ -86,13 +86,29 @@ def spt_result(sim, height, scen: SPT, wall_time) -> Result:
     s = series_of(sim, punch=PUNCH, base=BASE)
     s["strain"] = s["displacement_m"] / height
     cp = crushing_point(s["displacement_m"], s["punch_force_N"], s["active_bonds"], drop=scen.drop)
+    warnings = []
+    touched = cp.rule != "none" and float(np.max(s["punch_force_N"], initial=0.0)) > 0.0
+    if not touched:
+        warnings.append("no crushing point: the punch force never rose above 0 N (the punch did not load the "
+                        "granule); crushing force, displacement and stiffness are null")
+    elif cp.rule == "maximum":
+        warnings.append(f"no crushing point found: no force drop of {100 * scen.drop:g} % and no bond collapse "
+                        f"within the run; the largest force ({cp.force_N:.4g} N at {cp.displacement_m * 1e3:.4g} mm) "
+                        "is reported instead (crushing_rule \"maximum\"); the granule may not have broken: run to "
+                        "a larger --max-strain")
+    k = initial_stiffness(s["displacement_m"], s["punch_force_N"], 0.5 * cp.force_N) if touched else None
+    if touched and not np.isfinite(k):
+        warnings.append("initial stiffness: too few points below half the crushing force to fit a line "
+                        "(record more --outputs); stiffness is null")
     summary = {
-        "crushing_force_N": cp.force_N, "crushing_displacement_m": cp.displacement_m, "crushing_rule": cp.rule,
-        "stiffness_N_per_m": initial_stiffness(s["displacement_m"], s["punch_force_N"], 0.5 * cp.force_N),
+        "crushing_force_N": cp.force_N if touched else None,
+        "crushing_displacement_m": cp.displacement_m if touched else None,
+        "crushing_rule": cp.rule if touched else "none", "crushing_point_found": touched and cp.rule != "maximum",
+        "stiffness_N_per_m": k if k is not None and np.isfinite(k) else None,
         "energy_absorbed_J": energy_absorbed(s["displacement_m"], s["punch_force_N"]),
         "broken_bonds": sim.n_broken_bonds, "removed_particles": sim.n_removed, "n_particles": sim.n_particles,
         "n_bonds": sim.n_bonds, "steps": int(sim.step), "dt_s": sim.dt, "wall_time_s": wall_time,
-        "granule_height_m": height, "quasi_static_ratio": quasi_static_ratio(s),
+        "granule_height_m": height, "quasi_static_ratio": quasi_static_ratio(s), "warnings": warnings,
     }
     config = {"scenario": "SPT", "preset": scen.preset.name, "seed": scen.seed, "velocity_m_per_s": scen.velocity,
               "max_strain": scen.max_strain, "dt_s": sim.dt, "dt_advised_s": sim.advice.advised_s,
