@@ -25,6 +25,18 @@ def number(name: str, value: Any, unit: str, lo: float = -math.inf, hi: float = 
     return v
 
 
+def positive_int_arg(text: str) -> int:
+    """An argparse type: an integer >= 1 (``--checkpoint-every``, ``--stop-after``)."""
+    import argparse
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text} must be at least 1")
+    return v
+
+
 def integer(name: str, value: Any, lo: int | None = None, hi: int | None = None, unit: str = "count") -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise ParameterError(f"{name} must be an integer ({unit}), got {type(value).__name__} {value!r}")
@@ -74,6 +86,8 @@ def read_toml(path: str) -> dict:
             return tomllib.load(fh)
     except tomllib.TOMLDecodeError as e:
         raise ParameterError(f"{path}: not valid TOML: {e}") from None
+    except UnicodeDecodeError as e:
+        raise ParameterError(f"{path}: not a UTF-8 text file (TOML must be UTF-8): {e.reason} at byte {e.start}") from None
     except OSError as e:
         raise ParameterError(f"{path}: cannot read: {e.strerror}") from None
 
@@ -122,6 +136,10 @@ def config_value(where: str, value, unit: str, lo, hi, typ: str):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(f"{where} = {value!r} must be a number ({unit})" + (' or "advised"' if typ == "dt" else "")
                              + f" in ({lo:g}, {hi:g}]")
+    if not math.isfinite(value) and not (lo == -math.inf and value == -math.inf):
+        top = f"{hi:g})" if hi == math.inf else f"{hi:g}]"
+        raise ParameterError(f"{where} = {value!r} {unit} must be a finite number in "
+                             + ("[" if typ == "num0" else "(") + f"{lo:g}, {top} {unit}")
     if typ == "num0":
         if not lo <= value <= hi:
             raise ParameterError(f"{where} = {value!r} {unit} is outside the accepted range [{lo:g}, {hi:g}] {unit}")

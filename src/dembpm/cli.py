@@ -9,7 +9,7 @@ import argparse
 import json
 import sys
 
-from ._validate import ParameterError
+from ._validate import ParameterError, positive_int_arg
 from .scenarios import defaults as D
 
 
@@ -62,7 +62,7 @@ def _cmd_agglomerate(a) -> int:
     return 0
 
 
-def _finish(result, out, as_json, run_log=None) -> int:
+def _finish(result, out, as_json, run_log=None, quiet_warnings=False) -> int:
     import os
     from .io.atomic import write_text
     from .scenarios import plots
@@ -101,7 +101,7 @@ def _finish(result, out, as_json, run_log=None) -> int:
         print(f"results: {os.path.abspath(out)}")
         for k, v in paths.items():
             print(f"  {k:13s} {v}")
-    for w in result.summary.get("warnings", []):
+    for w in ([] if quiet_warnings else result.summary.get("warnings", [])):
         print(f"dembpm: warning: {w}", file=sys.stderr)
     return 0
 
@@ -144,41 +144,99 @@ def _start_showing_progress(scen, quiet: bool):
     return state
 
 
-def _execute(scen, out, a, extra_config=None) -> int:
-    """Run (or resume) a scenario into ``out`` with checkpoints and a run log; Ctrl-C stops cleanly."""
+#: flags that do not change what a run computes: a --resume may give other values for them
+_NOT_SETTINGS = {"func", "_parser", "_argv", "cmd", "out", "resume", "json", "checkpoint_every", "threads", "config",
+                 "debug"}
+
+
+def _settings(a, extra_config) -> dict:
+    """What a run computes from, as JSON values: the command's flags (less those that only say
+    where or how fast it runs) and the resolved configuration of a file or study."""
+    from .io.jsontext import json_text
+    d = {k: v for k, v in vars(a).items() if k not in _NOT_SETTINGS}
+    cfg = (extra_config or {}).get("resolved_config")
+    if cfg is not None:
+        cfg = json.loads(json_text(cfg))
+        cfg.get("simulation", {}).pop("threads", None)
+        d["resolved_config"] = cfg
+    return json.loads(json_text(d))
+
+
+def check_writable_folder(path: str, what: str = "--out") -> None:
+    """Refuse (ParameterError) an output folder that is a file or that cannot be created or
+    written, before any work starts."""
     import os
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise ParameterError(f"{what} {path!r} is a file, not a folder: give a folder for the results")
+    probe = path
+    while not os.path.exists(probe):
+        parent = os.path.dirname(os.path.abspath(probe))
+        if parent == os.path.abspath(probe):
+            break
+        probe = parent
+    if not os.path.isdir(probe):
+        raise ParameterError(f"{what} {path!r}: {probe!r} is a file, so the folder cannot be created")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise ParameterError(f"{what} {path!r}: no permission to write in {probe!r} (choose a writable folder)")
+
+
+def _execute(scen, out, a, extra_config=None) -> int:
+    """Run (or resume) a scenario into ``out`` with checkpoints and a run log; Ctrl-C or SIGTERM
+    stops cleanly (exit 130), an unstable run keeps what it computed (exit 1)."""
+    import os
+    from .engine.simulation import SimulationError
     from .errors import Interrupted
     from .io.runlog import RunLog
     from .scenarios.runner import execute, load_checkpoint
-    ckpt = os.path.join(out, "checkpoint.pkl")
-    with RunLog(out, keep_previous=bool(getattr(a, "resume", None))) as runlog:   # written once out exists
-        if getattr(a, "resume", None):
-            state = load_checkpoint(ckpt)
-            scen = state["scenario"]
-        else:
+    check_writable_folder(out)
+    ckpt = os.path.join(out, "checkpoint.npz")
+    settings = _settings(a, extra_config)
+    resuming = bool(getattr(a, "resume", None))
+    if resuming:                                  # checked before anything is written
+        state = load_checkpoint(ckpt, settings, check_settings=True)
+        scen = state["scenario"]
+    with RunLog(out, keep_previous=resuming) as runlog:   # written once out exists
+        if not resuming:
             state = _start_showing_progress(scen, quiet=a.json)   # built before anything is written
         os.makedirs(out, exist_ok=True)
         sim = state["sim"]
-        if getattr(a, "resume", None):
+        if resuming:
             print(f"resuming {ckpt} at step {sim.step} of {state['steps']}")
         if not a.json:
             how = (f"from the advisor: {sim.advice}" if getattr(scen, "dt", None) is None else "given")
             print(f"time step {sim.dt:.4e} s ({how}); {state['steps']} steps; {sim.n_particles} particles, "
                   f"{sim.n_bonds} bonds", flush=True)
-        try:
-            execute(state, progress=not a.json, checkpoint=ckpt, checkpoint_every=a.checkpoint_every,
-                    after_chunk=runlog.write)
-        except Interrupted:
+
+        def written():
             r = scen.result(state)
             if extra_config:
                 r.config.update(extra_config)
-            r.write(out)
+            return r
+        try:
+            execute(state, progress=not a.json, checkpoint=ckpt, checkpoint_every=a.checkpoint_every,
+                    after_chunk=runlog.write, settings=settings)
+        except Interrupted:
+            written().write(out)
             print(f"\nstopped at step {state['sim'].step} of {state['steps']}: results so far and checkpoint in "
                   f"{os.path.abspath(out)}; continue with --resume {out}", file=sys.stderr)
             return 130
-        r = scen.result(state)
-        if extra_config:
-            r.config.update(extra_config)
+        except SimulationError as e:
+            r = written()
+            r.summary["status"] = "unstable"
+            r.summary["diagnostic"] = str(e)
+            r.summary.setdefault("warnings", []).append(f"the run went unstable: {e}")
+            hint = ""
+            if e.step == 0 and getattr(scen, "n_agglomerates", None) is not None:
+                hint = (" — at the first step: the specimen is over-filled (granules interpenetrate); use fewer "
+                        "granules or a taller/wider cylinder")
+            elif e.step > 0:
+                hint = " — try a smaller --dt (the advisor's step is the default)"
+            _finish(r, out, a.json, runlog.path, quiet_warnings=True)
+            print(f"dembpm: error: {e}{hint}; everything computed so far (to step {state['sim'].step}) is in "
+                  f"{os.path.abspath(out)}", file=sys.stderr)
+            return 1
+        r = written()
+        r.summary["status"] = "finished"
         return _finish(r, out, a.json, runlog.path)
 
 
@@ -206,7 +264,7 @@ def _common_sim(sp):
 
 
 def _resume_args(sp):
-    sp.add_argument("--checkpoint-every", type=int, default=D.CHECKPOINT_EVERY, metavar="OUTPUTS",
+    sp.add_argument("--checkpoint-every", type=positive_int_arg, default=D.CHECKPOINT_EVERY, metavar="OUTPUTS",
                     help=f"write a checkpoint every OUTPUTS outputs (default {D.CHECKPOINT_EVERY})")
     sp.add_argument("--resume", action="store_true", help="continue the run checkpointed in --out DIR")
 
@@ -334,8 +392,32 @@ def _cmd_plot(a) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error: what is wrong and where the help is (exit code 2)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _negative_numbers(argv: list) -> list:
+    """``--flag -1e-7`` as ``--flag=-1e-7``: argparse takes a value in scientific notation that
+    starts with '-' for an option, so such a value would be refused or misread."""
+    import re
+    out, k = [], 0
+    while k < len(argv):
+        tok = argv[k]
+        if (tok.startswith("--") and "=" not in tok and k + 1 < len(argv)
+                and re.fullmatch(r"-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?|-inf|-nan", argv[k + 1])):
+            out.append(f"{tok}={argv[k + 1]}")
+            k += 2
+            continue
+        out.append(tok)
+        k += 1
+    return out
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="dembpm", description="DEM-BPM simulator for bonded-sphere agglomerates")
+    ap = _Parser(prog="dembpm", description="DEM-BPM simulator for bonded-sphere agglomerates")
     sub = ap.add_subparsers(dest="cmd", required=True)
     sp = sub.add_parser("presets", help="list the parameter sets or show one")
     sp.add_argument("action", nargs="?", choices=["list", "show"], default="list")
@@ -416,17 +498,37 @@ def main(argv=None) -> int:
     sq.set_defaults(func=_cmd_plot)
     from .calibration.cli import add_parsers
     add_parsers(sub)
+    ap.add_argument("--debug", action="store_true", help="show the Python traceback of a failure")
+    argv = _negative_numbers(sys.argv[1:] if argv is None else list(argv))
     a = ap.parse_args(argv)
-    a._argv = list(sys.argv[1:] if argv is None else argv)
+    a._argv = argv
     try:
         return a.func(a)
     except ParameterError as e:
+        if a.debug:
+            raise
         print(f"dembpm: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("dembpm: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:                  # output piped into e.g. `head`, which stopped reading
         import os
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except Exception as e:                   # a run that failed: one line, exit 1 (--debug: the traceback)
+        if a.debug:
+            raise
+        from .engine.simulation import SimulationError
+        if isinstance(e, SimulationError):
+            print(f"dembpm: error: {e} (while preparing the run; nothing was computed to keep)", file=sys.stderr)
+        elif isinstance(e, OSError):
+            where = f" {e.filename!r}" if getattr(e, "filename", None) else ""
+            print(f"dembpm: error: cannot write or read{where}: {e.strerror or e}", file=sys.stderr)
+        else:
+            print(f"dembpm: error: {type(e).__name__}: {e} (an internal error: please report it with the "
+                  "output of --debug)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

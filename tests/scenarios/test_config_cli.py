@@ -122,7 +122,12 @@ def test_ctrl_c_stops_cleanly_and_resume_equals_the_uninterrupted_run(tmp_path):
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=300)
     assert p.returncode == 130, err
-    assert "--resume" in err and (out / "checkpoint.pkl").exists() and (out / "series.csv").exists()
+    assert "--resume" in err and (out / "checkpoint.npz").exists() and (out / "series.csv").exists()
+    before = {f: (out / f).read_bytes() for f in ("series.csv", "summary.json", "checkpoint.npz")}
+    changed = [a if a != "0.05" else "0.06" for a in args]          # another --velocity: refused
+    r = run_cli(*changed, "--out", str(out), "--resume")
+    assert r.returncode == 2 and "velocity (0.05 in the checkpoint, 0.06 now)" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr and {f: (out / f).read_bytes() for f in before} == before
     r = run_cli(*args, "--out", str(out), "--resume")
     assert r.returncode == 0, r.stderr
     assert (out / "series.csv").read_text() == (ref / "series.csv").read_text()
@@ -185,3 +190,51 @@ def test_cli_mpt_with_an_unreached_threshold_warns_and_writes_nulls(tmp_path):
     s = json.loads(text)["summary"]
     assert s["threshold_reached"] is False and s["stress_at_20pct_Pa"] is None and s["warnings"]
     assert (out / "stress_strain.png").stat().st_size > 10_000
+
+
+def test_cli_unstable_run_keeps_what_it_computed(tmp_path):
+    """A time step 100x the advised one blows up: exit 1, one error line, and the results folder
+    holds the series, the summary with status "unstable" and the diagnostic, and the plot."""
+    out = tmp_path / "unstable"
+    r = run_cli("spt", "--preset", "LF", "--dt", "5e-5", "--outputs", "50", "--snapshots", "0", "--out", str(out))
+    assert r.returncode == 1, r.stderr
+    assert "Traceback" not in r.stderr and "dembpm: error: unstable" in r.stderr and "smaller --dt" in r.stderr
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["summary"]["status"] == "unstable" and "unstable at step" in doc["summary"]["diagnostic"]
+    assert (out / "series.csv").read_text().count("\n") >= 2 and (out / "force_displacement.png").exists()
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["spt", "--checkpoint-every", "0"], "--checkpoint-every: 0 must be at least 1"),
+    (["spt", "--checkpoint-every", "-3"], "--checkpoint-every: -3 must be at least 1"),
+    (["spt", "--dt", "-1e-7"], "dt = -1e-07 s is outside the accepted range"),
+    (["spt", "--dt", "fast"], "--dt 'fast' must be a time step in s or 'advised'"),
+    (["calibrate", "x.toml", "--stop-after", "-1"], "--stop-after: -1 must be at least 1"),
+    (["run", "EMPTY"], "the configuration file is empty"),
+    (["run", "BINARY"], "not a UTF-8 text file"),
+    (["run", "INF"], "[simulation] dt_s = inf s must be a finite number"),
+    (["spt", "--out", "AFILE"], "is a file, not a folder"),
+    (["spt", "--out", "AFILE/sub"], "is a file, so the folder cannot be created"),
+    (["plot", "CORRUPT"], "is not a complete dembpm results folder"),
+    (["spt", "--resume", "--out", "NOCKPT"], "no checkpoint there"),
+])
+def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(args, needle, tmp_path, capsys):
+    from dembpm import cli
+    files = {"EMPTY": b"", "BINARY": "[scenario]\nkind = 'spt'\n".encode("utf-16"), "INF": b"[simulation]\ndt_s = inf\n",
+             "AFILE": b"x"}
+    for name, data in files.items():
+        (tmp_path / name).write_bytes(data)
+    (tmp_path / "CORRUPT").mkdir()
+    (tmp_path / "CORRUPT" / "summary.json").write_text("[1, 2]")
+    (tmp_path / "NOCKPT").mkdir()
+    before = sorted(os.listdir(tmp_path))
+    argv = [str(tmp_path / a) if a in ("EMPTY", "BINARY", "INF", "AFILE", "CORRUPT", "NOCKPT") or a.startswith("AFILE/")
+            else a for a in args]
+    try:
+        rc = cli.main(argv)
+    except SystemExit as e:                  # argparse refuses a flag's value itself
+        rc = e.code
+    err = capsys.readouterr().err
+    assert rc == 2 and needle in err, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert sorted(os.listdir(tmp_path)) == before and not os.path.exists("results")

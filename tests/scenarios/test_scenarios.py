@@ -60,7 +60,7 @@ def test_resume_after_a_stop_is_bitwise_the_uninterrupted_run(tmp_path):
     from dembpm.scenarios.runner import resume
     kw = dict(seed=4, velocity=0.2, max_strain=0.15, outputs=40)
     full = SPT("LF", **kw).run()
-    ck = str(tmp_path / "ck.pkl")
+    ck = str(tmp_path / "ck.npz")
     with pytest.raises(Interrupted) as ei:
         SPT("LF", **kw).run(checkpoint=ck, checkpoint_every=7, stop_after=1500)
     assert ei.value.state["sim"].step < full.summary["steps"]

@@ -7,6 +7,8 @@ import contextlib
 import signal
 import sys
 
+from .. import _validate as V
+
 
 class Progress:
     """One line per swarm iteration / per evaluation batch: iteration, best objective,
@@ -213,7 +215,7 @@ def add_parsers(sub):
         sp.add_argument("--out", default=None, help="results folder (default: [study] out)")
         sp.add_argument("--workers", type=int, default=None, help="local processes (0: serial; default: one per core)")
         sp.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
-        sp.add_argument("--stop-after", type=int, default=None, metavar="N",
+        sp.add_argument("--stop-after", type=V.positive_int_arg, default=None, metavar="N",
                         help="stop after N computed evaluations (resume by running again)")
         sp.add_argument("--json", action="store_true", help="print the result as JSON")
         sp.set_defaults(func=fn)

@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from ..provenance import code_digest  # noqa: F401  (part of the problem's fingerprint)
 from .. import __version__
 from .. import _validate as V
 from ..granules.presets import Preset, preset as get_preset
@@ -38,23 +39,6 @@ def _granule(preset: Preset, seed: int):
     if g is None:
         g = _GRANULES[key] = generate(preset, seed=seed)
     return g
-
-
-def code_digest() -> str:
-    """Digest of the sources a simulation's result depends on (physics, engine, granules,
-    scenarios, data, layout, the JIT settings): part of a problem's fingerprint, so that a
-    stored run made by other code is never served as a current one — the package version alone
-    does not change with every commit."""
-    import dembpm
-    from pathlib import Path
-    root = Path(dembpm.__file__).resolve().parent
-    h = hashlib.sha256()
-    files = [root / "_jit.py", root / "layout.py"] + [f for d in ("physics", "engine", "granules", "scenarios", "data")
-                                                     for f in sorted((root / d).rglob("*.py"))]
-    for f in files:
-        h.update(f.relative_to(root).as_posix().encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()[:16]
 
 
 def _digest(obj) -> str:

@@ -69,6 +69,11 @@ def read_csv(path: str, name: str | None = None) -> list:
             rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
     except OSError as e:
         raise ParameterError(f"{path}: cannot read the curve: {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        raise ParameterError(f"{path}: not a UTF-8 text file (the curve must be a UTF-8 CSV): {e.reason} at byte "
+                             f"{e.start}") from None
+    except csv.Error as e:
+        raise ParameterError(f"{path}: not a readable CSV file: {e}") from None
     if len(rows) < 3:
         raise ParameterError(f"{path}: needs a header and ≥ 2 rows")
     head = [h.strip() for h in rows[0]]

@@ -81,7 +81,11 @@ def _check(section, key, value):
 
 def load(path: str) -> dict:
     """Read and validate a configuration file; returns the resolved configuration."""
-    return resolve(read_toml(path))
+    raw = read_toml(path)
+    if not raw:
+        raise ParameterError(f"{path}: the configuration file is empty; give at least [scenario] kind = \"spt\" "
+                             "or \"mpt\" (see examples/ and dembpm/scenarios/config.py)")
+    return resolve(raw)
 
 
 def resolve(raw: dict) -> dict:

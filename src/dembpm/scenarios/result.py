@@ -76,7 +76,7 @@ class Result:
             series = _read_csv(os.path.join(folder, "series.csv"))
             raw = _read_csv(os.path.join(folder, "broken_bonds.csv"), text=("cause",))
             return cls._from_parts(doc, series, raw)
-        except (OSError, ValueError, KeyError, IndexError) as e:
+        except (OSError, ValueError, KeyError, IndexError, TypeError, AttributeError) as e:
             raise ParameterError(f"results folder {folder!r} is not a complete dembpm results folder "
                                  f"(summary.json, series.csv, broken_bonds.csv): {e}") from None
 

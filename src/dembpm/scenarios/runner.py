@@ -1,17 +1,19 @@
 """Running a scenario: progress, periodic atomic checkpoints, clean stop on Ctrl-C, exact resume.
 
-A checkpoint is the pickled run state (scenario, engine simulation with all its arrays, step
-targets) written atomically at output boundaries every ``checkpoint_every`` outputs.  Ctrl-C
-(SIGINT) only sets a flag; the run stops at the next output, a consistent point, writes the
-checkpoint and raises :class:`Interrupted` so the caller can write what was computed.
-``resume(path)`` continues from a checkpoint; because the compiled loop's state is entirely
-in the pickled arrays and chunks end on output boundaries, the continued run is bitwise the
-uninterrupted one (tested).
+A checkpoint is the run state (scenario, engine simulation with all its arrays, step targets)
+written atomically at output boundaries every ``checkpoint_every`` outputs, without pickle:
+arrays in an ``.npz`` plus a JSON document (:mod:`dembpm.io.checkpoint`) that records the format,
+the package version, the code digest and the run's settings.  Loading checks all of them before
+anything is rebuilt, and rebuilds only the classes in :data:`CHECKPOINT_CLASSES` — a crafted
+file cannot run code.  Ctrl-C (SIGINT) or SIGTERM only sets a flag; the run stops at the next
+output, a consistent point, writes the checkpoint and raises :class:`Interrupted` so the caller
+can write what was computed.  ``resume(path)`` continues from a checkpoint; because the compiled
+loop's state is entirely in the saved arrays and chunks end on output boundaries, the continued
+run is bitwise the uninterrupted one (tested).
 """
 from __future__ import annotations
 
 import logging
-import pickle
 import signal
 import time
 
@@ -21,31 +23,82 @@ from ..io.vtk import snapshot
 from . import defaults as D
 from .progress import Progress
 
-FORMAT = "dembpm-checkpoint-1"
+FORMAT = "dembpm-checkpoint-2"
 log = logging.getLogger(__name__)
 __all__ = ["Interrupted", "execute", "load_checkpoint", "resume", "save_checkpoint"]
 
 
-def save_checkpoint(state: dict, path: str) -> str:
-    def write(tmp):
-        with open(tmp, "wb") as fh:
-            pickle.dump({"format": FORMAT, **state}, fh, protocol=pickle.HIGHEST_PROTOCOL)
-    return atomic_write(path, write)
+def _checkpoint_classes():
+    """The classes a run state is made of: the only ones a checkpoint may rebuild."""
+    from ..engine import simulation, walls, materials, timestep
+    from ..granules import presets
+    from .mpt import MPT
+    from .spt import SPT
+    return (SPT, MPT, presets.Preset, presets.Structure, materials.Material, materials.PairProperties,
+            materials.BondModel, materials.MaterialTable, simulation.Simulation, simulation.Output,
+            walls.PlaneWall, walls.CylinderWall, walls.VelocitySchedule, timestep.TimeStepAdvice)
 
 
-def load_checkpoint(path: str) -> dict:
+def _meta(settings) -> dict:
+    from .. import __version__
+    from ..provenance import code_digest
+    return {"format": FORMAT, "dembpm_version": __version__, "code_digest": code_digest(),
+            "settings": settings}
+
+
+def save_checkpoint(state: dict, path: str, settings=None) -> str:
+    """Write the run state to ``path`` (``.npz`` + JSON, atomically).  ``settings``: a JSON-able
+    description of the run (the command's resolved settings) that a resume must match."""
+    from ..io import checkpoint as ck
+    return ck.save(path, _meta(settings), state, _checkpoint_classes())
+
+
+def differences(old, new, prefix="") -> list[str]:
+    """The settings (dotted keys) that differ between two JSON-able descriptions of a run."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        out = []
+        for k in sorted(set(old) | set(new), key=str):
+            out += differences(old.get(k, "<absent>"), new.get(k, "<absent>"), f"{prefix}{k}.")
+        return out
+    return [] if old == new else [f"{prefix[:-1]} ({old!r} in the checkpoint, {new!r} now)"]
+
+
+def load_checkpoint(path: str, settings=None, check_settings: bool = False) -> dict:
+    """The run state of a checkpoint written by :func:`save_checkpoint`.  Refused with a
+    :class:`ParameterError` (before anything is rebuilt): an unreadable or foreign file, another
+    format, package version or code digest, or — with ``check_settings`` — settings other than
+    ``settings`` (the message names each one that differs)."""
+    from ..io import checkpoint as ck
+    import os
+    if not os.path.isfile(path):
+        raise ParameterError(f"{path}: no checkpoint there (start the run without --resume, or give the --out "
+                             "folder of a run that was stopped)")
     try:
-        with open(path, "rb") as fh:
-            state = pickle.load(fh)
-    except (OSError, pickle.UnpicklingError, EOFError) as e:
-        raise ParameterError(f"{path}: cannot read the checkpoint ({e})") from None
-    if not isinstance(state, dict) or state.get("format") != FORMAT:
-        raise ParameterError(f"{path}: not a dembpm checkpoint")
+        meta, tree, arrays = ck.read_meta(path)
+    except ck.CheckpointError as e:
+        raise ParameterError(f"{path}: cannot use this checkpoint: {e}") from None
+    now = _meta(settings)
+    for key, what in (("format", "format"), ("dembpm_version", "dembpm version"), ("code_digest", "code digest")):
+        if meta.get(key) != now[key]:
+            raise ParameterError(f"{path}: checkpoint {what} {meta.get(key)!r} differs from this installation's "
+                                 f"{now[key]!r}: a resumed run would not continue the same computation; start it "
+                                 "again (without --resume) or resume with the code that wrote it")
+    if check_settings:
+        diff = differences(meta.get("settings"), settings)
+        if diff:
+            raise ParameterError(f"{path}: --resume with other settings than the checkpointed run: " + "; ".join(diff)
+                                 + " — give the same settings (the run's config.json lists them) or a new --out")
+    try:
+        state = ck.rebuild(tree, arrays, _checkpoint_classes())
+    except (ck.CheckpointError, RecursionError) as e:
+        raise ParameterError(f"{path}: cannot use this checkpoint: {e}") from None
+    if not isinstance(state, dict) or "sim" not in state or "scenario" not in state:
+        raise ParameterError(f"{path}: not a dembpm run checkpoint")
     return state
 
 
 def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpoint_every=D.CHECKPOINT_EVERY,
-            stop_after=None, after_chunk=None):
+            stop_after=None, after_chunk=None, settings=None):
     """Advance ``state['sim']`` to ``state['steps']`` in chunks of ``checkpoint_every`` outputs.
     ``stop_after``: stop (as on Ctrl-C) at the first output boundary at or after this step —
     for tests and batch schedulers.  ``after_chunk()`` is called after each chunk (and its
@@ -73,11 +126,12 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
         if callback is not None:
             callback(s, o)
 
-    old = None
+    old = {}
     try:
-        old = signal.signal(signal.SIGINT, on_sigint)
+        for sig in (signal.SIGINT, signal.SIGTERM):      # SIGTERM (kill, a batch scheduler) stops like Ctrl-C
+            old[sig] = signal.signal(sig, on_sigint)
     except ValueError:           # not in the main thread: no handler, Ctrl-C behaves as usual
-        old = None
+        pass
     t0 = time.perf_counter()
     name = state["scenario"].__class__.__name__
     log.info("%s from step %d to %d (dt %.4e s, output every %d steps): %d particles, %d bonds, %d walls",
@@ -97,7 +151,7 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
                      100.0 * sim.step / max(steps, 1), state["wall_time_s"], o.active_bonds if o else sim.n_bonds,
                      sim.n_broken_bonds)
             if checkpoint:
-                save_checkpoint(state, checkpoint)
+                save_checkpoint(state, checkpoint, settings)
                 log.info("checkpoint %s", checkpoint)
             if after_chunk is not None:
                 after_chunk()
@@ -110,14 +164,24 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
         log.info("%s finished: %d steps in %.1f s (%.1f us/step)", name, sim.step, wall,
                  1e6 * wall / max(sim.step, 1))
     finally:
-        if old is not None:
-            signal.signal(signal.SIGINT, old)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
     return state
+
+
+def checkpoint_settings(path: str):
+    """The settings recorded in a checkpoint (None for a file that has none)."""
+    from ..io import checkpoint as ck
+    try:
+        return ck.read_meta(path)[0].get("settings")
+    except ck.CheckpointError as e:
+        raise ParameterError(f"{path}: cannot use this checkpoint: {e}") from None
 
 
 def resume(path: str, callback=None, progress=False, checkpoint_every=D.CHECKPOINT_EVERY):
     """Continue a checkpointed run to its end and return its :class:`Result`."""
     state = load_checkpoint(path)
-    execute(state, callback, progress, checkpoint=path, checkpoint_every=checkpoint_every)
+    execute(state, callback, progress, checkpoint=path, checkpoint_every=checkpoint_every,
+            settings=checkpoint_settings(path))
     return state["scenario"].result(state)
 
