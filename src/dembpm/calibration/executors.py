@@ -1,7 +1,8 @@
 """Where evaluations run: any ``concurrent.futures``-style executor.
 
 * :func:`local_executor` — a process pool on this machine, one worker per core by default
-  ("spawn" start method: workers do not inherit the parent's OpenMP/Numba threads);
+  ("spawn" start method: workers do not inherit the parent's OpenMP/Numba threads); the workers
+  exit when their parent is gone, ``kill -9`` included;
 * :func:`dask_executor` — a Dask distributed cluster given its scheduler address
   (``tcp://host:8786``) or a ``distributed.Client``;
 * :class:`SerialExecutor` — in this process, one after the other (debugging, tests).
@@ -30,11 +31,32 @@ class SerialExecutor(cf.Executor):
         return f
 
 
+#: seconds between a worker's checks that its parent is alive
+PARENT_POLL_S = 0.5
+
+
+def _watch_parent(parent_pid: int) -> None:
+    """Worker initializer: exit this worker as soon as the process that started it is gone
+    (``kill -9`` included: the worker is then re-parented and ``getppid`` changes), so that no
+    orphaned worker finishes an evaluation that a rerun computes again."""
+    import threading
+    import time
+
+    def watch():
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(3)
+            time.sleep(PARENT_POLL_S)
+    threading.Thread(target=watch, name="dembpm-parent-watch", daemon=True).start()
+
+
 def local_executor(workers: int | None = None) -> cf.ProcessPoolExecutor:
+    """A process pool whose workers die with this process (:func:`_watch_parent`)."""
     n = (os.cpu_count() or 1) if workers is None else workers
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ParameterError(f"workers = {workers!r} must be an integer ≥ 1 (processes)")
-    return cf.ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"))
+    return cf.ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
+                                  initializer=_watch_parent, initargs=(os.getpid(),))
 
 
 class DaskExecutor(cf.Executor):
