@@ -73,3 +73,24 @@ def test_cylinder_radial_normal_off_axis():
     sim.run(1)
     f = sim.force[0]
     assert np.allclose(f / np.linalg.norm(f), [-math.cos(ang), -math.sin(ang), 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("e", [0.5, 0.9])
+def test_a_moving_punch_knocks_a_free_sphere_off_at_one_plus_e_times_its_speed(e):
+    """A punch (a plane moving down at V, infinitely massive) hits a free sphere at rest, no
+    gravity: in the punch's frame the sphere comes in at V and leaves at e·V, so afterwards it
+    moves at −(1+e)·V.  The punch starts a whole radius away (5 skins): it only finds the sphere
+    if its own motion triggers the neighbour rebuild.  Tolerance: the restitution error at the
+    advised step (≤ 0.01 of V, test_restitution.py)."""
+    V, gap = 0.5, R
+    p = Particles([[0.0, 0.0, 0.0]], [R], [0])
+    punch = PlaneWall((0, 0, R + gap), (0, 0, -1), material="steel", velocity=(0, 0, -V), name="punch")
+    sim = Simulation(p, materials(restitution=e), walls=[punch], gravity=(0, 0, 0))
+    assert sim.skin < gap / 4
+    t_hit = gap / V
+    sim.run(int(1.6 * t_hit / sim.dt), output_interval=100)
+    assert sim.outputs[-1].wall_contacts == 0                      # separated again
+    assert sim.velocity[0, 2] == pytest.approx(-(1 + e) * V, abs=0.01 * V)
+    assert abs(sim.velocity[0, 0]) < 1e-12 and abs(sim.velocity[0, 1]) < 1e-12
+    # momentum went only one way: the punch pushed; the sphere is below the punch face
+    assert sim.position[0, 2] + R <= sim.wall_position[0, 2] + 1e-12

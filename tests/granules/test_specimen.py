@@ -6,7 +6,7 @@ from dembpm import ParameterError
 from dembpm.granules.agglomerate import generate
 from dembpm.granules.presets import preset
 from dembpm.scenarios.setup import simulation
-from dembpm.granules.specimen import build_specimen
+from dembpm.granules.specimen import BASE_WALL, PUNCH_WALL, build_specimen, cylinder_walls
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +69,19 @@ def test_too_small_and_bad_arguments(lf):
 def test_specimen_runs_in_the_engine(lf):
     p, t = lf
     s = build_specimen(t, p, n_agglomerates=4, cylinder_diameter=8e-3, height=6e-3, seed=2)
-    sim = simulation(s, p, walls=s.walls("steel"), dt=5e-8)
-    sim.run(200, output_interval=100)
-    assert sim.outputs[-1].active_bonds == s.report["n_bonds"]
-    assert sim.outputs[-1].wall_contacts >= 0 and np.all(np.isfinite(sim.position))
+    top = float(np.max(s.position[:, 2] + s.radius))
+    assert s.walls("steel")[PUNCH_WALL].point[2] == pytest.approx(top)      # the punch on the bed's top
+    # lower the punch into the bed by 10 % of a particle radius: the particles it then overlaps,
+    # and only those, are wall contacts (none touch the base or the cylinder: bounding spheres inside)
+    low = top - 0.1 * float(np.min(s.radius))
+    sim = simulation(s, p, walls=cylinder_walls(s.cylinder_diameter, low, "steel"), dt=5e-8)
+    sim.run(2, output_interval=1)
+    out = sim.outputs[-1]
+    x, r = sim.position, sim.radius
+    expect = {"base": int(np.sum(x[:, 2] - r < 0)), "cylinder": int(np.sum(np.hypot(x[:, 0], x[:, 1]) + r
+                                                                            > 0.5 * s.cylinder_diameter)),
+              "punch": int(np.sum(x[:, 2] + r > low))}
+    assert expect["punch"] >= 1 and expect["base"] == expect["cylinder"] == 0
+    assert out.wall_contacts == sum(expect.values())
+    assert out.wall_force[PUNCH_WALL, 2] > 0 and np.all(out.wall_force[BASE_WALL] == 0)    # pushed up, base free
+    assert out.active_bonds == s.report["n_bonds"] and np.all(np.isfinite(sim.position))
