@@ -98,6 +98,9 @@ def resolve(raw: dict) -> dict:
     if other in cfg:
         raise ParameterError(f"[{other}] does not apply to a {kind} scenario")
     name = cfg.get("preset", {}).get("name", D.PRESET)
+    from ..granules.presets import PRESETS
+    if name not in PRESETS:
+        raise ParameterError(f"[preset] name = {name!r} is not a preset; choose one of {', '.join(PRESETS)}")
     overrides = dict(cfg.get("preset", {}).get("overrides", {}))
     if "mass_scaling" in cfg.get("simulation", {}):
         overrides["mass_scaling"] = cfg["simulation"]["mass_scaling"]
@@ -160,4 +163,14 @@ def scenario_from(cfg: dict):
         for key, value in cfg.get(section, {}).items():
             if key in KEYWORDS[section]:
                 kw[KEYWORDS[section][key]] = value
-    return (SPT if kind == "spt" else MPT)(p, **kw)
+    try:
+        return (SPT if kind == "spt" else MPT)(p, **kw)
+    except ParameterError as e:               # name the file's key, not the constructor's keyword
+        msg = str(e)
+        for section in ("simulation", kind):
+            for key, word in KEYWORDS[section].items():
+                if msg.startswith(word + " ") or msg.startswith(word + "="):
+                    given = key in cfg.get(section, {})
+                    raise ParameterError(f"[{section}] {key}" + ("" if given else " (not in the file: its default)")
+                                         + f": {msg}") from None
+        raise

@@ -54,6 +54,12 @@ class MPT:
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         if n_agglomerates is None and target_mass is None:
             target_mass = D.MPT_TARGET_MASS
+        if n_agglomerates is not None and target_mass is not None:
+            raise V.ParameterError("give n_agglomerates (count) or target_mass (kg), not both")
+        if n_agglomerates is not None:
+            n_agglomerates = V.integer("n_agglomerates", n_agglomerates, 1)
+        else:
+            target_mass = V.number("target_mass", target_mass, "kg", 0.0, math.inf, lo_open=True, hi_open=True)
         self.n_agglomerates, self.target_mass = n_agglomerates, target_mass
         self.cylinder_diameter = V.number("cylinder_diameter", cylinder_diameter, "m", 0.0, math.inf, lo_open=True)
         self.height = V.number("height", height, "m", 0.0, math.inf, lo_open=True)
