@@ -112,22 +112,24 @@ def _num(v, factor=1.0) -> str:
 
 
 def _start_showing_progress(scen, quiet: bool):
-    """``scen.start()`` with the long preparation steps (a poured bed's settling) reported on
+    """``scen.start()`` with the long preparation steps (building an MPT specimen, a poured bed's settling) reported on
     stderr as they go, unless ``quiet``; the bed report is printed when it is done."""
     import logging
     handler = logging.StreamHandler(sys.stderr)
     handler.setLevel(logging.INFO)
     handler.setFormatter(logging.Formatter("%(message)s"))
-    logger = logging.getLogger("dembpm.scenarios.pour")
-    old_level = logger.level
+    loggers = [logging.getLogger(n) for n in ("dembpm.scenarios.pour", "dembpm.scenarios.mpt")]
+    old_levels = [lg.level for lg in loggers]
     if not quiet:
-        logger.addHandler(handler)
-        logger.setLevel(logging.INFO)
+        for lg in loggers:
+            lg.addHandler(handler)
+            lg.setLevel(logging.INFO)
     try:
         state = scen.start()
     finally:
-        logger.removeHandler(handler)
-        logger.setLevel(old_level)
+        for lg, lev in zip(loggers, old_levels):
+            lg.removeHandler(handler)
+            lg.setLevel(lev)
     rep = state.get("specimen_report", {})
     if rep.get("placement") == "packed" and not quiet:       # the pre-compression report
         print(f"specimen: {rep['n_agglomerates']} granules, {rep['n_particles']} particles, {rep['n_bonds']} bonds in "
@@ -232,7 +234,7 @@ def _execute(scen, out, a, extra_config=None) -> int:
             elif e.step > 0:
                 hint = " — try a smaller --dt (the advisor's step is the default)"
             _finish(r, out, a.json, runlog.path, quiet_warnings=True)
-            print(f"dembpm: error: {e}{hint}; everything computed so far (to step {state['sim'].step}) is in "
+            print(f"dembpm: error: {e}{hint}; everything computed so far is in "
                   f"{os.path.abspath(out)}", file=sys.stderr)
             return 1
         r = written()

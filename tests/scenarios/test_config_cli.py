@@ -238,3 +238,13 @@ def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(args, needle, tmp_p
     assert rc == 2 and needle in err, err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1
     assert sorted(os.listdir(tmp_path)) == before and not os.path.exists("results")
+
+
+def test_cli_over_filled_cylinder_is_refused_before_any_work(tmp_path):
+    """More granules than fit: refused as bad input (exit 2, one line saying what to change),
+    not an unstable run at step 0, and no results folder."""
+    out = tmp_path / "over"
+    r = run_cli("mpt", "--preset", "uncoated", "--agglomerates", "63", "--cylinder-diameter", "7.07e-3",
+                "--height", "14.3e-3", "--displacement", "1e-4", "--snapshots", "0", "--out", str(out))
+    assert r.returncode == 2 and "do not fit" in r.stderr and "fewer granules" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()

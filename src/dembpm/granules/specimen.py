@@ -217,3 +217,22 @@ def build_specimen(template: Agglomerate, preset: Preset, *, n_agglomerates: int
     log.info("specimen: %d granules, %d particles, %d bonds in a %.4g m x %.4g m cylinder", K, len(spec.radius),
              len(spec.bond_i), Dc, H)
     return spec
+
+
+def deepest_interpenetration(spec: Specimen) -> tuple[int, float]:
+    """(pairs, largest overlap / smaller radius) of spheres of *different* granules that overlap:
+    what an over-filled cylinder leaves (a granule's own spheres may overlap by construction)."""
+    from scipy.spatial import cKDTree
+    x, r, g = spec.position, spec.radius, spec.agglomerate
+    pairs = cKDTree(x).query_pairs(2.0 * float(np.max(r)), output_type="ndarray")
+    if len(pairs) == 0:
+        return 0, 0.0
+    i, j = pairs[:, 0], pairs[:, 1]
+    other = g[i] != g[j]
+    i, j = i[other], j[other]
+    ov = r[i] + r[j] - np.linalg.norm(x[i] - x[j], axis=1)
+    hit = ov > 0
+    if not np.any(hit):
+        return 0, 0.0
+    return int(np.sum(hit)), float(np.max(ov[hit] / np.minimum(r[i][hit], r[j][hit])))
+

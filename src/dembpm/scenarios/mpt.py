@@ -11,7 +11,7 @@ from .. import _validate as V
 from . import defaults as D
 from ..granules.agglomerate import generate
 from ..granules.presets import Preset, preset as get_preset
-from ..granules.specimen import BASE_WALL as BASE, PUNCH_WALL as PUNCH, build_specimen
+from ..granules.specimen import BASE_WALL as BASE, PUNCH_WALL as PUNCH, build_specimen, deepest_interpenetration
 from .analysis import energy_absorbed, threshold_normalise, value_at
 from .result import Result
 from .runner import execute
@@ -112,8 +112,25 @@ class MPT:
             log.info("template at rest after %.3g s of release: %d bonds broken, diameter %+.3f %%", rest["time_s"],
                      rest["broken_bonds"], 100 * rest["diameter_change_rel"])
         kw = dict(cylinder_diameter=self.cylinder_diameter, height=self.height, seed=self.seed)
+        t0 = time.perf_counter()
+        log.info("building the specimen: %s granules of %d spheres in a %.4g mm x %.4g mm cylinder (%s) ...",
+                 self.n_agglomerates if self.n_agglomerates is not None else f"{self.target_mass * 1e3:g} g of",
+                 len(g.radius), self.cylinder_diameter * 1e3, self.height * 1e3, self.bed)
         spec = build_specimen(g, self.preset, n_agglomerates=self.n_agglomerates, target_mass=self.target_mass,
                               placement=self.bed, **kw)
+        log.info("specimen built in %.1f s: %d granules, %d spheres, %d bonds", time.perf_counter() - t0,
+                 spec.report["n_agglomerates"], spec.report["n_particles"], spec.report["n_bonds"])
+        if self.bed == "packed":           # an over-filled cylinder is bad input, refused before any work
+            guard = D.OVERLAP_GUARD if self.overlap_guard is None else self.overlap_guard
+            n_pen, deepest = deepest_interpenetration(spec)
+            spec.report["interpenetrating_sphere_pairs"] = n_pen
+            spec.report["interpenetration_max_rel_radius"] = deepest
+            if deepest > guard:
+                raise V.ParameterError(
+                    f"n_agglomerates = {spec.report['n_agglomerates']} granules do not fit the "
+                    f"{self.cylinder_diameter * 1e3:.4g} mm x {self.height * 1e3:.4g} mm cylinder: spheres of different "
+                    f"granules interpenetrate by up to {100 * deepest:.0f} % of their radius ({n_pen} pairs; the run "
+                    f"stops beyond {100 * guard:.0f} %); use fewer granules or a taller or wider cylinder")
         stage1 = None
         if self.bed == "poured" and self.pour_mode == "spheres":
             Ra = 0.5 * spec.report["agglomerate_diameter_m"]
@@ -127,8 +144,10 @@ class MPT:
         if rest is not None:
             spec.report["template_at_rest"] = rest
         punch = (0, 0, 0) if self.bed == "poured" else (0, 0, -self.velocity)    # poured: waits for the bed
+        t0 = time.perf_counter()
         sim = simulation(spec, self.preset, walls=spec.walls(self.preset.wall.name, punch_velocity=punch),
                          dt=self.dt, seed=self.seed, threads=self.threads, overlap_guard=self.overlap_guard)
+        log.info("engine set up in %.1f s", time.perf_counter() - t0)
         return sim, spec
 
     def pour(self, sim, spec) -> dict:
