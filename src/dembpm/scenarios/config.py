@@ -100,7 +100,7 @@ def resolve(raw: dict) -> dict:
     name = cfg.get("preset", {}).get("name", D.PRESET)
     from ..granules.presets import PRESETS
     if name not in PRESETS:
-        raise ParameterError(f"[preset] name = {name!r} is not a preset; choose one of {', '.join(PRESETS)}")
+        raise ParameterError(f"[preset] name = {name!r}: unknown preset; choose one of {', '.join(PRESETS)}")
     overrides = dict(cfg.get("preset", {}).get("overrides", {}))
     if "mass_scaling" in cfg.get("simulation", {}):
         overrides["mass_scaling"] = cfg["simulation"]["mass_scaling"]
