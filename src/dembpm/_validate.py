@@ -3,6 +3,7 @@ with a message that names the parameter, its unit and the accepted range."""
 from __future__ import annotations
 
 import math
+import os
 from typing import Any
 
 import numpy as np
@@ -147,3 +148,32 @@ def config_value(where: str, value, unit: str, lo, hi, typ: str):
     if not (lo < value <= hi) and not (lo == -math.inf and value == -math.inf):
         raise ParameterError(f"{where} = {value!r} {unit} is outside the accepted range ({lo:g}, {hi:g}] {unit}")
     return float(value)
+
+
+def writable_folder(path: str, what: str) -> None:
+    """Refuse (ParameterError) an output folder that is a file or that cannot be created or
+    written, before any work starts."""
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise ParameterError(f"{what} {path!r} is a file, not a folder: give a folder for the results")
+    probe = path
+    while not os.path.exists(probe):
+        parent = os.path.dirname(os.path.abspath(probe))
+        if parent == os.path.abspath(probe):
+            break
+        probe = parent
+    if not os.path.isdir(probe):
+        raise ParameterError(f"{what} {path!r}: {probe!r} is a file, so the folder cannot be created")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise ParameterError(f"{what} {path!r}: no permission to write in {probe!r} (choose a writable folder)")
+
+
+def writable_file(path: str, what: str) -> None:
+    """Refuse (ParameterError) an output file whose folder does not exist or cannot be written, or
+    that names a folder, before any work starts."""
+    if os.path.isdir(path):
+        raise ParameterError(f"{what} {path!r} is a folder: give a file name")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise ParameterError(f"{what} {path!r}: the folder {folder!r} does not exist (create it first)")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ParameterError(f"{what} {path!r}: no permission to write in {folder!r}")

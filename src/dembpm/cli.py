@@ -9,6 +9,7 @@ import argparse
 import json
 import sys
 
+from . import _validate as V
 from ._validate import ParameterError, positive_int_arg
 from .scenarios import defaults as D
 
@@ -27,6 +28,9 @@ def _cmd_agglomerate(a) -> int:
     from .granules.agglomerate import generate
     from .granules.presets import preset
     p = preset(a.preset)
+    for flag, path in (("--save", a.save), ("--png", a.png)):
+        if path:
+            V.writable_file(path, flag)
     agg = generate(p, seed=a.seed, relax_mode=a.relax, outer_diameter=a.diameter, shell_thickness=a.shell)
     s = agg.summary()
     if a.save:
@@ -164,24 +168,6 @@ def _settings(a, extra_config) -> dict:
     return json.loads(json_text(d))
 
 
-def check_writable_folder(path: str, what: str = "--out") -> None:
-    """Refuse (ParameterError) an output folder that is a file or that cannot be created or
-    written, before any work starts."""
-    import os
-    if os.path.exists(path) and not os.path.isdir(path):
-        raise ParameterError(f"{what} {path!r} is a file, not a folder: give a folder for the results")
-    probe = path
-    while not os.path.exists(probe):
-        parent = os.path.dirname(os.path.abspath(probe))
-        if parent == os.path.abspath(probe):
-            break
-        probe = parent
-    if not os.path.isdir(probe):
-        raise ParameterError(f"{what} {path!r}: {probe!r} is a file, so the folder cannot be created")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise ParameterError(f"{what} {path!r}: no permission to write in {probe!r} (choose a writable folder)")
-
-
 def _execute(scen, out, a, extra_config=None) -> int:
     """Run (or resume) a scenario into ``out`` with checkpoints and a run log; Ctrl-C or SIGTERM
     stops cleanly (exit 130), an unstable run keeps what it computed (exit 1)."""
@@ -190,7 +176,7 @@ def _execute(scen, out, a, extra_config=None) -> int:
     from .errors import Interrupted
     from .io.runlog import RunLog
     from .scenarios.runner import execute, load_checkpoint
-    check_writable_folder(out)
+    V.writable_folder(out, "--out")
     ckpt = os.path.join(out, "checkpoint.npz")
     settings = _settings(a, extra_config)
     resuming = bool(getattr(a, "resume", None))
@@ -382,6 +368,7 @@ def _cmd_plot(a) -> int:
     import os
     from .scenarios import Result, plots
     rs = [Result.read(f) for f in a.results]
+    V.writable_file((a.out or "mpt") + ("" if all(r.kind == "SPT" for r in rs) else "_stress_strain.png"), "--out")
     labels = [os.path.basename(os.path.normpath(f)) for f in a.results]
     if all(r.kind == "SPT" for r in rs):
         print(plots.spt_plot(rs, a.out or "force_displacement.png", labels))

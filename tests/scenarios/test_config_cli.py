@@ -217,6 +217,9 @@ def test_cli_unstable_run_keeps_what_it_computed(tmp_path):
     (["spt", "--out", "AFILE/sub"], "is a file, so the folder cannot be created"),
     (["plot", "CORRUPT"], "is not a complete dembpm results folder"),
     (["spt", "--resume", "--out", "NOCKPT"], "no checkpoint there"),
+    (["agglomerate", "--preset", "LF", "--save", "NOCKPT/none/t.npz"], "does not exist (create it first)"),
+    (["agglomerate", "--preset", "LF", "--png", "NOCKPT"], "is a folder: give a file name"),
+    (["plot", "CORRUPT", "--out", "NOCKPT/none/p"], "is not a complete dembpm results folder"),
 ])
 def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(args, needle, tmp_path, capsys):
     from dembpm import cli
@@ -228,8 +231,8 @@ def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(args, needle, tmp_p
     (tmp_path / "CORRUPT" / "summary.json").write_text("[1, 2]")
     (tmp_path / "NOCKPT").mkdir()
     before = sorted(os.listdir(tmp_path))
-    argv = [str(tmp_path / a) if a in ("EMPTY", "BINARY", "INF", "AFILE", "CORRUPT", "NOCKPT") or a.startswith("AFILE/")
-            else a for a in args]
+    argv = [str(tmp_path / a) if a in ("EMPTY", "BINARY", "INF", "AFILE", "CORRUPT", "NOCKPT")
+            or a.startswith(("AFILE/", "NOCKPT/")) else a for a in args]
     try:
         rc = cli.main(argv)
     except SystemExit as e:                  # argparse refuses a flag's value itself

@@ -66,6 +66,7 @@ def _setup(a):
         cfg["study"]["scheduler"] = a.scheduler
         cfg["study"].pop("workers", None)
     out = a.out or cfg["study"].get("out") or "results/calibration"
+    V.writable_folder(out, "--out")
     store = cfg["study"].get("store") or os.path.join(out, "evaluations.sqlite")
     objs = build(cfg)
     return cfg, objs, out, store
