@@ -132,6 +132,18 @@ def test_ctrl_c_stops_cleanly_and_resume_equals_the_uninterrupted_run(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (out / "series.csv").read_text() == (ref / "series.csv").read_text()
     assert (out / "broken_bonds.csv").read_text() == (ref / "broken_bonds.csv").read_text()
+    # kill -9 after the first checkpoint: nothing is left half-written and --resume is bitwise too
+    out9 = tmp_path / "kill9"
+    p = subprocess.Popen([sys.executable, "-m", "dembpm.cli", *args, "--out", str(out9)], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while time.time() < deadline and not (out9 / "checkpoint.npz").exists():
+        time.sleep(0.05)
+    p.kill()
+    p.wait(timeout=60)
+    r = run_cli(*args, "--out", str(out9), "--resume")
+    assert r.returncode == 0, r.stderr
+    assert (out9 / "series.csv").read_text() == (ref / "series.csv").read_text()
 
 
 POURED = """
