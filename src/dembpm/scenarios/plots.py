@@ -97,7 +97,7 @@ def mpt_plots(results, stress_path, bonds_path, labels=None):
     ax.set_xlabel("punch displacement / initial bed height [%]")
     ax.set_ylabel("relative bond count change [%]")
     ax2.set_ylabel("mean overlap / largest diameter [%] (dashed)")
-    ax.legend(loc="lower left", fontsize=8)
+    ax.legend(loc="lower left", fontsize=7, framealpha=0.5)
     fig.tight_layout()
     out.append(save_png(fig, bonds_path))
     return out
