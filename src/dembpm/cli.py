@@ -217,6 +217,9 @@ def _execute(scen, out, a, extra_config=None) -> int:
             if e.step == 0 and getattr(scen, "n_agglomerates", None) is not None:
                 hint = (" — at the first step: the specimen is over-filled (granules interpenetrate); use fewer "
                         "granules or a taller/wider cylinder")
+            elif e.step > 0 and getattr(e, "cause", None) is not None and "overlap" in str(e):
+                hint = (" — if a smaller --dt stops at the same pair and time, the contact itself is that deep "
+                        "(soft or over-loaded spheres): --overlap-guard up to 1 lets it go a little further")
             elif e.step > 0:
                 hint = " — try a smaller --dt (the advisor's step is the default)"
             _finish(r, out, a.json, runlog.path, quiet_warnings=True)
@@ -246,6 +249,9 @@ def _common_sim(sp):
     sp.add_argument("--outputs", type=int, default=D.OUTPUTS, help=f"recorded points (default {D.OUTPUTS})")
     sp.add_argument("--snapshots", type=int, default=D.SNAPSHOTS,
                     help=f"particle/bond snapshots (HDF5, ParaView; default {D.SNAPSHOTS})")
+    sp.add_argument("--overlap-guard", type=float, default=D.OVERLAP_GUARD, metavar="F",
+                    help="stop as unstable when a contact overlap exceeds F x the smaller radius, 0 < F <= 1 "
+                         f"(default {D.OVERLAP_GUARD:g})")
     sp.add_argument("--out", default=None, help="results folder")
     sp.add_argument("--json", action="store_true", help="print the summary as JSON")
     _resume_args(sp)
@@ -260,14 +266,15 @@ def _resume_args(sp):
 def _cmd_spt(a) -> int:
     from .scenarios import SPT
     scen = SPT(a.preset, seed=a.seed, velocity=a.velocity, max_strain=a.max_strain, dt=a.dt, threads=a.threads,
-               outputs=a.outputs, snapshots=a.snapshots)
+               outputs=a.outputs, snapshots=a.snapshots, overlap_guard=a.overlap_guard)
     return _execute(scen, a.out or f"results/spt_{a.preset}_seed{a.seed}", a)
 
 
 #: ``dembpm mpt`` flag -> ([section], key) of the configuration file, for --study overrides
 _MPT_KEYS = {"preset": ("preset", "name"), "seed": ("simulation", "seed"), "dt": ("simulation", "dt_s"),
              "threads": ("simulation", "threads"), "outputs": ("simulation", "outputs"),
-             "snapshots": ("simulation", "snapshots"), "agglomerates": ("mpt", "n_agglomerates"),
+             "snapshots": ("simulation", "snapshots"), "overlap_guard": ("simulation", "overlap_guard"),
+             "agglomerates": ("mpt", "n_agglomerates"),
              "target_mass": ("mpt", "target_mass_kg"), "cylinder_diameter": ("mpt", "cylinder_diameter_m"),
              "height": ("mpt", "height_m"), "velocity": ("mpt", "velocity_m_per_s"),
              "displacement": ("mpt", "displacement_m"), "threshold": ("mpt", "threshold_N"),
@@ -338,7 +345,8 @@ def _cmd_mpt(a) -> int:
     scen = MPT(a.preset, n_agglomerates=a.agglomerates, target_mass=a.target_mass,
                cylinder_diameter=a.cylinder_diameter, height=a.height, velocity=a.velocity,
                displacement=a.displacement, threshold=a.threshold, threshold_stress=a.threshold_stress, seed=a.seed, dt=a.dt, threads=a.threads,
-               outputs=a.outputs, snapshots=a.snapshots, bed=a.bed, settled_fraction=a.settled_fraction, pour=a.pour)
+               outputs=a.outputs, snapshots=a.snapshots, bed=a.bed, settled_fraction=a.settled_fraction, pour=a.pour,
+               overlap_guard=a.overlap_guard)
     return _execute(scen, a.out or f"results/mpt_{a.preset}_seed{a.seed}", a)
 
 

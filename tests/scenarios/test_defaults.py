@@ -45,11 +45,11 @@ def _parser_defaults(cmd):
 
 @pytest.mark.parametrize("cmd,cls,names", [
     ("spt", SPT, dict(preset="preset", seed="seed", velocity="velocity", max_strain="max_strain",
-                      outputs="outputs", threads="threads", snapshots="snapshots")),
+                      outputs="outputs", threads="threads", snapshots="snapshots", overlap_guard="overlap_guard")),
     ("mpt", MPT, dict(preset="preset", seed="seed", cylinder_diameter="cylinder_diameter", height="height",
-                      velocity="velocity", displacement="displacement", threshold="threshold", threshold_stress="threshold_stress",
-                      outputs="outputs",
-                      threads="threads", snapshots="snapshots"))])
+                      velocity="velocity", displacement="displacement", threshold="threshold",
+                      threshold_stress="threshold_stress", outputs="outputs", threads="threads", snapshots="snapshots",
+                      overlap_guard="overlap_guard"))])
 def test_cli_defaults_are_the_constructors(cmd, cls, names):
     got = _parser_defaults(cmd)
     sig = inspect.signature(cls.__init__)

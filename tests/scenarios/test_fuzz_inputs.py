@@ -184,7 +184,8 @@ def test_broken_encodings_and_truncated_files_are_refused(data, cut, tmp_path, c
 
 FLAGS = {"--velocity": ("velocity", "m/s"), "--max-strain": ("max_strain", None), "--outputs": ("outputs", None),
          "--seed": ("seed", None), "--dt": ("dt", "s"), "--threads": ("threads", None),
-         "--snapshots": ("snapshots", None), "--checkpoint-every": ("checkpoint-every", None)}
+         "--snapshots": ("snapshots", None), "--checkpoint-every": ("checkpoint-every", None),
+         "--overlap-guard": ("overlap_guard", None)}
 MPT_FLAGS = {"--cylinder-diameter": "cylinder_diameter", "--height": "height", "--displacement": "displacement",
              "--threshold-stress": "threshold_stress", "--threshold": "threshold", "--agglomerates": "n_agglomerates",
              "--target-mass": "target_mass", "--settled-fraction": "settled_fraction", "--scale": "scale"}

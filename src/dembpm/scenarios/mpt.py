@@ -84,7 +84,8 @@ class MPT:
         self.snapshots = V.integer("snapshots", snapshots, 0)
         # an over-filled cylinder (the study's 2306 LF granules in 14 mm) starts with granules
         # interpenetrating by up to ~8 % of their diameter: the guard must let that start
-        self.overlap_guard = overlap_guard
+        self.overlap_guard = V.number("overlap_guard", overlap_guard, "fraction of the smaller radius", 0.0, 1.0,
+                                      lo_open=True)
         if bed not in ("packed", "poured"):
             raise V.ParameterError(f"bed must be 'packed' or 'poured', got {bed!r}")
         self.bed = bed

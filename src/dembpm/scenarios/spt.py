@@ -40,7 +40,8 @@ class SPT:
         self.snapshots = V.integer("snapshots", snapshots, 0)
         self.dt = dt
         self.drop = drop
-        self.overlap_guard = overlap_guard
+        self.overlap_guard = V.number("overlap_guard", overlap_guard, "fraction of the smaller radius", 0.0, 1.0,
+                                      lo_open=True)
         self.granule = granule
 
     def build(self):
