@@ -111,3 +111,17 @@ def test_sigint_and_sigterm_stop_at_an_output(sig, tmp_path):
         runner.execute(st, callback=cb, checkpoint=str(tmp_path / "c.npz"), checkpoint_every=1)
     assert st["sim"].step < st["steps"] and os.path.exists(tmp_path / "c.npz")
     assert signal.getsignal(sig) is not None             # the previous handler is back
+
+
+def test_an_mpt_checkpoint_resumes_bitwise(tmp_path):
+    from dembpm.scenarios import MPT
+    kw = dict(n_agglomerates=2, cylinder_diameter=6e-3, height=6e-3, displacement=4e-5, outputs=8, snapshots=0,
+              seed=3)
+    full = MPT("LF", **kw).run()
+    p = str(tmp_path / "m.npz")
+    with pytest.raises(Interrupted):
+        MPT("LF", **kw).run(checkpoint=p, checkpoint_every=2, stop_after=1)
+    again = runner.resume(p, checkpoint_every=2)
+    for k, v in full.series.items():
+        assert np.array_equal(np.asarray(v), np.asarray(again.series[k]), equal_nan=True), k
+    assert again.summary["threshold_rule"] == "stress" and again.summary["steps"] == full.summary["steps"]
