@@ -71,3 +71,11 @@ def test_bad_arguments():
         crushing_point([0, 1], [0, 1], drop=1.5)
     with pytest.raises(ParameterError, match="area"):
         threshold_normalise([0, 1], [0, 1], [1, 1], 0.0)
+
+
+def test_overlap_warning_beyond_the_hertz_guideline():
+    from dembpm.scenarios.analysis import overlap_warning
+    u = np.linspace(0, 5e-3, 51)
+    assert overlap_warning(u, np.full(51, 0.02)) is None
+    w = overlap_warning(u, np.linspace(0.02, 0.06, 51))
+    assert w is not None and "from 2.6 mm" in w and "up to 6 %" in w     # first point above 4 %: u = 2.6 mm

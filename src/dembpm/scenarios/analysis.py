@@ -109,3 +109,23 @@ def value_at(x, y, x0) -> float:
     if not np.any(ok) or x0 < np.nanmin(x) or x0 > np.nanmax(x):
         return float("nan")
     return float(np.interp(x0, x[ok], y[ok]))
+
+
+#: mean contact overlap / largest particle diameter beyond which Hertz–Mindlin is outside its
+#: validity (the study's guideline: 2–4 %)
+HERTZ_VALIDITY_OVERLAP = 0.04
+
+
+def overlap_warning(u, overlap_mean_rel, limit: float = HERTZ_VALIDITY_OVERLAP) -> str | None:
+    """A warning (or None) when the mean contact overlap [fraction of the largest diameter]
+    exceeds ``limit``: from which punch displacement [m] on, and how far it went."""
+    u = np.asarray(u, float)
+    o = np.asarray(overlap_mean_rel, float)
+    over = np.nonzero(o > limit)[0]
+    if len(over) == 0:
+        return None
+    k = int(over[0])
+    return (f"the mean contact overlap exceeds {100 * limit:g} % of the largest particle diameter from "
+            f"{u[k] * 1e3:.3g} mm of punch travel on (up to {100 * float(np.max(o)):.3g} %): beyond the Hertz–Mindlin "
+            "validity guideline (2–4 %), so the stresses from there on are less reliable")
+

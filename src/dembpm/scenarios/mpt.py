@@ -12,7 +12,7 @@ from . import defaults as D
 from ..granules.agglomerate import generate
 from ..granules.presets import Preset, preset as get_preset
 from ..granules.specimen import BASE_WALL as BASE, PUNCH_WALL as PUNCH, build_specimen, deepest_interpenetration
-from .analysis import energy_absorbed, threshold_normalise, value_at
+from .analysis import energy_absorbed, overlap_warning, threshold_normalise, value_at
 from .result import Result
 from .runner import execute
 from .series import quasi_static_ratio, series_of
@@ -244,6 +244,9 @@ class MPT:
         top0 = float(sim.wall_initial_position[PUNCH, 2])
         s["bed_height_m"] = np.array([o.wall_position[PUNCH, 2] for o in sim.outputs])
         nz, found = self.analyse(s["displacement_m"], s["punch_force_N"], s["bed_height_m"])
+        w = overlap_warning(s["displacement_m"], s["overlap_mean_rel"])
+        if w:
+            found["warnings"].append(w)
         s["stress_Pa"] = nz.stress_Pa
         s["strain"] = nz.strain
         summary = {
