@@ -344,8 +344,8 @@ def _cmd_mpt(a) -> int:
         return _execute(scen, out, a, {"resolved_config": cfg})
     scen = MPT(a.preset, n_agglomerates=a.agglomerates, target_mass=a.target_mass,
                cylinder_diameter=a.cylinder_diameter, height=a.height, velocity=a.velocity,
-               displacement=a.displacement, threshold=a.threshold, threshold_stress=a.threshold_stress, seed=a.seed, dt=a.dt, threads=a.threads,
-               outputs=a.outputs, snapshots=a.snapshots, bed=a.bed, settled_fraction=a.settled_fraction, pour=a.pour,
+               displacement=a.displacement, threshold=a.threshold, threshold_stress=a.threshold_stress, seed=a.seed,
+               dt=a.dt, threads=a.threads, outputs=a.outputs, snapshots=a.snapshots, bed=a.bed, settled_fraction=a.settled_fraction, pour=a.pour,
                overlap_guard=a.overlap_guard)
     return _execute(scen, a.out or f"results/mpt_{a.preset}_seed{a.seed}", a)
 
