@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 from . import _validate as V
@@ -265,9 +266,16 @@ def _resume_args(sp):
 
 def _cmd_spt(a) -> int:
     from .scenarios import SPT
+    granule, extra = None, None
+    if a.granule:
+        from .granules.external import load_granule
+        from .granules.presets import preset
+        granule = load_granule(a.granule, preset(a.preset))
+        extra = {"granule_file": os.path.abspath(a.granule), "granule_particles": len(granule),
+                 "granule_bonds": granule.n_bonds}
     scen = SPT(a.preset, seed=a.seed, velocity=a.velocity, max_strain=a.max_strain, dt=a.dt, threads=a.threads,
-               outputs=a.outputs, snapshots=a.snapshots, overlap_guard=a.overlap_guard)
-    return _execute(scen, a.out or f"results/spt_{a.preset}_seed{a.seed}", a)
+               outputs=a.outputs, snapshots=a.snapshots, overlap_guard=a.overlap_guard, granule=granule)
+    return _execute(scen, a.out or f"results/spt_{a.preset}_seed{a.seed}", a, extra)
 
 
 #: ``dembpm mpt`` flag -> ([section], key) of the configuration file, for --study overrides
@@ -441,6 +449,10 @@ def main(argv=None) -> int:
                     help=f"punch velocity [m/s] (default {D.SPT_VELOCITY:g})")
     ss.add_argument("--max-strain", type=float, default=D.SPT_MAX_STRAIN,
                     help=f"punch travel / granule height [-] (default {D.SPT_MAX_STRAIN:g})")
+    ss.add_argument("--granule", default=None, metavar="FILE",
+                    help="compress this granule instead of the preset's: a dembpm .npz template (agglomerate --save) "
+                         "or a MUSEN text scene (its spheres and solid bonds, L0 and diameters from the file; "
+                         "materials and laws from --preset)")
     ss.set_defaults(func=_cmd_spt)
     sm = sub.add_parser("mpt", help="multi-particle compression test")
     _common_sim(sm)

@@ -57,7 +57,8 @@ COMPOUND_PROPERTIES = {0: "density_kg_m3", 1: "heat_capacity", 2: "dynamic_visco
                        10: "poisson_ratio", 11: "surface_energy", 12: "atomic_volume", 13: "surface_tension",
                        14: "thermal_expansion", 15: "yield_strength_Pa"}
 INTERACTION_PROPERTIES = {200: "restitution", 201: "sliding_friction", 202: "rolling_friction"}
-VERBATIM = {28, 29, 30, 34, 38, 39, 40, 41}
+FLAGS = {28, 29, 30}          # periodic boundaries, anisotropy, contact radius: kept as they are
+VERBATIM = FLAGS | {34, 38, 39, 40, 41}
 
 
 @dataclass
@@ -319,7 +320,7 @@ def read(path: str, warn: bool = True) -> Scene:
         sc.skipped.append(f"{later_times} object line(s) had later time points: only the first is kept")
     if dropped_types:
         sc.skipped.append("objects of unsupported type(s) skipped: " + ", ".join(str(t) for t in sorted(dropped_types)))
-    tags = sorted({int(t[0]) for t in sc.verbatim})
+    tags = sorted({int(t[0]) for t in sc.verbatim} - FLAGS)
     if tags:
         sc.skipped.append("scene lines kept verbatim, not interpreted: tags " + ", ".join(map(str, tags)))
     if warn and sc.skipped:

@@ -31,10 +31,10 @@ __all__ = ["Interrupted", "execute", "load_checkpoint", "resume", "save_checkpoi
 def _checkpoint_classes():
     """The classes a run state is made of: the only ones a checkpoint may rebuild."""
     from ..engine import simulation, walls, materials, timestep
-    from ..granules import presets
+    from ..granules import agglomerate, presets
     from .mpt import MPT
     from .spt import SPT
-    return (SPT, MPT, presets.Preset, presets.Structure, materials.Material, materials.PairProperties,
+    return (SPT, MPT, agglomerate.Agglomerate, presets.Preset, presets.Structure, materials.Material, materials.PairProperties,
             materials.BondModel, materials.MaterialTable, simulation.Simulation, simulation.Output,
             walls.PlaneWall, walls.CylinderWall, walls.VelocitySchedule, timestep.TimeStepAdvice)
 
