@@ -35,7 +35,8 @@ def _cmd_agglomerate(a) -> int:
     agg = generate(p, seed=a.seed, relax_mode=a.relax, outer_diameter=a.diameter, shell_thickness=a.shell)
     s = agg.summary()
     if a.save:
-        s["template"] = agg.save(a.save)
+        from .granules.external import save_granule
+        s["template"] = save_granule(a.save, agg, p)
     if a.png:
         from .granules.plot import cross_section_png
         s["png"] = cross_section_png(agg, a.png)
@@ -436,7 +437,8 @@ def main(argv=None) -> int:
                          "generated); free: relaxed free, bonds at rest; confined: deep residual overlaps")
     sa.add_argument("--diameter", type=float, default=None, help="outer diameter [m]")
     sa.add_argument("--shell", type=float, default=None, help="coating shell thickness [m] (HF)")
-    sa.add_argument("--save", default=None, help="write the granule as a template (.npz)")
+    sa.add_argument("--save", default=None, help="write the granule: a dembpm template (.npz) or, with any other "
+                                                 "suffix, a MUSEN text scene (spheres, bonds, compounds, interactions)")
     sa.add_argument("--png", default=None, help="write a cross-section picture (PNG)")
     sa.add_argument("--settle", type=int, nargs="?", const=20000, default=0, metavar="STEPS",
                     help="release check: run the granule free for STEPS steps (default 20000) and report")

@@ -60,3 +60,20 @@ def test_cli_spt_on_the_musen_scene(tmp_path):
     doc = json.loads((out / "summary.json").read_text())
     assert doc["summary"]["n_particles"] == 485 and doc["summary"]["n_bonds"] == 3219
     assert doc["config"]["granule_file"] == os.path.abspath(SCENE) and doc["summary"]["status"] == "finished"
+
+
+@pytest.mark.parametrize("name", ["LF", "HF-A"])
+def test_a_granule_through_musen_text_and_back(name, tmp_path):
+    p = preset(name)
+    g = generate(p, seed=1)
+    f = str(tmp_path / "g.txt")
+    from dembpm.granules.external import save_granule
+    save_granule(f, g, p)
+    sc = musen.read(f)                                             # nothing skipped: no warning (filterwarnings=error)
+    assert sc.compounds["PORAVER"]["properties"][0] == pytest.approx(p.core.density * p.mass_scaling)
+    h = load_granule(f, p)
+    assert len(h) == len(g) and np.array_equal(h.radius, g.radius) and np.array_equal(h.material, g.material)
+    assert np.array_equal(h.bond_i, g.bond_i) and np.array_equal(h.bond_j, g.bond_j)
+    assert np.array_equal(h.bond_type, g.bond_type) and np.array_equal(h.bond_length, g.bond_length)
+    # re-centred on the mean of the sphere centres (a generated granule is centred on another centroid)
+    assert np.allclose(h.position, g.position - g.position.mean(axis=0), rtol=0, atol=1e-18)

@@ -76,3 +76,61 @@ def musen_parameters(scene: musen.Scene) -> dict:
     inter = {f"{a}-{b}": {musen.INTERACTION_PROPERTIES.get(p, str(p)): v for p, v in props.items()}
              for a, b, props in scene.interactions}
     return {"compounds": comp, "interactions": inter}
+
+
+def _key(name: str) -> str:
+    return "".join(ch for ch in name.upper() if ch.isalnum()) or "MATERIAL"
+
+
+def to_musen(granule: Agglomerate, preset: Preset) -> musen.Scene:
+    """A granule as a MUSEN text scene (spheres and solid bonds, no walls), with compounds for its
+    materials and bond types and the preset's interactions, so that MUSEN can import it.  The
+    particles' densities are written times the preset's mass scaling, as MUSEN applies it (the
+    study's scene: 79 239.5 kg/m³ for Poraver; steel 7850); strengths the preset does not have are written as 1e12 Pa,
+    as in MUSEN's own scenes.  Contact and bond *laws* are not part of the format."""
+    mats = [preset.core] + ([preset.coating] if preset.coating is not None else [])
+    n, m = len(granule), granule.n_bonds
+    sc = musen.Scene()
+    sc.sphere_id = np.arange(n, dtype=np.int64)
+    sc.radius = granule.radius.astype(float).copy()
+    sc.contact_radius = sc.radius.copy()
+    sc.sphere_compound = [_key(mats[k].name) for k in granule.material]
+    sc.sphere_activity = np.tile([0.0, musen.FOREVER], (n, 1))
+    sc.position = granule.position.astype(float).copy()
+    sc.velocity = np.zeros((n, 3))
+    sc.angular_velocity = np.zeros((n, 3))
+    types = list(preset.bonds)                      # core-core, core-coating, coating-coating
+    ends = {"core-core": (0, 0), "core-coating": (0, -1), "coating-coating": (-1, -1)}
+    bond_key = {t: (_key(mats[ends[t][0]].name) if ends[t][0] == ends[t][1] or len(mats) == 1
+                    else _key(mats[ends[t][0]].name) + _key(mats[ends[t][1]].name)) + "BOND" for t in types}
+    sc.bond_id = np.arange(n, n + m, dtype=np.int64)
+    sc.bond_left, sc.bond_right = granule.bond_i.astype(np.int64), granule.bond_j.astype(np.int64)
+    sc.bond_diameter = granule.bond_diameter.astype(float).copy()
+    sc.bond_length = granule.bond_length.astype(float).copy()
+    sc.bond_compound = [bond_key[types[t]] for t in granule.bond_type]
+    sc.bond_activity = np.tile([0.0, musen.FOREVER], (m, 1))
+    big = 1e12
+    for mat in mats + [preset.wall]:
+        scale = preset.mass_scaling if mat is not preset.wall else 1.0     # walls are not mass-scaled
+        sc.compounds[_key(mat.name)] = {"name": mat.name.capitalize(), "properties": {
+            0: mat.density * scale, 7: mat.youngs_modulus, 10: mat.poisson_ratio, 8: big, 9: big,
+            15: big}}
+    for t in types:
+        if bond_key[t] not in set(sc.bond_compound):
+            continue
+        b = preset.bonds[t]
+        fin = lambda v: float(v) if np.isfinite(v) else big      # noqa: E731
+        sc.compounds[bond_key[t]] = {"name": bond_key[t].capitalize(), "properties": {
+            0: preset.core.density * preset.mass_scaling, 7: b.youngs_modulus, 10: b.poisson_ratio,
+            8: fin(b.normal_strength), 9: fin(b.shear_strength), 15: fin(b.yield_stress)}}
+    for (a, b_), pp in preset.pairs.items():
+        sc.interactions.append((_key(a), _key(b_), {200: pp.restitution, 201: pp.sliding_friction,
+                                                     202: pp.rolling_friction}))
+    return sc
+
+
+def save_granule(path: str, granule: Agglomerate, preset: Preset) -> str:
+    """Write a granule: ``.npz`` (dembpm template) or anything else as a MUSEN text scene."""
+    if path.endswith(TEMPLATE_SUFFIX):
+        return granule.save(path)
+    return musen.write(path, to_musen(granule, preset))
