@@ -437,8 +437,9 @@ def main(argv=None) -> int:
                          "generated); free: relaxed free, bonds at rest; confined: deep residual overlaps")
     sa.add_argument("--diameter", type=float, default=None, help="outer diameter [m]")
     sa.add_argument("--shell", type=float, default=None, help="coating shell thickness [m] (HF)")
-    sa.add_argument("--save", default=None, help="write the granule: a dembpm template (.npz) or, with any other "
-                                                 "suffix, a MUSEN text scene (spheres, bonds, compounds, interactions)")
+    sa.add_argument("--save", default=None, help="write the granule: a dembpm template (.npz), a LAMMPS bpm/sphere "
+                                                 "data file (.data) or, with any other suffix, a MUSEN text scene "
+                                                 "(spheres, bonds, compounds, interactions)")
     sa.add_argument("--png", default=None, help="write a cross-section picture (PNG)")
     sa.add_argument("--settle", type=int, nargs="?", const=20000, default=0, metavar="STEPS",
                     help="release check: run the granule free for STEPS steps (default 20000) and report")
@@ -452,8 +453,8 @@ def main(argv=None) -> int:
     ss.add_argument("--max-strain", type=float, default=D.SPT_MAX_STRAIN,
                     help=f"punch travel / granule height [-] (default {D.SPT_MAX_STRAIN:g})")
     ss.add_argument("--granule", default=None, metavar="FILE",
-                    help="compress this granule instead of the preset's: a dembpm .npz template (agglomerate --save) "
-                         "or a MUSEN text scene (its spheres and solid bonds, L0 and diameters from the file; "
+                    help="compress this granule instead of the preset's: a dembpm .npz template (agglomerate --save), "
+                         "a LAMMPS bpm/sphere .data file or a MUSEN text scene (its spheres and solid bonds, L0 and diameters from the file; "
                          "materials and laws from --preset)")
     ss.set_defaults(func=_cmd_spt)
     sm = sub.add_parser("mpt", help="multi-particle compression test")

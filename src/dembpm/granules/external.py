@@ -1,5 +1,5 @@
-"""Granules from files: dembpm templates (.npz, :meth:`Agglomerate.save`) and MUSEN text scenes
-(:mod:`dembpm.io.musen`) as :class:`~dembpm.granules.agglomerate.Agglomerate` templates for the
+"""Granules from files: dembpm templates (.npz, :meth:`Agglomerate.save`), LAMMPS bpm/sphere data
+files (.data, :mod:`dembpm.io.lammps`) and MUSEN text scenes (:mod:`dembpm.io.musen`) as :class:`~dembpm.granules.agglomerate.Agglomerate` templates for the
 SPT and MPT scenarios.
 
 A MUSEN scene gives the spheres (positions, radii), the solid bonds with their diameter and
@@ -18,11 +18,12 @@ import os
 import numpy as np
 
 from .. import _validate as V
-from ..io import musen
+from ..io import lammps, musen
 from .agglomerate import Agglomerate
 from .presets import Preset
 
 TEMPLATE_SUFFIX = ".npz"
+LAMMPS_SUFFIX = ".data"
 
 
 def load_granule(path: str, preset: Preset) -> Agglomerate:
@@ -34,6 +35,8 @@ def load_granule(path: str, preset: Preset) -> Agglomerate:
             return Agglomerate.load(path)
         except (OSError, ValueError, KeyError) as e:
             raise V.ParameterError(f"{path}: not a readable dembpm template: {e}") from None
+    if path.endswith(LAMMPS_SUFFIX):
+        return from_lammps(lammps.read(path), preset, path)
     return from_musen(musen.read(path), preset, path)
 
 
@@ -129,8 +132,59 @@ def to_musen(granule: Agglomerate, preset: Preset) -> musen.Scene:
     return sc
 
 
+def to_lammps(granule: Agglomerate, preset: Preset, molecule=None) -> lammps.Data:
+    """A granule (or a specimen's spheres with ``molecule`` = granule index per sphere) as a LAMMPS
+    bpm/sphere data file: atom types 1 core / 2 coating, bond types 1–3 as dembpm's, the true
+    (unscaled) densities — the preset's mass scaling is said in the file's first line."""
+    n, m = len(granule), granule.n_bonds
+    mats = [preset.core] + ([preset.coating] if preset.coating is not None else [])
+    r = granule.radius.astype(float)
+    lo = (granule.position - r[:, None]).min(axis=0)
+    hi = (granule.position + r[:, None]).max(axis=0)
+    pad = float(hi.max() - lo.min())
+    d = lammps.Data(
+        atom_id=np.arange(1, n + 1, dtype=np.int64),
+        molecule=(np.ones(n, np.int64) if molecule is None else np.asarray(molecule, np.int64) + 1),
+        atom_type=granule.material.astype(np.int64) + 1, diameter=2.0 * r,
+        density=np.array([mats[k].density for k in granule.material], float),
+        position=granule.position.astype(float).copy(), velocity=np.zeros((n, 3)), angular_velocity=np.zeros((n, 3)),
+        bond_id=np.arange(1, m + 1, dtype=np.int64), bond_type=granule.bond_type.astype(np.int64) + 1,
+        bond_atoms=np.stack([granule.bond_i, granule.bond_j], axis=1).astype(np.int64) + 1,
+        box=np.stack([lo - pad, hi + pad], axis=1), n_atom_types=len(mats), n_bond_types=len(preset.bonds),
+        comment=f"dembpm granule, preset {preset.name} (atom_style bpm/sphere, units si; the study scales masses "
+                f"x {preset.mass_scaling:g}, not applied here)")
+    return d
+
+
+def from_lammps(data: lammps.Data, preset: Preset, path: str = "data file") -> Agglomerate:
+    """The spheres and bonds of a bpm/sphere data file as a template: materials from the atom
+    types (1 core, 2 coating), bond types 1–3, L0 = the bonded centres' distance in the file (as
+    LAMMPS sets r0), bond diameters from the preset's bond types (the file has none)."""
+    if len(data.atom_id) == 0:
+        raise V.ParameterError(f"{path}: no atoms")
+    material = data.atom_type - 1
+    if np.any(material < 0) or np.any(material > (1 if preset.coating is not None else 0)):
+        raise V.ParameterError(f"{path}: atom types must be 1 (core) or 2 (coating, coated presets only) for "
+                               f"preset {preset.name}; found {sorted(set(data.atom_type.tolist()))}")
+    index = {int(i): k for k, i in enumerate(data.atom_id)}
+    bi = np.array([index[int(i)] for i in data.bond_atoms[:, 0]], np.int64)
+    bj = np.array([index[int(i)] for i in data.bond_atoms[:, 1]], np.int64)
+    types = list(preset.bonds)
+    bt = data.bond_type - 1
+    if np.any(bt < 0) or np.any(bt >= len(types)):
+        raise V.ParameterError(f"{path}: bond types must be 1..{len(types)} ({', '.join(types)}) for preset "
+                               f"{preset.name}")
+    diam = np.array([preset.bonds[types[t]].diameter for t in bt], float)
+    x = data.position - data.position.mean(axis=0)
+    return Agglomerate(x, 0.5 * data.diameter, material.astype(np.int64), bi, bj, bt.astype(np.int64), diam,
+                       data.bond_lengths(), preset=preset.name, seed=0, relax="lammps")
+
+
 def save_granule(path: str, granule: Agglomerate, preset: Preset) -> str:
-    """Write a granule: ``.npz`` (dembpm template) or anything else as a MUSEN text scene."""
+    """Write a granule: ``.npz`` (dembpm template), ``.data`` (LAMMPS bpm/sphere) or anything else
+    as a MUSEN text scene."""
     if path.endswith(TEMPLATE_SUFFIX):
         return granule.save(path)
+    if path.endswith(LAMMPS_SUFFIX):
+        return lammps.write(path, to_lammps(granule, preset))
     return musen.write(path, to_musen(granule, preset))
