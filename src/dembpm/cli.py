@@ -288,7 +288,7 @@ _MPT_KEYS = {"preset": ("preset", "name"), "seed": ("simulation", "seed"), "dt":
              "height": ("mpt", "height_m"), "velocity": ("mpt", "velocity_m_per_s"),
              "displacement": ("mpt", "displacement_m"), "threshold": ("mpt", "threshold_N"),
              "threshold_stress": ("mpt", "threshold_stress_Pa"), "bed": ("mpt", "bed"),
-             "settled_fraction": ("mpt", "settled_fraction"), "pour": ("mpt", "pour")}
+             "settled_fraction": ("mpt", "settled_fraction"), "pour": ("mpt", "pour"), "granule": ("granule", "file")}
 #: settings that replace one another: giving the first drops the others from a study's file
 _REPLACES = {"agglomerates": ("target_mass_kg",), "target_mass": ("n_agglomerates",),
              "threshold": ("threshold_stress_Pa",), "threshold_stress": ("threshold_N",)}
@@ -351,12 +351,18 @@ def _cmd_mpt(a) -> int:
         if cfg.get("study", {}).get("scale") is not None and not a.out:
             out += f"_scale{cfg['study']['scale']:g}"
         return _execute(scen, out, a, {"resolved_config": cfg})
+    granule = None
+    if a.granule:
+        from .granules.external import load_granule
+        from .granules.presets import preset
+        granule = load_granule(a.granule, preset(a.preset))
     scen = MPT(a.preset, n_agglomerates=a.agglomerates, target_mass=a.target_mass,
                cylinder_diameter=a.cylinder_diameter, height=a.height, velocity=a.velocity,
                displacement=a.displacement, threshold=a.threshold, threshold_stress=a.threshold_stress, seed=a.seed,
                dt=a.dt, threads=a.threads, outputs=a.outputs, snapshots=a.snapshots, bed=a.bed, settled_fraction=a.settled_fraction, pour=a.pour,
-               overlap_guard=a.overlap_guard)
-    return _execute(scen, a.out or f"results/mpt_{a.preset}_seed{a.seed}", a)
+               overlap_guard=a.overlap_guard, granule=granule)
+    extra = {"granule_file": os.path.abspath(a.granule)} if a.granule else None
+    return _execute(scen, a.out or f"results/mpt_{a.preset}_seed{a.seed}", a, extra)
 
 
 def _cmd_run(a) -> int:
@@ -486,6 +492,9 @@ def main(argv=None) -> int:
     sm.add_argument("--pour", choices=["spheres", "granules"], default=D.MPT_POUR,
                     help="poured bed: each granule falls as one sphere first, then the bonded granules settle "
                          f"where those came to rest (spheres), or the bonded granules fall (default {D.MPT_POUR})")
+    sm.add_argument("--granule", default=None, metavar="FILE",
+                    help="fill the cylinder with copies of this granule: a MUSEN text scene, a LAMMPS bpm/sphere "
+                         ".data file or a dembpm .npz template (materials and laws from --preset)")
     sm.add_argument("--study", default=None, metavar="NAME",
                     help="run one of the study's MPT variants (examples/mpt_study/NAME.toml; 'list' shows them "
                          "with their size, memory and wall-time estimates); flags you give replace its values")

@@ -77,3 +77,25 @@ def test_a_granule_through_musen_text_and_back(name, tmp_path):
     assert np.array_equal(h.bond_type, g.bond_type) and np.array_equal(h.bond_length, g.bond_length)
     # re-centred on the mean of the sphere centres (a generated granule is centred on another centroid)
     assert np.allclose(h.position, g.position - g.position.mean(axis=0), rtol=0, atol=1e-18)
+
+
+def test_a_config_names_the_granule_file_relative_to_itself(tmp_path):
+    import shutil
+    from dembpm.scenarios.config import load, scenario_from
+    shutil.copy(SCENE, tmp_path / "mine.txt")
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('[scenario]\nkind = "spt"\n[granule]\nfile = "mine.txt"\n')
+    scen = scenario_from(load(str(cfg)))
+    assert len(scen.granule) == 485 and scen.granule.n_bonds == 3219
+    cfg.write_text('[scenario]\nkind = "spt"\n[granule]\nfile = "none.txt"\n')
+    with pytest.raises(ParameterError, match="no such file"):
+        scenario_from(load(str(cfg)))
+
+
+def test_an_mpt_of_an_external_granule():
+    from dembpm.scenarios import MPT
+    g = load_granule(SCENE, preset("LF"))
+    m = MPT("LF", n_agglomerates=2, cylinder_diameter=6e-3, height=6e-3, displacement=1e-5, granule=g)
+    sim, spec = m.build()
+    assert sim.n_particles == 2 * 485 and sim.n_bonds == 2 * 3219
+    assert np.array_equal(np.sort(spec.radius[:485]), np.sort(g.radius))

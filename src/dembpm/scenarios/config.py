@@ -15,6 +15,9 @@ Every key is optional: an absent key takes the constructor's default
     figures = "Figs. 9-10"
     scale = 0.02                      # mpt: granule count x f, cylinder diameter x sqrt(f), theory.md (48b)
 
+    [granule]                         # optional: your granule instead of the preset's
+    file = "granule.txt"              # MUSEN text scene, LAMMPS .data or dembpm .npz (relative to this file)
+
     [preset]
     name = "LF"                       # HF-A, HF-B, LF, uncoated
     [preset.overrides]                # any Preset.override key, e.g.
@@ -47,6 +50,7 @@ Every key is optional: an absent key takes the constructor's default
 from __future__ import annotations
 
 import math
+import os
 
 from .._validate import ParameterError, config_value, read_toml, sections
 from ..granules.presets import preset as get_preset
@@ -59,6 +63,7 @@ SCHEMA = {
     "study": {"name": ("", None, None, "str"), "title": ("", None, None, "str"), "figures": ("", None, None, "str"),
               "scale": ("-", 0.0, 1.0, "num")},
     "preset": {"name": ("", None, None, "str"), "overrides": ("", None, None, "table")},
+    "granule": {"file": ("", None, None, "str")},
     "simulation": {"dt_s": ("s", 0.0, INF, "dt"), "seed": ("", 0, 2 ** 63 - 1, "int"),
                    "mass_scaling": ("-", 0.0, INF, "num"),
                    "threads": ("count", 1, 64, "int"), "outputs": ("count", 2, 10 ** 7, "int"),
@@ -82,6 +87,9 @@ def _check(section, key, value):
 def load(path: str) -> dict:
     """Read and validate a configuration file; returns the resolved configuration."""
     raw = read_toml(path)
+    g = raw.get("granule")
+    if isinstance(g, dict) and isinstance(g.get("file"), str) and not os.path.isabs(g["file"]):
+        g["file"] = os.path.join(os.path.dirname(os.path.abspath(path)), g["file"])   # relative to the config file
     if not raw:
         raise ParameterError(f"{path}: the configuration file is empty; give at least [scenario] kind = \"spt\" "
                              "or \"mpt\" (see examples/ and dembpm/scenarios/config.py)")
@@ -159,6 +167,9 @@ def scenario_from(cfg: dict):
     p = get_preset(cfg["preset"]["name"], **cfg["preset"]["overrides"])
     kind = cfg["scenario"]["kind"]
     kw = {}
+    if "file" in cfg.get("granule", {}):
+        from ..granules.external import load_granule
+        kw["granule"] = load_granule(cfg["granule"]["file"], p)
     for section in ("simulation", kind):
         for key, value in cfg.get(section, {}).items():
             if key in KEYWORDS[section]:

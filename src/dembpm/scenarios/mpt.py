@@ -42,7 +42,9 @@ class MPT:
     the bed's top.  ``pour="spheres"`` (default) lets each granule fall as one sphere first and
     places the granules where those came to rest; ``pour="granules"`` pours the bonded granules
     from the start (:mod:`dembpm.scenarios.pour`).  The bed report (height, packing fraction,
-    settling time and cost of each stage) is in the summary."""
+    settling time and cost of each stage) is in the summary.  ``granule``: the template to fill the
+    cylinder with (an :class:`~dembpm.granules.agglomerate.Agglomerate`, e.g. from a MUSEN scene
+    or a LAMMPS data file); default the preset's granule of ``seed``."""
 
     def __init__(self, preset=D.PRESET, *, n_agglomerates: int | None = None, target_mass: float | None = None,
                  cylinder_diameter: float = D.MPT_CYLINDER_DIAMETER, height: float = D.MPT_HEIGHT,
@@ -50,7 +52,7 @@ class MPT:
                  threshold: float | None = None, threshold_stress: float | None = None, seed: int = D.SEED, dt=None, outputs: int = D.OUTPUTS,
                  threads: int = D.THREADS, overlap_guard: float = D.OVERLAP_GUARD, snapshots: int = D.SNAPSHOTS,
                  bed: str = D.MPT_BED, settled_fraction: float = D.MPT_SETTLED_FRACTION,
-                 max_settle_time: float = D.MPT_MAX_SETTLE_TIME, pour: str = D.MPT_POUR):
+                 max_settle_time: float = D.MPT_MAX_SETTLE_TIME, pour: str = D.MPT_POUR, granule=None):
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         if n_agglomerates is None and target_mass is None:
             target_mass = D.MPT_TARGET_MASS
@@ -92,6 +94,7 @@ class MPT:
         if pour not in POUR_MODES:
             raise V.ParameterError(f"pour must be one of {', '.join(POUR_MODES)}, got {pour!r}")
         self.pour_mode = pour
+        self.granule = granule                 # a template (e.g. granules.external.load_granule) or None
         self.settled_fraction = V.number("settled_fraction", settled_fraction, "-", 0.0, 1.0, lo_open=True)
         self.max_settle_time = V.number("max_settle_time", max_settle_time, "s", 0.0, math.inf, lo_open=True,
                                         hi_open=True)
@@ -106,7 +109,7 @@ class MPT:
         in :meth:`start`) or on a packed one.  ``pour="spheres"`` settles the granules' spheres
         here (:func:`~dembpm.scenarios.pour.pour_proxies`) and places the granules where they
         came to rest; its report is in ``spec.report["poured_spheres"]``."""
-        g = generate(self.preset, seed=self.seed)
+        g = self.granule if self.granule is not None else generate(self.preset, seed=self.seed)
         rest = None
         if self.bed == "poured":         # the template at rest after its release (44d)
             g, rest = at_rest(g, self.preset, dt=self.dt)
