@@ -27,6 +27,9 @@ def test_spt_summary(spt_result):
     u, F = r.series["displacement_m"], r.series["punch_force_N"]
     assert s["energy_absorbed_J"] == pytest.approx(np.sum(0.5 * (F[1:] + F[:-1]) * np.diff(u)))
     assert u[-1] == pytest.approx(0.25 * s["granule_height_m"], rel=0.02)
+    # the last-step force (MUSEN's) scatters about the interval mean but follows the same curve
+    last = r.series["punch_force_last_step_N"]
+    assert not np.array_equal(last, F) and abs(np.mean(last) - np.mean(F)) < 0.1 * np.max(F)
 
 
 def test_spt_files_read_back(spt_result):

@@ -1,4 +1,6 @@
-"""Time series of a compression run shared by the SPT and the MPT: wall displacement and force,
+"""Time series of a compression run shared by the SPT and the MPT: wall displacement and force
+(the punch force as the mean over each output interval, and at the interval's last step as
+MUSEN saves it),
 bond and contact counts, overlaps and energies at each output (SI units in the column names)."""
 from __future__ import annotations
 
@@ -12,7 +14,8 @@ def series_of(sim, punch: int, base: int) -> dict:
     return {
         "time_s": np.array([x.time for x in o]),
         "displacement_m": np.array([-x.wall_displacement[punch, 2] for x in o]),
-        "punch_force_N": np.array([x.wall_force_mean[punch, 2] for x in o]),
+        "punch_force_N": np.array([x.wall_force_mean[punch, 2] for x in o]),          # mean over the interval
+        "punch_force_last_step_N": np.array([x.wall_force[punch, 2] for x in o]),     # as MUSEN saves it
         "base_force_N": np.array([-x.wall_force_mean[base, 2] for x in o]),
         "active_bonds": np.array([x.active_bonds for x in o], dtype=np.int64),
         "bonds_change_rel": np.array([(x.active_bonds - b0) / max(b0, 1) for x in o]),
