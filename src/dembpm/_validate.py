@@ -79,6 +79,19 @@ def array(name: str, value: Any, unit: str, shape: tuple, dtype=np.float64,
     return arr
 
 
+def read_text(path: str, what: str) -> str:
+    """The text of a UTF-8 file; unreadable or non-UTF-8 files raise ParameterError naming the path
+    and ``what`` it should be (e.g. "a MUSEN text scene")."""
+    try:
+        with open(path, encoding="utf-8", newline="") as fh:
+            return fh.read()
+    except OSError as e:
+        raise ParameterError(f"{path}: cannot read {what}: {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        raise ParameterError(f"{path}: not a UTF-8 text file ({what} must be UTF-8 text): {e.reason} at byte "
+                             f"{e.start}") from None
+
+
 def read_toml(path: str) -> dict:
     """A TOML file as a dict; unreadable or invalid files raise ParameterError naming the path."""
     import tomllib

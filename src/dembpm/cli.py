@@ -219,7 +219,7 @@ def _execute(scen, out, a, extra_config=None) -> int:
             if e.step == 0 and getattr(scen, "n_agglomerates", None) is not None:
                 hint = (" — at the first step: the specimen is over-filled (granules interpenetrate); use fewer "
                         "granules or a taller/wider cylinder")
-            elif e.step > 0 and getattr(e, "cause", None) is not None and "overlap" in str(e):
+            elif e.step > 0 and "overlap" in str(e.cause):
                 hint = (" — if a smaller --dt stops at the same pair and time, the contact itself is that deep "
                         "(soft or over-loaded spheres): --overlap-guard up to 1 lets it go a little further")
             elif e.step > 0:

@@ -10,6 +10,7 @@ samples, averaged by :func:`average`).  The study's averaged curves ship with th
 from __future__ import annotations
 
 import csv
+import io
 import hashlib
 import os
 from dataclasses import dataclass
@@ -17,6 +18,7 @@ from importlib import resources
 
 import numpy as np
 
+from .._validate import read_text
 from ..errors import ParameterError
 
 SHIPPED = {"coated": "spt_coated_average.csv", "uncoated": "spt_uncoated_average.csv"}
@@ -64,14 +66,9 @@ class Curve:
 
 def read_csv(path: str, name: str | None = None) -> list:
     """All samples of a CSV file as a list of :class:`Curve` (one per force column)."""
+    text = read_text(path, "a curve (CSV)")
     try:
-        with open(path, newline="", encoding="utf-8") as fh:
-            rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
-    except OSError as e:
-        raise ParameterError(f"{path}: cannot read the curve: {e.strerror}") from None
-    except UnicodeDecodeError as e:
-        raise ParameterError(f"{path}: not a UTF-8 text file (the curve must be a UTF-8 CSV): {e.reason} at byte "
-                             f"{e.start}") from None
+        rows = [r for r in csv.reader(io.StringIO(text, newline="")) if r and not r[0].lstrip().startswith("#")]
     except csv.Error as e:
         raise ParameterError(f"{path}: not a readable CSV file: {e}") from None
     if len(rows) < 3:

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._validate import read_text
 from ..errors import ParameterError
 from .atomic import write_text
 
@@ -86,13 +87,7 @@ def write(path: str, d: Data) -> str:
 
 def read(path: str, warn: bool = True) -> Data:
     """A bpm/sphere data file (see the module docstring)."""
-    try:
-        with open(path, encoding="utf-8") as fh:
-            lines = fh.read().splitlines()
-    except OSError as e:
-        raise ParameterError(f"{path}: cannot read the LAMMPS data file: {e.strerror}") from None
-    except UnicodeDecodeError as e:
-        raise ParameterError(f"{path}: not a UTF-8 text file: {e.reason} at byte {e.start}") from None
+    lines = read_text(path, "a LAMMPS data file").splitlines()
     if not lines:
         raise ParameterError(f"{path}: empty file")
 
@@ -146,9 +141,8 @@ def read(path: str, warn: bool = True) -> Data:
         elif section in rows:
             rows[section].append((k, toks))
         k += 1
-    for key in ("atoms",):
-        if key not in counts:
-            raise ParameterError(f"{path}: the header does not give the number of {key}")
+    if "atoms" not in counts:
+        raise ParameterError(f"{path}: the header does not give the number of atoms")
     atoms = [nums(k, t, 8, (int, int, int, float, float, float, float, float)) for k, t in rows["Atoms"]]
     if len(atoms) != counts["atoms"]:
         raise ParameterError(f"{path}: the header says {counts['atoms']} atoms, the Atoms section has {len(atoms)}")

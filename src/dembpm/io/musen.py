@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._validate import read_text
 from ..errors import ParameterError
 from .atomic import write_text
 
@@ -177,7 +178,7 @@ def _number(tok, line):
         line.fail(f"{tok!r} is not a number")
 
 
-def _pairs(line, start, names, what):
+def _pairs(line, start, what):
     props = {}
     toks = line.tokens[start:]
     if len(toks) % 2:
@@ -194,14 +195,7 @@ def _pairs(line, start, names, what):
 def read(path: str, warn: bool = True) -> Scene:
     """The scene in a MUSEN text file (see the module docstring).  ``warn``: one warning listing
     what was skipped (also in ``Scene.skipped``)."""
-    try:
-        with open(path, encoding="utf-8") as fh:
-            lines = fh.read().splitlines()
-    except OSError as e:
-        raise ParameterError(f"{path}: cannot read the MUSEN scene: {e.strerror}") from None
-    except UnicodeDecodeError as e:
-        raise ParameterError(f"{path}: not a UTF-8 text file (a MUSEN text scene is plain text): {e.reason} at byte "
-                             f"{e.start}") from None
+    lines = read_text(path, "a MUSEN text scene").splitlines()
     sph, bnd, wal = [], [], []
     sc = Scene()
     dropped_tags, dropped_types, later_times, times = set(), set(), 0, set()
@@ -285,12 +279,12 @@ def read(path: str, warn: bool = True) -> Scene:
         elif tag == 32:
             if len(tokens) < 3:
                 line.fail("a compound line is '32 KEY NAME (property value)…'")
-            sc.compounds[tokens[1]] = {"name": tokens[2], "properties": _pairs(line, 3, COMPOUND_PROPERTIES,
+            sc.compounds[tokens[1]] = {"name": tokens[2], "properties": _pairs(line, 3,
                                                                                 f"compound {tokens[1]}")}
         elif tag == 33:
             if len(tokens) < 3:
                 line.fail("an interaction line is '33 KEY1 KEY2 (property value)…'")
-            sc.interactions.append((tokens[1], tokens[2], _pairs(line, 3, INTERACTION_PROPERTIES,
+            sc.interactions.append((tokens[1], tokens[2], _pairs(line, 3,
                                                                  f"interaction {tokens[1]}-{tokens[2]}")))
         else:
             sc.verbatim.append(tokens)

@@ -125,7 +125,7 @@ class MPT:
         log.info("specimen built in %.1f s: %d granules, %d spheres, %d bonds", time.perf_counter() - t0,
                  spec.report["n_agglomerates"], spec.report["n_particles"], spec.report["n_bonds"])
         if self.bed == "packed":           # an over-filled cylinder is bad input, refused before any work
-            guard = D.OVERLAP_GUARD if self.overlap_guard is None else self.overlap_guard
+            guard = self.overlap_guard
             n_pen, deepest = deepest_interpenetration(spec)
             spec.report["interpenetrating_sphere_pairs"] = n_pen
             spec.report["interpenetration_max_rel_radius"] = deepest
