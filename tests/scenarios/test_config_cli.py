@@ -233,8 +233,11 @@ def test_cli_unstable_run_keeps_what_it_computed(tmp_path):
     (["agglomerate", "--preset", "LF", "--png", "NOCKPT"], "is a folder: give a file name"),
     (["plot", "CORRUPT", "--out", "NOCKPT/none/p"], "is not a complete dembpm results folder"),
 ])
-def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(args, needle, tmp_path, capsys):
+def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(args, needle, tmp_path, capsys, monkeypatch):
     from dembpm import cli
+    work = tmp_path / "cwd"                  # an empty working folder: the default results/ must not appear
+    work.mkdir()
+    monkeypatch.chdir(work)
     files = {"EMPTY": b"", "BINARY": "[scenario]\nkind = 'spt'\n".encode("utf-16"), "INF": b"[simulation]\ndt_s = inf\n",
              "AFILE": b"x"}
     for name, data in files.items():
@@ -252,7 +255,7 @@ def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(args, needle, tmp_p
     err = capsys.readouterr().err
     assert rc == 2 and needle in err, err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1
-    assert sorted(os.listdir(tmp_path)) == before and not os.path.exists("results")
+    assert sorted(os.listdir(tmp_path)) == before and os.listdir(work) == []
 
 
 def test_cli_over_filled_cylinder_is_refused_before_any_work(tmp_path):
