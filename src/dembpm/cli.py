@@ -267,6 +267,13 @@ def _resume_args(sp):
 
 def _cmd_spt(a) -> int:
     from .scenarios import SPT
+    if a.ensemble is not None:
+        from .calibration.cli import cmd_spt_ensemble
+        return cmd_spt_ensemble(a)
+    for flag, v in (("--diameter-range", a.diameter_range), ("--workers", a.workers), ("--scheduler", a.scheduler),
+                    ("--store", a.store), ("--stop-after", a.stop_after)):
+        if v is not None:
+            raise ParameterError(f"{flag} is an --ensemble option: give --ensemble N too")
     granule, extra = None, None
     if a.granule:
         from .granules.external import load_granule
@@ -462,6 +469,20 @@ def main(argv=None) -> int:
                     help="compress this granule instead of the preset's: a dembpm .npz template (agglomerate --save), "
                          "a LAMMPS bpm/sphere .data file or a MUSEN text scene (its spheres and solid bonds, L0 and diameters from the file; "
                          "materials and laws from --preset)")
+    en = ss.add_argument_group("ensembles (N granules of --preset, seeds --seed … --seed+N-1; run again to resume)")
+    en.add_argument("--ensemble", type=positive_int_arg, default=None, metavar="N",
+                    help="run the SPTs of N random granules in parallel and summarise their spread "
+                         "(mean, sd, min, max; band plot); members write no snapshots")
+    en.add_argument("--diameter-range", type=float, nargs=2, default=None, metavar=("LO", "HI"),
+                    help="draw each member's outer diameter uniformly in [LO, HI] m (the study's fraction: "
+                         "2.0e-3 2.5e-3)")
+    en.add_argument("--workers", type=int, default=None, metavar="K",
+                    help="local processes (default: one per core; 0: in this process)")
+    en.add_argument("--scheduler", default=None, metavar="ADDR", help="a Dask scheduler, e.g. tcp://host:8786")
+    en.add_argument("--store", default=None, metavar="FILE",
+                    help="evaluation store (SQLite; default: OUT/evaluations.sqlite)")
+    en.add_argument("--stop-after", type=positive_int_arg, default=None, metavar="N",
+                    help="stop after N computed members (resume by running again)")
     ss.set_defaults(func=_cmd_spt)
     sm = sub.add_parser("mpt", help="multi-particle compression test")
     _common_sim(sm)

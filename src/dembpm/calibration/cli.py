@@ -141,8 +141,11 @@ def cmd_calibrate(a, stack) -> int:
     if res.best_record is not None and res.best_record.summary:
         s = res.best_record.summary
         F, u = problem.curve.peak
-        print(f"best run: crushing {s['crushing_force_N']:.3f} N at {s['crushing_displacement_m'] * 1e3:.4f} mm "
-              f"(experiment {F:.3f} N at {u * 1e3:.4f} mm)")
+        Fs, us = s.get("crushing_force_N"), s.get("crushing_displacement_m")
+        what = f"mean of {s['granules']} granules" if "granules" in s else "best run"
+        found = (f"crushing {Fs:.3f} N at {us * 1e3:.4f} mm" if Fs is not None and us is not None
+                 else "no crushing point")
+        print(f"{what}: {found} (experiment {F:.3f} N at {u * 1e3:.4f} mm)")
     print(f"results: {os.path.abspath(out)}")
     for k, v in paths.items():
         print(f"  {k:15s} {v}")
@@ -206,6 +209,86 @@ def cmd_sensitivity(a, stack) -> int:
     for k, v in paths.items():
         print(f"  {k:13s} {v}")
     return 0
+
+
+def cmd_spt_ensemble(a) -> int:
+    """``dembpm spt --ensemble N``: N granules' SPTs through the executors and the store."""
+    from ..errors import Interrupted
+    from ..granules.presets import preset as get_preset
+    from ..io.runlog import RunLog
+    from .ensemble import SPTMemberProblem, check_buildable, check_diameter_range, member_folder, run_ensemble
+    from .executors import executor
+    if a.granule:
+        raise V.ParameterError("--ensemble draws its own granules (seeds): it cannot take --granule")
+    if a.workers is not None and a.scheduler is not None:
+        raise V.ParameterError("give --workers (local processes) or --scheduler (Dask), not both")
+    if a.workers is not None and a.workers < 0:
+        raise V.ParameterError(f"--workers {a.workers} must be ≥ 0 (processes; 0: in this process)")
+    n = a.ensemble
+    rng = check_diameter_range(a.diameter_range)
+    out = a.out or f"results/spt_ensemble_{a.preset}_seed{a.seed}_n{n}"
+    V.writable_folder(out, "--out")
+    store = a.store or os.path.join(out, "evaluations.sqlite")
+    runs = os.path.join(out, "runs")
+    problem = SPTMemberProblem(get_preset(a.preset), velocity=a.velocity, max_strain=a.max_strain, dt=a.dt,
+                               outputs=a.outputs, threads=a.threads, overlap_guard=a.overlap_guard,
+                               runs_folder=os.path.abspath(runs))
+    check_buildable(problem, rng)
+    done = [0]
+
+    def progress(rec, ev):
+        done[0] += 1
+        if a.json:
+            return
+        s = rec.summary
+        seed = int(rec.params["granule_seed"])
+        d = rec.params.get("outer_diameter_m")
+        what = (f"{s['crushing_force_N']:.3f} N at {s['crushing_displacement_m'] * 1e3:.4f} mm"
+                if rec.status == "ok" and s.get("crushing_force_N") is not None
+                else ("no crushing point" if rec.status == "ok" else f"failed: {rec.error}"))
+        how = "from the store" if rec.source == "store" else f"computed in {rec.wall_time_s:.0f} s"
+        print(f"  member {done[0]:3d}/{n}: seed {seed}{f', D = {d * 1e3:.3f} mm' if d else ''}: {what} ({how})",
+              flush=True)
+    os.makedirs(out, exist_ok=True)
+    with RunLog(out, keep_previous=True) as runlog, _sigterm_stops(), \
+            executor(workers=a.workers, scheduler=a.scheduler) as ex:
+        if not a.json:
+            where = (f"Dask {a.scheduler}" if a.scheduler else
+                     "this process" if a.workers == 0 else f"{a.workers or os.cpu_count()} local processes")
+            print(f"SPT ensemble: {n} {a.preset} granules (seeds {a.seed}..{a.seed + n - 1}"
+                  f"{f', outer diameter uniform in {rng[0] * 1e3:g}–{rng[1] * 1e3:g} mm' if rng else ''}) on {where}; "
+                  f"store {store}", flush=True)
+        try:
+            res = run_ensemble(problem, n, a.seed, rng, ex, store, workers_write=a.scheduler is None,
+                               stop_after=a.stop_after, progress=progress)
+        except (Interrupted, KeyboardInterrupt) as e:
+            print(f"\nstopped: {e or 'interrupted'}; finished members are in {store} (and {runs}). Run the same "
+                  "command again to continue: they are not recomputed.", file=sys.stderr)
+            return 130
+        paths = res.write(out)
+        paths["runs"] = os.path.abspath(runs)
+        paths["run_log"] = runlog.path
+        runlog.write()
+    summ = res.summary()
+    if a.json:
+        from ..io.jsontext import json_text
+        print(json_text(summ))
+        return 0
+    print(f"{summ['ok']} of {summ['members']} members ran ({res.computed} computed, {res.served} from the store)")
+    for k, st in summ["statistics"].items():
+        if st["mean"] is None:
+            print(f"  {k:26s} no values")
+            continue
+        sd = f"{st['sd']:.4g}" if st["sd"] is not None else "–"
+        print(f"  {k:26s} mean {st['mean']:.4g} ± sd {sd}  (min {st['min']:.4g}, max {st['max']:.4g}; "
+              f"n = {st['n']}) [{st['unit']}]")
+    for w in summ["warnings"]:
+        print(f"warning: {w}", file=sys.stderr)
+    print(f"results: {os.path.abspath(out)} (one folder per member under runs/: "
+          f"{member_folder(a.seed)} …)")
+    for k, v in paths.items():
+        print(f"  {k:8s} {v}")
+    return 0 if summ["ok"] == summ["members"] else 1
 
 
 def add_parsers(sub):

@@ -36,6 +36,8 @@
     dt_s = "advised"                     # or a number [s]
     outputs = 300
     max_strain = 0.3                     # optional (default: just past the last curve point)
+    granules = 5                         # ensemble objective: mean J over the granules of seeds
+                                         # seed … seed+4 (default 1: one granule)
 
     [pso]                                # MATLAB particleswarm options
     seed = 0
@@ -83,7 +85,8 @@ SCHEMA = {
                "max_displacement_m": ("m", 0.0, INF, "num"), "post_crush": ("", None, None, "str")},
     "spt": {"seed": ("", 0, 2 ** 63 - 1, "int"), "velocity_m_per_s": ("m/s", 0.0, INF, "num"),
             "dt_s": ("s", 0.0, INF, "dt"), "outputs": ("count", 2, 10 ** 7, "int"),
-            "max_strain": ("-", 0.0, 0.95, "num"), "threads": ("count", 1, 64, "int")},
+            "max_strain": ("-", 0.0, 0.95, "num"), "threads": ("count", 1, 64, "int"),
+            "granules": ("count", 1, 10 ** 4, "int")},
     "pso": {"seed": ("", 0, 2 ** 63 - 1, "int"), "swarm_size": ("particles", 2, 10 ** 6, "int"),
             "max_iterations": ("iterations", 0, 10 ** 9, "int"),
             "max_stall_iterations": ("iterations", 1, 10 ** 9, "int"),
@@ -171,7 +174,7 @@ def build(cfg: dict) -> dict:
     if "max_displacement_m" in cfg["target"]:
         cur = cur.truncated(cfg["target"]["max_displacement_m"])
     keys = {"seed": "seed", "velocity_m_per_s": "velocity", "dt_s": "dt", "max_strain": "max_strain",
-            "outputs": "outputs", "threads": "threads"}              # absent keys: SPTProblem's defaults
+            "outputs": "outputs", "threads": "threads", "granules": "granules"}              # absent keys: SPTProblem's defaults
     kw = {keys[k]: v for k, v in cfg["spt"].items() if k in keys}
     for key, name in (("objective", "objective_kind"), ("post_crush", "post_crush")):
         if key in cfg["target"]:

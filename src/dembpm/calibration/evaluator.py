@@ -16,6 +16,13 @@ returns one :class:`~dembpm.calibration.store.Record` per point, in order:
    is raised; a rerun with the same settings replays the same points and computes only what
    is missing.
 
+Ensemble problems (a problem with ``members``, e.g. an SPT problem scored over K granules):
+each point is K *runs*, one per member problem (its own fingerprint, seed and key, so a member's
+run is the very record a single-granule problem of that seed stores); all runs of a batch go to
+the executor together, and ``problem.combine(values, records, key)`` makes the point's record
+(mean objective; failed when a member failed).  Counts (``computed``, ``served``,
+``stop_after``) are in runs.
+
 A failed run (the engine's instability guard, a preset value out of range) is a record with
 status ``failed`` and objective +inf: the optimiser treats it as very bad, and it is served
 from the store like any other result (it would fail again).  Any other exception is a bug: it
@@ -71,18 +78,29 @@ class Evaluator:
         self.executor = executor if executor is not None else SerialExecutor()
         self.store = Store(store) if isinstance(store, (str, os.PathLike)) else store
         self.fingerprint = problem.fingerprint()
+        members = getattr(problem, "members", None)
+        #: (problem, fingerprint) of each run a point needs: the problem itself, or its members
+        self.units = ([(problem, self.fingerprint)] if not members
+                      else [(m, m.fingerprint()) for m in members])
         if self.store is not None:
             self.store.register(self.fingerprint, problem.describe())
+            if members:
+                for m, fp in self.units:
+                    self.store.register(fp, m.describe())
         self.workers_write = workers_write
         self.stop_after = stop_after
         self.progress = progress
-        self.computed = 0           # evaluations computed in this session
-        self.served = 0             # points answered without computing (store, repeats in a batch)
+        self.computed = 0           # runs computed in this session
+        self.served = 0             # runs answered without computing (store, repeats in a batch)
         self.failed = 0
         self.t_start = time.time()
 
     def key(self, values: dict) -> str:
         return evaluation_key(self.fingerprint, values, self.problem.seed)
+
+    def run_keys(self, values: dict) -> list:
+        """The store keys of the runs that one point needs (one, or one per ensemble member)."""
+        return [evaluation_key(fp, values, unit.seed) for unit, fp in self.units]
 
     @property
     def evaluations(self) -> int:
@@ -94,26 +112,31 @@ class Evaluator:
 
     def evaluate(self, points) -> list:
         points = [dict(p) for p in points]
-        keys = [self.key(p) for p in points]
-        found = self.store.get_many(keys) if self.store is not None else {}
-        score = getattr(self.problem, "score", None)
+        run_keys = [self.run_keys(p) for p in points]
+        flat = [k for ks in run_keys for k in ks]
+        unit_of = {}                                    # run key -> (unit problem, fingerprint, values)
+        for p, ks in zip(points, run_keys):
+            for k, u in zip(ks, self.units):
+                unit_of.setdefault(k, (u[0], u[1], p))
+        found = self.store.get_many(flat) if self.store is not None else {}
         out = {}
         for k, rec in found.items():
+            score = getattr(unit_of[k][0], "score", None)
             if score is not None:                 # stored runs are scored against this problem's target
                 rec.objective = score(rec)
             out[k] = rec
             self._notify(rec)
-        todo = {}
-        for k, p in zip(keys, points):
-            if k not in out and k not in todo:
-                todo[k] = p
+        todo = {k: unit_of[k] for k in dict.fromkeys(flat) if k not in out}
         if todo:
             self._compute(todo, out)
-        self.served += len(keys) - len(todo)      # from the store, or a repeat within the batch
-        failed = sum(1 for k in keys if out[k].status != "ok")
-        log.info("batch of %d points: %d computed, %d from the store or repeated, %d failed; %d computed in all",
-                 len(keys), len(todo), len(keys) - len(todo), failed, self.computed)
-        return [out[k] for k in keys]
+        self.served += len(flat) - len(todo)      # from the store, or a repeat within the batch
+        failed = sum(1 for k in flat if out[k].status != "ok")
+        log.info("batch of %d points (%d runs): %d computed, %d from the store or repeated, %d failed; "
+                 "%d computed in all", len(points), len(flat), len(todo), len(flat) - len(todo), failed,
+                 self.computed)
+        if len(self.units) == 1:
+            return [out[ks[0]] for ks in run_keys]
+        return [self.problem.combine(p, [out[k] for k in ks], self.key(p)) for p, ks in zip(points, run_keys)]
 
     def _notify(self, rec):
         if self.progress is not None:
@@ -126,11 +149,11 @@ class Evaluator:
         wstore = self.store if self.workers_write else None
         futures = {}
         stop = False
-        for k, p in todo.items():
+        for k, (unit, fp, p) in todo.items():
             if budget is not None and len(futures) >= budget:
                 stop = True
                 break
-            futures[self.executor.submit(run_one, self.problem, p, k, self.fingerprint, wstore)] = k
+            futures[self.executor.submit(run_one, unit, p, k, fp, wstore)] = k
         try:
             for f in cf.as_completed(futures):
                 self._collect(f.result(), futures[f], out)

@@ -63,12 +63,20 @@ class SPTProblem:
     scored raw).  ``"raw"`` scores the simulated punch force as it is — then debris
     compacted under the punch keeps carrying load where the experiment reads 0, and a fit
     that includes the post-crush points can prefer granules whose bonds break at once.
-    The stored curve is always the raw one."""
+    The stored curve is always the raw one.
+
+    ``granules`` = K > 1: the ensemble objective — a point is scored by the mean of J over the
+    K granules of seeds ``seed, seed + 1, …, seed + K − 1`` (fixed, so the objective stays
+    deterministic).  Each granule is a member problem (:attr:`members`: this problem with one
+    seed, whose runs are the very records a single-granule calibration of that seed stores); the
+    evaluator runs all K·points of a batch through the executor at once and :meth:`combine`
+    averages them.  A default ``max_strain`` is resolved per member (just past the curve for that
+    granule's height)."""
 
     def __init__(self, preset, space: ParameterSpace, curve: Curve | None = None, *, objective_kind: str = "sse",
                  seed: int = D.SEED, velocity: float = D.SPT_VELOCITY, dt=None, max_strain: float | None = None,
                  outputs: int = 300, threads: int = 1, granule=None, name: str = "",
-                 post_crush: str = "zero"):
+                 post_crush: str = "zero", granules: int = 1):
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         if not isinstance(space, ParameterSpace):
             raise V.ParameterError("space must be a ParameterSpace")
@@ -90,8 +98,13 @@ class SPTProblem:
         self.threads = V.integer("threads", threads, 1)
         self.granule = granule
         self.name = name
+        self.granules = V.integer("granules", granules, 1)
+        if self.granules > 1 and granule is not None:
+            raise V.ParameterError(f"granules = {self.granules}: an ensemble objective draws its own granules "
+                                   "(seeds); it cannot use one given granule")
         g = self._granule()
         self.height = _height(g)
+        self._max_strain_given = max_strain          # members resolve a default for their own granule
         if max_strain is None:
             max_strain = (1.02 * float(curve.displacement_m[-1]) / self.height) if curve is not None else D.SPT_MAX_STRAIN
         self.max_strain = V.number("max_strain", max_strain, "-", 0.0, 0.95, lo_open=True)
@@ -102,6 +115,60 @@ class SPTProblem:
 
     def _granule(self):
         return self.granule if self.granule is not None else _granule(self.preset, self.seed)
+
+    @property
+    def ensemble_seeds(self) -> list:
+        return [self.seed + k for k in range(self.granules)]
+
+    @property
+    def members(self):
+        """None for one granule; else one single-granule problem per ensemble seed (same
+        settings)."""
+        if self.granules == 1:
+            return None
+        if getattr(self, "_members", None) is None:
+            self._members = [SPTProblem(self.preset, self.space, self.curve, objective_kind=self.objective_kind,
+                                        seed=s, velocity=self.velocity, dt=self.dt, max_strain=self._max_strain_given,
+                                        outputs=self.outputs, threads=self.threads, name=self.name,
+                                        post_crush=self.post_crush) for s in self.ensemble_seeds]
+        return self._members
+
+    def __getstate__(self):                 # members are rebuilt where needed, not shipped to workers
+        d = dict(self.__dict__)
+        d.pop("_members", None)
+        return d
+
+    def combine(self, values: dict, records: list, key: str):
+        """One point's record from its members' runs: the mean objective (+inf when a member
+        failed), each member's objective and summary, the mean of the numeric summary values,
+        and the members' curves (``curve["members"]``) next to their mean force on the first
+        member's displacement points."""
+        from .store import Record
+        ok = all(r.status == "ok" for r in records)
+        J = [float(r.objective) for r in records]
+        objective = float(np.mean(J)) if ok else math.inf
+        summary = {"granules": len(records), "objective_members": J,
+                   "objective_sd": float(np.std(J, ddof=1)) if ok and len(J) > 1 else None,
+                   "members": [{"seed": r.seed, "status": r.status, **r.summary} for r in records]}
+        if ok:
+            for name in records[0].summary:
+                vals = [r.summary.get(name) for r in records]
+                if all(isinstance(v, (int, float)) and not isinstance(v, bool) and v is not None for v in vals):
+                    summary[name] = float(np.mean(vals))
+        curve = {}
+        if ok and records[0].curve:
+            u = np.asarray(records[0].curve["displacement_m"], float)
+            F = [np.interp(u, np.asarray(r.curve["displacement_m"], float), np.asarray(r.curve["force_N"], float),
+                           right=np.nan) for r in records]
+            curve = {"displacement_m": u.tolist(), "force_N": np.nanmean(np.stack(F), axis=0).tolist(),
+                     "members": [r.curve for r in records]}
+        return Record(key=key, problem=self.fingerprint(), params=dict(values), seed=self.seed, objective=objective,
+                      status="ok" if ok else "failed",
+                      error="; ".join(f"seed {r.seed}: {r.error}" for r in records if r.status != "ok"),
+                      summary=summary, curve=curve, wall_time_s=float(sum(r.wall_time_s for r in records)),
+                      worker=",".join(sorted({r.worker for r in records})),
+                      finished_at=max(r.finished_at for r in records),
+                      source="store" if all(r.source == "store" for r in records) else "computed")
 
     def describe(self) -> dict:
         g = self._granule()
@@ -114,6 +181,7 @@ class SPTProblem:
                 "velocity_m_per_s": self.velocity,
                 "dt_s": self.dt if self.dt is not None else "advised", "max_strain": self.max_strain,
                 "outputs": self.outputs, "threads": self.threads,
+                **({"ensemble_seeds": self.ensemble_seeds} if self.granules > 1 else {}),
                 "granule": {"n_particles": len(g), "n_bonds": g.n_bonds, "height_m": self.height,
                             "digest": hashlib.sha256(g.position.tobytes() + g.radius.tobytes()
                                                      + g.bond_i.tobytes() + g.bond_j.tobytes()).hexdigest()[:16]}}
@@ -130,9 +198,12 @@ class SPTProblem:
         return _digest(d)
 
     def score(self, record) -> float:
-        """The objective of a stored run against this problem's target (a failed run keeps +inf)."""
+        """The objective of a stored run against this problem's target (a failed run keeps +inf;
+        an ensemble's record: the mean over its members' curves)."""
         if record.status != "ok":
             return record.objective
+        if "members" in record.curve:
+            return float(np.mean([self._objective(c) for c in record.curve["members"]]))
         return self._objective(record.curve)
 
     def _objective(self, curve: dict) -> float:

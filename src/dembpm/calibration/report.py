@@ -62,9 +62,13 @@ def best_curve_plot(curve, record, path, label="best simulation", problem=None):
     if record is not None and record.curve:
         u = np.asarray(record.curve["displacement_m"])
         F = np.asarray(record.curve["force_N"])
-        ax.plot(u * 1e3, F, "C0-", label=label)
+        members = record.curve.get("members")
+        for k, c in enumerate(members or []):             # an ensemble objective: each granule, then the mean
+            ax.plot(np.asarray(c["displacement_m"]) * 1e3, c["force_N"], "-", color="0.6", lw=0.8,
+                    label="granules of the ensemble" if k == 0 else None)
+        ax.plot(u * 1e3, F, "C0-", label=f"{label} (mean of {len(members)} granules)" if members else label)
         s = record.summary
-        if problem is not None and hasattr(problem, "scored_force"):
+        if problem is not None and hasattr(problem, "scored_force") and not members:
             Fs = problem.scored_force(u, F, record.curve.get("active_bonds"))
             if not np.array_equal(Fs, F):
                 ax.plot(u * 1e3, Fs, "C1--", label="as scored (0 after the simulated crush)")

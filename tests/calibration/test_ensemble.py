@@ -1,0 +1,133 @@
+"""SPT ensembles: members and their diameters, statistics and the force band against direct
+computation, and the acceptance run — 10 LF granules in parallel through the CLI, stopped with
+Ctrl-C, resumed without recomputing, its summary checked against the members' own summaries."""
+import csv
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from dembpm import ParameterError
+from dembpm.calibration import ensemble as E
+
+#: cheap LF members: fast punch, short travel, few outputs (the crush is at ~0.25 mm of ~0.45 mm)
+FAST = ["--preset", "LF", "--velocity", "0.2", "--max-strain", "0.2", "--outputs", "50"]
+
+
+def test_members_are_fixed_by_their_own_seed_not_by_the_ensemble_size():
+    a = E.members(4, seed=7, diameter_range=(2.0e-3, 2.5e-3))
+    b = E.members(9, seed=7, diameter_range=(2.0e-3, 2.5e-3))
+    assert a == b[:4]
+    assert [m["granule_seed"] for m in b] == [7.0 + k for k in range(9)]
+    d = np.array([m["outer_diameter_m"] for m in b])
+    assert np.all((d >= 2.0e-3) & (d <= 2.5e-3)) and len(set(d)) == len(d)
+    assert "outer_diameter_m" not in E.members(2, 0)[0]
+    with pytest.raises(ParameterError, match="diameter-range HI"):
+        E.check_diameter_range((2.5e-3, 2.0e-3))
+
+
+def test_statistics_and_band_against_direct_computation():
+    x = [3.0, None, 5.0, float("nan"), 10.0]
+    st = E.statistics(x)
+    ref = np.array([3.0, 5.0, 10.0])
+    assert st == {"n": 3, "mean": ref.mean(), "sd": ref.std(ddof=1), "min": 3.0, "max": 10.0}
+    assert E.statistics([2.0])["sd"] is None and E.statistics([])["mean"] is None
+    # two linear curves of different travel: the band's mean is exact where both exist,
+    # the longer curve alone beyond the shorter one's end
+    c1 = {"displacement_m": [0.0, 1.0], "force_N": [0.0, 2.0]}
+    c2 = {"displacement_m": [0.0, 0.5], "force_N": [0.0, 2.0]}
+    b = E.band([c1, c2], points=11)
+    u = b["displacement_m"]
+    both = u <= 0.5 + 1e-12
+    assert np.allclose(b["mean_force_N"][both], 0.5 * (2 * u + 4 * u)[both])
+    assert np.allclose(b["sd_force_N"][both], np.std(np.stack([2 * u, 4 * u]), axis=0, ddof=1)[both])
+    assert np.allclose(b["min_force_N"][both], 2 * u[both]) and np.allclose(b["max_force_N"][both], 4 * u[both])
+    assert np.all(b["n_members"][~both] == 1) and np.allclose(b["mean_force_N"][~both], 2 * u[~both])
+    assert np.all(np.isnan(b["sd_force_N"][~both]))
+
+
+def _cli(*args, **kw):
+    return subprocess.Popen([sys.executable, "-m", "dembpm.cli", "spt", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)
+
+
+def _stored(path) -> int:
+    if not os.path.exists(path):
+        return 0
+    try:
+        with sqlite3.connect(path, timeout=30) as con:
+            return con.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0]
+    except sqlite3.OperationalError:          # the table is not created yet
+        return 0
+
+
+def test_ensemble_of_10_runs_in_parallel_resumes_after_ctrl_c_and_summarises_its_members(tmp_path):
+    out = tmp_path / "ens"
+    store = out / "evaluations.sqlite"
+    args = [*FAST, "--ensemble", "10", "--seed", "3", "--diameter-range", "2.0e-3", "2.5e-3", "--workers", "2",
+            "--out", str(out)]
+    p = _cli(*args)
+    t0 = time.time()
+    while _stored(store) < 3 and p.poll() is None and time.time() - t0 < 300:
+        time.sleep(0.2)
+    assert p.poll() is None, p.communicate()
+    p.send_signal(signal.SIGINT)                              # Ctrl-C
+    stdout, stderr = p.communicate(timeout=300)
+    assert p.returncode == 130, stderr
+    assert "Run the same command again" in stderr and "Traceback" not in stderr
+    kept = _stored(store)
+    assert 3 <= kept < 10
+    assert not (out / "ensemble_summary.json").exists()
+
+    p = _cli(*args, "--json")
+    stdout, stderr = p.communicate(timeout=600)
+    assert p.returncode == 0, stderr
+    summ = json.loads(stdout)
+    assert summ["members"] == summ["ok"] == 10
+    assert summ["served"] == kept and summ["computed"] == 10 - kept       # nothing recomputed
+    assert _stored(store) == 10
+    # the workers ran side by side: two worker pids in the store
+    with sqlite3.connect(store) as con:
+        workers = {w for (w,) in con.execute("SELECT worker FROM evaluations")}
+    assert len(workers) >= 2
+
+    # the ensemble's statistics are those of the members' own summaries
+    runs = sorted((out / "runs").iterdir())
+    assert [r.name for r in runs] == [f"seed_{s:04d}" for s in range(3, 13)]
+    per = [json.loads((r / "summary.json").read_text())["summary"] for r in runs]
+    for key in E.STATISTICS:
+        x = np.array([s[key] for s in per if s[key] is not None], float)
+        st = summ["statistics"][key]
+        assert st["n"] == len(x) == 10
+        assert st["mean"] == pytest.approx(x.mean(), rel=1e-12)
+        assert st["sd"] == pytest.approx(x.std(ddof=1), rel=1e-12)
+        assert st["min"] == x.min() and st["max"] == x.max()
+    assert summ["statistics"]["crushing_force_N"]["sd"] > 0           # different granules, a spread
+    rows = list(csv.DictReader((out / "members.csv").read_text().splitlines()))
+    assert [float(r["crushing_force_N"]) for r in rows] == [s["crushing_force_N"] for s in per]
+    diam = [float(r["outer_diameter_m"]) for r in rows]
+    assert diam == [m["outer_diameter_m"] for m in E.members(10, 3, (2.0e-3, 2.5e-3))]
+    # the members' granules have those diameters (particle count grows with the diameter)
+    n = [s["n_particles"] for s in per]
+    assert np.corrcoef(diam, n)[0, 1] > 0.9
+    for f in ("band.csv", "band.png", "run.log"):
+        assert (out / f).stat().st_size > 0
+    band = list(csv.DictReader((out / "band.csv").read_text().splitlines()))
+    assert len(band) == E.BAND_POINTS and int(band[1]["n_members"]) == 10
+
+
+def test_ensemble_options_need_ensemble_and_bad_values_are_refused(tmp_path):
+    for args, msg in ((["--workers", "2"], "--workers is an --ensemble option"),
+                      (["--ensemble", "2", "--granule", "g.npz"], "cannot take --granule"),
+                      (["--ensemble", "2", "--diameter-range", "1e-5", "2e-5"], "outer_diameter"),
+                      (["--ensemble", "2", "--workers", "1", "--scheduler", "tcp://x:1"], "not both")):
+        p = _cli(*FAST, *args, "--out", str(tmp_path / "x"), cwd=tmp_path)
+        _, err = p.communicate(timeout=120)
+        assert p.returncode == 2 and msg in err and len(err.strip().splitlines()) == 1, err
+        assert not (tmp_path / "x").exists()
