@@ -274,15 +274,37 @@ def _cmd_spt(a) -> int:
                     ("--store", a.store), ("--stop-after", a.stop_after)):
         if v is not None:
             raise ParameterError(f"{flag} is an --ensemble option: give --ensemble N too")
-    granule, extra = None, None
+    granule, extra, plates, p, velocity = None, None, None, a.preset, a.velocity
+    if (a.scene_plates or a.scene_materials) and not a.granule:
+        raise ParameterError(f"--scene-{'plates' if a.scene_plates else 'materials'} needs --granule SCENE.txt "
+                             "(a MUSEN text scene)")
     if a.granule:
-        from .granules.external import load_granule
+        from .granules.external import load_external
         from .granules.presets import preset
-        granule = load_granule(a.granule, preset(a.preset))
+        ext = load_external(a.granule, preset(a.preset), plates="scene" if a.scene_plates else "preset",
+                            materials="scene" if a.scene_materials else "preset")
+        granule, p = ext.granule, ext.preset
         extra = {"granule_file": os.path.abspath(a.granule), "granule_particles": len(granule),
                  "granule_bonds": granule.n_bonds}
-    scen = SPT(a.preset, seed=a.seed, velocity=a.velocity, max_strain=a.max_strain, dt=a.dt, threads=a.threads,
-               outputs=a.outputs, snapshots=a.snapshots, overlap_guard=a.overlap_guard, granule=granule)
+        if ext.plates is not None:
+            if "velocity" in _given_flags(a):
+                raise ParameterError("--velocity with --scene-plates: the punch moves as the scene says "
+                                     f"({ext.plates.punch_speed:g} m/s); give one of them")
+            plates, velocity = (ext.plates.base_z, ext.plates.punch_z), ext.plates.punch_speed
+            extra["plates"] = {"source": "scene", "base": ext.plates.base_name, "punch": ext.plates.punch_name,
+                               "base_z_m": plates[0], "punch_z_m": plates[1], "punch_speed_m_per_s": velocity}
+        if a.scene_materials:
+            extra["materials"] = {"source": "scene", "applied": ext.changes, "notes": ext.notes}
+        if not a.json:
+            if ext.plates is not None:
+                print(f"plates from the scene: {ext.plates.base_name} at {plates[0] * 1e3:.5g} mm, "
+                      f"{ext.plates.punch_name} at {plates[1] * 1e3:.5g} mm moving down at {velocity:g} m/s "
+                      "(heights from the spheres' centroid)")
+            for n in ext.notes:
+                print(f"materials from the scene: {n}")
+    scen = SPT(p, seed=a.seed, velocity=velocity, max_strain=a.max_strain, dt=a.dt, threads=a.threads,
+               outputs=a.outputs, snapshots=a.snapshots, overlap_guard=a.overlap_guard, granule=granule,
+               plates=plates)
     return _execute(scen, a.out or f"results/spt_{a.preset}_seed{a.seed}", a, extra)
 
 
@@ -469,6 +491,13 @@ def main(argv=None) -> int:
                     help="compress this granule instead of the preset's: a dembpm .npz template (agglomerate --save), "
                          "a LAMMPS bpm/sphere .data file or a MUSEN text scene (its spheres and solid bonds, L0 and diameters from the file; "
                          "materials and laws from --preset)")
+    ss.add_argument("--scene-plates", action="store_true",
+                    help="with a MUSEN scene: use its two plane geometries as base and punch where they are, the "
+                         "punch moving as the scene says (instead of plates on the granule's extremes at --velocity)")
+    ss.add_argument("--scene-materials", action="store_true",
+                    help="with a MUSEN scene: apply its compounds and interactions (E, ν, density, bond yield "
+                         "and strengths, restitution, friction) to --preset; the bond law, breakage strains and "
+                         "mass scaling stay the preset's")
     en = ss.add_argument_group("ensembles (N granules of --preset, seeds --seed … --seed+N-1; run again to resume)")
     en.add_argument("--ensemble", type=positive_int_arg, default=None, metavar="N",
                     help="run the SPTs of N random granules in parallel and summarise their spread "
@@ -483,7 +512,7 @@ def main(argv=None) -> int:
                     help="evaluation store (SQLite; default: OUT/evaluations.sqlite)")
     en.add_argument("--stop-after", type=positive_int_arg, default=None, metavar="N",
                     help="stop after N computed members (resume by running again)")
-    ss.set_defaults(func=_cmd_spt)
+    ss.set_defaults(func=_cmd_spt, _parser=ss)
     sm = sub.add_parser("mpt", help="multi-particle compression test")
     _common_sim(sm)
     sm.add_argument("--agglomerates", type=int, default=None, help="number of granules (default: from --target-mass)")

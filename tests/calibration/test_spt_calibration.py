@@ -193,3 +193,45 @@ def test_fingerprint_changes_with_the_simulation_code(monkeypatch):
     before = pr.fingerprint()
     monkeypatch.setattr(P, "code_digest", lambda: "0" * 16)
     assert pr.fingerprint() != before
+
+
+def test_ensemble_objective_is_the_mean_over_its_granules_and_shares_their_runs(target, tmp_path):
+    """granules = 3: J = the mean of the three single-granule problems' J (seeds 1, 2, 3), all
+    runs of a batch in one submission, each stored under its single-granule key — so K = 1
+    problems of those seeds are served, not recomputed, and a rerun computes nothing."""
+    points = [TRUTH, {"E_poraver": 8e8, "eb_poraver_poraver": 0.0033}]
+    ens = SPTProblem(SMALL, SPACE, target, **{**SETTINGS, "granules": 3})
+    assert [m.seed for m in ens.members] == [1, 2, 3]
+    assert ens.fingerprint() != SPTProblem(SMALL, SPACE, target, **SETTINGS).fingerprint()
+    store = Store(tmp_path / "e.sqlite")
+
+    class Recording:                                   # a serial executor that records the submissions
+        def __init__(self):
+            self.submitted = []
+
+        def submit(self, fn, *args):
+            import concurrent.futures as cf
+            self.submitted.append(args[0].seed)
+            f = cf.Future()
+            f.set_result(fn(*args))
+            return f
+
+    ex = Recording()
+    ev = Evaluator(ens, ex, store)
+    recs = ev.evaluate(points)
+    assert sorted(ex.submitted) == [1, 1, 2, 2, 3, 3] and ev.computed == 6
+    singles = {s: SPTProblem(SMALL, SPACE, target, **{**SETTINGS, "seed": s}) for s in (1, 2, 3)}
+    for p, r in zip(points, recs):
+        J = [singles[s].evaluate(p)["objective"] for s in (1, 2, 3)]
+        assert r.status == "ok" and r.objective == pytest.approx(np.mean(J), rel=1e-14)
+        assert r.summary["objective_members"] == pytest.approx(J, rel=1e-14)
+        assert len(r.curve["members"]) == 3
+        assert ens.score(r) == pytest.approx(r.objective, rel=1e-14)
+    assert len(set(J)) == 3                           # the granules differ: the mean is not one granule's J
+    ev1 = Evaluator(singles[2], Recording(), store)   # a K = 1 problem of a member's seed: served
+    r2 = ev1.evaluate(points)
+    assert ev1.computed == 0 and ev1.served == 2
+    assert r2[1].objective == pytest.approx(recs[1].summary["objective_members"][1], rel=1e-14)
+    ev2 = Evaluator(ens, Recording(), store)
+    again = ev2.evaluate(points)
+    assert ev2.computed == 0 and [r.objective for r in again] == [r.objective for r in recs]

@@ -99,3 +99,94 @@ def test_an_mpt_of_an_external_granule():
     sim, spec = m.build()
     assert sim.n_particles == 2 * 485 and sim.n_bonds == 2 * 3219
     assert np.array_equal(np.sort(spec.radius[:485]), np.sort(g.radius))
+
+
+def test_scene_plates_are_the_scenes_geometries_in_the_granules_frame():
+    from dembpm.granules.external import scene_plates
+    sc = musen.read(SCENE, warn=False)
+    pl = scene_plates(sc)
+    zc = sc.position.mean(axis=0)[2]
+    assert (pl.base_name, pl.punch_name, pl.compound) == ("Base", "Punch", "STEEL")
+    z = {g.name: sc.wall_vertices[[k for k, w in enumerate(sc.wall_id) if w in g.walls]][:, :, 2]
+         for g in sc.geometries}
+    assert np.ptp(z["Base"]) == 0 and np.ptp(z["Punch"]) == 0
+    assert pl.base_z == z["Base"][0, 0] - zc and pl.punch_z == z["Punch"][0, 0] - zc
+    assert pl.base_z == pytest.approx(-1.1333e-3 - zc, abs=1e-10)
+    assert pl.punch_speed == 0.01                                      # the scene's motion: -0.01 m/s along z
+    g = from_musen(sc, preset("LF"))
+    lo, hi = np.min(g.position[:, 2] - g.radius), np.max(g.position[:, 2] + g.radius)
+    assert abs(pl.base_z - lo) < 1e-9 and abs(pl.punch_z - hi) < 1e-9  # MUSEN put them on the extremes
+    moved = musen.read(SCENE, warn=False)
+    top = [k for k, w in enumerate(moved.wall_id) if w in moved.geometries[0].walls]
+    moved.wall_vertices[top, :, 2] += 1e-4                             # lift the punch 0.1 mm
+    assert scene_plates(moved).punch_z == pytest.approx(pl.punch_z + 1e-4, abs=1e-15)
+    moved.wall_vertices[top[0], 0, 2] += 1e-5                          # no longer one plane
+    with pytest.raises(ParameterError, match="not one plane normal to z"):
+        scene_plates(moved)
+    still = musen.read(SCENE, warn=False)
+    still.geometries[0].motion = ["0", "0"]
+    with pytest.raises(ParameterError, match="one moving geometry"):
+        scene_plates(still)
+
+
+def test_scene_plates_run_the_spt_the_scene_describes(tmp_path):
+    """The example's plates lie on the granule's extremes and its punch moves at the study's
+    10 mm/s: the SPT on them is the default SPT of that granule (plates ~1e-11 m apart); a punch
+    lifted 20 µm loads the granule 20 µm of travel later."""
+    from dembpm.granules.external import load_external
+    from dembpm.scenarios import SPT
+    ext = load_external(SCENE, preset("LF"), plates="scene")
+    kw = dict(max_strain=0.03, outputs=40, snapshots=0)
+    r0 = SPT("LF", granule=ext.granule, velocity=0.01, **kw).run()
+    r1 = SPT("LF", granule=ext.granule, velocity=ext.plates.punch_speed,
+             plates=(ext.plates.base_z, ext.plates.punch_z), **kw).run()
+    F0, F1 = r0.series["punch_force_N"], r1.series["punch_force_N"]
+    assert F0[-1] > 1.0 and np.allclose(F1, F0, rtol=1e-3, atol=1e-3 * F0.max())
+    r2 = SPT("LF", granule=ext.granule, velocity=0.01, plates=(ext.plates.base_z, ext.plates.punch_z + 2e-5),
+             **kw).run()
+
+    def onset(r):                                   # first recorded displacement with a real load
+        return r.series["displacement_m"][np.argmax(r.series["punch_force_N"] > 0.2)]
+    du = np.diff(r0.series["displacement_m"])[0]
+    assert r2.series["punch_force_N"].max() > 0.2
+    assert abs(onset(r2) - onset(r0) - 2e-5) <= 1.01 * du
+
+
+def test_scene_materials_are_applied_and_a_preset_survives_musen_text(tmp_path):
+    from dembpm.granules.external import preset_from_musen, save_granule
+    lf = preset("LF")
+    p, changes, notes = preset_from_musen(musen.read(SCENE, warn=False), lf)
+    assert p.to_dict() == lf.to_dict()              # the study's scene holds the LF preset's values
+    assert changes["bond.core-core.yield_stress"] == 2.5e6 and changes["bond.core-core.normal_strength"] == np.inf
+    assert any("mass scaling 100" in n for n in notes) and any("bond law" in n for n in notes)
+    # another parameter point written by to_musen and read back onto the plain LF preset
+    q = lf.override(**{"core_youngs_modulus": 7.7e8, "core.poisson_ratio": 0.27, "core.density": 650.0,
+                       "bond.core-core.yield_stress": 3.1e6, "pair.poraver-steel.sliding_friction": 0.33,
+                       "pair.poraver-poraver.restitution": 0.42, "pair.poraver-steel.rolling_friction": 0.05})
+    f = str(tmp_path / "g.txt")
+    save_granule(f, generate(q, seed=1), q)
+    back, _, _ = preset_from_musen(musen.read(f), lf)
+    assert back.core.youngs_modulus == 7.7e8 and back.bonds["core-core"].youngs_modulus == 7.7e8
+    assert back.core.poisson_ratio == 0.27 and back.core.density == pytest.approx(650.0, rel=1e-15)
+    assert back.bonds["core-core"].yield_stress == 3.1e6
+    assert back.pairs[("poraver", "steel")].sliding_friction == 0.33
+    assert back.pairs[("poraver", "steel")].rolling_friction == 0.05
+    assert back.pairs[("poraver", "poraver")].restitution == 0.42
+    assert back.bonds["core-core"].law == lf.bonds["core-core"].law       # not in the file: the preset's
+
+
+def test_cli_scene_plates_and_materials_end_to_end(tmp_path):
+    out = tmp_path / "spt"
+    r = subprocess.run([sys.executable, "-m", "dembpm.cli", "spt", "--granule", SCENE, "--scene-plates",
+                        "--scene-materials", "--max-strain", "0.03", "--outputs", "10", "--snapshots", "0",
+                        "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert "plates from the scene: Base" in r.stdout and "materials from the scene" in r.stdout
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["config"]["plates"]["punch_speed_m_per_s"] == 0.01 and doc["config"]["velocity_m_per_s"] == 0.01
+    assert doc["config"]["materials"]["applied"]["pair.poraver-steel.sliding_friction"] == 0.48
+    for args, msg in ((["--scene-plates"], "needs --granule"),
+                      (["--granule", SCENE, "--scene-plates", "--velocity", "0.1"], "--velocity with --scene-plates")):
+        r = subprocess.run([sys.executable, "-m", "dembpm.cli", "spt", *args, "--out", str(tmp_path / "x")],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and msg in r.stderr and not (tmp_path / "x").exists()

@@ -8,12 +8,16 @@ chosen preset: each sphere compound is matched to the preset's core or coating m
 (case-insensitive: MUSEN "Poraver" ↔ preset "poraver"; with a single sphere compound and no match,
 it is the core); a bond's type follows its ends (core–core, core–coating, coating–coating).  What
 the file's compounds and interactions say (E, ν, strengths, friction) is reported by
-:func:`musen_parameters`, not applied.  Walls of the scene are not used: the SPT places its own
-plates on the granule's extremes, as MUSEN's scene has them.
+:func:`musen_parameters`; :func:`preset_from_musen` applies it to the preset on request
+(``--scene-materials``) and says what the file cannot provide.  The SPT places its own plates on
+the granule's extremes, or — :func:`scene_plates`, ``--scene-plates`` — uses the scene's two
+plane geometries where they are, with the punch's velocity from the scene's motion.
 """
 from __future__ import annotations
 
+import math
 import os
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -188,3 +192,190 @@ def save_granule(path: str, granule: Agglomerate, preset: Preset) -> str:
     if path.endswith(LAMMPS_SUFFIX):
         return lammps.write(path, to_lammps(granule, preset))
     return musen.write(path, to_musen(granule, preset))
+
+
+#: MUSEN writes "no limit" strengths as huge numbers (1e12 Pa in its own scenes): read as no limit
+NO_LIMIT_PA = 1e12
+
+
+@dataclass(frozen=True)
+class ScenePlates:
+    """The base and punch planes of a MUSEN SPT scene, in the frame of :func:`from_musen` (the
+    spheres' centroid at the origin): heights [m], the punch speed [m/s] towards the base, the
+    geometries' names and their walls' compound."""
+    base_z: float
+    punch_z: float
+    punch_speed: float
+    base_name: str
+    punch_name: str
+    compound: str
+
+
+def scene_plates(scene: musen.Scene, path: str = "scene") -> ScenePlates:
+    """The scene's two geometries as SPT plates: each a plane of triangles normal to z (the
+    base's normal up, the punch's down, towards the spheres), the base at rest, the punch moving
+    along −z at one velocity (its motion's single interval, else its walls' velocity)."""
+    if len(scene.geometries) != 2:
+        raise V.ParameterError(f"{path}: --scene-plates needs two geometries (base and punch); the scene has "
+                               f"{len(scene.geometries)}")
+    index = {int(w): k for k, w in enumerate(scene.wall_id)}
+    normals = scene.wall_normals() if scene.n_walls else np.zeros((0, 3))
+    planes = []
+    for g in scene.geometries:
+        rows = [index[int(w)] for w in g.walls]
+        if not rows:
+            raise V.ParameterError(f"{path}: geometry {g.name!r} has no walls")
+        z = scene.wall_vertices[rows][:, :, 2]
+        nz = normals[rows][:, 2]
+        if np.ptp(z) > 1e-9 * max(1.0, float(np.max(np.abs(z)))) or not (np.all(nz > 1 - 1e-9)
+                                                                         or np.all(nz < -1 + 1e-9)):
+            raise V.ParameterError(f"{path}: geometry {g.name!r} is not one plane normal to z (an SPT plate)")
+        iv = g.velocity_intervals()
+        if len(iv) > 1 and len({tuple(i[2]) for i in iv}) > 1:
+            raise V.ParameterError(f"{path}: geometry {g.name!r} changes velocity over {len(iv)} intervals; the "
+                                   "SPT moves its punch at one velocity")
+        if any(np.any(np.asarray(i[3]) != 0.0) for i in iv):
+            raise V.ParameterError(f"{path}: geometry {g.name!r} rotates; SPT plates only translate")
+        v = np.asarray(iv[0][2], float) if iv else scene.wall_velocity[rows[0]]
+        compounds = {scene.wall_compound[r] for r in rows}
+        planes.append((g.name, float(z.flat[0]), float(np.sign(nz[0])), v, compounds))
+    moving = [p for p in planes if np.any(p[3] != 0.0)]
+    if len(moving) != 1:
+        raise V.ParameterError(f"{path}: --scene-plates needs one moving geometry (the punch) and one at rest; "
+                               f"{len(moving)} move")
+    punch = moving[0]
+    base = planes[1] if punch is planes[0] else planes[0]
+    if base[2] < 0 or punch[2] > 0 or not base[1] < punch[1]:
+        raise V.ParameterError(f"{path}: the plates must face each other: a base below the spheres (normal +z) and "
+                               "a punch above them (normal −z)")
+    if punch[3][0] != 0.0 or punch[3][1] != 0.0 or punch[3][2] >= 0.0:
+        raise V.ParameterError(f"{path}: the punch {punch[0]!r} must move straight down (velocity "
+                               f"{tuple(float(x) for x in punch[3])} m/s)")
+    if len(base[4] | punch[4]) != 1:
+        raise V.ParameterError(f"{path}: the plates' walls have several compounds {sorted(base[4] | punch[4])}")
+    zc = float(scene.position.mean(axis=0)[2])          # the centring of from_musen
+    return ScenePlates(base[1] - zc, punch[1] - zc, float(-punch[3][2]), base[0], punch[0],
+                       next(iter(base[4])))
+
+
+def _limit(v: float) -> float:
+    return math.inf if v >= NO_LIMIT_PA else float(v)
+
+
+def preset_from_musen(scene: musen.Scene, preset: Preset, path: str = "scene", wall_compound: str | None = None):
+    """``preset`` with the scene's compounds and interactions applied, and notes in words.
+
+    Applied: each sphere compound's E, ν and density (MUSEN has no mass scaling: the file's
+    density is read as the preset's mass scaling × the true density, as the study's scene and
+    :func:`to_musen` write it); each bond type's compound: E, ν, yield strength (→ yield stress),
+    normal and tangential strengths (≥ 1e12 Pa: no limit); the wall compound (the plates';
+    default: the only non-sphere, non-bond compound) E, ν, density; each interaction's
+    restitution, sliding and rolling friction.  Not in the file, kept from the preset: the bond
+    law, breakage strains, the damage scale, the contact model, the mass scaling."""
+    if scene.n_spheres == 0:
+        raise V.ParameterError(f"{path}: the scene has no spheres")
+    granule = from_musen(scene, preset, path)
+    mats = [preset.core] + ([preset.coating] if preset.coating is not None else [])
+    comp = scene.compounds
+    changes, notes = {}, []
+
+    def props(key):
+        if key not in comp:
+            raise V.ParameterError(f"{path}: compound {key!r} is used but not defined (no line 32 for it)")
+        return comp[key]["properties"]
+
+    mat_key = {}
+    for key, m in zip(scene.sphere_compound, granule.material):
+        mat_key.setdefault(int(m), key)
+    for m, key in sorted(mat_key.items()):
+        pr, name = props(key), mats[m].name
+        for pid, field_ in ((7, "youngs_modulus"), (10, "poisson_ratio")):
+            if pid in pr:
+                changes[f"{'core' if m == 0 else 'coating'}.{field_}"] = float(pr[pid])
+        if 0 in pr:
+            changes[f"{'core' if m == 0 else 'coating'}.density"] = float(pr[0]) / preset.mass_scaling
+            notes.append(f"{name}: density {pr[0]:g} kg/m³ in the file read as {pr[0] / preset.mass_scaling:g} kg/m³ "
+                         f"× the preset's mass scaling {preset.mass_scaling:g}")
+    types = list(preset.bonds)
+    live = scene.bond_activity[:, 1] > scene.time
+    bkeys = [k for k, a in zip(scene.bond_compound, live) if a]
+    for t in range(len(types)):
+        keys = {k for k, bt in zip(bkeys, granule.bond_type) if bt == t}
+        if not keys:
+            continue
+        if len(keys) > 1:
+            raise V.ParameterError(f"{path}: {types[t]} bonds have several compounds {sorted(keys)}; one per bond type")
+        pr = props(next(iter(keys)))
+        for pid, field_ in ((7, "youngs_modulus"), (10, "poisson_ratio")):
+            if pid in pr:
+                changes[f"bond.{types[t]}.{field_}"] = float(pr[pid])
+        for pid, field_ in ((15, "yield_stress"), (8, "normal_strength"), (9, "shear_strength")):
+            if pid in pr:
+                changes[f"bond.{types[t]}.{field_}"] = _limit(pr[pid])
+    if wall_compound is None:
+        used = set(scene.sphere_compound) | set(scene.bond_compound)
+        rest = sorted(set(scene.wall_compound) or (set(comp) - used))
+        wall_compound = rest[0] if len(rest) == 1 else None
+    if wall_compound is not None:
+        pr = props(wall_compound)
+        for pid, field_ in ((7, "youngs_modulus"), (10, "poisson_ratio"), (0, "density")):
+            if pid in pr:
+                changes[f"wall.{field_}"] = float(pr[pid])
+    else:
+        notes.append(f"no single wall compound in the file: the plates keep the preset's {preset.wall.name}")
+    name_of = {key: mats[m].name for m, key in mat_key.items()}
+    if wall_compound is not None:
+        name_of[wall_compound] = preset.wall.name
+    for a, b, pr in scene.interactions:
+        if a not in name_of or b not in name_of:
+            continue                                          # a pair of compounds not in this SPT
+        pair = f"{name_of[a]}-{name_of[b]}"
+        for pid, field_ in ((200, "restitution"), (201, "sliding_friction"), (202, "rolling_friction")):
+            if pid in pr:
+                changes[f"pair.{pair}.{field_}"] = float(pr[pid])
+    try:
+        out = preset.override(**changes)
+    except V.ParameterError as e:
+        raise V.ParameterError(f"{path}: its compounds give a value the preset refuses: {e}") from None
+    notes.append("not in a MUSEN scene, kept from preset " + preset.name + ": the bond law ("
+                 + ", ".join(f"{k} {b.law}" for k, b in out.bonds.items()) + "), breakage strains, damage scale, the "
+                 "contact model (Hertz–Mindlin), the mass scaling")
+    return out, changes, notes
+
+
+#: where an external granule's plates and materials come from
+SOURCES = ("preset", "scene")
+
+
+@dataclass
+class External:
+    """An external granule with what a scene adds: the preset to run it with (the scene's
+    materials applied, or the chosen preset), the scene's plates (or None), notes in words."""
+    granule: Agglomerate
+    preset: Preset
+    plates: ScenePlates | None
+    changes: dict
+    notes: list
+
+
+def load_external(path: str, preset: Preset, *, plates: str = "preset", materials: str = "preset") -> External:
+    """:func:`load_granule`, and for a MUSEN scene on request its plates (``plates="scene"``) and
+    its compounds and interactions as materials (``materials="scene"``)."""
+    for what, v in (("plates", plates), ("materials", materials)):
+        if v not in SOURCES:
+            raise V.ParameterError(f"{what} = {v!r} must be one of {SOURCES}")
+    if "scene" in (plates, materials):
+        if path.endswith(TEMPLATE_SUFFIX) or path.endswith(LAMMPS_SUFFIX):
+            raise V.ParameterError(f"--scene-{'plates' if plates == 'scene' else 'materials'}: {path} is not a "
+                                   "MUSEN text scene (a .npz template or a LAMMPS data file has neither plates nor "
+                                   "compounds)")
+        if not os.path.isfile(path):
+            raise V.ParameterError(f"--granule {path!r}: no such file")
+        scene = musen.read(path)
+        pl = scene_plates(scene, path) if plates == "scene" else None
+        changes, notes = {}, []
+        if materials == "scene":
+            preset, changes, notes = preset_from_musen(scene, preset, path,
+                                                       wall_compound=pl.compound if pl is not None else None)
+        return External(from_musen(scene, preset, path), preset, pl, changes, notes)
+    return External(load_granule(path, preset), preset, None, {}, [])

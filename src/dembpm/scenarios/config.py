@@ -17,6 +17,9 @@ Every key is optional: an absent key takes the constructor's default
 
     [granule]                         # optional: your granule instead of the preset's
     file = "granule.txt"              # MUSEN text scene, LAMMPS .data or dembpm .npz (relative to this file)
+    plates = "scene"                  # spt, MUSEN scene: its own base and punch (default "preset": plates
+                                      # on the granule's extremes at [spt] velocity_m_per_s)
+    materials = "scene"               # MUSEN scene: its compounds and interactions applied to the preset
 
     [preset]
     name = "LF"                       # HF-A, HF-B, LF, uncoated
@@ -63,7 +66,8 @@ SCHEMA = {
     "study": {"name": ("", None, None, "str"), "title": ("", None, None, "str"), "figures": ("", None, None, "str"),
               "scale": ("-", 0.0, 1.0, "num")},
     "preset": {"name": ("", None, None, "str"), "overrides": ("", None, None, "table")},
-    "granule": {"file": ("", None, None, "str")},
+    "granule": {"file": ("", None, None, "str"), "plates": ("", None, None, "str"),
+                "materials": ("", None, None, "str")},
     "simulation": {"dt_s": ("s", 0.0, INF, "dt"), "seed": ("", 0, 2 ** 63 - 1, "int"),
                    "mass_scaling": ("-", 0.0, INF, "num"),
                    "threads": ("count", 1, 64, "int"), "outputs": ("count", 2, 10 ** 7, "int"),
@@ -114,6 +118,19 @@ def resolve(raw: dict) -> dict:
         overrides["mass_scaling"] = cfg["simulation"]["mass_scaling"]
     p = get_preset(name, **overrides)                     # validates names and values
     cfg["preset"] = {"name": name, "overrides": overrides, "values": p.to_dict()}
+    g = cfg.get("granule", {})
+    for key in ("plates", "materials"):
+        if key in g:
+            if g[key] not in ("preset", "scene"):
+                raise ParameterError(f"[granule] {key} = {g[key]!r} must be \"preset\" or \"scene\"")
+            if "file" not in g:
+                raise ParameterError(f"[granule] {key} needs [granule] file (a MUSEN text scene)")
+    if g.get("plates") == "scene":
+        if kind != "spt":
+            raise ParameterError("[granule] plates = \"scene\" applies to an spt scenario only")
+        if "velocity_m_per_s" in cfg.get("spt", {}):
+            raise ParameterError("[granule] plates = \"scene\" with [spt] velocity_m_per_s: the punch moves as "
+                                 "the scene says; give one of them")
     m = cfg.get("mpt", {})
     if "scale" in cfg.get("study", {}):
         _scale(cfg, cfg["study"]["scale"])
@@ -167,9 +184,14 @@ def scenario_from(cfg: dict):
     p = get_preset(cfg["preset"]["name"], **cfg["preset"]["overrides"])
     kind = cfg["scenario"]["kind"]
     kw = {}
-    if "file" in cfg.get("granule", {}):
-        from ..granules.external import load_granule
-        kw["granule"] = load_granule(cfg["granule"]["file"], p)
+    g = cfg.get("granule", {})
+    if "file" in g:
+        from ..granules.external import load_external
+        ext = load_external(g["file"], p, plates=g.get("plates", "preset"), materials=g.get("materials", "preset"))
+        kw["granule"], p = ext.granule, ext.preset
+        if ext.plates is not None:
+            kw["plates"] = (ext.plates.base_z, ext.plates.punch_z)
+            kw["velocity"] = ext.plates.punch_speed
     for section in ("simulation", kind):
         for key, value in cfg.get(section, {}).items():
             if key in KEYWORDS[section]:

@@ -25,12 +25,14 @@ class SPT:
     """One granule between a steel base plate and a punch that starts touching its top and
     moves down at ``velocity`` [m/s] (study: 10 mm/s) to ``max_strain`` (punch travel / granule
     height; study: 0.35).  ``dt`` [s]: None = the advisor's step.  ``outputs``: number of
-    recorded points."""
+    recorded points.  ``plates``: (base, punch) heights [m] in the granule's frame (a scene's own
+    plates, :func:`dembpm.granules.external.scene_plates`); default: on the granule's extremes.
+    Strain is punch travel / granule height either way."""
 
     def __init__(self, preset=D.PRESET, *, seed: int = D.SEED, velocity: float = D.SPT_VELOCITY,
                  max_strain: float = D.SPT_MAX_STRAIN, dt=None, outputs: int = D.OUTPUTS, threads: int = D.THREADS,
                  granule: Agglomerate | None = None, overlap_guard: float = D.OVERLAP_GUARD, drop: float = D.SPT_DROP,
-                 snapshots: int = D.SNAPSHOTS):
+                 snapshots: int = D.SNAPSHOTS, plates=None):
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         self.seed = V.integer("seed", seed, 0)
         self.velocity = V.number("velocity", velocity, "m/s", 0.0, math.inf, lo_open=True, hi_open=True)
@@ -43,21 +45,28 @@ class SPT:
         self.overlap_guard = V.number("overlap_guard", overlap_guard, "fraction of the smaller radius", 0.0, 1.0,
                                       lo_open=True)
         self.granule = granule
+        if plates is not None:
+            zb, zp = (V.number(f"plates[{k}]", z, "m") for k, z in enumerate(plates))
+            if not zb < zp:
+                raise V.ParameterError(f"plates = ({zb:g}, {zp:g}) m: the base must lie below the punch")
+            plates = (zb, zp)
+        self.plates = plates
 
     def build(self):
         g = self.granule if self.granule is not None else generate(self.preset, seed=self.seed)
         zlo = float(np.min(g.position[:, 2] - g.radius))
         zhi = float(np.max(g.position[:, 2] + g.radius))
         wall = self.preset.wall.name
-        walls = [PlaneWall((0, 0, zlo), (0, 0, 1), material=wall, name="base"),
-                 PlaneWall((0, 0, zhi), (0, 0, -1), material=wall, velocity=(0, 0, -self.velocity), name="punch")]
+        zb, zp = self.plates if self.plates is not None else (zlo, zhi)
+        walls = [PlaneWall((0, 0, zb), (0, 0, 1), material=wall, name="base"),
+                 PlaneWall((0, 0, zp), (0, 0, -1), material=wall, velocity=(0, 0, -self.velocity), name="punch")]
         # fragments pushed out sideways are a result, not an instability: the domain reaches
         # LATERAL granule diameters to each side (the default reaches ~10 particle diameters)
         c = g.position.mean(axis=0)
         D = float(np.max(np.ptp(g.position, axis=0))) + 2.0 * float(np.max(g.radius))
         L = LATERAL * D
         dz = max(0.5 * (zhi - zlo), 20.0 * float(np.max(g.radius)))
-        domain = ((c[0] - L, c[1] - L, zlo - dz), (c[0] + L, c[1] + L, zhi + dz))
+        domain = ((c[0] - L, c[1] - L, min(zlo, zb) - dz), (c[0] + L, c[1] + L, max(zhi, zp) + dz))
         sim = simulation(g, self.preset, walls=walls, dt=self.dt, seed=self.seed, threads=self.threads,
                          overlap_guard=self.overlap_guard, domain=domain)
         return sim, g, zhi - zlo
@@ -112,6 +121,7 @@ def spt_result(sim, height, scen: SPT, wall_time) -> Result:
         "granule_height_m": height, "quasi_static_ratio": quasi_static_ratio(s), "warnings": warnings,
     }
     config = {"scenario": "SPT", "preset": scen.preset.name, "seed": scen.seed, "velocity_m_per_s": scen.velocity,
-              "max_strain": scen.max_strain, "dt_s": sim.dt, "dt_advised_s": sim.advice.advised_s,
+              "max_strain": scen.max_strain,
+              "plates_m": list(scen.plates) if scen.plates is not None else "granule extremes", "dt_s": sim.dt, "dt_advised_s": sim.advice.advised_s,
               "mass_scaling": scen.preset.mass_scaling, "threads": scen.threads, "preset_values": scen.preset.to_dict()}
     return Result("SPT", s, sim.broken_bonds, summary, config)
