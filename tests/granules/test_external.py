@@ -190,3 +190,25 @@ def test_cli_scene_plates_and_materials_end_to_end(tmp_path):
         r = subprocess.run([sys.executable, "-m", "dembpm.cli", "spt", *args, "--out", str(tmp_path / "x")],
                            capture_output=True, text=True, timeout=120)
         assert r.returncode == 2 and msg in r.stderr and not (tmp_path / "x").exists()
+
+
+def test_config_takes_the_scenes_plates_and_materials(tmp_path):
+    import shutil
+    from dembpm.scenarios.config import load, scenario_from
+    shutil.copy(SCENE, tmp_path / "scene.txt")
+    cfg = tmp_path / "c.toml"
+    sc = musen.read(SCENE, warn=False)
+    sc.compounds["PORAVERBOND"]["properties"][15] = 4.0e6          # another bond yield strength
+    musen.write(str(tmp_path / "scene.txt"), sc)
+    cfg.write_text('[scenario]\nkind = "spt"\n[granule]\nfile = "scene.txt"\nplates = "scene"\nmaterials = "scene"\n')
+    scen = scenario_from(load(str(cfg)))
+    assert scen.velocity == 0.01 and scen.plates is not None and scen.plates[0] < 0 < scen.plates[1]
+    assert scen.preset.bonds["core-core"].yield_stress == 4.0e6
+    for text, msg in (('plates = "scene"\n[spt]\nvelocity_m_per_s = 0.1\n', "punch moves as the scene says"),
+                      ('materials = "mine"\n', 'must be "preset" or "scene"')):
+        cfg.write_text(f'[scenario]\nkind = "spt"\n[granule]\nfile = "scene.txt"\n{text}')
+        with pytest.raises(ParameterError, match=msg):
+            load(str(cfg))
+    cfg.write_text('[scenario]\nkind = "mpt"\n[granule]\nfile = "scene.txt"\nplates = "scene"\n')
+    with pytest.raises(ParameterError, match="spt scenario only"):
+        load(str(cfg))
