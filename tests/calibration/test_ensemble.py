@@ -131,3 +131,18 @@ def test_ensemble_options_need_ensemble_and_bad_values_are_refused(tmp_path):
         _, err = p.communicate(timeout=120)
         assert p.returncode == 2 and msg in err and len(err.strip().splitlines()) == 1, err
         assert not (tmp_path / "x").exists()
+
+
+def test_an_ensemble_on_a_dask_cluster_is_the_serial_ensemble(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    from dembpm.calibration.executors import SerialExecutor, executor
+    problem = E.SPTMemberProblem("LF", velocity=0.2, max_strain=0.15, outputs=30,
+                                 runs_folder=str(tmp_path / "runs"))
+    serial = E.run_ensemble(problem, 2, seed=5, executor=SerialExecutor(), store=str(tmp_path / "s.sqlite"))
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl:
+        with executor(scheduler=cl.scheduler_address) as ex:
+            dask = E.run_ensemble(E.SPTMemberProblem("LF", velocity=0.2, max_strain=0.15, outputs=30), 2, seed=5,
+                                  executor=ex, store=str(tmp_path / "d.sqlite"), workers_write=False)
+    assert dask.computed == 2 and dask.statistics() == serial.statistics()
+    assert [c["force_N"] for c in dask.curves] == [c["force_N"] for c in serial.curves]
+    assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == ["seed_0005", "seed_0006"]
