@@ -9,12 +9,18 @@ and id the loop indexes is named in :mod:`dembpm.layout`.
 Race-free, deterministic accumulation:
 
 * contacts: a *half* Verlet list (pair (i, j > i) held by i, walls as entries −1 − wall); each
-  pair is computed once (:func:`contacts_of`, through the model dispatch
+  pair is computed once (:func:`contact_block`, through the model dispatch
   :func:`dembpm.physics.contact.contact_force`) and its force added to both particles.  Particles
   are cut into fixed blocks of consecutive slots, the blocks coloured so that blocks of one
   colour touch no common particle; colours run one after another, the blocks of a colour in
   parallel, each block serially;
 * bonds: the same scheme with blocks of consecutive bonds (:func:`bond_block`);
+* SIMD (contacts): inside a block, the contact physics runs over sub-blocks of touching pairs
+  whose inputs were gathered into contiguous scratch rows, in a loop that LLVM vectorises
+  across pairs; the loads are then added in entry order.  Lane arithmetic is the scalar IEEE
+  arithmetic (no FMA contraction, no reassociation), so the bits are those of one pair at a
+  time.  Bonds stay one at a time: the same scheme for them was measured no faster
+  (ARCHITECTURE.md, Numba notes);
 * reductions (wall reactions, errors, displacements) use the per-block partial results,
   combined serially in block order.
 
@@ -163,93 +169,38 @@ def bond_block(b0, b1, step, x, v, w, f, t, fixed, bL, bR, btype, bd, bL0, bxi, 
     return broke
 
 
+#: neighbour entries per vector sub-block of :func:`contact_block` (the scratch of ``C_NROWS`` +
+#: ``R_NROWS`` rows of this many doubles, ~47 KB, stays in the L1/L2 caches)
+SIMD_PAIRS = 128
+# scratch rows of a contact sub-block (inputs of contact_force)
+C_N = 0            # 3 rows: unit normal from i to j
+C_OV = 3           # overlap
+C_RI = 4           # radii, effective radius and mass
+C_RJ = 5
+C_RSTAR = 6
+C_MSTAR = 7
+C_VI = 8           # 3 rows each: v_i, ω_i, v_j, ω_j
+C_WI = 11
+C_VJ = 14
+C_WJ = 17
+C_H = 20           # 3 rows: stored tangential displacement
+C_ROW = 23         # N_PAIR_ROW rows: the pair-table row, in pair_row's order
+N_PAIR_ROW = 8
+C_NROWS = C_ROW + N_PAIR_ROW
+# scratch rows of the results (contact_force's return tuple, in its order)
+R_F = 0            # 3 rows: force on i
+R_T1 = 3           # 3 rows: torque on i
+R_T2 = 6           # 3 rows: torque on j
+R_H = 9            # 3 rows: new tangential displacement
+R_FEL = 12
+R_MR1 = 13
+R_MR2 = 14
+R_NROWS = 15
+
+
 @inline_kernel
-def contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
-                wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard):
-    """All contacts owned by particle i (pairs i < j and walls), added to both bodies.
-    Inlined (``body``): a non-inlined call would incref/decref its 20-odd arrays per particle."""
-    mi = mass[i]
-    ri = rad[i]
-    mati = mat[i]
-    xi0 = x[i, 0]
-    xi1 = x[i, 1]
-    xi2 = x[i, 2]
-    fx = 0.0
-    fy = 0.0
-    fz = 0.0
-    tx = 0.0
-    ty = 0.0
-    tz = 0.0
-    troll = 0.0
-    for e in range(nbr_off[i], nbr_off[i + 1]):
-        j = nbr_j[e]
-        if j >= 0:
-            ex = x[j, 0] - xi0
-            ey = x[j, 1] - xi1
-            ez = x[j, 2] - xi2
-            rj = rad[j]
-            rs = ri + rj
-            d2 = ex * ex + ey * ey + ez * ez
-            if d2 >= rs * rs:
-                if nbr_h[e, 0] != 0.0 or nbr_h[e, 1] != 0.0 or nbr_h[e, 2] != 0.0:
-                    nbr_h[e, 0] = 0.0
-                    nbr_h[e, 1] = 0.0
-                    nbr_h[e, 2] = 0.0
-                continue
-            dd = math.sqrt(d2)
-            inv = 1.0 / dd
-            ov = rs - dd
-            mj = mass[j]
-            mt = mat[j]
-            Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel, mr1, mr2 = contact_force(
-                ex * inv, ey * inv, ez * inv, ov, ri, rj, ri * rj / rs, mi * mj / (mi + mj),
-                v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
-                v[j, 0], v[j, 1], v[j, 2], w[j, 0], w[j, 1], w[j, 2],
-                nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2], pair_row(ptab, mati, mt), dt)
-            f[j, 0] -= Fx
-            f[j, 1] -= Fy
-            f[j, 2] -= Fz
-            t[j, 0] += T2x
-            t[j, 1] += T2y
-            t[j, 2] += T2z
-            t[j, TQ_ROLL] += mr2
-            if ov > guard * min(ri, rj) and chunk_err[c, E_CODE] == ERR_NONE:
-                chunk_err[c, E_CODE] = ERR_OVERLAP
-                chunk_err[c, E_I] = i
-                chunk_err[c, E_J] = j
-        else:
-            k = -1 - j
-            gap, nx, ny, nz = wall_gap(wkind[k], wp[k, 0], wp[k, 1], wp[k, 2],
-                                       wa[k, 0], wa[k, 1], wa[k, 2], wr[k], xi0, xi1, xi2, ri)
-            if gap >= 0.0:
-                if nbr_h[e, 0] != 0.0 or nbr_h[e, 1] != 0.0 or nbr_h[e, 2] != 0.0:
-                    nbr_h[e, 0] = 0.0
-                    nbr_h[e, 1] = 0.0
-                    nbr_h[e, 2] = 0.0
-                continue
-            mt = wmat[k]
-            Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel, mr1, mr2 = contact_force(
-                nx, ny, nz, -gap, ri, 0.0, ri, mi,
-                v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
-                wv[k, 0], wv[k, 1], wv[k, 2], 0.0, 0.0, 0.0,
-                nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2], pair_row(ptab, mati, mt), dt)
-            wf_chunk[c, k, 0] -= Fx
-            wf_chunk[c, k, 1] -= Fy
-            wf_chunk[c, k, 2] -= Fz
-            if -gap > guard * ri and chunk_err[c, E_CODE] == ERR_NONE:
-                chunk_err[c, E_CODE] = ERR_OVERLAP
-                chunk_err[c, E_I] = i
-                chunk_err[c, E_J] = j
-        fx += Fx
-        fy += Fy
-        fz += Fz
-        tx += T1x
-        ty += T1y
-        tz += T1z
-        troll += mr1
-        nbr_h[e, 0] = hx
-        nbr_h[e, 1] = hy
-        nbr_h[e, 2] = hz
+def add_own_loads(i, f, t, fx, fy, fz, tx, ty, tz, troll):
+    """Add the loads particle i collected from the contacts it owns."""
     f[i, 0] += fx
     f[i, 1] += fy
     f[i, 2] += fz
@@ -257,6 +208,198 @@ def contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
     t[i, 1] += ty
     t[i, 2] += tz
     t[i, TQ_ROLL] += troll
+
+
+@kernel
+def contact_block(c, i0, i1, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
+                  wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard):
+    """All contacts owned by particles i0 … i1-1 (block ``c``), their neighbour entries taken in
+    sub-blocks of ``SIMD_PAIRS`` entries: (1) gather the touching particle pairs' inputs into
+    contiguous scratch rows (pairs apart: their history is reset); (2) evaluate
+    :func:`~dembpm.physics.contact.contact_force` across the gathered pairs in one loop that
+    LLVM vectorises (lanes = pairs, per-lane IEEE arithmetic); (3) walk the entries again in
+    order — pair results from the scratch, wall contacts computed there — adding loads to both
+    bodies in the order of a one-pair-at-a-time loop: each particle sums the contacts it owns
+    in entry order and adds them after its last entry (same bits)."""
+    S = SIMD_PAIRS + 4                       # row r of pair k at r * S + k (a constant stride, not a
+                                             # power of two: rows 4 KiB apart alias in the load/store unit)
+    g = np.empty(C_NROWS * S)
+    o = np.empty(R_NROWS * S)
+    ent = np.empty(SIMD_PAIRS, np.int64)
+    e_end = nbr_off[i1]
+    gi = i0                                  # owner of the entry being gathered
+    si = i0                                  # owner of the entry being applied
+    fx = 0.0
+    fy = 0.0
+    fz = 0.0
+    tx = 0.0
+    ty = 0.0
+    tz = 0.0
+    troll = 0.0
+    for e0 in range(nbr_off[i0], e_end, SIMD_PAIRS):
+        e1 = min(e0 + SIMD_PAIRS, e_end)
+        # 1. gather the touching pairs
+        m = 0
+        for e in range(e0, e1):
+            while nbr_off[gi + 1] <= e:
+                gi += 1
+            j = nbr_j[e]
+            if j < 0:
+                continue
+            i = gi
+            ex = x[j, 0] - x[i, 0]
+            ey = x[j, 1] - x[i, 1]
+            ez = x[j, 2] - x[i, 2]
+            ri = rad[i]
+            rj = rad[j]
+            rs = ri + rj
+            d2 = ex * ex + ey * ey + ez * ez
+            if d2 >= rs * rs:
+                nbr_h[e, 0] = 0.0
+                nbr_h[e, 1] = 0.0
+                nbr_h[e, 2] = 0.0
+                continue
+            dd = math.sqrt(d2)
+            inv = 1.0 / dd
+            mi = mass[i]
+            mj = mass[j]
+            ent[m] = e
+            g[C_N * S + m] = ex * inv
+            g[(C_N + 1) * S + m] = ey * inv
+            g[(C_N + 2) * S + m] = ez * inv
+            g[C_OV * S + m] = rs - dd
+            g[C_RI * S + m] = ri
+            g[C_RJ * S + m] = rj
+            g[C_RSTAR * S + m] = ri * rj / rs
+            g[C_MSTAR * S + m] = mi * mj / (mi + mj)
+            for q in range(3):
+                g[(C_VI + q) * S + m] = v[i, q]
+                g[(C_WI + q) * S + m] = w[i, q]
+                g[(C_VJ + q) * S + m] = v[j, q]
+                g[(C_WJ + q) * S + m] = w[j, q]
+                g[(C_H + q) * S + m] = nbr_h[e, q]
+            a = mat[i]
+            b = mat[j]
+            g[C_ROW * S + m] = ptab[a, b, P_MODEL]              # pair_row's order
+            g[(C_ROW + 1) * S + m] = ptab[a, b, P_ESTAR]
+            g[(C_ROW + 2) * S + m] = ptab[a, b, P_GSTAR]
+            g[(C_ROW + 3) * S + m] = ptab[a, b, P_BETA]
+            g[(C_ROW + 4) * S + m] = ptab[a, b, P_MU_S]
+            g[(C_ROW + 5) * S + m] = ptab[a, b, P_MU_R]
+            g[(C_ROW + 6) * S + m] = ptab[a, b, P_KN]
+            g[(C_ROW + 7) * S + m] = ptab[a, b, P_KT]
+            m += 1
+        # 2. the physics, across the gathered pairs
+        for k in range(m):
+            (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel, mr1, mr2) = contact_force(
+                g[C_N * S + k], g[(C_N + 1) * S + k], g[(C_N + 2) * S + k], g[C_OV * S + k],
+                g[C_RI * S + k], g[C_RJ * S + k], g[C_RSTAR * S + k], g[C_MSTAR * S + k],
+                g[C_VI * S + k], g[(C_VI + 1) * S + k], g[(C_VI + 2) * S + k],
+                g[C_WI * S + k], g[(C_WI + 1) * S + k], g[(C_WI + 2) * S + k],
+                g[C_VJ * S + k], g[(C_VJ + 1) * S + k], g[(C_VJ + 2) * S + k],
+                g[C_WJ * S + k], g[(C_WJ + 1) * S + k], g[(C_WJ + 2) * S + k],
+                g[C_H * S + k], g[(C_H + 1) * S + k], g[(C_H + 2) * S + k],
+                (g[C_ROW * S + k], g[(C_ROW + 1) * S + k], g[(C_ROW + 2) * S + k], g[(C_ROW + 3) * S + k],
+                 g[(C_ROW + 4) * S + k], g[(C_ROW + 5) * S + k], g[(C_ROW + 6) * S + k], g[(C_ROW + 7) * S + k]),
+                dt)
+            o[R_F * S + k] = Fx
+            o[(R_F + 1) * S + k] = Fy
+            o[(R_F + 2) * S + k] = Fz
+            o[R_T1 * S + k] = T1x
+            o[(R_T1 + 1) * S + k] = T1y
+            o[(R_T1 + 2) * S + k] = T1z
+            o[R_T2 * S + k] = T2x
+            o[(R_T2 + 1) * S + k] = T2y
+            o[(R_T2 + 2) * S + k] = T2z
+            o[R_H * S + k] = hx
+            o[(R_H + 1) * S + k] = hy
+            o[(R_H + 2) * S + k] = hz
+            o[R_FEL * S + k] = fel
+            o[R_MR1 * S + k] = mr1
+            o[R_MR2 * S + k] = mr2
+        # 3. loads in entry order (walls computed here, one at a time)
+        k = 0
+        for e in range(e0, e1):
+            while nbr_off[si + 1] <= e:              # the previous owner's entries are done
+                add_own_loads(si, f, t, fx, fy, fz, tx, ty, tz, troll)
+                si += 1
+                fx = 0.0
+                fy = 0.0
+                fz = 0.0
+                tx = 0.0
+                ty = 0.0
+                tz = 0.0
+                troll = 0.0
+            i = si
+            j = nbr_j[e]
+            if j >= 0:
+                if k >= m or ent[k] != e:                 # apart (history reset while gathering)
+                    continue
+                Fx = o[R_F * S + k]
+                Fy = o[(R_F + 1) * S + k]
+                Fz = o[(R_F + 2) * S + k]
+                f[j, 0] -= Fx
+                f[j, 1] -= Fy
+                f[j, 2] -= Fz
+                t[j, 0] += o[R_T2 * S + k]
+                t[j, 1] += o[(R_T2 + 1) * S + k]
+                t[j, 2] += o[(R_T2 + 2) * S + k]
+                t[j, TQ_ROLL] += o[R_MR2 * S + k]
+                if g[C_OV * S + k] > guard * min(rad[i], rad[j]) and chunk_err[c, E_CODE] == ERR_NONE:
+                    chunk_err[c, E_CODE] = ERR_OVERLAP
+                    chunk_err[c, E_I] = i
+                    chunk_err[c, E_J] = j
+                T1x = o[R_T1 * S + k]
+                T1y = o[(R_T1 + 1) * S + k]
+                T1z = o[(R_T1 + 2) * S + k]
+                mr1 = o[R_MR1 * S + k]
+                hx = o[R_H * S + k]
+                hy = o[(R_H + 1) * S + k]
+                hz = o[(R_H + 2) * S + k]
+                k += 1
+            else:
+                q = -1 - j
+                ri = rad[i]
+                gap, nx, ny, nz = wall_gap(wkind[q], wp[q, 0], wp[q, 1], wp[q, 2],
+                                           wa[q, 0], wa[q, 1], wa[q, 2], wr[q], x[i, 0], x[i, 1], x[i, 2], ri)
+                if gap >= 0.0:
+                    if nbr_h[e, 0] != 0.0 or nbr_h[e, 1] != 0.0 or nbr_h[e, 2] != 0.0:
+                        nbr_h[e, 0] = 0.0
+                        nbr_h[e, 1] = 0.0
+                        nbr_h[e, 2] = 0.0
+                    continue
+                (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel, mr1, mr2) = contact_force(
+                    nx, ny, nz, -gap, ri, 0.0, ri, mass[i],
+                    v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
+                    wv[q, 0], wv[q, 1], wv[q, 2], 0.0, 0.0, 0.0,
+                    nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2], pair_row(ptab, mat[i], wmat[q]), dt)
+                wf_chunk[c, q, 0] -= Fx
+                wf_chunk[c, q, 1] -= Fy
+                wf_chunk[c, q, 2] -= Fz
+                if -gap > guard * ri and chunk_err[c, E_CODE] == ERR_NONE:
+                    chunk_err[c, E_CODE] = ERR_OVERLAP
+                    chunk_err[c, E_I] = i
+                    chunk_err[c, E_J] = j
+            fx += Fx
+            fy += Fy
+            fz += Fz
+            tx += T1x
+            ty += T1y
+            tz += T1z
+            troll += mr1
+            nbr_h[e, 0] = hx
+            nbr_h[e, 1] = hy
+            nbr_h[e, 2] = hz
+    while si < i1:                                   # the last owners, and particles without entries
+        add_own_loads(si, f, t, fx, fy, fz, tx, ty, tz, troll)
+        si += 1
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        tx = 0.0
+        ty = 0.0
+        tz = 0.0
+        troll = 0.0
 
 
 @parallel_kernel
@@ -345,9 +488,8 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                         wf_chunk[c, k, 1] = 0.0
                         wf_chunk[c, k, 2] = 0.0
                     chunk_err[c, E_CODE] = ERR_NONE
-                    for i in range(c * pb, min(n, (c + 1) * pb)):
-                        contacts_of(i, c, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
-                                    wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard)
+                    contact_block(c, c * pb, min(n, (c + 1) * pb), x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j,
+                                  nbr_h, wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard)
 
             # 3. bonds, colour by colour (no two bonds of a colour share a particle)
             for col in range(ncol if do_bonds else 0):

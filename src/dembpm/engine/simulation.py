@@ -545,7 +545,9 @@ class Simulation:
             wall velocities v_w(t - dt/2)
             for each particle (parallel):  f_i = m_i g/s + f_ext,i ; T_i = 0
             for each particle-block colour:
-                for each block (parallel), particle i, entry (i, j > i) or wall:
+                for each block (parallel), particle i, entry (i, j > i) or wall
+                  (SIMD_PAIRS entries at a time: touching pairs gathered, contact_force
+                   vectorised across them, loads applied in entry order):
                     if overlap: contact_force once per pair, by the pair's model id (Hertz–Mindlin,
                                 Hooke): f_i += F, f_j -= F, T_i, T_j; history
                     else: history = 0             # forgotten on separation

@@ -50,10 +50,19 @@ def effective_moduli(E1, nu1, E2, nu2):
 
 
 @helper
+def root(x):
+    """√x of a non-negative x (every caller's argument is a product or ratio of positive
+    quantities).  The ``abs`` changes no valid result; it lets LLVM prove the argument
+    non-negative, so the square root compiles to the vectorisable instruction instead of a call
+    to libm's errno-setting ``sqrt`` — which would keep the contact loop scalar."""
+    return math.sqrt(abs(x))
+
+
+@helper
 def hertz_normal(overlap, Rstar, Estar):
     """Hertz, theory.md (14): elastic normal force magnitude (4/3) E* √R* ξ^{3/2}, S_n = 2 E* a and the
     contact radius a = √(R* ξ)."""
-    a = math.sqrt(Rstar * overlap)
+    a = root(Rstar * overlap)
     return (4.0 / 3.0) * Estar * a * overlap, 2.0 * Estar * a, a
 
 
@@ -68,7 +77,7 @@ def hertz_energy(overlap, Rstar, Estar):
 def dashpot(factor, beta, stiffness, mstar):
     """Damping coefficient [kg/s] of a contact dashpot, −factor · β · √(S m*) (β ≤ 0): the force
     on body 1 is this times the relative velocity — theory.md (15), (18), (20)."""
-    return -factor * beta * math.sqrt(stiffness * mstar)
+    return -factor * beta * root(stiffness * mstar)
 
 
 @helper
@@ -91,7 +100,7 @@ def rotate_history(hx, hy, hz, nx, ny, nz):
     new2 = px * px + py * py + pz * pz
     if new2 == 0.0:
         return 0.0, 0.0, 0.0
-    s = math.sqrt(old2 / new2)
+    s = root(old2 / new2)
     return px * s, py * s, pz * s
 
 
