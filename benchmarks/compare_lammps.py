@@ -20,6 +20,10 @@ and run by LAMMPS in a child process (serial, one OpenMP thread) with
 * the base as ``fix wall/gran … zplane`` and the punch as ``fix wall/gran/region`` on a plane
   region moving at −10 mm/s; ``fix nve/bpm/sphere``.
 
+Known gap: on ``grid100`` LAMMPS's state turns NaN within the first 20 steps with this mapping
+(contacts alone and bonds alone both run; the combination of the two on 100 granules does
+not, for reasons not found yet), so only ``agg1`` gives a LAMMPS figure today.
+
 Both codes run a warm-up, then ``--steps`` timed steps; printed: µs per step and ns per
 bond-step for each, and LAMMPS / dembpm.  No rolling friction in LAMMPS here, and no
 micro-cracking law: dembpm does somewhat more work per step than this LAMMPS model.
