@@ -9,8 +9,8 @@ evaluation store, summarised as the study summarises its spread of experiments.
   (series, summary, HDF5) as it finishes.
 * :func:`members` — the members' values; member *k* depends only on ``seed + k`` (and the
   range), not on N: a larger ensemble extends a smaller one.
-* :func:`run_ensemble` → :class:`EnsembleResult` — per-member table, statistics (mean, sample
-  standard deviation, min, max over the members that have the value) of crushing force and
+* :func:`run_ensemble` → :class:`EnsembleResult` — per-member table, statistics (theory.md (54):
+  mean, sample standard deviation, min, max over the members that have the value) of crushing force and
   displacement, stiffness and energy; the force band on a common displacement grid (mean ± sd,
   min–max envelope, the number of members that reach each point).
 * :meth:`EnsembleResult.write` — ``ensemble_summary.json``, ``members.csv``, ``band.csv`` and

@@ -65,7 +65,7 @@ class SPTProblem:
     that includes the post-crush points can prefer granules whose bonds break at once.
     The stored curve is always the raw one.
 
-    ``granules`` = K > 1: the ensemble objective — a point is scored by the mean of J over the
+    ``granules`` = K > 1: the ensemble objective, theory.md (53) — a point is scored by the mean of J over the
     K granules of seeds ``seed, seed + 1, …, seed + K − 1`` (fixed, so the objective stays
     deterministic).  Each granule is a member problem (:attr:`members`: this problem with one
     seed, whose runs are the very records a single-granule calibration of that seed stores); the
