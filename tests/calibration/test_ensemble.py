@@ -146,3 +146,16 @@ def test_an_ensemble_on_a_dask_cluster_is_the_serial_ensemble(tmp_path):
     assert dask.computed == 2 and dask.statistics() == serial.statistics()
     assert [c["force_N"] for c in dask.curves] == [c["force_N"] for c in serial.curves]
     assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == ["seed_0005", "seed_0006"]
+
+
+@pytest.mark.slow
+def test_an_unreachable_scheduler_is_bad_input_and_writes_nothing(tmp_path):
+    """(slow: Dask gives up connecting after 30 s)"""
+    pytest.importorskip("distributed")
+    cfg = os.path.join(os.path.dirname(__file__), "..", "..", "examples", "calibrate_lf.toml")
+    for cmd in (["spt", *FAST, "--ensemble", "2"], ["calibrate", cfg], ["sensitivity", cfg]):
+        out = tmp_path / cmd[0]
+        r = subprocess.run([sys.executable, "-m", "dembpm.cli", *cmd, "--scheduler", "tcp://127.0.0.1:1",
+                            "--out", str(out)], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+        assert r.returncode == 2 and "cannot reach the Dask scheduler" in r.stderr, r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()

@@ -111,12 +111,14 @@ def cmd_calibrate(a, stack) -> int:
     cfg, objs, out, store = _setup(a)
     problem, space = objs["problem"], objs["space"]
     unit = "N²" if problem.objective_kind == "sse" else "(-)"
-    runlog = _open_out(out, stack)
-    write_json(os.path.join(out, "study.json"), {"command": "calibrate", "config": cfg, "problem": problem.describe(),
-                                                 "fingerprint": problem.fingerprint(), "store": os.path.abspath(store)})
     prog = Progress(a.json)
     init = [space.from_preset(objs["preset"])] if cfg["pso"].get("start_from_preset") else None
-    with _executor(cfg) as ex:
+    with _executor(cfg) as ex:                  # a scheduler that cannot be reached: nothing written
+        runlog = _open_out(out, stack)
+        write_json(os.path.join(out, "study.json"), {"command": "calibrate", "config": cfg,
+                                                     "problem": problem.describe(),
+                                                     "fingerprint": problem.fingerprint(),
+                                                     "store": os.path.abspath(store)})
         ev = Evaluator(problem, ex, store, workers_write=cfg["study"].get("scheduler") is None,
                        stop_after=a.stop_after)
         if not a.json:
@@ -163,14 +165,14 @@ def cmd_sensitivity(a, stack) -> int:
     s = cfg["sensitivity"]
     method = s.get("method", "both")
     base = space.from_preset(objs["preset"]) if s.get("base", "preset") == "preset" else s["base"]
-    runlog = _open_out(out, stack)
-    write_json(os.path.join(out, "study.json"), {"command": "sensitivity", "config": cfg,
-                                                 "problem": problem.describe(), "store": os.path.abspath(store)})
     n_oat = 1 + 2 * len(space) if method in ("oat", "both") else 0
     n_mor = s.get("trajectories", 10) * (len(space) + 1) if method in ("morris", "both") else 0
     prog = Progress(a.json, n_oat + n_mor)
     oat = mor = None
-    with _executor(cfg) as ex:
+    with _executor(cfg) as ex:                  # a scheduler that cannot be reached: nothing written
+        runlog = _open_out(out, stack)
+        write_json(os.path.join(out, "study.json"), {"command": "sensitivity", "config": cfg,
+                                                     "problem": problem.describe(), "store": os.path.abspath(store)})
         ev = Evaluator(problem, ex, store, workers_write=cfg["study"].get("scheduler") is None,
                        stop_after=a.stop_after, progress=prog.record)
         if not a.json:
@@ -249,26 +251,26 @@ def cmd_spt_ensemble(a) -> int:
         how = "from the store" if rec.source == "store" else f"computed in {rec.wall_time_s:.0f} s"
         print(f"  member {done[0]:3d}/{n}: seed {seed}{f', D = {d * 1e3:.3f} mm' if d else ''}: {what} ({how})",
               flush=True)
-    os.makedirs(out, exist_ok=True)
-    with RunLog(out, keep_previous=True) as runlog, _sigterm_stops(), \
-            executor(workers=a.workers, scheduler=a.scheduler) as ex:
-        if not a.json:
-            where = (f"Dask {a.scheduler}" if a.scheduler else
-                     "this process" if a.workers == 0 else f"{a.workers or os.cpu_count()} local processes")
-            print(f"SPT ensemble: {n} {a.preset} granules (seeds {a.seed}..{a.seed + n - 1}"
-                  f"{f', outer diameter uniform in {rng[0] * 1e3:g}–{rng[1] * 1e3:g} mm' if rng else ''}) on {where}; "
-                  f"store {store}", flush=True)
-        try:
-            res = run_ensemble(problem, n, a.seed, rng, ex, store, workers_write=a.scheduler is None,
-                               stop_after=a.stop_after, progress=progress)
-        except (Interrupted, KeyboardInterrupt) as e:
-            print(f"\nstopped: {e or 'interrupted'}; finished members are in {store} (and {runs}). Run the same "
-                  "command again to continue: they are not recomputed.", file=sys.stderr)
-            return 130
-        paths = res.write(out)
-        paths["runs"] = os.path.abspath(runs)
-        paths["run_log"] = runlog.path
-        runlog.write()
+    with _sigterm_stops(), executor(workers=a.workers, scheduler=a.scheduler) as ex:
+        os.makedirs(out, exist_ok=True)         # after the executor: an unreachable scheduler writes nothing
+        with RunLog(out, keep_previous=True) as runlog:
+            if not a.json:
+                where = (f"Dask {a.scheduler}" if a.scheduler else
+                         "this process" if a.workers == 0 else f"{a.workers or os.cpu_count()} local processes")
+                print(f"SPT ensemble: {n} {a.preset} granules (seeds {a.seed}..{a.seed + n - 1}"
+                      f"{f', outer diameter uniform in {rng[0] * 1e3:g}–{rng[1] * 1e3:g} mm' if rng else ''}) on {where}; "
+                      f"store {store}", flush=True)
+            try:
+                res = run_ensemble(problem, n, a.seed, rng, ex, store, workers_write=a.scheduler is None,
+                                   stop_after=a.stop_after, progress=progress)
+            except (Interrupted, KeyboardInterrupt) as e:
+                print(f"\nstopped: {e or 'interrupted'}; finished members are in {store} (and {runs}). Run the same "
+                      "command again to continue: they are not recomputed.", file=sys.stderr)
+                return 130
+            paths = res.write(out)
+            paths["runs"] = os.path.abspath(runs)
+            paths["run_log"] = runlog.path
+            runlog.write()
     summ = res.summary()
     if a.json:
         from ..io.jsontext import json_text
