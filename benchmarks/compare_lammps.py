@@ -9,20 +9,16 @@ is written as a LAMMPS ``bpm/sphere`` data file (the engine's mass-scaled masses
 and run by LAMMPS in a child process (serial, one OpenMP thread) with
 
 * ``pair_style gran/hertz/history`` — Hertz normal force with K_n = 4/3 E* of the pair,
-  tangential history spring K_t = 2/7 K_n, Coulomb friction μ_s, no damping (LAMMPS's
-  restitution-based Hertz damping differs from ours; the arithmetic per contact is the same);
+  tangential history spring K_t = 2/7 K_n, Coulomb friction μ_s, normal and tangential
+  dashpots (LAMMPS's γ_n form, not our restitution-based coefficient: same work per contact);
   bonded pairs keep their contacts (``special_bonds lj 1 1 1``), as dembpm's default;
 * ``bond_style bpm/rotational`` — one bond type with the granule's mean L0: k_r = E A/L0,
-  k_s = G A/L0, bending and twisting stiffnesses from E I/L0 and G J/L0, breaking at the
+  k_s = G A/L0, bending k_b = E I/L0 and twisting k_t = G J/L0 [N·m/rad], breaking at the
   normal force of the preset's breakage strain (LAMMPS's bond law is a linear spring with a
   combined breaking criterion, not the micro-cracking beam: same kind of work per bond,
   different physics);
 * the base as ``fix wall/gran … zplane`` and the punch as ``fix wall/gran/region`` on a plane
   region moving at −10 mm/s; ``fix nve/bpm/sphere``.
-
-Known gap: on ``grid100`` LAMMPS's state turns NaN within the first 20 steps with this mapping
-(contacts alone and bonds alone both run; the combination of the two on 100 granules does
-not, for reasons not found yet), so only ``agg1`` gives a LAMMPS figure today.
 
 Both codes run a warm-up, then ``--steps`` timed steps; printed: µs per step and ns per
 bond-step for each, and LAMMPS / dembpm.  No rolling friction in LAMMPS here, and no
@@ -45,6 +41,12 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import numpy as np  # noqa: E402
 
 
+#: LAMMPS's Hertz damping γ_n [1/(m·s)] (and γ_t = γ_n/2): a dashpot of the same kind as ours, its
+#: value immaterial to the cost.  Without damping LAMMPS's wall contact turns NaN (0/0) when a
+#: sphere touches a plate at rest.
+GAMMA_N = 1e5
+
+
 def lammps_input(data_path: str, m: dict) -> str:
     """The LAMMPS input for the scene described by ``m`` (see :func:`describe`)."""
     kn, kt, mu = m["pair_kn"], m["pair_kt"], m["mu"]
@@ -60,14 +62,14 @@ comm_modify vel yes cutoff {m['comm_cutoff']!r}
 read_data {data_path} extra/bond/per/atom 20 extra/special/per/atom 60
 neighbor {m['skin']} bin
 neigh_modify every 1 delay 0 check yes
-pair_style gran/hertz/history {kn!r} {kt!r} 0.0 0.0 {mu!r} 0
+pair_style gran/hertz/history {kn!r} {kt!r} {m['gamma_n']!r} {m['gamma_t']!r} {mu!r} 1
 pair_coeff * *
 bond_style bpm/rotational break yes smooth no overlay/pair yes
 bond_coeff * {b['kr']!r} {b['ks']!r} {b['kt']!r} {b['kb']!r} {b['fcr']!r} 1e30 1e30 1e30 0.0 0.0 0.0 0.0
-fix base all wall/gran hertz/history {knw!r} {ktw!r} 0.0 0.0 {muw!r} 0 zplane {m['zlo']!r} NULL
+fix base all wall/gran hertz/history {knw!r} {ktw!r} {m['gamma_n']!r} {m['gamma_t']!r} {muw!r} 1 zplane {m['zlo']!r} NULL
 variable dz equal -{m['punch_speed']!r}*time
 region punch plane 0 0 {m['zhi']!r} 0 0 -1 move NULL NULL v_dz units box
-fix top all wall/gran/region hertz/history {knw!r} {ktw!r} 0.0 0.0 {muw!r} 0 region punch
+fix top all wall/gran/region hertz/history {knw!r} {ktw!r} {m['gamma_n']!r} {m['gamma_t']!r} {muw!r} 1 region punch
 fix nve all nve/bpm/sphere
 timestep {m['dt']!r}
 thermo 0
@@ -92,10 +94,11 @@ def describe(sim, preset) -> dict:
     return {"pair_kn": 4 / 3 * estar(core, core), "pair_kt": 2 / 7 * 4 / 3 * estar(core, core),
             "mu": pp.sliding_friction, "wall_kn": 4 / 3 * estar(core, wall), "wall_kt": 2 / 7 * 4 / 3 * estar(core, wall),
             "mu_wall": pw.sliding_friction,
-            "bond": {"kr": kr, "ks": G * A / L0, "kt": G * 2 * I / L0 / L0 ** 2, "kb": bm.youngs_modulus * I / L0 / L0 ** 2,
+            "bond": {"kr": kr, "ks": G * A / L0, "kt": G * 2 * I / L0, "kb": bm.youngs_modulus * I / L0,   # N·m/rad
                      "fcr": kr * (bm.breakage_strain if math.isfinite(bm.breakage_strain) else 1.0) * L0},
             "zlo": float((x[:, 2] - r).min()), "zhi": float((x[:, 2] + r).max()), "punch_speed": 0.01,
-            "dt": sim.dt, "skin": 0.5 * float(np.min(r)), "comm_cutoff": 4.0 * float(np.max(r)), "n_atoms": sim.n_particles, "n_bonds": sim.n_bonds}
+            "gamma_n": GAMMA_N, "gamma_t": 0.5 * GAMMA_N, "dt": sim.dt, "skin": 0.5 * float(np.min(r)),
+            "comm_cutoff": 4.0 * float(np.max(r)), "n_atoms": sim.n_particles, "n_bonds": sim.n_bonds}
 
 
 def write_data(path, sim, m):
