@@ -200,7 +200,8 @@ R_NROWS = 15
 
 @inline_kernel
 def add_own_loads(i, f, t, fx, fy, fz, tx, ty, tz, troll):
-    """Add the loads particle i collected from the contacts it owns."""
+    """Add the loads particle i collected from the contacts it owns; returns the cleared
+    accumulators (fx, fy, fz, tx, ty, tz, troll) for the next owner."""
     f[i, 0] += fx
     f[i, 1] += fy
     f[i, 2] += fz
@@ -208,6 +209,7 @@ def add_own_loads(i, f, t, fx, fy, fz, tx, ty, tz, troll):
     t[i, 1] += ty
     t[i, 2] += tz
     t[i, TQ_ROLL] += troll
+    return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
 
 
 @kernel
@@ -229,13 +231,7 @@ def contact_block(c, i0, i1, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_
     e_end = nbr_off[i1]
     gi = i0                                  # owner of the entry being gathered
     si = i0                                  # owner of the entry being applied
-    fx = 0.0
-    fy = 0.0
-    fz = 0.0
-    tx = 0.0
-    ty = 0.0
-    tz = 0.0
-    troll = 0.0
+    fx, fy, fz, tx, ty, tz, troll = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0    # loads of owner si so far
     for e0 in range(nbr_off[i0], e_end, SIMD_PAIRS):
         e1 = min(e0 + SIMD_PAIRS, e_end)
         # 1. gather the touching pairs
@@ -321,15 +317,8 @@ def contact_block(c, i0, i1, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_
         k = 0
         for e in range(e0, e1):
             while nbr_off[si + 1] <= e:              # the previous owner's entries are done
-                add_own_loads(si, f, t, fx, fy, fz, tx, ty, tz, troll)
+                fx, fy, fz, tx, ty, tz, troll = add_own_loads(si, f, t, fx, fy, fz, tx, ty, tz, troll)
                 si += 1
-                fx = 0.0
-                fy = 0.0
-                fz = 0.0
-                tx = 0.0
-                ty = 0.0
-                tz = 0.0
-                troll = 0.0
             i = si
             j = nbr_j[e]
             if j >= 0:
@@ -391,15 +380,8 @@ def contact_block(c, i0, i1, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_
             nbr_h[e, 1] = hy
             nbr_h[e, 2] = hz
     while si < i1:                                   # the last owners, and particles without entries
-        add_own_loads(si, f, t, fx, fy, fz, tx, ty, tz, troll)
+        fx, fy, fz, tx, ty, tz, troll = add_own_loads(si, f, t, fx, fy, fz, tx, ty, tz, troll)
         si += 1
-        fx = 0.0
-        fy = 0.0
-        fz = 0.0
-        tx = 0.0
-        ty = 0.0
-        tz = 0.0
-        troll = 0.0
 
 
 @parallel_kernel
