@@ -264,12 +264,8 @@ def band_plot(result: EnsembleResult, path: str, experiment: str = "auto") -> st
            if m.get("crushing_point_found") and m.get("crushing_force_N") is not None]
     if cps:
         ax.plot([c[0] * 1e3 for c in cps], [c[1] for c in cps], "C3.", ms=5, label="crushing points")
-    if experiment == "auto":
-        experiment = "uncoated" if result.preset == "uncoated" else "coated"
-    if experiment:
-        from ..data.curves import curve
-        c = curve(experiment)
-        ax.plot(c.displacement_m * 1e3, c.force_N, "k--", lw=1.5, label=f"experiment ({experiment} avg.)")
+    from ..scenarios.plots import plot_experiment
+    plot_experiment(ax, experiment, result.preset)
     st = result.statistics()["crushing_force_N"]
     if st["mean"] is not None:
         sd = f" ± {st['sd']:.2f}" if st["sd"] is not None else ""

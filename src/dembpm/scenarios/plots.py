@@ -9,12 +9,22 @@ from ..io.atomic import pyplot, save_png
 
 
 
+def plot_experiment(ax, experiment="auto", preset=None):
+    """Draw the study's averaged experimental SPT curve (theory.md, section 10) on ``ax``:
+    ``experiment`` "coated", "uncoated", None (none) or "auto" (uncoated for the uncoated
+    ``preset``, else coated)."""
+    if experiment == "auto":
+        experiment = "uncoated" if preset == "uncoated" else "coated"
+    if experiment:
+        from ..data.curves import curve
+        c = curve(experiment)
+        ax.plot(c.displacement_m * 1e3, c.force_N, "k--", label=f"experiment ({experiment} avg.)")
+
+
 def spt_plot(results, path, labels=None, experiment="auto"):
     """Force–displacement of SPT results with the study's averaged experimental curve:
     ``experiment`` "coated", "uncoated", None (no curve) or "auto" (uncoated for the uncoated
     preset, else coated)."""
-    if experiment == "auto":
-        experiment = "uncoated" if results and results[0].config.get("preset") == "uncoated" else "coated"
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for k, r in enumerate(results):
@@ -23,10 +33,7 @@ def spt_plot(results, path, labels=None, experiment="auto"):
         cp = r.summary.get("crushing_displacement_m")
         if cp is not None and np.isfinite(cp):
             ax.plot([cp * 1e3], [r.summary["crushing_force_N"]], "o", color="C%d" % k)
-    if experiment:                          # the shipped averaged curve (theory.md, section 10)
-        from ..data.curves import curve
-        c = curve(experiment)
-        ax.plot(c.displacement_m * 1e3, c.force_N, "k--", label=f"experiment ({experiment} avg.)")
+    plot_experiment(ax, experiment, results[0].config.get("preset") if results else None)
     ax.set_xlabel("punch displacement [mm]")
     ax.set_ylabel("punch force [N]")
     ax.legend()
