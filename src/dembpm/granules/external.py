@@ -44,6 +44,11 @@ def load_granule(path: str, preset: Preset) -> Agglomerate:
     return from_musen(musen.read(path), preset, path)
 
 
+def live_bonds(scene: musen.Scene) -> np.ndarray:
+    """Mask of the scene's bonds still active at its time point (broken ones are left out)."""
+    return scene.bond_activity[:, 1] > scene.time
+
+
 def from_musen(scene: musen.Scene, preset: Preset, path: str = "scene") -> Agglomerate:
     """The spheres and solid bonds of a MUSEN scene as a template, centred on its centroid."""
     if scene.n_spheres == 0:
@@ -66,7 +71,7 @@ def from_musen(scene: musen.Scene, preset: Preset, path: str = "scene") -> Agglo
     if np.any(material == 1) and preset.coating is None:
         raise V.ParameterError(f"{path}: coating spheres, but preset {preset.name} has no coating material")
     index = {int(i): k for k, i in enumerate(scene.sphere_id)}
-    live = scene.bond_activity[:, 1] > scene.time          # bonds already broken in the scene are left out
+    live = live_bonds(scene)
     bi = np.array([index[int(i)] for i in scene.bond_left[live]], np.int64)
     bj = np.array([index[int(i)] for i in scene.bond_right[live]], np.int64)
     btype = (material[bi] + material[bj]).astype(np.int64)   # 0 core-core, 1 core-coating, 2 coating-coating
@@ -262,7 +267,8 @@ def _limit(v: float) -> float:
     return math.inf if v >= NO_LIMIT_PA else float(v)
 
 
-def preset_from_musen(scene: musen.Scene, preset: Preset, path: str = "scene", wall_compound: str | None = None):
+def preset_from_musen(scene: musen.Scene, preset: Preset, path: str = "scene", wall_compound: str | None = None,
+                      granule: Agglomerate | None = None):
     """``preset`` with the scene's compounds and interactions applied, and notes in words.
 
     Applied: each sphere compound's E, ν and density (MUSEN has no mass scaling: the file's
@@ -274,7 +280,7 @@ def preset_from_musen(scene: musen.Scene, preset: Preset, path: str = "scene", w
     law, breakage strains, the damage scale, the contact model, the mass scaling."""
     if scene.n_spheres == 0:
         raise V.ParameterError(f"{path}: the scene has no spheres")
-    granule = from_musen(scene, preset, path)
+    granule = from_musen(scene, preset, path) if granule is None else granule     # its materials and bond types
     mats = [preset.core] + ([preset.coating] if preset.coating is not None else [])
     comp = scene.compounds
     changes, notes = {}, []
@@ -297,8 +303,7 @@ def preset_from_musen(scene: musen.Scene, preset: Preset, path: str = "scene", w
             notes.append(f"{name}: density {pr[0]:g} kg/m³ in the file read as {pr[0] / preset.mass_scaling:g} kg/m³ "
                          f"× the preset's mass scaling {preset.mass_scaling:g}")
     types = list(preset.bonds)
-    live = scene.bond_activity[:, 1] > scene.time
-    bkeys = [k for k, a in zip(scene.bond_compound, live) if a]
+    bkeys = [k for k, a in zip(scene.bond_compound, live_bonds(scene)) if a]
     for t in range(len(types)):
         keys = {k for k, bt in zip(bkeys, granule.bond_type) if bt == t}
         if not keys:
@@ -373,9 +378,11 @@ def load_external(path: str, preset: Preset, *, plates: str = "preset", material
             raise V.ParameterError(f"--granule {path!r}: no such file")
         scene = musen.read(path)
         pl = scene_plates(scene, path) if plates == "scene" else None
+        granule = from_musen(scene, preset, path)    # materials matched by name: the same for the new preset
         changes, notes = {}, []
         if materials == "scene":
             preset, changes, notes = preset_from_musen(scene, preset, path,
-                                                       wall_compound=pl.compound if pl is not None else None)
-        return External(from_musen(scene, preset, path), preset, pl, changes, notes)
+                                                       wall_compound=pl.compound if pl is not None else None,
+                                                       granule=granule)
+        return External(granule, preset, pl, changes, notes)
     return External(load_granule(path, preset), preset, None, {}, [])
