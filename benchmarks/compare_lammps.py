@@ -127,8 +127,7 @@ def lammps_worker(input_path: str, warmup: int, steps: int) -> dict:
     t0 = time.perf_counter()
     lmp.command(f"run {steps} pre no post no")
     wall = time.perf_counter() - t0
-    return {"us_per_step": wall / steps * 1e6, "n_bonds": lmp.get_natoms() and lmp.extract_global("nbonds"),
-            "n_atoms": lmp.get_natoms()}
+    return {"us_per_step": wall / steps * 1e6}
 
 
 def _mpi_lib_env() -> dict:
