@@ -9,7 +9,8 @@ from dembpm.granules.presets import preset
 from dembpm.engine import Bonds, Particles, PlaneWall, Simulation
 
 
-def scene(name: str, seed: int = 1, threads: int = 1, dt: float = 5e-8, packing: str | None = None):
+def scene(name: str, seed: int = 1, threads: int = 1, dt: float = 5e-8, packing: str | None = None,
+          backend: str = "cpu"):
     """'agg1': one LF granule; 'grid100': 10 x 10 of them side by side (random orientations);
     a steel base plate and a punch moving down at 10 mm/s.  ``packing``: the granules' packing
     (default the preset's, force-biased; "free" gives the scenes measured before it)."""
@@ -34,4 +35,24 @@ def scene(name: str, seed: int = 1, threads: int = 1, dt: float = 5e-8, packing:
     walls = [PlaneWall((0, 0, zlo), (0, 0, 1), material="steel", name="base"),
              PlaneWall((0, 0, zhi), (0, 0, -1), material="steel", velocity=(0, 0, -0.01), name="punch")]
     return Simulation(Particles(x, r, np.zeros(len(x), int)), p.material_table(), bond_models=p.bond_models(),
-                      bonds=bonds, walls=walls, dt=dt, mass_scaling=p.mass_scaling, seed=seed, threads=threads)
+                      bonds=bonds, walls=walls, dt=dt, mass_scaling=p.mass_scaling, seed=seed, threads=threads,
+                      backend=backend)
+
+
+def small_granule_between_plates(D=1.0e-3, punch_speed=5.0, dt=1e-7, seed=1, backend="cpu"):
+    """A 41-sphere granule with the LF preset's materials and bond law (1 mm, 0.25 mm spheres)
+    between a base plate and a punch moving down at ``punch_speed`` [m/s]: bonds break within a
+    few hundred steps (small enough for Numba's CUDA simulator)."""
+    from dembpm.granules.bonds import gap_window_pairs
+    from dembpm.granules.packing import pack_sphere
+    p = preset("LF")
+    d = 0.25e-3
+    pk = pack_sphere(D, d, 0.36, seed=seed)
+    i, j = gap_window_pairs(pk.position, pk.radius, -0.5 * d, 0.5 * d)
+    x = pk.position
+    zlo, zhi = x[:, 2].min() - 0.5 * d, x[:, 2].max() + 0.5 * d
+    walls = [PlaneWall((0, 0, zlo), (0, 0, 1), material="steel", name="base"),
+             PlaneWall((0, 0, zhi), (0, 0, -1), material="steel", velocity=(0, 0, -punch_speed), name="punch")]
+    return Simulation(Particles(x, pk.radius, np.zeros(len(x), int)), p.material_table(),
+                      bond_models=p.bond_models(), bonds=Bonds(i, j, 0), walls=walls, dt=dt,
+                      mass_scaling=p.mass_scaling, seed=seed, backend=backend)

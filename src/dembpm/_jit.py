@@ -58,8 +58,12 @@ body = numba.njit(inline="always", error_model="numpy", cache=True)
 
 def helper(fn):
     """Decorator for the sub-models the entry points call (``hertz_normal``, ``carry_vector``,
-    ``uniform``, …): registered for every Numba target, so CPU and CUDA code resolve the same
-    function; from Python it runs as ordinary Python (same IEEE arithmetic)."""
+    ``uniform``, …): registered for Numba's CPU target (inlined), and marked so that the CUDA
+    backend compiles a device version of the same source (numba-cuda rejects inlined
+    ``register_jitable`` overloads when compiling for a real GPU:
+    :func:`dembpm.engine.cuda_kernels.device_version`); from Python it runs as ordinary Python
+    (same IEEE arithmetic)."""
+    fn.dembpm_helper = True
     return register_jitable(inline="always", error_model="numpy")(fn)
 
 

@@ -154,6 +154,18 @@ D_LY = 13
 D_LZ = 14
 N_DIAG = 15
 
+# ---------------------------------------------------------------- CUDA backend control vector ctl (N_CTL,) int64
+G_DONE = 0                 # steps completed in this call
+G_ERRKEY = 1               # smallest error key of this step (atomic min; NO_ERROR_KEY: none)
+G_LEAVING = 2              # 1: a particle left the domain in this step
+G_BROKE = 3                # 1: a bond broke in this step
+G_REBUILD = 4              # copy of ip[IP_REBUILD] for the host (read once per step)
+G_CODE = 5                 # copy of status[S_CODE] for the host
+N_CTL = 6
+NO_ERROR_KEY = 2 ** 62
+ERRKEY_SHIFT = 2 ** 40     # error key = (block · 2 + rank) · ERRKEY_SHIFT + index (rank 0: NaN/domain
+                           # of particle index, 1: overlap of neighbour entry index)
+
 # ---------------------------------------------------------------- torque accumulator t (N, N_TORQUE)
 TQ_X = 0                   # torque [N m], x, y, z in TQ_X .. TQ_X + 2 (rolling torque included)
 TQ_ROLL = 3                # Σ over the particle's contacts of μ_r R |F_n,el| [N m]: the rolling part's

@@ -38,7 +38,7 @@ def cell_index(x, y, z, lo, cell, nc):
 
 
 @inline_kernel
-def _bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
+def bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
     for q in range(adj_off[i], adj_off[i + 1]):
         b = adj_b[q]
         if bstate[b] == CAUSE_NONE and (bL[b] == j or bR[b] == j):
@@ -83,7 +83,7 @@ def _scan(i, fill, start, x, rad, cell_start, order, lo, cell, nc, skin, exclude
                     cut = ri + rad[j] + skin
                     if ex * ex + ey * ey + ez * ez >= cut * cut:
                         continue
-                    if exclude_bonded and _bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
+                    if exclude_bonded and bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
                         continue
                     if fill:
                         _put(k, i, j, nbr_j, nbr_h, live_off, live_j, live_h)

@@ -144,6 +144,22 @@ def morton_key(x, lo, h):
     return key
 
 
+BACKENDS = ("cpu", "cuda")
+
+
+def check_backend(backend) -> str:
+    """The backend name, checked: ``"cpu"``, or ``"cuda"`` where numba-cuda and a GPU (or Numba's
+    CUDA simulator) are there — else a one-line :class:`ParameterError` saying what is missing."""
+    if backend not in BACKENDS:
+        raise V.ParameterError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    if backend == "cuda":
+        from .cuda_backend import unavailable_reason
+        reason = unavailable_reason()
+        if reason:
+            raise V.ParameterError(reason)
+    return backend
+
+
 def _as_walls(walls):
     out = []
     for w in walls:
@@ -164,7 +180,8 @@ class Simulation:
     the run stops with a :class:`SimulationError`), ``rolling_limit`` (the rolling-friction torque
     resists a spin but never reverses it within a step, theory.md (22a) — default; False: applied
     in full, as MUSEN does), ``overlap_guard`` (an overlap beyond this
-    fraction of the smaller radius stops the run), ``threads``.
+    fraction of the smaller radius stops the run), ``threads``, ``backend`` (``"cpu"``: the compiled
+    CPU loop; ``"cuda"``: the same physics on an NVIDIA GPU, :mod:`dembpm.engine.cuda_backend`).
 
     Set-up runs in named steps (each a method below): check the inputs, choose the domain and
     the linked cells, place the particles (Morton order), bonds (sorted, blocked, coloured),
@@ -174,7 +191,8 @@ class Simulation:
     def __init__(self, particles: Particles, materials: MaterialTable, *, bond_models=(), bonds=None,
                  walls=(), dt=None, gravity=(0.0, 0.0, -9.81), mass_scaling=1.0, seed=0, skin=None,
                  domain=None, contacts_between_bonded=True, overlap_guard=0.5, threads=1,
-                 sort_particles=True, advisor_factor=0.1, remove_escaped=True, rolling_limit=True):
+                 sort_particles=True, advisor_factor=0.1, remove_escaped=True, rolling_limit=True, backend="cpu"):
+        self.backend = check_backend(backend)
         bonds = self._check_inputs(particles, materials, bond_models, bonds, walls)
         self._check_settings(gravity, mass_scaling, seed, overlap_guard, threads, contacts_between_bonded)
         self.remove_escaped = bool(remove_escaped)
@@ -574,8 +592,12 @@ class Simulation:
         while self.step < target:
             to_output = interval - (self._interval_steps % interval) if interval else target - self.step
             nrun = min(target - self.step, to_output)
-            P, NB, B, W, T, S = self._tuples()
-            done = K.run_steps(nrun, self.step, P, NB, B, W, T, S, self._log, self._fp, self._ip, self._status)
+            if self.backend == "cuda":
+                from . import cuda_backend
+                done = cuda_backend.run_steps(self, nrun)
+            else:
+                P, NB, B, W, T, S = self._tuples()
+                done = K.run_steps(nrun, self.step, P, NB, B, W, T, S, self._log, self._fp, self._ip, self._status)
             self.step += done
             self._interval_steps += done
             code = self._status[L.S_CODE]
@@ -881,3 +903,8 @@ class Simulation:
         log_ = sum(a.nbytes for a in self._log)
         return dict(particles=part, contacts=contacts, bonds=bonds, log=log_,
                     total=part + contacts + bonds + log_)
+
+    def device_memory_bytes(self) -> dict | None:
+        """CUDA backend: bytes of the device arrays at the last run (particles, contacts, bonds,
+        total); None before a CUDA run."""
+        return dict(self._device_bytes) if getattr(self, "_device_bytes", None) else None

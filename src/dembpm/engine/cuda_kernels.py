@@ -1,0 +1,715 @@
+"""CUDA kernels of one time step (the CUDA backend; driven by :mod:`dembpm.engine.cuda_backend`).
+
+Imported only when the CUDA backend is chosen (it needs ``numba-cuda``).  The physics are the
+very functions the CPU kernels inline: each ``@body`` entry point of :mod:`dembpm.physics`
+(``contact_force``, ``bond_step``, ``limited_spin``, ``wall_gap``, ``schedule_velocity``) is
+compiled here once more as a CUDA device function from its Python source (``fn.py_func``),
+with the ``@helper`` sub-models it calls compiled the same way (:func:`device_version`).  So no
+law is written twice.
+
+Deterministic accumulation without float atomics, in two passes:
+
+* one thread per element computes it and writes its result to the element's own slots
+  (a neighbour entry: ``res[e, RC_*]``; a bond: ``bres[b, RB_*]``);
+* one thread per particle then gathers, in a fixed order, what its elements give it: the
+  entries it is the partner of (``rev``, ascending entry index), the entries it owns (in entry
+  order, summed from zero and added at once), its bonds (``badj``, ascending bond slot) — and
+  integrates.  This is the CPU kernels' order whenever the CPU has one contact block and one
+  bond block (a small granule); with several blocks only the order of the partner terms
+  differs (the CPU takes them block colour by block colour).
+
+Integer atomics only count (cell and partner counts) and take slots, whose order is then fixed
+by sorting each short list; the smallest error key is found with an integer ``atomic.min``.
+Per-block wall reactions are summed particle by particle in slot order, as the CPU does.
+"""
+import math
+import types
+
+from numba import cuda
+
+from ..layout import (CAUSE_LEFT_DOMAIN, CAUSE_NONE, ERR_DOMAIN, ERR_NAN, ERR_OVERLAP, ERRKEY_SHIFT,
+                      FP_CELL, FP_DT, FP_GUARD, FP_GX, FP_GY, FP_GZ, FP_HI, FP_LO, FP_REMOVED_KE, FP_REMOVED_P,
+                      FP_SKIN, G_BROKE, G_CODE, G_DONE, G_ERRKEY, G_LEAVING, G_REBUILD, IP_BONDED_CONTACTS,
+                      IP_FIRST, IP_NCELL, IP_NREBUILD, IP_REBUILD, IP_REMOVE_ESCAPED, IP_ROLLING_LIMIT,
+                      MOTION_FREE, MOTION_LEAVING, MOTION_REMOVED, NO_ERROR_KEY, NO_PARTNER, P_BETA, P_ESTAR,
+                      P_GSTAR, P_KN, P_KT, P_MODEL, P_MU_R, P_MU_S, S_CAUSE, S_CODE, S_I, S_J, S_NREMOVED,
+                      S_STEP, ST_OK, ST_UNSTABLE, T_E, T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX,
+                      T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W, TQ_ROLL)
+from ..physics.bond import bond_step
+from ..physics.contact import contact_force, limited_spin
+from ..physics.walls import schedule_velocity, wall_gap
+from .neighbor import bonded_active, cell_index
+
+
+
+def device_version(fn, _made={}):
+    """``fn``'s Python source compiled as a CUDA device function, every ``@helper`` it calls
+    replaced by the helper's own device version (recursively): the same code, with no
+    ``register_jitable`` inlining, which numba-cuda cannot compile for a real GPU."""
+    py = getattr(fn, "py_func", fn)
+    if py not in _made:
+        env = dict(py.__globals__)
+        for name in py.__code__.co_names:
+            obj = env.get(name)
+            if getattr(obj, "dembpm_helper", False):
+                env[name] = device_version(obj)
+        _made[py] = cuda.jit(device=True)(types.FunctionType(py.__code__, env, py.__name__, py.__defaults__,
+                                                             py.__closure__))
+    return _made[py]
+
+
+# the shared physics (and two neighbour-search helpers), compiled for the device from their Python source
+d_contact_force = device_version(contact_force)
+d_bond_step = device_version(bond_step)
+d_limited_spin = device_version(limited_spin)
+d_wall_gap = device_version(wall_gap)
+d_schedule_velocity = device_version(schedule_velocity)
+d_cell_index = device_version(cell_index)
+d_bonded_active = device_version(bonded_active)
+
+# result slots of a neighbour entry, res (entries, N_RC) — contact_force's loads, in its order
+RC_F = 0           # 3: force on the owner i (the partner receives −F)
+RC_T1 = 3          # 3: torque on i
+RC_T2 = 6          # 3: torque on the partner
+RC_MR1 = 9         # rolling-torque size on i
+RC_MR2 = 10        # rolling-torque size on the partner
+N_RC = 11
+# result slots of a bond, bres (bonds, N_RB)
+RB_FL = 0          # 3: force on L (R receives −F)
+RB_TL = 3          # 3: torque on L
+RB_TR = 6          # 3: torque on R
+N_RB = 9
+# break record of a bond, brec (bonds, N_BR): at the step it broke
+BR_POS = 0         # 3: midpoint of its particles [m]
+BR_STRAIN = 3      # strain [-]
+N_BR = 4
+
+THREADS = 128      # threads per block of every element-parallel launch
+
+
+def grid(n: int) -> tuple:
+    """Launch configuration covering n threads."""
+    return (max(1, (n + THREADS - 1) // THREADS), THREADS)
+
+
+# ---------------------------------------------------------------- generic
+@cuda.jit
+def k_fill(a, val):
+    k = cuda.grid(1)
+    if k < a.shape[0]:
+        a[k] = val
+
+
+@cuda.jit
+def k_scan_parts(src, n, chunk, part):
+    """Part sums of consecutive chunks (exclusive scan, pass 1)."""
+    g = cuda.grid(1)
+    if g < part.shape[0]:
+        s = 0
+        for k in range(g * chunk, min(n, (g + 1) * chunk)):
+            s += src[k]
+        part[g] = s
+
+
+@cuda.jit
+def k_scan_top(part):
+    """Exclusive prefix of the part sums (pass 2, one thread)."""
+    if cuda.grid(1) == 0:
+        s = 0
+        for g in range(part.shape[0]):
+            c = part[g]
+            part[g] = s
+            s += c
+
+
+@cuda.jit
+def k_scan_out(src, n, chunk, part, out):
+    """out[0] = 0, out[k + 1] = src[0] + … + src[k] (pass 3)."""
+    g = cuda.grid(1)
+    if g < part.shape[0]:
+        s = part[g]
+        if g == 0:
+            out[0] = 0
+        for k in range(g * chunk, min(n, (g + 1) * chunk)):
+            s += src[k]
+            out[k + 1] = s
+
+
+@cuda.jit(device=True)
+def sort_segment(a, lo, hi):
+    """Insertion sort of a[lo:hi] ascending (short lists: a cell, a particle's partners)."""
+    for p in range(lo + 1, hi):
+        key = a[p]
+        q = p - 1
+        while q >= lo and a[q] > key:
+            a[q + 1] = a[q]
+            q -= 1
+        a[q + 1] = key
+
+
+# ---------------------------------------------------------------- neighbour list
+@cuda.jit
+def k_cells(x, fp, ip, cell_of, cell_cnt):
+    """Cell of each particle and the particles per cell (counting sort, pass 1)."""
+    i = cuda.grid(1)
+    if i < x.shape[0]:
+        nc = ip[IP_NCELL:IP_NCELL + 3]
+        cx, cy, cz = d_cell_index(x[i, 0], x[i, 1], x[i, 2], fp[FP_LO:FP_LO + 3], fp[FP_CELL:FP_CELL + 3], nc)
+        c = (cz * nc[1] + cy) * nc[0] + cx
+        cell_of[i] = c
+        cuda.atomic.add(cell_cnt, c, 1)
+
+
+@cuda.jit
+def k_cell_place(cell_of, cell_start, cell_fill, order):
+    i = cuda.grid(1)
+    if i < cell_of.shape[0]:
+        c = cell_of[i]
+        order[cell_start[c] + cuda.atomic.add(cell_fill, c, 1)] = i
+
+
+@cuda.jit
+def k_cell_sort(cell_start, order):
+    """Particles of each cell ascending: the CPU's stable counting sort, whatever the slot order."""
+    c = cuda.grid(1)
+    if c < cell_start.shape[0] - 1:
+        sort_segment(order, cell_start[c], cell_start[c + 1])
+
+
+@cuda.jit(device=True)
+def scan_particle(i, fill, start, x, rad, fixed, cell_start, order, fp, ip, adj_off, adj_b, bL, bR, bstate,
+                  wkind, wp, wa, wr, old_off, old_j, old_h, nj, nh, ni):
+    """Count (fill False) or write from ``start`` the half-list entries of particle i: partners
+    j > i within the skin in the 27 cells around it (cells ascending in z, y, x, particles
+    ascending in each), then the walls within the skin — the CPU's order.  A written entry takes
+    the tangential history of the same pair in the old list."""
+    if fixed[i] == MOTION_REMOVED:
+        return 0
+    skin = fp[FP_SKIN]
+    nc = ip[IP_NCELL:IP_NCELL + 3]
+    exclude_bonded = ip[IP_BONDED_CONTACTS] == 0
+    xi = x[i, 0]
+    yi = x[i, 1]
+    zi = x[i, 2]
+    ri = rad[i]
+    cx, cy, cz = d_cell_index(xi, yi, zi, fp[FP_LO:FP_LO + 3], fp[FP_CELL:FP_CELL + 3], nc)
+    k = start
+    for dz in range(-1, 2):
+        qz = cz + dz
+        if qz < 0 or qz >= nc[2]:
+            continue
+        for dy in range(-1, 2):
+            qy = cy + dy
+            if qy < 0 or qy >= nc[1]:
+                continue
+            for dx in range(-1, 2):
+                qx = cx + dx
+                if qx < 0 or qx >= nc[0]:
+                    continue
+                c = (qz * nc[1] + qy) * nc[0] + qx
+                for q in range(cell_start[c], cell_start[c + 1]):
+                    j = order[q]
+                    if j <= i or fixed[j] == MOTION_REMOVED:
+                        continue
+                    ex = x[j, 0] - xi
+                    ey = x[j, 1] - yi
+                    ez = x[j, 2] - zi
+                    cut = ri + rad[j] + skin
+                    if ex * ex + ey * ey + ez * ez >= cut * cut:
+                        continue
+                    if exclude_bonded and d_bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
+                        continue
+                    if fill:
+                        put_entry(k, i, j, old_off, old_j, old_h, nj, nh, ni)
+                    k += 1
+    for w in range(wkind.shape[0]):
+        gap, nx, ny, nz = d_wall_gap(wkind[w], wp[w, 0], wp[w, 1], wp[w, 2], wa[w, 0], wa[w, 1], wa[w, 2],
+                                     wr[w], xi, yi, zi, ri)
+        if gap < skin:
+            if fill:
+                put_entry(k, i, -1 - w, old_off, old_j, old_h, nj, nh, ni)
+            k += 1
+    return k - start
+
+
+@cuda.jit(device=True)
+def put_entry(k, i, j, old_off, old_j, old_h, nj, nh, ni):
+    nj[k] = j
+    ni[k] = i
+    h0 = 0.0
+    h1 = 0.0
+    h2 = 0.0
+    for q in range(old_off[i], old_off[i + 1]):
+        if old_j[q] == j:
+            h0 = old_h[q, 0]
+            h1 = old_h[q, 1]
+            h2 = old_h[q, 2]
+            break
+    nh[k, 0] = h0
+    nh[k, 1] = h1
+    nh[k, 2] = h2
+
+
+@cuda.jit
+def k_count(x, rad, fixed, cell_start, order, fp, ip, adj_off, adj_b, bL, bR, bstate, wkind, wp, wa, wr,
+            old_off, old_j, old_h, cnt):
+    i = cuda.grid(1)
+    if i < x.shape[0]:
+        cnt[i] = scan_particle(i, False, 0, x, rad, fixed, cell_start, order, fp, ip, adj_off, adj_b, bL, bR,
+                               bstate, wkind, wp, wa, wr, old_off, old_j, old_h, old_j, old_h, old_j)
+
+
+@cuda.jit
+def k_fill_list(x, rad, fixed, cell_start, order, fp, ip, adj_off, adj_b, bL, bR, bstate, wkind, wp, wa, wr,
+                old_off, old_j, old_h, noff, nj, nh, ni, xref):
+    i = cuda.grid(1)
+    if i < x.shape[0]:
+        scan_particle(i, True, noff[i], x, rad, fixed, cell_start, order, fp, ip, adj_off, adj_b, bL, bR,
+                      bstate, wkind, wp, wa, wr, old_off, old_j, old_h, nj, nh, ni)
+        xref[i, 0] = x[i, 0]
+        xref[i, 1] = x[i, 1]
+        xref[i, 2] = x[i, 2]
+
+
+@cuda.jit
+def k_rebuilt(ip, wp, wref):
+    if cuda.grid(1) == 0:
+        for w in range(wp.shape[0]):
+            wref[w, 0] = wp[w, 0]
+            wref[w, 1] = wp[w, 1]
+            wref[w, 2] = wp[w, 2]
+        ip[IP_REBUILD] = 0
+        ip[IP_NREBUILD] += 1
+
+
+@cuda.jit
+def k_owner(noff, ni):
+    """Owner of each entry (for a list that came from the host)."""
+    i = cuda.grid(1)
+    if i < noff.shape[0] - 1:
+        for e in range(noff[i], noff[i + 1]):
+            ni[e] = i
+
+
+@cuda.jit
+def k_rev_count(nj, total, rcnt):
+    e = cuda.grid(1)
+    if e < total:
+        j = nj[e]
+        if j >= 0:
+            cuda.atomic.add(rcnt, j, 1)
+
+
+@cuda.jit
+def k_rev_place(nj, total, roff, rfill, rev):
+    e = cuda.grid(1)
+    if e < total:
+        j = nj[e]
+        if j >= 0:
+            rev[roff[j] + cuda.atomic.add(rfill, j, 1)] = e
+
+
+@cuda.jit
+def k_rev_sort(roff, rev):
+    i = cuda.grid(1)
+    if i < roff.shape[0] - 1:
+        sort_segment(rev, roff[i], roff[i + 1])
+
+
+# ---------------------------------------------------------------- one step
+@cuda.jit
+def k_wall_velocity(step, dt, st, sv, sn, wv):
+    """Wall velocities at the start of ``step``: consistent with the half-step particle velocities."""
+    if cuda.grid(1) == 0:
+        time = step * dt
+        tw = max(time - 0.5 * dt, 0.0)
+        for k in range(wv.shape[0]):
+            vx, vy, vz = d_schedule_velocity(st[k], sv[k], sn[k], tw)
+            wv[k, 0] = vx
+            wv[k, 1] = vy
+            wv[k, 2] = vz
+
+
+@cuda.jit
+def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, ptab, wkind, wp, wa, wr, wmat, wv, fp, pblock,
+               res, touch, ctl):
+    """One thread per neighbour entry: the contact through the shared
+    :func:`~dembpm.physics.contact.contact_force`, its loads to the entry's slots, its history
+    in place (an entry apart: history reset)."""
+    e = cuda.grid(1)
+    if e >= total:
+        return
+    dt = fp[FP_DT]
+    guard = fp[FP_GUARD]
+    i = ni[e]
+    j = nj[e]
+    ri = rad[i]
+    if j >= 0:
+        ex = x[j, 0] - x[i, 0]
+        ey = x[j, 1] - x[i, 1]
+        ez = x[j, 2] - x[i, 2]
+        rj = rad[j]
+        rs = ri + rj
+        d2 = ex * ex + ey * ey + ez * ez
+        if d2 >= rs * rs:
+            nh[e, 0] = 0.0
+            nh[e, 1] = 0.0
+            nh[e, 2] = 0.0
+            touch[e] = 0
+            return
+        dd = math.sqrt(d2)
+        inv = 1.0 / dd
+        mi = mass[i]
+        mj = mass[j]
+        a = mat[i]
+        b = mat[j]
+        ov = rs - dd
+        (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel, mr1, mr2) = d_contact_force(
+            ex * inv, ey * inv, ez * inv, ov, ri, rj, ri * rj / rs, mi * mj / (mi + mj),
+            v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
+            v[j, 0], v[j, 1], v[j, 2], w[j, 0], w[j, 1], w[j, 2],
+            nh[e, 0], nh[e, 1], nh[e, 2],
+            (ptab[a, b, P_MODEL], ptab[a, b, P_ESTAR], ptab[a, b, P_GSTAR], ptab[a, b, P_BETA],
+             ptab[a, b, P_MU_S], ptab[a, b, P_MU_R], ptab[a, b, P_KN], ptab[a, b, P_KT]), dt)
+        if ov > guard * min(ri, rj):
+            cuda.atomic.min(ctl, G_ERRKEY, ((int(i) // pblock) * 2 + 1) * ERRKEY_SHIFT + e)
+    else:
+        q = -1 - j
+        gap, nx, ny, nz = d_wall_gap(wkind[q], wp[q, 0], wp[q, 1], wp[q, 2], wa[q, 0], wa[q, 1], wa[q, 2], wr[q],
+                                     x[i, 0], x[i, 1], x[i, 2], ri)
+        if gap >= 0.0:
+            nh[e, 0] = 0.0
+            nh[e, 1] = 0.0
+            nh[e, 2] = 0.0
+            touch[e] = 0
+            return
+        a = mat[i]
+        b = wmat[q]
+        (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel, mr1, mr2) = d_contact_force(
+            nx, ny, nz, -gap, ri, 0.0, ri, mass[i],
+            v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
+            wv[q, 0], wv[q, 1], wv[q, 2], 0.0, 0.0, 0.0,
+            nh[e, 0], nh[e, 1], nh[e, 2],
+            (ptab[a, b, P_MODEL], ptab[a, b, P_ESTAR], ptab[a, b, P_GSTAR], ptab[a, b, P_BETA],
+             ptab[a, b, P_MU_S], ptab[a, b, P_MU_R], ptab[a, b, P_KN], ptab[a, b, P_KT]), dt)
+        if -gap > guard * ri:
+            cuda.atomic.min(ctl, G_ERRKEY, ((int(i) // pblock) * 2 + 1) * ERRKEY_SHIFT + e)
+    res[e, RC_F] = Fx
+    res[e, RC_F + 1] = Fy
+    res[e, RC_F + 2] = Fz
+    res[e, RC_T1] = T1x
+    res[e, RC_T1 + 1] = T1y
+    res[e, RC_T1 + 2] = T1z
+    res[e, RC_T2] = T2x
+    res[e, RC_T2 + 1] = T2y
+    res[e, RC_T2 + 2] = T2z
+    res[e, RC_MR1] = mr1
+    res[e, RC_MR2] = mr2
+    nh[e, 0] = hx
+    nh[e, 1] = hy
+    nh[e, 2] = hz
+    touch[e] = 1
+
+
+@cuda.jit
+def k_bonds(step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
+            btab, dt, seed, bres, brec, ctl):
+    """One thread per bond: kinematics, law and breakage through the shared
+    :func:`~dembpm.physics.bond.bond_step`; loads to the bond's slots; a break recorded with the
+    midpoint and strain the CPU's log takes."""
+    b = cuda.grid(1)
+    if b >= bL.shape[0] or bstate[b] != CAUSE_NONE:
+        return
+    L = bL[b]
+    R = bR[b]
+    if fixed[L] == MOTION_REMOVED or fixed[R] == MOTION_REMOVED:
+        bstate[b] = CAUSE_LEFT_DOMAIN
+        bbreak[b] = step
+        record_break(b, L, R, x, bL0, brec)
+        ctl[G_BROKE] = 1
+        return
+    ty = btype[b]
+    (cause, eps, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz,
+     xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events) = d_bond_step(
+        x[L, 0] - x[R, 0], x[L, 1] - x[R, 1], x[L, 2] - x[R, 2],
+        v[L, 0], v[L, 1], v[L, 2], v[R, 0], v[R, 1], v[R, 2],
+        w[L, 0], w[L, 1], w[L, 2], w[R, 0], w[R, 1], w[R, 2],
+        dt, bd[b], bL0[b],
+        (btab[ty, T_LAW], btab[ty, T_E], btab[ty, T_G], btab[ty, T_SIG_Y], btab[ty, T_SIG_YC],
+         btab[ty, T_EPS_B], btab[ty, T_EPS_BC], btab[ty, T_SIG_MAX], btab[ty, T_TAU_MAX], btab[ty, T_W],
+         btab[ty, T_SHEAR]),
+        (bxi[b, 0], bxi[b, 1], bxi[b, 2], bMn[b], bMt[b, 0], bMt[b, 1], bMt[b, 2],
+         bep[b], float(bevents[b])), seed, bid[b])
+    bxi[b, 0] = xix
+    bxi[b, 1] = xiy
+    bxi[b, 2] = xiz
+    bMn[b] = Mn
+    bMt[b, 0] = Mtx
+    bMt[b, 1] = Mty
+    bMt[b, 2] = Mtz
+    bep[b] = eps_p
+    bevents[b] = int(events)
+    if cause != CAUSE_NONE:
+        bstate[b] = int(cause)
+        bbreak[b] = step
+        record_break(b, L, R, x, bL0, brec)
+        ctl[G_BROKE] = 1
+        return
+    bres[b, RB_FL] = FLx
+    bres[b, RB_FL + 1] = FLy
+    bres[b, RB_FL + 2] = FLz
+    bres[b, RB_TL] = TLx
+    bres[b, RB_TL + 1] = TLy
+    bres[b, RB_TL + 2] = TLz
+    bres[b, RB_TR] = TRx
+    bres[b, RB_TR + 1] = TRy
+    bres[b, RB_TR + 2] = TRz
+
+
+@cuda.jit(device=True)
+def record_break(b, L, R, x, bL0, brec):
+    ex = x[L, 0] - x[R, 0]
+    ey = x[L, 1] - x[R, 1]
+    ez = x[L, 2] - x[R, 2]
+    l = math.sqrt(ex * ex + ey * ey + ez * ez)
+    brec[b, BR_POS] = 0.5 * (x[L, 0] + x[R, 0])
+    brec[b, BR_POS + 1] = 0.5 * (x[L, 1] + x[R, 1])
+    brec[b, BR_POS + 2] = 0.5 * (x[L, 2] + x[R, 2])
+    brec[b, BR_STRAIN] = (l - bL0[b]) / bL0[b]
+
+
+@cuda.jit
+def k_particles(stages, x, v, w, f, t, mass, inertia, fixed, fext, nbr_off, nj, res, touch, roff, rev,
+                badj_off, badj, bL, bstate, bres, pwf, xref, fp, ip, pblock, ctl):
+    """One thread per particle: gather its loads (gravity and external load; the contacts it is
+    the partner of; those it owns; its bonds), then the leapfrog kick and drift (a half kick on
+    the very first step) and the checks: NaN, domain (removal or error), Verlet displacement.
+    ``stages``: the stage mask (contacts, bonds, integration).  Its wall reactions go to
+    ``pwf[i, wall]`` for the per-block sums."""
+    i = cuda.grid(1)
+    n = x.shape[0]
+    if i >= n:
+        return
+    mi = mass[i]
+    fx = mi * fp[FP_GX]
+    fy = mi * fp[FP_GY]
+    fz = mi * fp[FP_GZ]
+    if fext.shape[0] == n:
+        fx += fext[i, 0]
+        fy += fext[i, 1]
+        fz += fext[i, 2]
+    tx = 0.0
+    ty = 0.0
+    tz = 0.0
+    troll = 0.0
+    for k in range(pwf.shape[1]):
+        pwf[i, k, 0] = 0.0
+        pwf[i, k, 1] = 0.0
+        pwf[i, k, 2] = 0.0
+    if stages & 1:
+        for q in range(roff[i], roff[i + 1]):               # contacts of lower owners, in entry order
+            e = rev[q]
+            if touch[e] != 0:
+                fx -= res[e, RC_F]
+                fy -= res[e, RC_F + 1]
+                fz -= res[e, RC_F + 2]
+                tx += res[e, RC_T2]
+                ty += res[e, RC_T2 + 1]
+                tz += res[e, RC_T2 + 2]
+                troll += res[e, RC_MR2]
+        ox = 0.0
+        oy = 0.0
+        oz = 0.0
+        otx = 0.0
+        oty = 0.0
+        otz = 0.0
+        oroll = 0.0
+        for e in range(nbr_off[i], nbr_off[i + 1]):         # own contacts, summed, then added
+            if touch[e] != 0:
+                ox += res[e, RC_F]
+                oy += res[e, RC_F + 1]
+                oz += res[e, RC_F + 2]
+                otx += res[e, RC_T1]
+                oty += res[e, RC_T1 + 1]
+                otz += res[e, RC_T1 + 2]
+                oroll += res[e, RC_MR1]
+                j = nj[e]
+                if j < 0:
+                    pwf[i, -1 - j, 0] = -res[e, RC_F]
+                    pwf[i, -1 - j, 1] = -res[e, RC_F + 1]
+                    pwf[i, -1 - j, 2] = -res[e, RC_F + 2]
+        fx += ox
+        fy += oy
+        fz += oz
+        tx += otx
+        ty += oty
+        tz += otz
+        troll += oroll
+    if stages & 2:
+        for q in range(badj_off[i], badj_off[i + 1]):       # bonds, ascending slot
+            b = badj[q]
+            if bstate[b] != CAUSE_NONE:
+                continue
+            if bL[b] == i:
+                fx += bres[b, RB_FL]
+                fy += bres[b, RB_FL + 1]
+                fz += bres[b, RB_FL + 2]
+                tx += bres[b, RB_TL]
+                ty += bres[b, RB_TL + 1]
+                tz += bres[b, RB_TL + 2]
+            else:
+                fx -= bres[b, RB_FL]
+                fy -= bres[b, RB_FL + 1]
+                fz -= bres[b, RB_FL + 2]
+                tx += bres[b, RB_TR]
+                ty += bres[b, RB_TR + 1]
+                tz += bres[b, RB_TR + 2]
+    f[i, 0] = fx
+    f[i, 1] = fy
+    f[i, 2] = fz
+    t[i, 0] = tx
+    t[i, 1] = ty
+    t[i, 2] = tz
+    t[i, TQ_ROLL] = troll
+    if (stages & 4) == 0 or fixed[i] == MOTION_REMOVED:
+        return
+    dt = fp[FP_DT]
+    h = 0.5 * dt if ip[IP_FIRST] != 0 else dt
+    if fixed[i] == MOTION_FREE:
+        km = h / mi
+        ki = h / inertia[i]
+        v[i, 0] += km * fx
+        v[i, 1] += km * fy
+        v[i, 2] += km * fz
+        if ip[IP_ROLLING_LIMIT] != 0:
+            w[i, 0], w[i, 1], w[i, 2] = d_limited_spin(w[i, 0], w[i, 1], w[i, 2], ki * tx, ki * ty, ki * tz,
+                                                       ki * troll)
+        else:
+            w[i, 0] += ki * tx
+            w[i, 1] += ki * ty
+            w[i, 2] += ki * tz
+    x[i, 0] += dt * v[i, 0]
+    x[i, 1] += dt * v[i, 1]
+    x[i, 2] += dt * v[i, 2]
+    q = x[i, 0] + x[i, 1] + x[i, 2] + v[i, 0] + v[i, 1] + v[i, 2] + w[i, 0] + w[i, 1] + w[i, 2]
+    if not math.isfinite(q):
+        cuda.atomic.min(ctl, G_ERRKEY, ((i // pblock) * 2) * ERRKEY_SHIFT + i)
+    elif (x[i, 0] < fp[FP_LO] or x[i, 0] > fp[FP_HI] or x[i, 1] < fp[FP_LO + 1] or x[i, 1] > fp[FP_HI + 1]
+          or x[i, 2] < fp[FP_LO + 2] or x[i, 2] > fp[FP_HI + 2]):
+        if ip[IP_REMOVE_ESCAPED] != 0:
+            fixed[i] = MOTION_LEAVING
+            ctl[G_LEAVING] = 1
+        else:
+            cuda.atomic.min(ctl, G_ERRKEY, ((i // pblock) * 2) * ERRKEY_SHIFT + i)
+    ddx = x[i, 0] - xref[i, 0]
+    ddy = x[i, 1] - xref[i, 1]
+    ddz = x[i, 2] - xref[i, 2]
+    skin = fp[FP_SKIN]
+    if ddx * ddx + ddy * ddy + ddz * ddz > 0.25 * skin * skin:
+        ip[IP_REBUILD] = 1
+
+
+@cuda.jit
+def k_wall_blocks(pwf, pblock, wblk):
+    """Reaction on each wall from each particle block: its particles' terms in slot order."""
+    g = cuda.grid(1)
+    nw = pwf.shape[1]
+    if g >= wblk.shape[0] * nw:
+        return
+    c = g // nw
+    k = g - c * nw
+    sx = 0.0
+    sy = 0.0
+    sz = 0.0
+    for i in range(c * pblock, min(pwf.shape[0], (c + 1) * pblock)):
+        sx += pwf[i, k, 0]
+        sy += pwf[i, k, 1]
+        sz += pwf[i, k, 2]
+    wblk[c, k, 0] = sx
+    wblk[c, k, 1] = sy
+    wblk[c, k, 2] = sz
+
+
+@cuda.jit
+def k_finish(step, x, v, w, f, t, mass, inertia, fixed, ni, nj, wblk, st, sv, sn, wp, wref, wv, wf_last, wf_sum,
+             fp, ip, status, ctl):
+    """The serial end of a step (one thread): wall reactions summed over blocks in block order,
+    walls moved, particles that left the domain removed (slot order), rebuild flag, the first
+    error decoded into the status; then the next step's wall velocities and the flags reset."""
+    if cuda.grid(1) != 0:
+        return
+    dt = fp[FP_DT]
+    time = step * dt
+    nw = wp.shape[0]
+    for k in range(nw):
+        sx = 0.0
+        sy = 0.0
+        sz = 0.0
+        for c in range(wblk.shape[0]):
+            sx += wblk[c, k, 0]
+            sy += wblk[c, k, 1]
+            sz += wblk[c, k, 2]
+        wf_last[k, 0] = sx
+        wf_last[k, 1] = sy
+        wf_last[k, 2] = sz
+        wf_sum[k, 0] += sx
+        wf_sum[k, 1] += sy
+        wf_sum[k, 2] += sz
+    if ctl[G_BROKE] != 0 and ip[IP_BONDED_CONTACTS] == 0:
+        ip[IP_REBUILD] = 1                      # the freed pair must enter the contact list
+    ip[IP_FIRST] = 0
+    skin = fp[FP_SKIN]
+    half2 = 0.25 * skin * skin
+    for k in range(nw):
+        vx, vy, vz = d_schedule_velocity(st[k], sv[k], sn[k], time + 0.5 * dt)
+        wp[k, 0] += dt * vx
+        wp[k, 1] += dt * vy
+        wp[k, 2] += dt * vz
+        ddx = wp[k, 0] - wref[k, 0]
+        ddy = wp[k, 1] - wref[k, 1]
+        ddz = wp[k, 2] - wref[k, 2]
+        if ddx * ddx + ddy * ddy + ddz * ddz > half2:
+            ip[IP_REBUILD] = 1
+    if ctl[G_LEAVING] != 0:
+        for i in range(x.shape[0]):
+            if fixed[i] != MOTION_LEAVING:
+                continue
+            mi = mass[i]
+            fp[FP_REMOVED_KE] += 0.5 * mi * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2]) \
+                + 0.5 * inertia[i] * (w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2])
+            for q in range(3):
+                fp[FP_REMOVED_P + q] += mi * v[i, q]
+                v[i, q] = 0.0
+                w[i, q] = 0.0
+                f[i, q] = 0.0
+                t[i, q] = 0.0
+            fixed[i] = MOTION_REMOVED
+            status[S_NREMOVED] += 1
+        ip[IP_REBUILD] = 1
+    key = ctl[G_ERRKEY]
+    if key != NO_ERROR_KEY:
+        idx = key % ERRKEY_SHIFT
+        if (key // ERRKEY_SHIFT) % 2 == 1:
+            status[S_CAUSE] = ERR_OVERLAP
+            status[S_I] = ni[idx]
+            status[S_J] = nj[idx]
+        else:
+            q = x[idx, 0] + x[idx, 1] + x[idx, 2] + v[idx, 0] + v[idx, 1] + v[idx, 2] + w[idx, 0] + w[idx, 1] \
+                + w[idx, 2]
+            status[S_CAUSE] = ERR_DOMAIN if math.isfinite(q) else ERR_NAN
+            status[S_I] = idx
+            status[S_J] = NO_PARTNER
+        status[S_CODE] = ST_UNSTABLE
+        status[S_STEP] = step
+    ctl[G_DONE] += 1
+    tw = max((step + 1) * dt - 0.5 * dt, 0.0)
+    for k in range(nw):
+        vx, vy, vz = d_schedule_velocity(st[k], sv[k], sn[k], tw)
+        wv[k, 0] = vx
+        wv[k, 1] = vy
+        wv[k, 2] = vz
+    ctl[G_ERRKEY] = NO_ERROR_KEY
+    ctl[G_LEAVING] = 0
+    ctl[G_BROKE] = 0
+    ctl[G_REBUILD] = ip[IP_REBUILD]
+    ctl[G_CODE] = status[S_CODE]

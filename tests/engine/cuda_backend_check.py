@@ -1,0 +1,157 @@
+"""Run small systems on the CPU and on the CUDA backend (Numba's CUDA simulator) and print what
+the test compares, one JSON object per case.  Run in its own process with NUMBA_ENABLE_CUDASIM=1:
+``python cuda_backend_check.py CASE [CASE ...]``."""
+import json
+import os
+import sys
+import tempfile
+import warnings
+
+assert os.environ.get("NUMBA_ENABLE_CUDASIM") == "1"
+warnings.simplefilter("ignore")          # NumPy uint64 wrap-around warnings of the RNG in Python mode
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(HERE)), "benchmarks"))
+
+import numpy as np  # noqa: E402
+
+import factories as F  # noqa: E402
+from dembpm import layout as L  # noqa: E402
+from dembpm.engine import Particles, PlaneWall, Simulation  # noqa: E402
+from dembpm.engine.simulation import SimulationError  # noqa: E402
+from scenes import small_granule_between_plates  # noqa: E402
+
+STATE = ("position", "velocity", "angular_velocity", "force", "torque")
+
+
+def compare(a, b) -> dict:
+    """Bitwise flags and largest differences of everything a run leaves."""
+    out = {}
+    for k in STATE:
+        x, y = getattr(a, k), getattr(b, k)
+        scale = float(np.max(np.abs(x))) or 1.0
+        out[k] = [bool(np.array_equal(x, y)), float(np.max(np.abs(x - y))) / scale]
+    sa, sb = a.bond_state(), b.bond_state()
+    out["bond_state"] = all(np.array_equal(sa[k], sb[k]) for k in sa)
+    la, lb = a.broken_bonds, b.broken_bonds
+    out["log"] = all(np.array_equal(la[k], lb[k]) for k in la)
+    out["broken"] = [a.n_broken_bonds, b.n_broken_bonds]
+    out["wall_force"] = [bool(np.array_equal(a.wall_force(), b.wall_force())),
+                         float(np.max(np.abs(a.wall_force() - b.wall_force()), initial=0.0))]
+    out["outputs"] = [len(a.outputs), len(b.outputs),
+                      all(oa.kinetic_energy == ob.kinetic_energy and oa.contacts == ob.contacts
+                          and oa.bond_energy == ob.bond_energy and np.array_equal(oa.wall_force_mean, ob.wall_force_mean)
+                          for oa, ob in zip(a.outputs, b.outputs))]
+    out["rebuilds"] = [a.rebuilds, b.rebuilds]
+    out["entries"] = [a.neighbour_entries, b.neighbour_entries]
+    out["contacts"] = [a.outputs[-1].contacts + a.outputs[-1].wall_contacts if a.outputs else 0,
+                       b.outputs[-1].contacts + b.outputs[-1].wall_contacts if b.outputs else 0]
+    out["removed"] = [a.n_removed, b.n_removed]
+    out["device_bytes"] = b.device_memory_bytes()
+    return out
+
+
+def both(make, steps, every=None):
+    a = make("cpu")
+    a.run(steps, every)
+    b = make("cuda")
+    b.run(steps, every)
+    return a, b
+
+
+def case_two_spheres():
+    return compare(*both(lambda be: F.two_spheres(dt=1e-7, backend=be), 150))
+
+
+def case_one_bond():
+    return compare(*both(_pulled_bond, 150))
+
+
+def _pulled_bond(backend):
+    """One elastic bond, both ends free, R pushed sideways and spun: stretch, shear, torsion."""
+    s = F.one_bond(fixed_right=False, backend=backend)
+    s.set_velocity([[0.05, 0.0, 0.0], [0.0, 0.02, -0.01]], [[0.0, 0.0, 0.0], [5.0, -3.0, 2.0]])
+    return s
+
+
+def case_granule():
+    return compare(*both(lambda be: small_granule_between_plates(backend=be), 300, 100))
+
+
+def case_blocks():
+    """216 touching spheres in 4 contact blocks and 3 bond blocks: where the CPU's block colours
+    do not follow block order, the order of a particle's partner terms differs."""
+    make = lambda be: F.bonded_cluster(n_side=6, seed=2, velocity_scale=0.05, backend=be)   # noqa: E731
+    a, b = both(make, 60, 30)
+    out = compare(a, b)
+    c = make("cuda")
+    c.run(60, 30)
+    out["repeat_bitwise"] = all(np.array_equal(getattr(b, k), getattr(c, k)) for k in STATE)
+    out["blocks"] = [a._n_particle_blocks(), len(a._chunk_start) - 1, int(a._ip[L.IP_NCOL])]
+    return out
+
+
+def case_unstable():
+    """The same error, step and particles on both backends: a sphere leaving the domain (removal
+    off) and an overlap beyond the guard."""
+    msgs = []
+    for be in ("cpu", "cuda"):
+        for make in (lambda: Simulation(Particles([[0.0, 0.0, 0.0]], [1e-3], [0], velocity=[[20.0, 0, 0]]), F.materials(),
+                                        gravity=(0, 0, 0), dt=1e-5, domain=((-3e-3,) * 3, (3e-3,) * 3),
+                                        remove_escaped=False, backend=be),
+                     lambda: F.two_spheres(dt=1e-7, speed=1.0, gap=1e-6, overlap_guard=0.01, backend=be)):
+            s = make()
+            try:
+                s.run(400)
+                msgs.append(None)
+            except SimulationError as e:
+                msgs.append([be, str(e), e.step, e.particles, e.cause])
+    return {"errors": msgs}
+
+
+def case_removal():
+    """A sphere shot out of the domain is removed (MUSEN's rule) on both backends alike."""
+    def make(be):
+        p = Particles([[0.0, 0.0, 0.0], [2.2e-3, 0.0, 0.0]], [1e-3, 1e-3], [0, 0], velocity=[[0, 0, 0], [30.0, 0, 0]])
+        return Simulation(p, F.materials(), gravity=(0, 0, 0), dt=1e-6, domain=((-5e-3, -5e-3, -5e-3), (5e-3, 5e-3, 5e-3)),
+                          backend=be)
+    a, b = both(make, 200, 100)
+    out = compare(a, b)
+    out["removed_ke"] = [a.outputs[-1].removed_kinetic_energy, b.outputs[-1].removed_kinetic_energy]
+    return out
+
+
+def case_checkpoint():
+    """CUDA run 120 steps straight = 60 steps, checkpoint, load, 60 steps (bitwise)."""
+    from dembpm.scenarios.runner import load_checkpoint, save_checkpoint
+    make = lambda: F.bonded_cluster(n_side=2, seed=4, velocity_scale=0.05, backend="cuda")   # noqa: E731
+    a = make()
+    a.run(120, 30)
+    b = make()
+    b.run(60, 30)
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "ck.npz")
+        save_checkpoint({"sim": b, "scenario": None}, path)
+        c = load_checkpoint(path)["sim"]
+    c.run(60, 30)
+    out = compare(a, c)
+    out["backend"] = c.backend
+    return out
+
+
+def case_walls_hooke():
+    """Hooke contacts, rolling friction off the default, a sphere pressed on a moving plane."""
+    def make(be):
+        p = Particles([[0.0, 0.0, 1.0005e-3], [0.3e-3, 0.0, 3.0e-3]], [1e-3, 1e-3], [0, 0],
+                      velocity=[[0.01, 0, -0.05], [0, 0, -0.1]], angular_velocity=[[0, 30.0, 0], [0, 0, 0]])
+        walls = [PlaneWall((0, 0, 0), (0, 0, 1), material="steel", velocity=(0.02, 0, 0.0))]
+        return Simulation(p, F.hooke_materials(kn=2e4, rolling=0.05), walls=walls, gravity=(0, 0, -9.81), dt=1e-6,
+                          backend=be)
+    return compare(*both(make, 300, 100))
+
+
+CASES = {name[5:]: fn for name, fn in globals().items() if name.startswith("case_")}
+
+if __name__ == "__main__":
+    for name in sys.argv[1:]:
+        print(json.dumps({"case": name, **CASES[name]()}), flush=True)

@@ -1,0 +1,125 @@
+"""The CUDA backend (every kernel, under Numba's CUDA simulator) against the CPU backend on tiny
+systems.  The simulator runs IEEE doubles like the CPU (no FMA contraction), so where the
+summation order is the CPU's — one contact block and one bond block — the runs agree bit for
+bit; with several blocks they agree to round-off.  The cases run in two child processes (the
+simulator must be switched on before numba.cuda is imported), side by side."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip("numba.cuda")
+
+from dembpm.engine import Particles, Simulation  # noqa: E402
+from dembpm.errors import ParameterError  # noqa: E402
+
+from factories import materials  # noqa: E402
+
+SCRIPT = os.path.join(os.path.dirname(__file__), "cuda_backend_check.py")
+GROUPS = (("granule", "unstable", "one_bond", "removal"), ("blocks", "two_spheres", "walls_hooke", "checkpoint"))
+STATE = ("position", "velocity", "angular_velocity", "force", "torque")
+
+
+@pytest.fixture(scope="module")
+def cases():
+    env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1")
+    procs = [subprocess.Popen([sys.executable, SCRIPT, *g], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True) for g in GROUPS]
+    out = {}
+    for p in procs:
+        stdout, stderr = p.communicate(timeout=1200)
+        assert p.returncode == 0, stderr[-3000:]
+        for line in stdout.strip().splitlines():
+            d = json.loads(line)
+            out[d.pop("case")] = d
+    return out
+
+
+def assert_bitwise(r):
+    for k in STATE:
+        assert r[k][0], (k, r[k])
+    assert r["bond_state"] and r["log"] and r["wall_force"][0], r
+    assert r["outputs"][0] == r["outputs"][1] and r["outputs"][2], r["outputs"]
+    assert r["rebuilds"][0] == r["rebuilds"][1] and r["entries"][0] == r["entries"][1]
+
+
+def test_two_sphere_impact_bitwise(cases):
+    r = cases["two_spheres"]
+    assert_bitwise(r)
+    assert r["contacts"] == [1, 1]
+
+
+def test_one_bond_bitwise(cases):
+    assert_bitwise(cases["one_bond"])
+
+
+def test_bonded_granule_between_plates_bitwise(cases):
+    """41 spheres, 190 micro-cracking bonds, a moving punch: contacts, walls, breaks (the log),
+    neighbour rebuilds on the device with the buffers grown from nothing."""
+    r = cases["granule"]
+    assert_bitwise(r)
+    assert r["broken"][0] == r["broken"][1] >= 3
+    assert r["rebuilds"][0] >= 5
+    assert r["device_bytes"]["total"] > 0
+
+
+def test_hooke_wall_rolling_bitwise(cases):
+    r = cases["walls_hooke"]
+    assert_bitwise(r)
+    assert r["contacts"][0] >= 1
+
+
+def test_several_blocks_agree_to_round_off_and_repeat_bitwise(cases):
+    r = cases["blocks"]
+    assert r["blocks"][0] >= 3 and r["blocks"][1] >= 2, r["blocks"]
+    assert r["position"][1] < 1e-14                 # relative to the largest value
+    for k in ("velocity", "angular_velocity", "force", "torque"):
+        assert r[k][1] < 1e-10, (k, r[k])
+    assert r["log"] and r["broken"][0] == r["broken"][1]
+    assert r["rebuilds"][0] == r["rebuilds"][1] and r["entries"][0] == r["entries"][1]
+    assert r["repeat_bitwise"]                       # the same run twice: the same bits
+
+
+def test_instability_reported_as_on_the_cpu(cases):
+    errors = cases["unstable"]["errors"]
+    assert len(errors) == 4 and all(e is not None for e in errors)
+    cpu = [e[1:] for e in errors if e[0] == "cpu"]
+    gpu = [e[1:] for e in errors if e[0] == "cuda"]
+    assert cpu == gpu
+    assert "left the domain" in cpu[0][0] and "overlap" in cpu[1][0]
+
+
+def test_removal_as_on_the_cpu(cases):
+    r = cases["removal"]
+    assert_bitwise(r)
+    assert r["removed"] == [1, 1]
+    assert r["removed_ke"][0] == r["removed_ke"][1] > 0
+
+
+def test_checkpoint_resume_bitwise(cases):
+    r = cases["checkpoint"]
+    assert_bitwise(r)
+    assert r["backend"] == "cuda"
+
+
+def test_cuda_backend_refused_in_one_line_without_a_gpu():
+    """Here (no driver, no simulator) the CUDA backend is refused before any set-up."""
+    code = ("from dembpm.engine import Particles, Simulation\n"
+            "from factories import materials\n"
+            "try:\n"
+            "    Simulation(Particles([[0, 0, 0]], [1e-3], [0]), materials(), backend='cuda')\n"
+            "except Exception as e:\n"
+            "    print(type(e).__name__, '|', e)\n")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_ENABLE_CUDASIM"}
+    env["PYTHONPATH"] = os.pathsep.join([os.path.dirname(os.path.dirname(__file__))] + sys.path)
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    line = out.stdout.strip()
+    assert line.startswith("ParameterError | backend 'cuda'"), (line, out.stderr[-2000:])
+    assert "\n" not in line
+
+
+def test_unknown_backend_refused():
+    with pytest.raises(ParameterError, match="backend must be one of cpu, cuda"):
+        Simulation(Particles([[0, 0, 0]], [1e-3], [0]), materials(), backend="gpu")
