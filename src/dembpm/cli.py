@@ -248,6 +248,8 @@ def _common_sim(sp):
     sp.add_argument("--seed", type=int, default=D.SEED, help=f"seed of the granule and every draw (default {D.SEED})")
     sp.add_argument("--dt", type=_dt, default=None, help="time step [s] or 'advised' (default: the advisor's)")
     sp.add_argument("--threads", type=int, default=D.THREADS, help=f"worker threads (default {D.THREADS})")
+    sp.add_argument("--backend", choices=("cpu", "cuda"), default=D.BACKEND,
+                    help=f"engine backend: cpu, or cuda for an NVIDIA GPU (default {D.BACKEND})")
     sp.add_argument("--outputs", type=int, default=D.OUTPUTS, help=f"recorded points (default {D.OUTPUTS})")
     sp.add_argument("--snapshots", type=int, default=D.SNAPSHOTS,
                     help=f"particle/bond snapshots (HDF5, ParaView; default {D.SNAPSHOTS})")
@@ -302,7 +304,7 @@ def _cmd_spt(a) -> int:
                       "(heights from the spheres' centroid)")
             for n in ext.notes:
                 print(f"materials from the scene: {n}")
-    scen = SPT(p, seed=a.seed, velocity=velocity, max_strain=a.max_strain, dt=a.dt, threads=a.threads,
+    scen = SPT(p, seed=a.seed, velocity=velocity, max_strain=a.max_strain, dt=a.dt, threads=a.threads, backend=a.backend,
                outputs=a.outputs, snapshots=a.snapshots, overlap_guard=a.overlap_guard, granule=granule,
                plates=plates)
     return _execute(scen, a.out or f"results/spt_{a.preset}_seed{a.seed}", a, extra)
@@ -310,7 +312,8 @@ def _cmd_spt(a) -> int:
 
 #: ``dembpm mpt`` flag -> ([section], key) of the configuration file, for --study overrides
 _MPT_KEYS = {"preset": ("preset", "name"), "seed": ("simulation", "seed"), "dt": ("simulation", "dt_s"),
-             "threads": ("simulation", "threads"), "outputs": ("simulation", "outputs"),
+             "threads": ("simulation", "threads"), "backend": ("simulation", "backend"),
+             "outputs": ("simulation", "outputs"),
              "snapshots": ("simulation", "snapshots"), "overlap_guard": ("simulation", "overlap_guard"),
              "agglomerates": ("mpt", "n_agglomerates"),
              "target_mass": ("mpt", "target_mass_kg"), "cylinder_diameter": ("mpt", "cylinder_diameter_m"),
@@ -388,7 +391,7 @@ def _cmd_mpt(a) -> int:
     scen = MPT(a.preset, n_agglomerates=a.agglomerates, target_mass=a.target_mass,
                cylinder_diameter=a.cylinder_diameter, height=a.height, velocity=a.velocity,
                displacement=a.displacement, threshold=a.threshold, threshold_stress=a.threshold_stress, seed=a.seed,
-               dt=a.dt, threads=a.threads, outputs=a.outputs, snapshots=a.snapshots, bed=a.bed, settled_fraction=a.settled_fraction, pour=a.pour,
+               dt=a.dt, threads=a.threads, backend=a.backend, outputs=a.outputs, snapshots=a.snapshots, bed=a.bed, settled_fraction=a.settled_fraction, pour=a.pour,
                overlap_guard=a.overlap_guard, granule=granule)
     extra = {"granule_file": os.path.abspath(a.granule)} if a.granule else None
     return _execute(scen, a.out or f"results/mpt_{a.preset}_seed{a.seed}", a, extra)

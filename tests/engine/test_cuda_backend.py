@@ -22,8 +22,25 @@ GROUPS = (("granule", "unstable", "one_bond", "removal"), ("blocks", "two_sphere
 STATE = ("position", "velocity", "angular_velocity", "force", "torque")
 
 
+SPT = ["spt", "--preset", "LF", "--velocity", "0.5", "--max-strain", "0.05", "--outputs", "10", "--snapshots", "2",
+       "--json"]
+
+
 @pytest.fixture(scope="module")
-def cases():
+def cli_runs(tmp_path_factory):
+    """``dembpm agglomerate`` a 1 mm LF granule, then ``dembpm spt`` on it with each backend."""
+    d = tmp_path_factory.mktemp("cuda_cli")
+    subprocess.run([sys.executable, "-m", "dembpm.cli", "agglomerate", "--preset", "LF", "--diameter", "1.0e-3",
+                    "--save", str(d / "g.npz")], check=True, capture_output=True, timeout=600)
+    env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1")
+    procs = {be: subprocess.Popen([sys.executable, "-m", "dembpm.cli", *SPT, "--granule", str(d / "g.npz"),
+                                   "--backend", be, "--out", str(d / be)], env=env, stdout=subprocess.PIPE,
+                                  stderr=subprocess.PIPE, text=True) for be in ("cpu", "cuda")}
+    return d, procs
+
+
+@pytest.fixture(scope="module")
+def cases(cli_runs):
     env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1")
     procs = [subprocess.Popen([sys.executable, SCRIPT, *g], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True) for g in GROUPS]
@@ -102,6 +119,28 @@ def test_checkpoint_resume_bitwise(cases):
     r = cases["checkpoint"]
     assert_bitwise(r)
     assert r["backend"] == "cuda"
+
+
+def test_spt_results_pipeline_unchanged_with_cuda(cli_runs):
+    """``dembpm spt --backend cuda`` (simulator) writes the CPU run's results: the same series,
+    break log and summary bit for bit (a 41-sphere granule: one block), the backend recorded."""
+    d, procs = cli_runs
+    summaries = {}
+    for be, p in procs.items():
+        stdout, stderr = p.communicate(timeout=1200)
+        assert p.returncode == 0, stderr[-3000:]
+        summaries[be] = json.loads(stdout)
+    for name in ("series.csv", "broken_bonds.csv"):
+        assert (d / "cpu" / name).read_bytes() == (d / "cuda" / name).read_bytes(), name
+    a, b = summaries["cpu"], summaries["cuda"]
+    assert b["broken_bonds"] > 0 and a["steps"] > 100
+    for k in a:
+        if k != "wall_time_s":
+            assert a[k] == b[k], k
+    cfg = json.loads((d / "cuda" / "config.json").read_text())
+    assert cfg["backend"] == "cuda" and json.loads((d / "cpu" / "config.json").read_text())["backend"] == "cpu"
+    for name in ("checkpoint.npz", "results.h5", "force_displacement.png"):
+        assert (d / "cuda" / name).is_file()
 
 
 def test_cuda_backend_refused_in_one_line_without_a_gpu():

@@ -226,6 +226,9 @@ def cmd_spt_ensemble(a) -> int:
         raise V.ParameterError("give --workers (local processes) or --scheduler (Dask), not both")
     if a.workers is not None and a.workers < 0:
         raise V.ParameterError(f"--workers {a.workers} must be ≥ 0 (processes; 0: in this process)")
+    if a.backend != "cpu":
+        raise V.ParameterError(f"--backend {a.backend} with --ensemble: ensemble members run on the CPU (local or Dask "
+                               "workers); run single SPTs with --backend cuda")
     n = a.ensemble
     rng = check_diameter_range(a.diameter_range)
     out = a.out or f"results/spt_ensemble_{a.preset}_seed{a.seed}_n{n}"

@@ -31,6 +31,7 @@ Every key is optional: an absent key takes the constructor's default
     mass_scaling = 100.0              # densities x s, gravity / s (default: the preset's, 100)
     seed = 1
     threads = 1
+    backend = "cpu"                   # or "cuda": an NVIDIA GPU (pip install "dembpm[cuda]")
     outputs = 400
     snapshots = 10                    # particle/bond snapshots (HDF5, ParaView)
 
@@ -71,6 +72,7 @@ SCHEMA = {
     "simulation": {"dt_s": ("s", 0.0, INF, "dt"), "seed": ("", 0, 2 ** 63 - 1, "int"),
                    "mass_scaling": ("-", 0.0, INF, "num"),
                    "threads": ("count", 1, 64, "int"), "outputs": ("count", 2, 10 ** 7, "int"),
+                   "backend": ("", None, None, "str"),
                    "overlap_guard": ("fraction of radius", 0.0, 1.0, "num"),
                    "snapshots": ("count", 0, 10 ** 6, "int")},
     "spt": {"velocity_m_per_s": ("m/s", 0.0, INF, "num"), "max_strain": ("-", 0.0, 0.95, "num")},
@@ -166,7 +168,7 @@ def _scale(cfg: dict, f: float) -> None:
 #: TOML key -> constructor keyword, per section (absent keys take the constructors' defaults,
 #: :mod:`dembpm.scenarios.defaults`)
 KEYWORDS = {
-    "simulation": {"seed": "seed", "dt_s": "dt", "threads": "threads", "outputs": "outputs",
+    "simulation": {"seed": "seed", "dt_s": "dt", "threads": "threads", "backend": "backend", "outputs": "outputs",
                    "overlap_guard": "overlap_guard", "snapshots": "snapshots"},
     "spt": {"velocity_m_per_s": "velocity", "max_strain": "max_strain"},
     "mpt": {"n_agglomerates": "n_agglomerates", "target_mass_kg": "target_mass",

@@ -4,6 +4,7 @@ schema read.  Values follow the study (theory.md, section 10) unless noted."""
 
 PRESET = "LF"                  # parameter set
 SEED = 0                       # fixes the granule, the specimen and every random draw
+BACKEND = "cpu"                # engine backend: "cpu" or "cuda" (NVIDIA GPU, numba-cuda)
 THREADS = 1                    # single-threaded by default (safe on shared machines)
 OUTPUTS = 400                  # recorded points of a run
 SNAPSHOTS = 10                 # particle/bond snapshots (HDF5, ParaView)

@@ -9,6 +9,7 @@ import numpy as np
 
 from .. import _validate as V
 from . import defaults as D
+from ..engine.simulation import check_backend
 from ..granules.agglomerate import generate
 from ..granules.presets import Preset, preset as get_preset
 from ..granules.specimen import BASE_WALL as BASE, PUNCH_WALL as PUNCH, build_specimen, deepest_interpenetration
@@ -52,7 +53,9 @@ class MPT:
                  threshold: float | None = None, threshold_stress: float | None = None, seed: int = D.SEED, dt=None, outputs: int = D.OUTPUTS,
                  threads: int = D.THREADS, overlap_guard: float = D.OVERLAP_GUARD, snapshots: int = D.SNAPSHOTS,
                  bed: str = D.MPT_BED, settled_fraction: float = D.MPT_SETTLED_FRACTION,
-                 max_settle_time: float = D.MPT_MAX_SETTLE_TIME, pour: str = D.MPT_POUR, granule=None):
+                 max_settle_time: float = D.MPT_MAX_SETTLE_TIME, pour: str = D.MPT_POUR, granule=None,
+                 backend: str = D.BACKEND):
+        self.backend = check_backend(backend)
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         if n_agglomerates is None and target_mass is None:
             target_mass = D.MPT_TARGET_MASS
@@ -150,7 +153,8 @@ class MPT:
         punch = (0, 0, 0) if self.bed == "poured" else (0, 0, -self.velocity)    # poured: waits for the bed
         t0 = time.perf_counter()
         sim = simulation(spec, self.preset, walls=spec.walls(self.preset.wall.name, punch_velocity=punch),
-                         dt=self.dt, seed=self.seed, threads=self.threads, overlap_guard=self.overlap_guard)
+                         dt=self.dt, seed=self.seed, threads=self.threads, overlap_guard=self.overlap_guard,
+                         backend=self.backend)
         log.info("engine set up in %.1f s", time.perf_counter() - t0)
         return sim, spec
 
@@ -266,6 +270,6 @@ class MPT:
                   "velocity_m_per_s": self.velocity, "displacement_m": self.displacement,
                   "threshold_rule": self.threshold_rule, "threshold_N": self.threshold,
                   "threshold_stress_Pa": self.threshold_stress, "cylinder_diameter_m": self.cylinder_diameter,
-                  "height_m": self.height, "dt_s": sim.dt, "threads": self.threads,
+                  "height_m": self.height, "dt_s": sim.dt, "threads": self.threads, "backend": self.backend,
                   "preset_values": self.preset.to_dict()}
         return Result("MPT", s, sim.broken_bonds, summary, config, list(state.get("snapshots", [])))

@@ -10,6 +10,7 @@ from . import defaults as D
 from ..granules.agglomerate import Agglomerate, generate
 from ..granules.presets import Preset, preset as get_preset
 from ..engine import PlaneWall
+from ..engine.simulation import check_backend
 from .analysis import crushing_point, energy_absorbed, initial_stiffness
 from .result import Result
 from .runner import execute
@@ -32,7 +33,8 @@ class SPT:
     def __init__(self, preset=D.PRESET, *, seed: int = D.SEED, velocity: float = D.SPT_VELOCITY,
                  max_strain: float = D.SPT_MAX_STRAIN, dt=None, outputs: int = D.OUTPUTS, threads: int = D.THREADS,
                  granule: Agglomerate | None = None, overlap_guard: float = D.OVERLAP_GUARD, drop: float = D.SPT_DROP,
-                 snapshots: int = D.SNAPSHOTS, plates=None):
+                 snapshots: int = D.SNAPSHOTS, plates=None, backend: str = D.BACKEND):
+        self.backend = check_backend(backend)
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         self.seed = V.integer("seed", seed, 0)
         self.velocity = V.number("velocity", velocity, "m/s", 0.0, math.inf, lo_open=True, hi_open=True)
@@ -68,7 +70,7 @@ class SPT:
         dz = max(0.5 * (zhi - zlo), 20.0 * float(np.max(g.radius)))
         domain = ((c[0] - L, c[1] - L, min(zlo, zb) - dz), (c[0] + L, c[1] + L, max(zhi, zp) + dz))
         sim = simulation(g, self.preset, walls=walls, dt=self.dt, seed=self.seed, threads=self.threads,
-                         overlap_guard=self.overlap_guard, domain=domain)
+                         overlap_guard=self.overlap_guard, domain=domain, backend=self.backend)
         return sim, g, zhi - zlo
 
     def start(self) -> dict:
@@ -123,5 +125,5 @@ def spt_result(sim, height, scen: SPT, wall_time) -> Result:
     config = {"scenario": "SPT", "preset": scen.preset.name, "seed": scen.seed, "velocity_m_per_s": scen.velocity,
               "max_strain": scen.max_strain,
               "plates_m": list(scen.plates) if scen.plates is not None else "granule extremes", "dt_s": sim.dt, "dt_advised_s": sim.advice.advised_s,
-              "mass_scaling": scen.preset.mass_scaling, "threads": scen.threads, "preset_values": scen.preset.to_dict()}
+              "mass_scaling": scen.preset.mass_scaling, "threads": scen.threads, "backend": scen.backend, "preset_values": scen.preset.to_dict()}
     return Result("SPT", s, sim.broken_bonds, summary, config)
