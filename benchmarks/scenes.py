@@ -39,13 +39,14 @@ def scene(name: str, seed: int = 1, threads: int = 1, dt: float = 5e-8, packing:
                       backend=backend)
 
 
-def small_granule_between_plates(D=1.0e-3, punch_speed=5.0, dt=1e-7, seed=1, backend="cpu"):
+def small_granule_between_plates(D=1.0e-3, punch_speed=5.0, dt=1e-7, seed=1, backend="cpu", overrides=None):
     """A 41-sphere granule with the LF preset's materials and bond law (1 mm, 0.25 mm spheres)
     between a base plate and a punch moving down at ``punch_speed`` [m/s]: bonds break within a
-    few hundred steps (small enough for Numba's CUDA simulator)."""
+    few hundred steps (small enough for Numba's CUDA simulator).  ``overrides``: preset
+    overrides (e.g. ``{"bond.core-core.breakage_strain": 0.005}``)."""
     from dembpm.granules.bonds import gap_window_pairs
     from dembpm.granules.packing import pack_sphere
-    p = preset("LF")
+    p = preset("LF", **(overrides or {}))
     d = 0.25e-3
     pk = pack_sphere(D, d, 0.36, seed=seed)
     i, j = gap_window_pairs(pk.position, pk.radius, -0.5 * d, 0.5 * d)

@@ -166,6 +166,29 @@ NO_ERROR_KEY = 2 ** 62
 ERRKEY_SHIFT = 2 ** 40     # error key = (block · 2 + rank) · ERRKEY_SHIFT + index (rank 0: NaN/domain
                            # of particle index, 1: overlap of neighbour entry index)
 
+# CUDA backend: the systems advanced together (members of a batch; one for a lone simulation).
+# float table mfp (members, N_MF)
+MF_LO = 0                  # domain lower corner [m], 3 slots
+MF_HI = 3                  # domain upper corner [m], 3 slots
+MF_CELL = 6                # linked-cell edge [m], 3 slots
+MF_SKIN = 9                # Verlet skin [m]
+MF_GUARD = 10              # overlap guard [fraction of the smaller radius]
+MF_REMOVED_KE = 11         # kinetic energy carried off by removed particles [J]
+MF_REMOVED_P = 12          # momentum carried off [kg m/s], 3 slots
+N_MF = 15
+# integer table mip (members, N_MI)
+MI_NCELL = 0               # cells per axis, 3 slots
+MI_CELL0 = 3               # its first cell in the merged cell array
+MI_P0 = 4                  # its first particle slot
+MI_WALL0 = 5               # its first wall
+MI_NWALL = 6               # its walls
+MI_PBLOCK = 7              # particles per particle block
+MI_BLOCK0 = 8              # its first particle block
+MI_NBLOCK = 9              # its particle blocks
+MI_SEED = 10               # its seed (bond random draws)
+MI_NREMOVED = 11           # its particles removed so far
+N_MI = 12
+
 # ---------------------------------------------------------------- torque accumulator t (N, N_TORQUE)
 TQ_X = 0                   # torque [N m], x, y, z in TQ_X .. TQ_X + 2 (rolling torque included)
 TQ_ROLL = 3                # Σ over the particle's contacts of μ_r R |F_n,el| [N m]: the rolling part's

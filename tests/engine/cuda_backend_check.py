@@ -150,6 +150,25 @@ def case_walls_hooke():
     return compare(*both(make, 300, 100))
 
 
+def case_batch():
+    """Three granules (other seeds, punch speeds, breakage strain) advanced together on the
+    device, to different end steps, against each run alone on the CPU."""
+    from dembpm.engine.batch import Batch
+    spec = [dict(seed=1), dict(seed=2, punch_speed=3.0), dict(seed=3, overrides={"bond.core-core.breakage_strain": 0.005})]
+    targets = [240, 180, 210]
+    alone = []
+    for kw, t in zip(spec, targets):
+        s = small_granule_between_plates(**kw)
+        s.run(t, 60)
+        alone.append(s)
+    members = [small_granule_between_plates(**kw) for kw in spec]
+    seen = []
+    Batch(members, backend="cuda").run_to(targets, 60, lambda k, sim, out: seen.append((k, out.step)))
+    out = {"members": [compare(a, b) for a, b in zip(alone, members)], "steps": [m.step for m in members],
+           "records": seen}
+    return out
+
+
 CASES = {name[5:]: fn for name, fn in globals().items() if name.startswith("case_")}
 
 if __name__ == "__main__":

@@ -18,7 +18,8 @@ from dembpm.errors import ParameterError  # noqa: E402
 from factories import materials  # noqa: E402
 
 SCRIPT = os.path.join(os.path.dirname(__file__), "cuda_backend_check.py")
-GROUPS = (("granule", "unstable", "one_bond", "removal"), ("blocks", "two_spheres", "walls_hooke", "checkpoint"))
+GROUPS = (("granule", "unstable", "one_bond", "removal"), ("blocks", "two_spheres", "walls_hooke", "checkpoint"),
+          ("batch",))
 STATE = ("position", "velocity", "angular_velocity", "force", "torque")
 
 
@@ -97,6 +98,23 @@ def test_several_blocks_agree_to_round_off_and_repeat_bitwise(cases):
     assert r["log"] and r["broken"][0] == r["broken"][1]
     assert r["rebuilds"][0] == r["rebuilds"][1] and r["entries"][0] == r["entries"][1]
     assert r["repeat_bitwise"]                       # the same run twice: the same bits
+
+
+def test_batch_of_three_equals_each_run_alone(cases):
+    """Three granules (other seeds, punch speeds, breakage strains) in one set of launches, to
+    different end steps: each member ends as its run alone on the CPU (here bit for bit: one
+    block each); outputs at the shared interval and at each member's own end."""
+    r = cases["batch"]
+    assert r["steps"] == [240, 180, 210]
+    for m in r["members"]:
+        for k in STATE:
+            assert m[k][0], (k, m[k])
+        assert m["bond_state"] and m["log"] and m["wall_force"][0] and m["outputs"][2], m
+        assert m["outputs"][0] == m["outputs"][1]
+    assert sum(m["broken"][0] for m in r["members"]) > 0
+    rec = [tuple(x) for x in r["records"]]
+    assert rec.count((2, 210)) == 1 and (1, 180) in rec and (0, 240) in rec
+    assert [s for k, s in rec if k == 1] == [60, 120, 180]
 
 
 def test_instability_reported_as_on_the_cpu(cases):

@@ -62,53 +62,159 @@ def particle_bonds(bL, bR, n):
     return off, slots[o].astype(np.int32)
 
 
-class _Device:
-    """The simulation's arrays on the device for one stretch of steps, and the step driver."""
+def _cat(arrays, dtype=None):
+    out = np.concatenate(arrays) if len(arrays) > 1 else np.asarray(arrays[0])
+    return out.astype(dtype) if dtype is not None and out.dtype != dtype else out
 
-    def __init__(self, sim):
+
+def check_members(sims) -> None:
+    """The systems a batch can advance together: same step, time step, gravity and switches."""
+    from .._validate import ParameterError
+    if not sims:
+        raise ParameterError("a batch needs at least one simulation")
+    a = sims[0]
+    for k, s in enumerate(sims[1:], 1):
+        for what, x, y in (("step", s.step, a.step), ("time step dt (s)", s._fp[L.FP_DT], a._fp[L.FP_DT]),
+                           ("gravity / mass scaling (m/s^2)", tuple(s._fp[L.FP_GX:L.FP_GZ + 1]),
+                            tuple(a._fp[L.FP_GX:L.FP_GZ + 1])),
+                           ("contacts_between_bonded", s.contacts_between_bonded, a.contacts_between_bonded),
+                           ("remove_escaped", s.remove_escaped, a.remove_escaped),
+                           ("rolling_limit", s.rolling_limit, a.rolling_limit),
+                           ("stages", s._ip[L.IP_STAGES], a._ip[L.IP_STAGES]), ("first-step flag", s._ip[L.IP_FIRST],
+                                                                               a._ip[L.IP_FIRST])):
+            if x != y:
+                raise ParameterError(f"batch member {k}: {what} {x} differs from member 0's {y}: members advance "
+                                     "together with one value")
+
+
+class _Device:
+    """The members' arrays merged on the device for one stretch of steps, and the step driver.
+    Member k's particles, bonds, walls, materials, bond types and cells follow those of members
+    0…k−1; its bond ends, material ids, bond types and wall entries are shifted accordingly, and
+    the per-member values (domain, cells, skin, guard, seed, blocks, walls) sit in the tables
+    ``mfp``/``mip`` (columns ``MF_*``/``MI_*``)."""
+
+    def __init__(self, sims):
         from numba import cuda
 
         from . import cuda_kernels as G
-        self.cuda, self.G, self.sim = cuda, G, sim
+        check_members(sims)
+        self.cuda, self.G, self.sims = cuda, G, sims
         to = cuda.to_device
-        self.n = n = sim.n_particles
-        self.nb = sim.n_bonds
-        self.nw = len(sim.walls)
-        self.pblock = int(sim._pblock)
-        self.npch = (n + self.pblock - 1) // self.pblock
-        # state, properties, parameters
-        self.x, self.v, self.w, self.f, self.t = (to(a) for a in (sim._x, sim._v, sim._w, sim._f, sim._t))
-        self.rad, self.mass, self.inertia, self.mat = (to(a) for a in (sim._r, sim._m, sim._I, sim._mat))
-        self.fixed, self.fext, self.xref = to(sim._fixed), to(sim._fext), to(sim._xref)
-        self.fp, self.ip, self.status = to(sim._fp), to(sim._ip), to(sim._status)
-        self.btab, self.ptab = to(sim._btab), to(sim._ptab)
+        M = len(sims)
+        a = sims[0]
+        np_ = [s.n_particles for s in sims]
+        nb_ = [s.n_bonds for s in sims]
+        nw_ = [len(s.walls) for s in sims]
+        nm_ = [s._ptab.shape[0] for s in sims]
+        nt_ = [s._btab.shape[0] for s in sims]
+        nc_ = [s._cell_start.shape[0] - 1 for s in sims]
+        pblk_ = [(n + s._pblock - 1) // s._pblock for n, s in zip(np_, sims)]
+        self.p0 = np.concatenate([[0], np.cumsum(np_)]).astype(np.int64)
+        self.b0 = np.concatenate([[0], np.cumsum(nb_)]).astype(np.int64)
+        self.w0 = np.concatenate([[0], np.cumsum(nw_)]).astype(np.int64)
+        m0 = np.concatenate([[0], np.cumsum(nm_)]).astype(np.int64)
+        t0 = np.concatenate([[0], np.cumsum(nt_)]).astype(np.int64)
+        c0 = np.concatenate([[0], np.cumsum(nc_)]).astype(np.int64)
+        k0 = np.concatenate([[0], np.cumsum(pblk_)]).astype(np.int64)
+        self.n = n = int(self.p0[-1])
+        self.nb = int(self.b0[-1])
+        self.nw = int(self.w0[-1])
+        # member tables
+        mfp = np.zeros((M, L.N_MF))
+        mip = np.zeros((M, L.N_MI), dtype=np.int64)
+        for k, s in enumerate(sims):
+            mfp[k, L.MF_LO:L.MF_LO + 3] = s._fp[L.FP_LO:L.FP_LO + 3]
+            mfp[k, L.MF_HI:L.MF_HI + 3] = s._fp[L.FP_HI:L.FP_HI + 3]
+            mfp[k, L.MF_CELL:L.MF_CELL + 3] = s._fp[L.FP_CELL:L.FP_CELL + 3]
+            mfp[k, L.MF_SKIN] = s._fp[L.FP_SKIN]
+            mfp[k, L.MF_GUARD] = s._fp[L.FP_GUARD]
+            mfp[k, L.MF_REMOVED_KE] = s._fp[L.FP_REMOVED_KE]
+            mfp[k, L.MF_REMOVED_P:L.MF_REMOVED_P + 3] = s._fp[L.FP_REMOVED_P:L.FP_REMOVED_P + 3]
+            mip[k, L.MI_NCELL:L.MI_NCELL + 3] = s._ip[L.IP_NCELL:L.IP_NCELL + 3]
+            mip[k, L.MI_CELL0] = c0[k]
+            mip[k, L.MI_P0] = self.p0[k]
+            mip[k, L.MI_WALL0] = self.w0[k]
+            mip[k, L.MI_NWALL] = nw_[k]
+            mip[k, L.MI_PBLOCK] = s._pblock
+            mip[k, L.MI_BLOCK0] = k0[k]
+            mip[k, L.MI_NBLOCK] = pblk_[k]
+            mip[k, L.MI_SEED] = s._ip[L.IP_SEED]
+            mip[k, L.MI_NREMOVED] = s._status[L.S_NREMOVED]
+        self.mfp, self.mip = to(mfp), to(mip)
+        self.psys = to(np.repeat(np.arange(M), np_).astype(np.int32))
+        # state, properties, parameters (global ones from member 0: checked equal)
+        cat = lambda name, dtype=None: _cat([getattr(s, name) for s in sims], dtype)   # noqa: E731
+        self.x, self.v, self.w, self.f, self.t = (to(cat(k)) for k in ("_x", "_v", "_w", "_f", "_t"))
+        self.rad, self.mass, self.inertia = (to(cat(k)) for k in ("_r", "_m", "_I"))
+        self.mat = to(_cat([s._mat + m0[k] for k, s in enumerate(sims)], np.int32))
+        self.fixed, self.xref = to(cat("_fixed")), to(cat("_xref"))
+        if any(s._fext.shape[0] for s in sims):
+            self.fext = to(_cat([s._fext if s._fext.shape[0] else np.zeros((s.n_particles, 3)) for s in sims]))
+        else:
+            self.fext = to(np.zeros((0, 3)))
+        self.fp, self.ip = to(a._fp), to(a._ip)
+        self.status = to(a._status)
+        self.btab = to(_cat([s._btab for s in sims]))
+        ptab = np.zeros((int(m0[-1]), int(m0[-1]), L.N_PAIR_COLUMNS))
+        for k, s in enumerate(sims):
+            ptab[m0[k]:m0[k + 1], m0[k]:m0[k + 1]] = s._ptab
+        self.ptab = to(ptab)
         # walls
-        self.wkind, self.wp, self.wa, self.wr, self.wmat = (to(a) for a in (sim._wkind, sim._wp, sim._wa, sim._wr,
-                                                                             sim._wmat))
-        self.st, self.sv, self.sn, self.wref, self.wv = (to(a) for a in (sim._st, sim._sv, sim._sn, sim._wref,
-                                                                          sim._wv))
-        self.wf_last, self.wf_sum = to(sim._wf_last), to(sim._wf_sum)
-        self.pwf = cuda.device_array((n, self.nw, 3))
-        self.wblk = cuda.device_array((self.npch, self.nw, 3))
+        kmax = max(s._st.shape[1] for s in sims)
+        self.wkind, self.wp, self.wa, self.wr = (to(cat(k)) for k in ("_wkind", "_wp", "_wa", "_wr"))
+        self.wmat = to(_cat([s._wmat + m0[k] for k, s in enumerate(sims)], np.int32))
+        self.st = to(_cat([_pad_cols(s._st, kmax) for s in sims]))
+        self.sv = to(_cat([_pad_cols(s._sv, kmax) for s in sims]))
+        self.sn, self.wref, self.wv = (to(cat(k)) for k in ("_sn", "_wref", "_wv"))
+        self.wf_last, self.wf_sum = to(cat("_wf_last")), to(cat("_wf_sum"))
+        self.wsys = to(np.repeat(np.arange(M), nw_).astype(np.int32))
+        self.pwf = cuda.device_array((n, max(nw_), 3))
+        self.nblk = int(k0[-1])
+        self.wblk = cuda.device_array((self.nblk, max(nw_), 3))
+        bs = np.concatenate([np.minimum(self.p0[k] + np.arange(pblk_[k] + 1) * s._pblock, self.p0[k + 1])[:-1]
+                             for k, s in enumerate(sims)] + [[n]]).astype(np.int64)
+        self.blk_start = to(bs)
+        self.blk_member = to(np.repeat(np.arange(M), pblk_).astype(np.int32))
         # bonds
-        self.bonds = tuple(to(a) for a in (sim._bL, sim._bR, sim._btype, sim._bd, sim._bL0, sim._bxi, sim._bMn,
-                                           sim._bMt, sim._bep, sim._bstate, sim._bbreak, sim._bevents, sim._bid))
-        boff, badj = particle_bonds(sim._bL, sim._bR, n)
+        bL = _cat([s._bL + self.p0[k] for k, s in enumerate(sims)], np.int32)
+        bR = _cat([s._bR + self.p0[k] for k, s in enumerate(sims)], np.int32)
+        btype = _cat([s._btype + t0[k] for k, s in enumerate(sims)], np.int32)
+        self.bonds = (to(bL), to(bR), to(btype)) + tuple(
+            to(cat(k)) for k in ("_bd", "_bL0", "_bxi", "_bMn", "_bMt", "_bep", "_bstate", "_bbreak", "_bevents", "_bid"))
+        self.bsys = to(np.repeat(np.arange(M), nb_).astype(np.int32))
+        boff, badj = particle_bonds(bL, bR, n)
         self.badj_off, self.badj = to(boff), to(badj)
-        self.adj_off, self.adj_b = to(sim._adj_off), to(sim._adj_b)
+        if a.contacts_between_bonded:
+            self.adj_off, self.adj_b = to(np.zeros(1, np.int64)), to(np.zeros(0, np.int32))
+        else:
+            self.adj_off = to(np.concatenate([[0]] + [s._adj_off[1:] + 2 * self.b0[k] if s.n_bonds else
+                                                      np.full(s.n_particles, 2 * self.b0[k]) for k, s in enumerate(sims)])
+                              .astype(np.int64))
+            self.adj_b = to(_cat([s._adj_b + self.b0[k] for k, s in enumerate(sims)], np.int32))
         self.bres = cuda.device_array((max(self.nb, 1), G.N_RB))
         self.brec = cuda.device_array((max(self.nb, 1), G.N_BR))
         # cells
-        self.ncell = sim._cell_start.shape[0] - 1
+        self.ncell = int(c0[-1])
         self.cell_of = cuda.device_array(n, np.int32)
         self.order = cuda.device_array(n, np.int32)
         self.cell_start = cuda.device_array(self.ncell + 1, np.int64)
         self.cell_cnt = cuda.device_array(self.ncell, np.int32)
         self.cnt = cuda.device_array(n, np.int32)
         # neighbour list (current and spare) and its per-entry buffers
-        self.total = int(sim._nbr_off[n])
-        cap = max(int(sim._nbr_j.shape[0]), 1)
-        self.off, self.nj, self.nh = to(sim._nbr_off), to(_pad(sim._nbr_j, cap)), to(_pad(sim._nbr_h, cap))
+        offs, js, hs = [np.zeros(1, np.int64)], [], []
+        for k, s in enumerate(sims):
+            tot = int(s._nbr_off[-1])
+            offs.append(s._nbr_off[1:] + offs[-1][-1])
+            j = s._nbr_j[:tot].astype(np.int64)
+            js.append(np.where(j >= 0, j + self.p0[k], j - self.w0[k]).astype(np.int32))
+            hs.append(s._nbr_h[:tot])
+        off = np.concatenate(offs).astype(np.int64)
+        self.total = int(off[-1])
+        cap = max(self.total, sum(int(s._nbr_j.shape[0]) for s in sims), 1)
+        self.off = to(off)
+        self.nj = to(_pad(np.concatenate(js) if js else np.zeros(0, np.int32), cap))
+        self.nh = to(_pad(np.concatenate(hs) if hs else np.zeros((0, 3)), cap))
         self.ni = cuda.device_array(cap, np.int32)
         self.spare = None
         self.roff = cuda.device_array(n + 1, np.int64)
@@ -116,8 +222,8 @@ class _Device:
         self._entry_buffers(cap)
         ctl = np.zeros(L.N_CTL, dtype=np.int64)
         ctl[L.G_ERRKEY] = L.NO_ERROR_KEY
-        ctl[L.G_REBUILD] = sim._ip[L.IP_REBUILD]
-        ctl[L.G_CODE] = sim._status[L.S_CODE]
+        self.rebuild_first = any(s._ip[L.IP_REBUILD] != 0 for s in sims)
+        ctl[L.G_REBUILD] = int(self.rebuild_first)
         self.ctl = to(ctl)
         if self.total:
             G.k_owner[G.grid(n)](self.off, self.ni)
@@ -131,7 +237,7 @@ class _Device:
         self.rev = cuda.device_array(cap, np.int32)
 
     def _spare(self, need):
-        """The spare list, large enough for ``need`` entries."""
+        """The spare list, large enough for ``need`` entries (grown with a 10 % margin)."""
         cuda = self.cuda
         if self.spare is None or self.spare[1].shape[0] < need:
             cap = max(int(need * 1.1) + 64 if need > self.nj.shape[0] else 0, self.nj.shape[0])
@@ -168,13 +274,14 @@ class _Device:
         G, n = self.G, self.n
         b = self.bonds
         G.k_fill[G.grid(self.ncell)](self.cell_cnt, 0)
-        G.k_cells[G.grid(n)](self.x, self.fp, self.ip, self.cell_of, self.cell_cnt)
+        G.k_cells[G.grid(n)](self.x, self.psys, self.mfp, self.mip, self.cell_of, self.cell_cnt)
         self._scan(self.cell_cnt, self.ncell, self.cell_start)
         G.k_fill[G.grid(self.ncell)](self.cell_cnt, 0)
         G.k_cell_place[G.grid(n)](self.cell_of, self.cell_start, self.cell_cnt, self.order)
         G.k_cell_sort[G.grid(self.ncell)](self.cell_start, self.order)
-        common = (self.x, self.rad, self.fixed, self.cell_start, self.order, self.fp, self.ip, self.adj_off,
-                  self.adj_b, b[0], b[1], b[9], self.wkind, self.wp, self.wa, self.wr, self.off, self.nj, self.nh)
+        common = (self.x, self.rad, self.fixed, self.psys, self.mfp, self.mip, self.cell_start, self.order, self.ip,
+                  self.adj_off, self.adj_b, b[0], b[1], b[9], self.wkind, self.wp, self.wa, self.wr, self.off, self.nj,
+                  self.nh)
         G.k_count[G.grid(n)](*common, self.cnt)
         noff = self._spare(0)[0]
         self._scan(self.cnt, n, noff)
@@ -191,32 +298,36 @@ class _Device:
     # ---------------------------------------------------------------- steps
     def run(self, nsteps, step0):
         G, n, b = self.G, self.n, self.bonds
-        stages = int(self.sim._ip[L.IP_STAGES])
-        dt = float(self.sim._fp[L.FP_DT])
-        seed = int(self.sim._ip[L.IP_SEED])
+        a = self.sims[0]
+        stages = int(a._ip[L.IP_STAGES])
+        dt = float(a._fp[L.FP_DT])
         G.k_wall_velocity[1, 1](step0, dt, self.st, self.sv, self.sn, self.wv)
-        rebuild = self.sim._ip[L.IP_REBUILD] != 0
+        rebuild = self.rebuild_first
+        if rebuild:
+            G.k_fill[1, 1](self.ip[L.IP_REBUILD:L.IP_REBUILD + 1], 1)
         for s in range(nsteps):
             step = step0 + s
             if rebuild:
                 self.rebuild()
             if stages & L.STAGE_CONTACTS and self.total:
                 G.k_contacts[G.grid(self.total)](self.total, self.ni, self.nj, self.nh, self.x, self.v, self.w,
-                                                 self.rad, self.mass, self.mat, self.ptab, self.wkind, self.wp,
-                                                 self.wa, self.wr, self.wmat, self.wv, self.fp, self.pblock,
-                                                 self.res, self.touch, self.ctl)
+                                                 self.rad, self.mass, self.mat, self.psys, self.mfp, self.mip,
+                                                 self.ptab, self.wkind, self.wp, self.wa, self.wr, self.wmat, self.wv,
+                                                 self.fp, self.res, self.touch, self.ctl)
             if stages & L.STAGE_BONDS and self.nb:
-                G.k_bonds[G.grid(self.nb)](step, self.x, self.v, self.w, self.fixed, *b, self.btab, dt, seed,
-                                           self.bres, self.brec, self.ctl)
+                G.k_bonds[G.grid(self.nb)](step, self.x, self.v, self.w, self.fixed, *b, self.bsys, self.mip,
+                                           self.btab, dt, self.bres, self.brec, self.ctl)
             G.k_particles[G.grid(n)](stages, self.x, self.v, self.w, self.f, self.t, self.mass, self.inertia,
                                      self.fixed, self.fext, self.off, self.nj, self.res, self.touch, self.roff,
                                      self.rev, self.badj_off, self.badj, b[0], b[9], self.bres, self.pwf,
-                                     self.xref, self.fp, self.ip, self.pblock, self.ctl)
+                                     self.xref, self.psys, self.mfp, self.mip, self.fp, self.ip, self.ctl)
             if self.nw:
-                G.k_wall_blocks[G.grid(self.npch * self.nw)](self.pwf, self.pblock, self.wblk)
+                G.k_wall_blocks[G.grid(self.nblk * self.pwf.shape[1])](self.pwf, self.blk_start, self.blk_member,
+                                                                        self.mip, self.wblk)
             G.k_finish[1, 1](step, self.x, self.v, self.w, self.f, self.t, self.mass, self.inertia, self.fixed,
-                             self.ni, self.nj, self.wblk, self.st, self.sv, self.sn, self.wp, self.wref, self.wv,
-                             self.wf_last, self.wf_sum, self.fp, self.ip, self.status, self.ctl)
+                             self.psys, self.mfp, self.mip, self.ni, self.nj, self.wblk, self.wsys, self.st, self.sv,
+                             self.sn, self.wp, self.wref, self.wv, self.wf_last, self.wf_sum, self.fp, self.ip,
+                             self.status, self.ctl)
             ctl = self.ctl.copy_to_host()
             if ctl[L.G_CODE] != L.ST_OK:
                 break
@@ -225,30 +336,58 @@ class _Device:
 
     # ---------------------------------------------------------------- back to the host
     def download(self, step0, done):
-        sim, b = self.sim, self.bonds
-        for dev, host in ((self.x, sim._x), (self.v, sim._v), (self.w, sim._w), (self.f, sim._f), (self.t, sim._t),
-                          (self.fixed, sim._fixed), (self.xref, sim._xref), (self.fp, sim._fp), (self.ip, sim._ip),
-                          (self.status, sim._status), (self.wp, sim._wp), (self.wv, sim._wv), (self.wref, sim._wref),
-                          (self.wf_last, sim._wf_last), (self.wf_sum, sim._wf_sum), (self.off, sim._nbr_off)):
-            dev.copy_to_host(host)
-        for k, name in ((5, "_bxi"), (6, "_bMn"), (7, "_bMt"), (8, "_bep"), (9, "_bstate"), (10, "_bbreak"),
-                        (11, "_bevents")):
-            b[k].copy_to_host(getattr(sim, name))
-        sim._nbr_j = self.nj.copy_to_host()
-        sim._nbr_h = self.nh.copy_to_host()
-        sim._ip[L.IP_NCOL] = 0                  # no block colouring of this list (the CPU loop rebuilds)
-        self._log_breaks(step0, done)
-        sim._device_bytes = self.memory()
+        """Each member's arrays back from the merged ones (shifts undone), its log extended."""
+        b = self.bonds
+        get = {name: dev.copy_to_host() for name, dev in (
+            ("_x", self.x), ("_v", self.v), ("_w", self.w), ("_f", self.f), ("_t", self.t), ("_fixed", self.fixed),
+            ("_xref", self.xref), ("_wp", self.wp), ("_wv", self.wv), ("_wref", self.wref),
+            ("_wf_last", self.wf_last), ("_wf_sum", self.wf_sum), ("_bxi", b[5]), ("_bMn", b[6]), ("_bMt", b[7]),
+            ("_bep", b[8]), ("_bstate", b[9]), ("_bbreak", b[10]), ("_bevents", b[11]))}
+        fp, ip, status = self.fp.copy_to_host(), self.ip.copy_to_host(), self.status.copy_to_host()
+        mfp, mip = self.mfp.copy_to_host(), self.mip.copy_to_host()
+        off, nj, nh = self.off.copy_to_host(), self.nj.copy_to_host(), self.nh.copy_to_host()
+        brec = self.brec.copy_to_host() if self.nb else None
+        ranges = {"_x": self.p0, "_v": self.p0, "_w": self.p0, "_f": self.p0, "_t": self.p0, "_fixed": self.p0,
+                  "_xref": self.p0, "_wp": self.w0, "_wv": self.w0, "_wref": self.w0, "_wf_last": self.w0,
+                  "_wf_sum": self.w0}
+        mem = self.memory()
+        for k, s in enumerate(self.sims):
+            for name, arr in get.items():
+                r = ranges.get(name, self.b0)
+                getattr(s, name)[:] = arr[r[k]:r[k + 1]]
+            for slot in (L.IP_FIRST, L.IP_REBUILD, L.IP_NREBUILD):
+                s._ip[slot] = ip[slot]
+            s._ip[L.IP_NCOL] = 0                # no block colouring of this list (the CPU loop rebuilds)
+            s._fp[L.FP_REMOVED_KE] = mfp[k, L.MF_REMOVED_KE]
+            s._fp[L.FP_REMOVED_P:L.FP_REMOVED_P + 3] = mfp[k, L.MF_REMOVED_P:L.MF_REMOVED_P + 3]
+            s._status[L.S_NREMOVED] = mip[k, L.MI_NREMOVED]
+            for slot in (L.S_CODE, L.S_STEP, L.S_CAUSE):
+                s._status[slot] = status[slot] if self._member_of_error(status) == k else L.ST_OK
+            if self._member_of_error(status) == k:
+                i, j = int(status[L.S_I]), int(status[L.S_J])
+                s._status[L.S_I] = i - self.p0[k]
+                s._status[L.S_J] = j - self.p0[k] if j >= 0 else (j + self.w0[k] if j != L.NO_PARTNER else j)
+            e0, e1 = off[self.p0[k]], off[self.p0[k + 1]]
+            s._nbr_off[:] = off[self.p0[k]:self.p0[k + 1] + 1] - e0
+            j = nj[e0:e1].astype(np.int64)
+            s._nbr_j = np.where(j >= 0, j - self.p0[k], j + self.w0[k]).astype(np.int32)
+            s._nbr_h = nh[e0:e1].copy()
+            self._log_breaks(s, step0, done, brec[self.b0[k]:self.b0[k + 1]] if brec is not None else None)
+            s._device_bytes = mem
 
-    def _log_breaks(self, step0, done):
+    def _member_of_error(self, status):
+        if status[L.S_CODE] == L.ST_OK:
+            return -1
+        return int(np.searchsorted(self.p0, status[L.S_I], side="right") - 1)
+
+    def _log_breaks(self, sim, step0, done, brec):
         """Append the bonds broken in these steps to the log, in (step, bond slot) order — the CPU's."""
-        sim = self.sim
         bb = sim._bbreak
         sel = np.nonzero((sim._bstate != L.CAUSE_NONE) & (bb >= step0) & (bb < step0 + done))[0]
         if not len(sel):
             return
         sel = sel[np.lexsort((sel, bb[sel]))]
-        rec = self.brec.copy_to_host()[sel]
+        rec = brec[sel]
         G = self.G
         nlog = int(sim._status[L.S_LOGN])
         need = nlog + len(sel)
@@ -270,12 +409,21 @@ class _Device:
             return int(sum(a.size * a.dtype.itemsize for a in arrays if a is not None))
         part = size(self.x, self.v, self.w, self.f, self.t, self.rad, self.mass, self.inertia, self.mat, self.fixed,
                     self.fext, self.xref, self.pwf, self.badj_off, self.adj_off, self.cell_of, self.order, self.cnt,
-                    self.roff, self.rcnt, self.off)
+                    self.roff, self.rcnt, self.off, self.psys)
         spare = self.spare or ()
         contacts = size(self.nj, self.nh, self.ni, self.res, self.touch, self.rev, self.cell_start, self.cell_cnt,
                         *spare)
-        bonds = size(*self.bonds, self.badj, self.adj_b, self.bres, self.brec)
+        bonds = size(*self.bonds, self.badj, self.adj_b, self.bres, self.brec, self.bsys)
         return dict(particles=part, contacts=contacts, bonds=bonds, total=part + contacts + bonds)
+
+
+def _pad_cols(a, kmax):
+    """Velocity-schedule knots padded to kmax columns."""
+    if a.shape[1] == kmax:
+        return a
+    out = np.zeros((a.shape[0], kmax) + a.shape[2:], dtype=a.dtype)
+    out[:, :a.shape[1]] = a
+    return out
 
 
 def _pad(a, cap):
@@ -286,11 +434,13 @@ def _pad(a, cap):
     return out
 
 
-def run_steps(sim, nsteps: int) -> int:
-    """Advance ``sim`` by up to ``nsteps`` steps on the GPU; return the steps completed (fewer
-    only when the run became unstable: then the status holds the error, as on the CPU)."""
-    step0 = int(sim.step)
-    dev = _Device(sim)
+def run_steps(sims, nsteps: int) -> int:
+    """Advance the simulation ``sims`` (or a list of them, a batch: all advanced together in one
+    set of launches) by up to ``nsteps`` steps on the GPU; return the steps completed (fewer only
+    when a run became unstable: then that member's status holds the error, as on the CPU)."""
+    sims = list(sims) if isinstance(sims, (list, tuple)) else [sims]
+    step0 = int(sims[0].step)
+    dev = _Device(sims)
     done = dev.run(nsteps, step0)
     dev.download(step0, done)
     return done

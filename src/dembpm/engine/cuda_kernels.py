@@ -27,14 +27,14 @@ import types
 
 from numba import cuda
 
-from ..layout import (CAUSE_LEFT_DOMAIN, CAUSE_NONE, ERR_DOMAIN, ERR_NAN, ERR_OVERLAP, ERRKEY_SHIFT,
-                      FP_CELL, FP_DT, FP_GUARD, FP_GX, FP_GY, FP_GZ, FP_HI, FP_LO, FP_REMOVED_KE, FP_REMOVED_P,
-                      FP_SKIN, G_BROKE, G_CODE, G_DONE, G_ERRKEY, G_LEAVING, G_REBUILD, IP_BONDED_CONTACTS,
-                      IP_FIRST, IP_NCELL, IP_NREBUILD, IP_REBUILD, IP_REMOVE_ESCAPED, IP_ROLLING_LIMIT,
-                      MOTION_FREE, MOTION_LEAVING, MOTION_REMOVED, NO_ERROR_KEY, NO_PARTNER, P_BETA, P_ESTAR,
-                      P_GSTAR, P_KN, P_KT, P_MODEL, P_MU_R, P_MU_S, S_CAUSE, S_CODE, S_I, S_J, S_NREMOVED,
-                      S_STEP, ST_OK, ST_UNSTABLE, T_E, T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX,
-                      T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W, TQ_ROLL)
+from ..layout import (CAUSE_LEFT_DOMAIN, CAUSE_NONE, ERRKEY_SHIFT, ERR_DOMAIN, ERR_NAN, ERR_OVERLAP, FP_DT, FP_GX,
+                      FP_GY, FP_GZ, G_BROKE, G_CODE, G_DONE, G_ERRKEY, G_LEAVING, G_REBUILD, IP_BONDED_CONTACTS,
+                      IP_FIRST, IP_NREBUILD, IP_REBUILD, IP_REMOVE_ESCAPED, IP_ROLLING_LIMIT, MF_CELL, MF_GUARD,
+                      MF_HI, MF_LO, MF_REMOVED_KE, MF_REMOVED_P, MF_SKIN, MI_BLOCK0, MI_CELL0, MI_NBLOCK, MI_NCELL,
+                      MI_NREMOVED, MI_NWALL, MI_P0, MI_PBLOCK, MI_SEED, MI_WALL0, MOTION_FREE, MOTION_LEAVING,
+                      MOTION_REMOVED, NO_ERROR_KEY, NO_PARTNER, P_BETA, P_ESTAR, P_GSTAR, P_KN, P_KT, P_MODEL,
+                      P_MU_R, P_MU_S, ST_UNSTABLE, S_CAUSE, S_CODE, S_I, S_J, S_NREMOVED, S_STEP, TQ_ROLL, T_E,
+                      T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX, T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W)
 from ..physics.bond import bond_step
 from ..physics.contact import contact_force, limited_spin
 from ..physics.walls import schedule_velocity, wall_gap
@@ -148,14 +148,26 @@ def sort_segment(a, lo, hi):
 
 
 # ---------------------------------------------------------------- neighbour list
+@cuda.jit(device=True)
+def cell_of_particle(x, i, m, mfp, mip):
+    """Merged cell index of particle i of member m (each member has its own cell grid)."""
+    nc = mip[m, MI_NCELL:MI_NCELL + 3]
+    cx, cy, cz = d_cell_index(x[i, 0], x[i, 1], x[i, 2], mfp[m, MF_LO:MF_LO + 3], mfp[m, MF_CELL:MF_CELL + 3], nc)
+    return mip[m, MI_CELL0] + (cz * nc[1] + cy) * nc[0] + cx
+
+
+@cuda.jit(device=True)
+def block_of(i, m, mip):
+    """Merged particle-block index of particle i of member m (the CPU's blocks of that member)."""
+    return mip[m, MI_BLOCK0] + (i - mip[m, MI_P0]) // mip[m, MI_PBLOCK]
+
+
 @cuda.jit
-def k_cells(x, fp, ip, cell_of, cell_cnt):
+def k_cells(x, psys, mfp, mip, cell_of, cell_cnt):
     """Cell of each particle and the particles per cell (counting sort, pass 1)."""
     i = cuda.grid(1)
     if i < x.shape[0]:
-        nc = ip[IP_NCELL:IP_NCELL + 3]
-        cx, cy, cz = d_cell_index(x[i, 0], x[i, 1], x[i, 2], fp[FP_LO:FP_LO + 3], fp[FP_CELL:FP_CELL + 3], nc)
-        c = (cz * nc[1] + cy) * nc[0] + cx
+        c = cell_of_particle(x, i, psys[i], mfp, mip)
         cell_of[i] = c
         cuda.atomic.add(cell_cnt, c, 1)
 
@@ -177,22 +189,25 @@ def k_cell_sort(cell_start, order):
 
 
 @cuda.jit(device=True)
-def scan_particle(i, fill, start, x, rad, fixed, cell_start, order, fp, ip, adj_off, adj_b, bL, bR, bstate,
-                  wkind, wp, wa, wr, old_off, old_j, old_h, nj, nh, ni):
+def scan_particle(i, fill, start, x, rad, fixed, psys, mfp, mip, cell_start, order, ip, adj_off, adj_b, bL, bR,
+                  bstate, wkind, wp, wa, wr, old_off, old_j, old_h, nj, nh, ni):
     """Count (fill False) or write from ``start`` the half-list entries of particle i: partners
     j > i within the skin in the 27 cells around it (cells ascending in z, y, x, particles
-    ascending in each), then the walls within the skin — the CPU's order.  A written entry takes
-    the tangential history of the same pair in the old list."""
+    ascending in each), then its member's walls within the skin — the CPU's order.  A written
+    entry takes the tangential history of the same pair in the old list.  Members never meet:
+    each has its own cells."""
     if fixed[i] == MOTION_REMOVED:
         return 0
-    skin = fp[FP_SKIN]
-    nc = ip[IP_NCELL:IP_NCELL + 3]
+    m = psys[i]
+    skin = mfp[m, MF_SKIN]
+    nc = mip[m, MI_NCELL:MI_NCELL + 3]
+    c0 = mip[m, MI_CELL0]
     exclude_bonded = ip[IP_BONDED_CONTACTS] == 0
     xi = x[i, 0]
     yi = x[i, 1]
     zi = x[i, 2]
     ri = rad[i]
-    cx, cy, cz = d_cell_index(xi, yi, zi, fp[FP_LO:FP_LO + 3], fp[FP_CELL:FP_CELL + 3], nc)
+    cx, cy, cz = d_cell_index(xi, yi, zi, mfp[m, MF_LO:MF_LO + 3], mfp[m, MF_CELL:MF_CELL + 3], nc)
     k = start
     for dz in range(-1, 2):
         qz = cz + dz
@@ -206,7 +221,7 @@ def scan_particle(i, fill, start, x, rad, fixed, cell_start, order, fp, ip, adj_
                 qx = cx + dx
                 if qx < 0 or qx >= nc[0]:
                     continue
-                c = (qz * nc[1] + qy) * nc[0] + qx
+                c = c0 + (qz * nc[1] + qy) * nc[0] + qx
                 for q in range(cell_start[c], cell_start[c + 1]):
                     j = order[q]
                     if j <= i or fixed[j] == MOTION_REMOVED:
@@ -222,7 +237,8 @@ def scan_particle(i, fill, start, x, rad, fixed, cell_start, order, fp, ip, adj_
                     if fill:
                         put_entry(k, i, j, old_off, old_j, old_h, nj, nh, ni)
                     k += 1
-    for w in range(wkind.shape[0]):
+    w0 = mip[m, MI_WALL0]
+    for w in range(w0, w0 + mip[m, MI_NWALL]):
         gap, nx, ny, nz = d_wall_gap(wkind[w], wp[w, 0], wp[w, 1], wp[w, 2], wa[w, 0], wa[w, 1], wa[w, 2],
                                      wr[w], xi, yi, zi, ri)
         if gap < skin:
@@ -251,21 +267,21 @@ def put_entry(k, i, j, old_off, old_j, old_h, nj, nh, ni):
 
 
 @cuda.jit
-def k_count(x, rad, fixed, cell_start, order, fp, ip, adj_off, adj_b, bL, bR, bstate, wkind, wp, wa, wr,
+def k_count(x, rad, fixed, psys, mfp, mip, cell_start, order, ip, adj_off, adj_b, bL, bR, bstate, wkind, wp, wa, wr,
             old_off, old_j, old_h, cnt):
     i = cuda.grid(1)
     if i < x.shape[0]:
-        cnt[i] = scan_particle(i, False, 0, x, rad, fixed, cell_start, order, fp, ip, adj_off, adj_b, bL, bR,
-                               bstate, wkind, wp, wa, wr, old_off, old_j, old_h, old_j, old_h, old_j)
+        cnt[i] = scan_particle(i, False, 0, x, rad, fixed, psys, mfp, mip, cell_start, order, ip, adj_off, adj_b,
+                               bL, bR, bstate, wkind, wp, wa, wr, old_off, old_j, old_h, old_j, old_h, old_j)
 
 
 @cuda.jit
-def k_fill_list(x, rad, fixed, cell_start, order, fp, ip, adj_off, adj_b, bL, bR, bstate, wkind, wp, wa, wr,
-                old_off, old_j, old_h, noff, nj, nh, ni, xref):
+def k_fill_list(x, rad, fixed, psys, mfp, mip, cell_start, order, ip, adj_off, adj_b, bL, bR, bstate, wkind, wp,
+                wa, wr, old_off, old_j, old_h, noff, nj, nh, ni, xref):
     i = cuda.grid(1)
     if i < x.shape[0]:
-        scan_particle(i, True, noff[i], x, rad, fixed, cell_start, order, fp, ip, adj_off, adj_b, bL, bR,
-                      bstate, wkind, wp, wa, wr, old_off, old_j, old_h, nj, nh, ni)
+        scan_particle(i, True, noff[i], x, rad, fixed, psys, mfp, mip, cell_start, order, ip, adj_off, adj_b, bL,
+                      bR, bstate, wkind, wp, wa, wr, old_off, old_j, old_h, nj, nh, ni)
         xref[i, 0] = x[i, 0]
         xref[i, 1] = x[i, 1]
         xref[i, 2] = x[i, 2]
@@ -331,7 +347,7 @@ def k_wall_velocity(step, dt, st, sv, sn, wv):
 
 
 @cuda.jit
-def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, ptab, wkind, wp, wa, wr, wmat, wv, fp, pblock,
+def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, psys, mfp, mip, ptab, wkind, wp, wa, wr, wmat, wv, fp,
                res, touch, ctl):
     """One thread per neighbour entry: the contact through the shared
     :func:`~dembpm.physics.contact.contact_force`, its loads to the entry's slots, its history
@@ -340,9 +356,10 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, ptab, wkind, wp, wa, 
     if e >= total:
         return
     dt = fp[FP_DT]
-    guard = fp[FP_GUARD]
     i = ni[e]
     j = nj[e]
+    m = psys[i]
+    guard = mfp[m, MF_GUARD]
     ri = rad[i]
     if j >= 0:
         ex = x[j, 0] - x[i, 0]
@@ -372,7 +389,7 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, ptab, wkind, wp, wa, 
             (ptab[a, b, P_MODEL], ptab[a, b, P_ESTAR], ptab[a, b, P_GSTAR], ptab[a, b, P_BETA],
              ptab[a, b, P_MU_S], ptab[a, b, P_MU_R], ptab[a, b, P_KN], ptab[a, b, P_KT]), dt)
         if ov > guard * min(ri, rj):
-            cuda.atomic.min(ctl, G_ERRKEY, ((int(i) // pblock) * 2 + 1) * ERRKEY_SHIFT + e)
+            cuda.atomic.min(ctl, G_ERRKEY, (block_of(int(i), m, mip) * 2 + 1) * ERRKEY_SHIFT + e)
     else:
         q = -1 - j
         gap, nx, ny, nz = d_wall_gap(wkind[q], wp[q, 0], wp[q, 1], wp[q, 2], wa[q, 0], wa[q, 1], wa[q, 2], wr[q],
@@ -393,7 +410,7 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, ptab, wkind, wp, wa, 
             (ptab[a, b, P_MODEL], ptab[a, b, P_ESTAR], ptab[a, b, P_GSTAR], ptab[a, b, P_BETA],
              ptab[a, b, P_MU_S], ptab[a, b, P_MU_R], ptab[a, b, P_KN], ptab[a, b, P_KT]), dt)
         if -gap > guard * ri:
-            cuda.atomic.min(ctl, G_ERRKEY, ((int(i) // pblock) * 2 + 1) * ERRKEY_SHIFT + e)
+            cuda.atomic.min(ctl, G_ERRKEY, (block_of(int(i), m, mip) * 2 + 1) * ERRKEY_SHIFT + e)
     res[e, RC_F] = Fx
     res[e, RC_F + 1] = Fy
     res[e, RC_F + 2] = Fz
@@ -413,7 +430,7 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, ptab, wkind, wp, wa, 
 
 @cuda.jit
 def k_bonds(step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
-            btab, dt, seed, bres, brec, ctl):
+            bsys, mip, btab, dt, bres, brec, ctl):
     """One thread per bond: kinematics, law and breakage through the shared
     :func:`~dembpm.physics.bond.bond_step`; loads to the bond's slots; a break recorded with the
     midpoint and strain the CPU's log takes."""
@@ -439,7 +456,7 @@ def k_bonds(step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bs
          btab[ty, T_EPS_B], btab[ty, T_EPS_BC], btab[ty, T_SIG_MAX], btab[ty, T_TAU_MAX], btab[ty, T_W],
          btab[ty, T_SHEAR]),
         (bxi[b, 0], bxi[b, 1], bxi[b, 2], bMn[b], bMt[b, 0], bMt[b, 1], bMt[b, 2],
-         bep[b], float(bevents[b])), seed, bid[b])
+         bep[b], float(bevents[b])), mip[bsys[b], MI_SEED], bid[b])
     bxi[b, 0] = xix
     bxi[b, 1] = xiy
     bxi[b, 2] = xiz
@@ -480,16 +497,18 @@ def record_break(b, L, R, x, bL0, brec):
 
 @cuda.jit
 def k_particles(stages, x, v, w, f, t, mass, inertia, fixed, fext, nbr_off, nj, res, touch, roff, rev,
-                badj_off, badj, bL, bstate, bres, pwf, xref, fp, ip, pblock, ctl):
+                badj_off, badj, bL, bstate, bres, pwf, xref, psys, mfp, mip, fp, ip, ctl):
     """One thread per particle: gather its loads (gravity and external load; the contacts it is
     the partner of; those it owns; its bonds), then the leapfrog kick and drift (a half kick on
     the very first step) and the checks: NaN, domain (removal or error), Verlet displacement.
     ``stages``: the stage mask (contacts, bonds, integration).  Its wall reactions go to
-    ``pwf[i, wall]`` for the per-block sums."""
+    ``pwf[i, k]`` (k: the wall's index among its member's) for the per-block sums."""
     i = cuda.grid(1)
     n = x.shape[0]
     if i >= n:
         return
+    m = psys[i]
+    w0 = mip[m, MI_WALL0]
     mi = mass[i]
     fx = mi * fp[FP_GX]
     fy = mi * fp[FP_GY]
@@ -535,9 +554,9 @@ def k_particles(stages, x, v, w, f, t, mass, inertia, fixed, fext, nbr_off, nj, 
                 oroll += res[e, RC_MR1]
                 j = nj[e]
                 if j < 0:
-                    pwf[i, -1 - j, 0] = -res[e, RC_F]
-                    pwf[i, -1 - j, 1] = -res[e, RC_F + 1]
-                    pwf[i, -1 - j, 2] = -res[e, RC_F + 2]
+                    pwf[i, -1 - j - w0, 0] = -res[e, RC_F]
+                    pwf[i, -1 - j - w0, 1] = -res[e, RC_F + 1]
+                    pwf[i, -1 - j - w0, 2] = -res[e, RC_F + 2]
         fx += ox
         fy += oy
         fz += oz
@@ -593,35 +612,38 @@ def k_particles(stages, x, v, w, f, t, mass, inertia, fixed, fext, nbr_off, nj, 
     x[i, 2] += dt * v[i, 2]
     q = x[i, 0] + x[i, 1] + x[i, 2] + v[i, 0] + v[i, 1] + v[i, 2] + w[i, 0] + w[i, 1] + w[i, 2]
     if not math.isfinite(q):
-        cuda.atomic.min(ctl, G_ERRKEY, ((i // pblock) * 2) * ERRKEY_SHIFT + i)
-    elif (x[i, 0] < fp[FP_LO] or x[i, 0] > fp[FP_HI] or x[i, 1] < fp[FP_LO + 1] or x[i, 1] > fp[FP_HI + 1]
-          or x[i, 2] < fp[FP_LO + 2] or x[i, 2] > fp[FP_HI + 2]):
+        cuda.atomic.min(ctl, G_ERRKEY, (block_of(i, m, mip) * 2) * ERRKEY_SHIFT + i)
+    elif (x[i, 0] < mfp[m, MF_LO] or x[i, 0] > mfp[m, MF_HI] or x[i, 1] < mfp[m, MF_LO + 1]
+          or x[i, 1] > mfp[m, MF_HI + 1] or x[i, 2] < mfp[m, MF_LO + 2] or x[i, 2] > mfp[m, MF_HI + 2]):
         if ip[IP_REMOVE_ESCAPED] != 0:
             fixed[i] = MOTION_LEAVING
             ctl[G_LEAVING] = 1
         else:
-            cuda.atomic.min(ctl, G_ERRKEY, ((i // pblock) * 2) * ERRKEY_SHIFT + i)
+            cuda.atomic.min(ctl, G_ERRKEY, (block_of(i, m, mip) * 2) * ERRKEY_SHIFT + i)
     ddx = x[i, 0] - xref[i, 0]
     ddy = x[i, 1] - xref[i, 1]
     ddz = x[i, 2] - xref[i, 2]
-    skin = fp[FP_SKIN]
+    skin = mfp[m, MF_SKIN]
     if ddx * ddx + ddy * ddy + ddz * ddz > 0.25 * skin * skin:
         ip[IP_REBUILD] = 1
 
 
 @cuda.jit
-def k_wall_blocks(pwf, pblock, wblk):
-    """Reaction on each wall from each particle block: its particles' terms in slot order."""
+def k_wall_blocks(pwf, blk_start, blk_member, mip, wblk):
+    """Reaction on each of its member's walls from each particle block: the block's particles'
+    terms in slot order."""
     g = cuda.grid(1)
     nw = pwf.shape[1]
     if g >= wblk.shape[0] * nw:
         return
     c = g // nw
     k = g - c * nw
+    if k >= mip[blk_member[c], MI_NWALL]:
+        return
     sx = 0.0
     sy = 0.0
     sz = 0.0
-    for i in range(c * pblock, min(pwf.shape[0], (c + 1) * pblock)):
+    for i in range(blk_start[c], blk_start[c + 1]):
         sx += pwf[i, k, 0]
         sy += pwf[i, k, 1]
         sz += pwf[i, k, 2]
@@ -631,8 +653,8 @@ def k_wall_blocks(pwf, pblock, wblk):
 
 
 @cuda.jit
-def k_finish(step, x, v, w, f, t, mass, inertia, fixed, ni, nj, wblk, st, sv, sn, wp, wref, wv, wf_last, wf_sum,
-             fp, ip, status, ctl):
+def k_finish(step, x, v, w, f, t, mass, inertia, fixed, psys, mfp, mip, ni, nj, wblk, wsys, st, sv, sn, wp, wref, wv,
+             wf_last, wf_sum, fp, ip, status, ctl):
     """The serial end of a step (one thread): wall reactions summed over blocks in block order,
     walls moved, particles that left the domain removed (slot order), rebuild flag, the first
     error decoded into the status; then the next step's wall velocities and the flags reset."""
@@ -642,13 +664,15 @@ def k_finish(step, x, v, w, f, t, mass, inertia, fixed, ni, nj, wblk, st, sv, sn
     time = step * dt
     nw = wp.shape[0]
     for k in range(nw):
+        m = wsys[k]
+        kl = k - mip[m, MI_WALL0]
         sx = 0.0
         sy = 0.0
         sz = 0.0
-        for c in range(wblk.shape[0]):
-            sx += wblk[c, k, 0]
-            sy += wblk[c, k, 1]
-            sz += wblk[c, k, 2]
+        for c in range(mip[m, MI_BLOCK0], mip[m, MI_BLOCK0] + mip[m, MI_NBLOCK]):
+            sx += wblk[c, kl, 0]
+            sy += wblk[c, kl, 1]
+            sz += wblk[c, kl, 2]
         wf_last[k, 0] = sx
         wf_last[k, 1] = sy
         wf_last[k, 2] = sz
@@ -658,9 +682,9 @@ def k_finish(step, x, v, w, f, t, mass, inertia, fixed, ni, nj, wblk, st, sv, sn
     if ctl[G_BROKE] != 0 and ip[IP_BONDED_CONTACTS] == 0:
         ip[IP_REBUILD] = 1                      # the freed pair must enter the contact list
     ip[IP_FIRST] = 0
-    skin = fp[FP_SKIN]
-    half2 = 0.25 * skin * skin
     for k in range(nw):
+        skin = mfp[wsys[k], MF_SKIN]
+        half2 = 0.25 * skin * skin
         vx, vy, vz = d_schedule_velocity(st[k], sv[k], sn[k], time + 0.5 * dt)
         wp[k, 0] += dt * vx
         wp[k, 1] += dt * vy
@@ -675,15 +699,17 @@ def k_finish(step, x, v, w, f, t, mass, inertia, fixed, ni, nj, wblk, st, sv, sn
             if fixed[i] != MOTION_LEAVING:
                 continue
             mi = mass[i]
-            fp[FP_REMOVED_KE] += 0.5 * mi * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2]) \
+            m = psys[i]
+            mfp[m, MF_REMOVED_KE] += 0.5 * mi * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2]) \
                 + 0.5 * inertia[i] * (w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2])
             for q in range(3):
-                fp[FP_REMOVED_P + q] += mi * v[i, q]
+                mfp[m, MF_REMOVED_P + q] += mi * v[i, q]
                 v[i, q] = 0.0
                 w[i, q] = 0.0
                 f[i, q] = 0.0
                 t[i, q] = 0.0
             fixed[i] = MOTION_REMOVED
+            mip[m, MI_NREMOVED] += 1
             status[S_NREMOVED] += 1
         ip[IP_REBUILD] = 1
     key = ctl[G_ERRKEY]

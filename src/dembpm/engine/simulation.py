@@ -381,9 +381,9 @@ class Simulation:
             self._adj_b = bidx[o].astype(np.int32)
             self._adj_off = np.zeros(n + 1, dtype=np.int64)
             np.cumsum(np.bincount(ends, minlength=n), out=self._adj_off[1:])
-        else:
-            self._adj_b = np.zeros(0, dtype=np.int32)
-            self._adj_off = np.zeros(1, dtype=np.int64)
+        else:                                  # no bonds to exclude (offsets for every particle: the
+            self._adj_b = np.zeros(0, dtype=np.int32)          # neighbour scan reads them unless
+            self._adj_off = np.zeros(1 if self.contacts_between_bonded else n + 1, dtype=np.int64)  # excluding
 
     def _init_walls(self):
         """Wall geometry, materials, velocity-schedule knots and reaction accumulators."""
