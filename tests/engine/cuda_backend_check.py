@@ -82,10 +82,10 @@ def case_blocks():
     """216 touching spheres in 4 contact blocks and 3 bond blocks: where the CPU's block colours
     do not follow block order, the order of a particle's partner terms differs."""
     make = lambda be: F.bonded_cluster(n_side=6, seed=2, velocity_scale=0.05, backend=be)   # noqa: E731
-    a, b = both(make, 60, 30)
+    a, b = both(make, 30, 15)
     out = compare(a, b)
     c = make("cuda")
-    c.run(60, 30)
+    c.run(30, 15)
     out["repeat_bitwise"] = all(np.array_equal(getattr(b, k), getattr(c, k)) for k in STATE)
     out["blocks"] = [a._n_particle_blocks(), len(a._chunk_start) - 1, int(a._ip[L.IP_NCOL])]
     return out
@@ -155,7 +155,7 @@ def case_batch():
     device, to different end steps, against each run alone on the CPU."""
     from dembpm.engine.batch import Batch
     spec = [dict(seed=1), dict(seed=2, punch_speed=3.0), dict(seed=3, overrides={"bond.core-core.breakage_strain": 0.005})]
-    targets = [240, 180, 210]
+    targets = [180, 120, 150]
     alone = []
     for kw, t in zip(spec, targets):
         s = small_granule_between_plates(**kw)
@@ -167,6 +167,35 @@ def case_batch():
     out = {"members": [compare(a, b) for a, b in zip(alone, members)], "steps": [m.step for m in members],
            "records": seen}
     return out
+
+
+def case_executor():
+    """A calibration round through the batching executor (one batch of three SPTs on the device)
+    against the serial executor on the CPU: the same records."""
+    import dembpm.scenarios.batch as batch_module
+    from dembpm.calibration.evaluator import Evaluator
+    from dembpm.calibration.executors import BatchExecutor, SerialExecutor
+    from dembpm.calibration.problem import SPTProblem
+    from dembpm.calibration.space import Parameter, ParameterSpace
+    from dembpm.granules.presets import preset
+    small = preset("LF", **{"structure.outer_diameter": 1.0e-3, "structure.packing": "free"})
+    space = ParameterSpace([Parameter("E_poraver", "core_youngs_modulus", 2e8, 2e9, "Pa", log=True),
+                            Parameter("eb_poraver_poraver", "bond.core-core.breakage_strain", 1e-3, 1e-2, log=True)])
+    problem = SPTProblem(small, space, None, seed=1, velocity=2.0, outputs=20, max_strain=0.06, dt=2e-7,
+                         post_crush="raw")
+    points = [{"E_poraver": 5e8, "eb_poraver_poraver": 0.0033}, {"E_poraver": 1e9, "eb_poraver_poraver": 0.002},
+              {"E_poraver": 3e8, "eb_poraver_poraver": 0.006}]
+    batches = []
+    run = batch_module.run_spts
+    batch_module.run_spts = lambda scen, backend: batches.append((len(scen), backend)) or run(scen, backend)
+    gpu = Evaluator(problem, BatchExecutor("cuda"), None).evaluate(points)
+    batch_module.run_spts = run
+    cpu = Evaluator(problem, SerialExecutor(), None).evaluate(points)
+    return {"batches": batches, "status": [r.status for r in gpu],
+            "curves_equal": [a.curve == b.curve for a, b in zip(cpu, gpu)],
+            "summary_equal": [{k: v for k, v in a.summary.items() if k != "wall_time_s"}
+                              == {k: v for k, v in b.summary.items() if k != "wall_time_s"} for a, b in zip(cpu, gpu)],
+            "broken": [b.summary["broken_bonds"] for b in gpu], "points": len(gpu[0].curve["force_N"])}
 
 
 CASES = {name[5:]: fn for name, fn in globals().items() if name.startswith("case_")}

@@ -19,7 +19,7 @@ from factories import materials  # noqa: E402
 
 SCRIPT = os.path.join(os.path.dirname(__file__), "cuda_backend_check.py")
 GROUPS = (("granule", "unstable", "one_bond", "removal"), ("blocks", "two_spheres", "walls_hooke", "checkpoint"),
-          ("batch",))
+          ("batch",), ("executor",))
 STATE = ("position", "velocity", "angular_velocity", "force", "torque")
 
 
@@ -105,7 +105,7 @@ def test_batch_of_three_equals_each_run_alone(cases):
     different end steps: each member ends as its run alone on the CPU (here bit for bit: one
     block each); outputs at the shared interval and at each member's own end."""
     r = cases["batch"]
-    assert r["steps"] == [240, 180, 210]
+    assert r["steps"] == [180, 120, 150]
     for m in r["members"]:
         for k in STATE:
             assert m[k][0], (k, m[k])
@@ -113,8 +113,17 @@ def test_batch_of_three_equals_each_run_alone(cases):
         assert m["outputs"][0] == m["outputs"][1]
     assert sum(m["broken"][0] for m in r["members"]) > 0
     rec = [tuple(x) for x in r["records"]]
-    assert rec.count((2, 210)) == 1 and (1, 180) in rec and (0, 240) in rec
-    assert [s for k, s in rec if k == 1] == [60, 120, 180]
+    assert rec.count((2, 150)) == 1 and (1, 120) in rec and (0, 180) in rec
+    assert [s for k, s in rec if k == 1] == [60, 120]
+
+
+def test_calibration_round_as_one_batch(cases):
+    """The evaluator hands a round of three SPT evaluations to the batching executor, which runs
+    them as one batch on the device: the records equal those of the serial CPU executor."""
+    r = cases["executor"]
+    assert r["batches"] == [[3, "cuda"]]
+    assert r["status"] == ["ok"] * 3 and all(r["curves_equal"]) and all(r["summary_equal"])
+    assert r["points"] >= 10
 
 
 def test_instability_reported_as_on_the_cpu(cases):

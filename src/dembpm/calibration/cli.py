@@ -82,7 +82,8 @@ def _stopped(e, ev, store) -> int:
 def _executor(cfg):
     from .executors import executor
     st = cfg["study"]
-    with _sigterm_stops(), executor(workers=st.get("workers"), scheduler=st.get("scheduler")) as ex:
+    with _sigterm_stops(), executor(workers=st.get("workers"), scheduler=st.get("scheduler"),
+                                    backend=st.get("backend", "cpu")) as ex:
         yield ex
 
 
@@ -226,9 +227,6 @@ def cmd_spt_ensemble(a) -> int:
         raise V.ParameterError("give --workers (local processes) or --scheduler (Dask), not both")
     if a.workers is not None and a.workers < 0:
         raise V.ParameterError(f"--workers {a.workers} must be ≥ 0 (processes; 0: in this process)")
-    if a.backend != "cpu":
-        raise V.ParameterError(f"--backend {a.backend} with --ensemble: ensemble members run on the CPU (local or Dask "
-                               "workers); run single SPTs with --backend cuda")
     n = a.ensemble
     rng = check_diameter_range(a.diameter_range)
     out = a.out or f"results/spt_ensemble_{a.preset}_seed{a.seed}_n{n}"
@@ -254,7 +252,7 @@ def cmd_spt_ensemble(a) -> int:
         how = "from the store" if rec.source == "store" else f"computed in {rec.wall_time_s:.0f} s"
         print(f"  member {done[0]:3d}/{n}: seed {seed}{f', D = {d * 1e3:.3f} mm' if d else ''}: {what} ({how})",
               flush=True)
-    with _sigterm_stops(), executor(workers=a.workers, scheduler=a.scheduler) as ex:
+    with _sigterm_stops(), executor(workers=a.workers, scheduler=a.scheduler, backend=a.backend) as ex:
         os.makedirs(out, exist_ok=True)         # after the executor: an unreachable scheduler writes nothing
         with RunLog(out, keep_previous=True) as runlog:
             if not a.json:

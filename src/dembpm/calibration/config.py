@@ -5,6 +5,7 @@
     store = "results/calibration_lf/evaluations.sqlite"   # default: <out>/evaluations.sqlite
     workers = 2                          # local processes (0: serial, in this process)
     scheduler = "tcp://host:8786"        # optional: a Dask cluster instead of local processes
+    backend = "cuda"                     # optional: each round's SPTs as one batch on this machine's GPU
 
     [preset]
     name = "LF"
@@ -77,7 +78,8 @@ INF = math.inf
 # key: (unit, lo, hi, type): type num | num0 | int | str | bool | dt | list | table | base | pair
 SCHEMA = {
     "study": {"out": ("", None, None, "str"), "store": ("", None, None, "str"),
-              "workers": ("processes", 0, 4096, "int"), "scheduler": ("", None, None, "str")},
+              "workers": ("processes", 0, 4096, "int"), "scheduler": ("", None, None, "str"),
+              "backend": ("", None, None, "str")},
     "preset": {"name": ("", None, None, "str"), "overrides": ("", None, None, "table")},
     "space": {"study": ("", None, None, "str"), "log": ("", None, None, "bool"),
               "parameters": ("", None, None, "list"), "parameter": ("", None, None, "plist")},

@@ -133,7 +133,10 @@ class SPTMemberProblem:
                    overlap_guard=self.overlap_guard, snapshots=0)
 
     def evaluate(self, values: dict) -> dict:
-        r = self.scenario(values).run()
+        return self.outcome(values, self.scenario(values).run())
+
+    def outcome(self, values: dict, r) -> dict:
+        """The member's evaluation from the result ``r`` of its SPT (run alone or in a batch)."""
         if self.runs_folder is not None:
             r.config["ensemble_member"] = {k: v for k, v in values.items()}
             r.write(os.path.join(self.runs_folder, member_folder(int(values["granule_seed"]))))

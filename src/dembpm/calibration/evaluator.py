@@ -44,21 +44,34 @@ __all__ = ["Evaluator", "Interrupted", "run_one"]
 log = logging.getLogger(__name__)
 
 
+#: what a failed evaluation raises (recorded as failed, the study goes on)
+EVALUATION_ERRORS = (ParameterError, FloatingPointError)
+
+
 def run_one(problem, values: dict, key: str, fingerprint: str, store: Store | None) -> Record:
     """Evaluate one point (in a worker) and return its record (committed if ``store``)."""
     from ..engine.simulation import SimulationError
     t0 = time.perf_counter()
     try:
-        out = problem.evaluate(values)
-        status, err = "ok", ""
+        out, err = problem.evaluate(values), None
+    except (SimulationError, *EVALUATION_ERRORS) as e:
+        out, err = None, e
+    return make_record(problem, values, key, fingerprint, store, out, err, time.perf_counter() - t0)
+
+
+def make_record(problem, values, key, fingerprint, store, out, err, wall_time_s) -> Record:
+    """The record of one evaluation: its outcome ``out`` (a dict with ``objective``, ``summary``,
+    ``curve``) or the error ``err`` it raised; committed if ``store``."""
+    if err is None:
+        status, error = "ok", ""
         J = float(out["objective"])
         summary, curve = out.get("summary", {}), out.get("curve", {})
-    except (SimulationError, ParameterError, FloatingPointError) as e:
-        status, err, J, summary, curve = "failed", f"{type(e).__name__}: {e}", math.inf, {}, {}
+    else:
+        status, error, J, summary, curve = "failed", f"{type(err).__name__}: {err}", math.inf, {}, {}
     rec = Record(key=key, problem=fingerprint, params=dict(values), seed=int(problem.seed),
                  objective=J if status == "ok" else math.inf,
-                 status=status, error=err, summary=summary, curve=curve,
-                 wall_time_s=time.perf_counter() - t0, worker=f"{socket.gethostname()}:{os.getpid()}",
+                 status=status, error=error, summary=summary, curve=curve,
+                 wall_time_s=wall_time_s, worker=f"{socket.gethostname()}:{os.getpid()}",
                  finished_at=time.time())
     if store is not None:
         store.put(rec)
@@ -154,6 +167,9 @@ class Evaluator:
                 stop = True
                 break
             futures[self.executor.submit(run_one, unit, p, k, fp, wstore)] = k
+        flush = getattr(self.executor, "flush", None)
+        if flush is not None:                     # a batching executor: these runs form one batch
+            flush()
         try:
             for f in cf.as_completed(futures):
                 self._collect(f.result(), futures[f], out)

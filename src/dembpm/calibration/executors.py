@@ -98,9 +98,15 @@ def dask_executor(scheduler) -> DaskExecutor:
 
 
 @contextlib.contextmanager
-def executor(workers: int | None = None, scheduler=None):
-    """Local processes (``workers``; 0 = serial in this process) or a Dask cluster."""
-    if scheduler is not None:
+def executor(workers: int | None = None, scheduler=None, backend: str = "cpu"):
+    """Local processes (``workers``; 0 = serial in this process) or a Dask cluster; with
+    ``backend="cuda"``: the batches of SPTs on this machine's GPU (:class:`BatchExecutor`)."""
+    if backend != "cpu":
+        if workers is not None or scheduler is not None:
+            raise ParameterError(f"--backend {backend} runs the evaluations as batches on this machine's GPU: "
+                                 "give no --workers or --scheduler with it")
+        ex = BatchExecutor(backend)
+    elif scheduler is not None:
         ex = dask_executor(scheduler)
     elif workers == 0:
         ex = SerialExecutor()
@@ -110,3 +116,68 @@ def executor(workers: int | None = None, scheduler=None):
         yield ex
     finally:
         ex.shutdown(wait=True, cancel_futures=True)
+
+
+class BatchExecutor(cf.Executor):
+    """Runs the SPT evaluations submitted between two :meth:`flush` calls together, as one batch
+    (:func:`dembpm.scenarios.batch.run_spts`): on the CUDA backend, a whole swarm iteration or
+    ensemble in one set of kernel launches per step.  The :class:`Evaluator` flushes after each
+    round of submissions.  A task that is not the evaluation of an SPT problem (one with
+    ``scenario`` and ``outcome``) runs at submission.  If the batch fails (a member went
+    unstable), its members run again one by one, so each gets its own record."""
+
+    def __init__(self, backend: str = "cuda"):
+        from ..engine.simulation import check_backend
+        self.backend = check_backend(backend)
+        self._queue = []
+
+    def submit(self, fn, /, *args, **kwargs):
+        from .evaluator import run_one
+        if fn is run_one and not kwargs and hasattr(args[0], "scenario") and hasattr(args[0], "outcome"):
+            f = cf.Future()
+            self._queue.append((f, args))
+            return f
+        return SerialExecutor().submit(fn, *args, **kwargs)
+
+    def flush(self) -> None:
+        """Run the queued evaluations as one batch and deliver their records."""
+        import time
+
+        from ..engine.simulation import SimulationError
+        from ..scenarios.batch import run_spts
+        from .evaluator import EVALUATION_ERRORS, make_record
+        queue, self._queue = self._queue, []
+        if not queue:
+            return
+        t0 = time.perf_counter()
+        try:
+            scenarios = [problem.scenario(values) for _, (problem, values, *_) in queue]
+            for scen in scenarios:
+                scen.backend = self.backend
+            results = run_spts(scenarios, backend=self.backend)
+        except (SimulationError, *EVALUATION_ERRORS):
+            for f, (problem, values, key, fp, store) in queue:     # one by one: each its own record
+                t1 = time.perf_counter()
+                try:
+                    scen = problem.scenario(values)
+                    scen.backend = self.backend
+                    out, err = problem.outcome(values, scen.run()), None
+                except (SimulationError, *EVALUATION_ERRORS) as e:
+                    out, err = None, e
+                f.set_result(make_record(problem, values, key, fp, store, out, err, time.perf_counter() - t1))
+            return
+        wall = (time.perf_counter() - t0) / len(queue)
+        for (f, (problem, values, key, fp, store)), r in zip(queue, results):
+            try:
+                out, err = problem.outcome(values, r), None
+            except EVALUATION_ERRORS as e:
+                out, err = None, e
+            f.set_result(make_record(problem, values, key, fp, store, out, err, wall))
+
+    def shutdown(self, wait=True, *, cancel_futures=False):
+        if cancel_futures:
+            for f, _ in self._queue:
+                f.cancel()
+            self._queue = []
+        else:
+            self.flush()

@@ -220,7 +220,10 @@ class SPTProblem:
                    outputs=self.outputs, threads=self.threads, granule=self._granule(), snapshots=0)
 
     def evaluate(self, values: dict) -> dict:
-        r = self.scenario(values).run()
+        return self.outcome(values, self.scenario(values).run())
+
+    def outcome(self, values: dict, r) -> dict:
+        """The evaluation of ``values`` from the result ``r`` of its SPT (run alone or in a batch)."""
         s = r.series
         u, F = s["displacement_m"], s["punch_force_N"]
         keep = ("crushing_force_N", "crushing_displacement_m", "crushing_rule", "stiffness_N_per_m",

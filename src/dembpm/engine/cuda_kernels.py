@@ -88,8 +88,10 @@ THREADS = 128      # threads per block of every element-parallel launch
 
 
 def grid(n: int) -> tuple:
-    """Launch configuration covering n threads."""
-    return (max(1, (n + THREADS - 1) // THREADS), THREADS)
+    """Launch configuration covering n threads (blocks of THREADS; one block of n for fewer —
+    no idle threads, which Numba's CUDA simulator would run as Python threads all the same)."""
+    t = max(1, min(THREADS, n))
+    return (max(1, (n + t - 1) // t), t)
 
 
 # ---------------------------------------------------------------- generic

@@ -472,6 +472,16 @@ class Simulation:
                 warnings.warn(f"dt = {self.dt:.3e} s exceeds the {self.advice}", TimeStepWarning, stacklevel=3)
         self._fp[L.FP_DT] = self.dt
 
+    def set_time_step(self, dt) -> None:
+        """Change the time step [s] before the first step (e.g. the members of a batch, which
+        share one); a warning if it exceeds the advisor's."""
+        if self.step != 0:
+            raise V.ParameterError(f"set_time_step: only before the first step (this run is at step {self.step})")
+        self.dt = V.number("dt", dt, "s", 0.0, math.inf, lo_open=True, hi_open=True)
+        if self.dt > self.advice.advised_s:
+            warnings.warn(f"dt = {self.dt:.3e} s exceeds the {self.advice}", TimeStepWarning, stacklevel=2)
+        self._fp[L.FP_DT] = self.dt
+
     def _n_particle_blocks(self) -> int:
         return (len(self._x) + self._pblock - 1) // self._pblock
 

@@ -76,10 +76,20 @@ class SPT:
     def start(self) -> dict:
         """Build the run state (engine simulation, step targets)."""
         sim, g, height = self.build()
-        steps = int(math.ceil(self.max_strain * height / self.velocity / sim.dt))
-        return {"scenario": self, "sim": sim, "steps": steps, "every": max(steps // self.outputs, 1),
-                "height": height,
-                "snapshot_every": max(self.outputs // self.snapshots, 1) if self.snapshots else 0}
+        return self._targets({"scenario": self, "sim": sim, "height": height,
+                              "snapshot_every": max(self.outputs // self.snapshots, 1) if self.snapshots else 0})
+
+    def _targets(self, state) -> dict:
+        """The run's steps (to max_strain) and output interval at the simulation's time step."""
+        steps = int(math.ceil(self.max_strain * state["height"] / self.velocity / state["sim"].dt))
+        state.update(steps=steps, every=max(steps // self.outputs, 1))
+        return state
+
+    def retime(self, state, dt) -> dict:
+        """The run state of :meth:`start` (not yet run) at time step ``dt`` [s] instead: for a
+        batch, whose members share one step (the smallest of theirs)."""
+        state["sim"].set_time_step(dt)
+        return self._targets(state)
 
     def result(self, state) -> Result:
         r = spt_result(state["sim"], state["height"], self, state.get("wall_time_s", 0.0))
