@@ -114,10 +114,10 @@ def part_mpt(a):
     from dembpm.granules.presets import preset
     from dembpm.granules.specimen import build_specimen
     from dembpm.scenarios.setup import simulation
-    p = preset("HF-A")
+    p = preset("HF-A" if not a.smoke else "LF")
     t = time.perf_counter()
     tpl = generate(p, seed=1)
-    n, d, h = (2306, 50e-3, 14e-3) if not a.smoke else (4, 8e-3, 6e-3)
+    n, d, h = (2306, 50e-3, 14e-3) if not a.smoke else (2, 6e-3, 6e-3)
     spec = build_specimen(tpl, p, n_agglomerates=n, cylinder_diameter=d, height=h, seed=1)
     sim = simulation(spec, p, walls=spec.walls("steel"), dt=5e-8, backend="cuda")
     tb = time.perf_counter() - t
@@ -128,7 +128,7 @@ def part_mpt(a):
     steps = 5 if a.smoke else 50
     sps = 1.0 / timed_run(sim, steps)
     mem = sim.device_memory_bytes()
-    print(f"mpt: {n} HF-A granules, {sim.n_particles} spheres, {sim.n_bonds} bonds (built in {tb:.0f} s, first step "
+    print(f"mpt: {n} {p.name} granules, {sim.n_particles} spheres, {sim.n_bonds} bonds (built in {tb:.0f} s, first step "
           f"{t1:.1f} s): {sps:.1f} steps/s (target ≥ 50); device memory {mem['total'] / 2 ** 30:.2f} GiB "
           f"({mem['particles'] / sim.n_particles:.0f} B per particle, {mem['bonds'] / sim.n_bonds:.0f} B per bond, "
           f"contacts {mem['contacts'] / 2 ** 30:.2f} GiB; limit 40 GB)")

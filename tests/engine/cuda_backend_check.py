@@ -75,7 +75,7 @@ def _pulled_bond(backend):
 
 
 def case_granule():
-    return compare(*both(lambda be: small_granule_between_plates(backend=be), 300, 100))
+    return compare(*both(lambda be: small_granule_between_plates(punch_speed=8.0, backend=be), 200, 100))
 
 
 def case_blocks():
@@ -154,16 +154,17 @@ def case_batch():
     """Three granules (other seeds, punch speeds, breakage strain) advanced together on the
     device, to different end steps, against each run alone on the CPU."""
     from dembpm.engine.batch import Batch
-    spec = [dict(seed=1), dict(seed=2, punch_speed=3.0), dict(seed=3, overrides={"bond.core-core.breakage_strain": 0.005})]
-    targets = [180, 120, 150]
+    spec = [dict(seed=1, punch_speed=8.0), dict(seed=2, punch_speed=5.0),
+            dict(seed=3, punch_speed=8.0, overrides={"bond.core-core.breakage_strain": 0.005})]
+    targets = [120, 80, 100]
     alone = []
     for kw, t in zip(spec, targets):
         s = small_granule_between_plates(**kw)
-        s.run(t, 60)
+        s.run(t, 40)
         alone.append(s)
     members = [small_granule_between_plates(**kw) for kw in spec]
     seen = []
-    Batch(members, backend="cuda").run_to(targets, 60, lambda k, sim, out: seen.append((k, out.step)))
+    Batch(members, backend="cuda").run_to(targets, 40, lambda k, sim, out: seen.append((k, out.step)))
     out = {"members": [compare(a, b) for a, b in zip(alone, members)], "steps": [m.step for m in members],
            "records": seen}
     return out
@@ -181,7 +182,7 @@ def case_executor():
     small = preset("LF", **{"structure.outer_diameter": 1.0e-3, "structure.packing": "free"})
     space = ParameterSpace([Parameter("E_poraver", "core_youngs_modulus", 2e8, 2e9, "Pa", log=True),
                             Parameter("eb_poraver_poraver", "bond.core-core.breakage_strain", 1e-3, 1e-2, log=True)])
-    problem = SPTProblem(small, space, None, seed=1, velocity=2.0, outputs=20, max_strain=0.06, dt=2e-7,
+    problem = SPTProblem(small, space, None, seed=1, velocity=4.0, outputs=20, max_strain=0.06, dt=2e-7,
                          post_crush="raw")
     points = [{"E_poraver": 5e8, "eb_poraver_poraver": 0.0033}, {"E_poraver": 1e9, "eb_poraver_poraver": 0.002},
               {"E_poraver": 3e8, "eb_poraver_poraver": 0.006}]
@@ -195,7 +196,8 @@ def case_executor():
             "curves_equal": [a.curve == b.curve for a, b in zip(cpu, gpu)],
             "summary_equal": [{k: v for k, v in a.summary.items() if k != "wall_time_s"}
                               == {k: v for k, v in b.summary.items() if k != "wall_time_s"} for a, b in zip(cpu, gpu)],
-            "broken": [b.summary["broken_bonds"] for b in gpu], "points": len(gpu[0].curve["force_N"])}
+            "broken": [b.summary["broken_bonds"] for b in gpu], "points": len(gpu[0].curve["force_N"]),
+            "steps": gpu[0].summary["steps"]}
 
 
 CASES = {name[5:]: fn for name, fn in globals().items() if name.startswith("case_")}

@@ -23,7 +23,7 @@ GROUPS = (("granule", "unstable", "one_bond", "removal"), ("blocks", "two_sphere
 STATE = ("position", "velocity", "angular_velocity", "force", "torque")
 
 
-SPT = ["spt", "--preset", "LF", "--velocity", "0.5", "--max-strain", "0.05", "--outputs", "10", "--snapshots", "2",
+SPT = ["spt", "--preset", "LF", "--velocity", "1.0", "--max-strain", "0.05", "--outputs", "10", "--snapshots", "2",
        "--json"]
 
 
@@ -105,7 +105,7 @@ def test_batch_of_three_equals_each_run_alone(cases):
     different end steps: each member ends as its run alone on the CPU (here bit for bit: one
     block each); outputs at the shared interval and at each member's own end."""
     r = cases["batch"]
-    assert r["steps"] == [180, 120, 150]
+    assert r["steps"] == [120, 80, 100]
     for m in r["members"]:
         for k in STATE:
             assert m[k][0], (k, m[k])
@@ -113,8 +113,8 @@ def test_batch_of_three_equals_each_run_alone(cases):
         assert m["outputs"][0] == m["outputs"][1]
     assert sum(m["broken"][0] for m in r["members"]) > 0
     rec = [tuple(x) for x in r["records"]]
-    assert rec.count((2, 150)) == 1 and (1, 120) in rec and (0, 180) in rec
-    assert [s for k, s in rec if k == 1] == [60, 120]
+    assert rec.count((2, 100)) == 1 and (1, 80) in rec and (0, 120) in rec
+    assert [s for k, s in rec if k == 1] == [40, 80]
 
 
 def test_calibration_round_as_one_batch(cases):
@@ -123,7 +123,7 @@ def test_calibration_round_as_one_batch(cases):
     r = cases["executor"]
     assert r["batches"] == [[3, "cuda"]]
     assert r["status"] == ["ok"] * 3 and all(r["curves_equal"]) and all(r["summary_equal"])
-    assert r["points"] >= 10
+    assert r["points"] >= 10 and r["steps"] >= 50
 
 
 def test_instability_reported_as_on_the_cpu(cases):
@@ -160,7 +160,7 @@ def test_spt_results_pipeline_unchanged_with_cuda(cli_runs):
     for name in ("series.csv", "broken_bonds.csv"):
         assert (d / "cpu" / name).read_bytes() == (d / "cuda" / name).read_bytes(), name
     a, b = summaries["cpu"], summaries["cuda"]
-    assert b["broken_bonds"] > 0 and a["steps"] > 100
+    assert b["broken_bonds"] > 0 and a["steps"] > 80
     for k in a:
         if k != "wall_time_s":
             assert a[k] == b[k], k

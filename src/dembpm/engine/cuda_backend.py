@@ -409,10 +409,9 @@ class _Device:
             return int(sum(a.size * a.dtype.itemsize for a in arrays if a is not None))
         part = size(self.x, self.v, self.w, self.f, self.t, self.rad, self.mass, self.inertia, self.mat, self.fixed,
                     self.fext, self.xref, self.pwf, self.badj_off, self.adj_off, self.cell_of, self.order, self.cnt,
-                    self.roff, self.rcnt, self.off, self.psys)
-        spare = self.spare or ()
+                    self.roff, self.rcnt, self.off, self.psys, *(self.spare or ())[:1])
         contacts = size(self.nj, self.nh, self.ni, self.res, self.touch, self.rev, self.cell_start, self.cell_cnt,
-                        *spare)
+                        *(self.spare or ())[1:])
         bonds = size(*self.bonds, self.badj, self.adj_b, self.bres, self.brec, self.bsys)
         return dict(particles=part, contacts=contacts, bonds=bonds, total=part + contacts + bonds)
 

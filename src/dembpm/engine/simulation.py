@@ -592,7 +592,10 @@ class Simulation:
                 their bonds break with cause "left domain" in the next bond stage
             set the rebuild flag; stop with an error on instability
 
-        Python is entered only at output intervals and on buffer overflow.
+        Python is entered only at output intervals and on buffer overflow.  With
+        ``backend="cuda"`` the same step runs as the kernels listed (in launch order) in
+        :mod:`dembpm.engine.cuda_backend`: Python launches them once per step and reads two
+        flags back; the arrays come back at the output.
         """
         steps = V.integer("steps", steps, 0)
         interval = steps if output_interval is None else V.integer("output_interval", output_interval, 1)
