@@ -189,3 +189,19 @@ def test_cuda_backend_refused_in_one_line_without_a_gpu():
 def test_unknown_backend_refused():
     with pytest.raises(ParameterError, match="backend must be one of cpu, cuda"):
         Simulation(Particles([[0, 0, 0]], [1e-3], [0]), materials(), backend="gpu")
+
+
+@pytest.mark.slow
+def test_every_kernel_compiles_for_a_real_gpu():
+    """benchmarks/cuda_compile_check.py: each kernel compiled to PTX for sm_90 with the argument
+    types it gets (needs numba-cuda's compiler wheels, not a GPU; skipped without them)."""
+    from numba import cuda, float64
+    try:
+        cuda.compile_ptx(lambda x: x + 1.0, (float64,), device=True, cc=(9, 0))
+    except Exception as e:                              # no NVVM/NVRTC here
+        pytest.skip(f"numba-cuda cannot compile here: {type(e).__name__}")
+    script = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(__file__))), "benchmarks",
+                          "cuda_compile_check.py")
+    out = subprocess.run([sys.executable, script, "--cc", "9.0"], capture_output=True, text=True, timeout=1800)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert "0 failed to compile for sm_90" in out.stdout
