@@ -161,7 +161,10 @@ G_LEAVING = 2              # 1: a particle left the domain in this step
 G_BROKE = 3                # 1: a bond broke in this step
 G_REBUILD = 4              # copy of ip[IP_REBUILD] for the host (read once per step)
 G_CODE = 5                 # copy of status[S_CODE] for the host
-N_CTL = 6
+G_HALT = 6                 # 1: the step's kernels do nothing (a rebuild is due, or the run became
+                           # unstable) until the host has acted: steps are launched in chunks
+                           # without waiting, and the host reads ctl once per chunk
+N_CTL = 7
 NO_ERROR_KEY = 2 ** 62
 ERRKEY_SHIFT = 2 ** 40     # error key = (block · 2 + rank) · ERRKEY_SHIFT + index (rank 0: NaN/domain
                            # of particle index, 1: overlap of neighbour entry index)

@@ -4,10 +4,12 @@ with the kernels of :mod:`dembpm.engine.cuda_kernels` and leaves the simulation'
 exactly as the CPU loop would: state, neighbour list with histories, bond state, walls,
 parameters, status and the broken-bond log.
 
-Between two outputs the state stays on the device; the host is entered once per step only to
-launch that step's kernels and to read the step's two flags (rebuild, status) back — a few
-bytes.  At the output the state comes back, so diagnostics, results, checkpoints and resume
-are those of the CPU path unchanged.
+Between two outputs the state stays on the device.  The host launches the steps' kernels in
+chunks, back to back without waiting for the device (numba-cuda launches kernels from Python),
+and reads the control vector (a few bytes) once per chunk: a step that finds a rebuild due or
+an error halts the steps launched after it (they do nothing), and the host rebuilds the list
+(reading its size: the one transfer inside a chunk) and goes on from there.  At the output the
+state comes back, so diagnostics, results, checkpoints and resume are those of the CPU path.
 
 One step on the device (launch order)::
 
@@ -23,7 +25,8 @@ One step on the device (launch order)::
                kick, drift, NaN/domain/displacement checks; wall terms -> pwf[i]
     wall sums  one thread per (particle block, wall), slot order
     finish     one thread: wall reactions (block order), walls move, removals, first error,
-               next step's wall velocities; flags -> ctl (read by the host)
+               next step's wall velocities; flags -> ctl (read by the host once per chunk);
+               a rebuild due or an error: halt the later steps of the chunk
 
 Buffer overflow (neighbour entries) is found on the host right after the count, before the
 list is touched: the buffers grow and the rebuild goes on — never silently.
@@ -33,6 +36,12 @@ from __future__ import annotations
 import numpy as np
 
 from .. import layout as L
+
+
+#: steps launched before the host reads the control vector: from CHUNK_MIN, doubled after a chunk
+#: that ran through (to CHUNK_MAX), halved after one that a rebuild or an error halted
+CHUNK_MIN = 4
+CHUNK_MAX = 256
 
 
 def unavailable_reason() -> str | None:
@@ -297,7 +306,9 @@ class _Device:
 
     # ---------------------------------------------------------------- steps
     def run(self, nsteps, step0):
-        G, n, b = self.G, self.n, self.bonds
+        """Advance ``nsteps`` steps from ``step0``: chunks of steps launched back to back; the
+        host reads the control vector once per chunk (and the list size at a rebuild)."""
+        G = self.G
         a = self.sims[0]
         stages = int(a._ip[L.IP_STAGES])
         dt = float(a._fp[L.FP_DT])
@@ -305,34 +316,47 @@ class _Device:
         rebuild = self.rebuild_first
         if rebuild:
             G.k_fill[1, 1](self.ip[L.IP_REBUILD:L.IP_REBUILD + 1], 1)
-        for s in range(nsteps):
-            step = step0 + s
+        halt = self.ctl[L.G_HALT:L.G_HALT + 1]
+        done, chunk = 0, CHUNK_MIN
+        while done < nsteps:
             if rebuild:
                 self.rebuild()
-            if stages & L.STAGE_CONTACTS and self.total:
-                G.k_contacts[G.grid(self.total)](self.total, self.ni, self.nj, self.nh, self.x, self.v, self.w,
-                                                 self.rad, self.mass, self.mat, self.psys, self.mfp, self.mip,
-                                                 self.ptab, self.wkind, self.wp, self.wa, self.wr, self.wmat, self.wv,
-                                                 self.fp, self.res, self.touch, self.ctl)
-            if stages & L.STAGE_BONDS and self.nb:
-                G.k_bonds[G.grid(self.nb)](step, self.x, self.v, self.w, self.fixed, *b, self.bsys, self.mip,
-                                           self.btab, dt, self.bres, self.brec, self.ctl)
-            G.k_particles[G.grid(n)](stages, self.x, self.v, self.w, self.f, self.t, self.mass, self.inertia,
-                                     self.fixed, self.fext, self.off, self.nj, self.res, self.touch, self.roff,
-                                     self.rev, self.badj_off, self.badj, b[0], b[9], self.bres, self.pwf,
-                                     self.xref, self.psys, self.mfp, self.mip, self.fp, self.ip, self.ctl)
-            if self.nw:
-                G.k_wall_blocks[G.grid(self.nblk * self.pwf.shape[1])](self.pwf, self.blk_start, self.blk_member,
-                                                                        self.mip, self.wblk)
-            G.k_finish[1, 1](step, self.x, self.v, self.w, self.f, self.t, self.mass, self.inertia, self.fixed,
-                             self.psys, self.mfp, self.mip, self.ni, self.nj, self.wblk, self.wsys, self.st, self.sv,
-                             self.sn, self.wp, self.wref, self.wv, self.wf_last, self.wf_sum, self.fp, self.ip,
-                             self.status, self.ctl)
-            ctl = self.ctl.copy_to_host()
+                G.k_fill[1, 1](halt, 0)
+            k = min(chunk, nsteps - done)
+            for q in range(k):                  # launched without waiting; a halted step does nothing
+                self._step(step0 + done + q, stages, dt)
+            ctl = self.ctl.copy_to_host()       # the chunk's one transfer
+            ran = int(ctl[L.G_DONE]) - done
+            done += ran
             if ctl[L.G_CODE] != L.ST_OK:
                 break
             rebuild = ctl[L.G_REBUILD] != 0
-        return int(self.ctl.copy_to_host()[L.G_DONE])
+            # launches past a halt are wasted: shorter chunks after one, longer without
+            chunk = max(CHUNK_MIN, chunk // 2) if ran < k else min(CHUNK_MAX, 2 * chunk)
+        return done
+
+    def _step(self, step, stages, dt):
+        """Launch one step's kernels (see the module docstring)."""
+        G, n, b = self.G, self.n, self.bonds
+        if stages & L.STAGE_CONTACTS and self.total:
+            G.k_contacts[G.grid(self.total)](self.total, self.ni, self.nj, self.nh, self.x, self.v, self.w,
+                                             self.rad, self.mass, self.mat, self.psys, self.mfp, self.mip,
+                                             self.ptab, self.wkind, self.wp, self.wa, self.wr, self.wmat, self.wv,
+                                             self.fp, self.res, self.touch, self.ctl)
+        if stages & L.STAGE_BONDS and self.nb:
+            G.k_bonds[G.grid(self.nb)](step, self.x, self.v, self.w, self.fixed, *b, self.bsys, self.mip,
+                                       self.btab, dt, self.bres, self.brec, self.ctl)
+        G.k_particles[G.grid(n)](stages, self.x, self.v, self.w, self.f, self.t, self.mass, self.inertia,
+                                 self.fixed, self.fext, self.off, self.nj, self.res, self.touch, self.roff,
+                                 self.rev, self.badj_off, self.badj, b[0], b[9], self.bres, self.pwf,
+                                 self.xref, self.psys, self.mfp, self.mip, self.fp, self.ip, self.ctl)
+        if self.nw:
+            G.k_wall_blocks[G.grid(self.nblk * self.pwf.shape[1])](self.pwf, self.blk_start, self.blk_member,
+                                                                    self.mip, self.wblk, self.ctl)
+        G.k_finish[1, 1](step, self.x, self.v, self.w, self.f, self.t, self.mass, self.inertia, self.fixed,
+                         self.psys, self.mfp, self.mip, self.ni, self.nj, self.wblk, self.wsys, self.st, self.sv,
+                         self.sn, self.wp, self.wref, self.wv, self.wf_last, self.wf_sum, self.fp, self.ip,
+                         self.status, self.ctl)
 
     # ---------------------------------------------------------------- back to the host
     def download(self, step0, done):

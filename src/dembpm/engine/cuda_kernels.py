@@ -28,12 +28,12 @@ import types
 from numba import cuda
 
 from ..layout import (CAUSE_LEFT_DOMAIN, CAUSE_NONE, ERRKEY_SHIFT, ERR_DOMAIN, ERR_NAN, ERR_OVERLAP, FP_DT, FP_GX,
-                      FP_GY, FP_GZ, G_BROKE, G_CODE, G_DONE, G_ERRKEY, G_LEAVING, G_REBUILD, IP_BONDED_CONTACTS,
+                      FP_GY, FP_GZ, G_BROKE, G_CODE, G_DONE, G_ERRKEY, G_HALT, G_LEAVING, G_REBUILD, IP_BONDED_CONTACTS,
                       IP_FIRST, IP_NREBUILD, IP_REBUILD, IP_REMOVE_ESCAPED, IP_ROLLING_LIMIT, MF_CELL, MF_GUARD,
                       MF_HI, MF_LO, MF_REMOVED_KE, MF_REMOVED_P, MF_SKIN, MI_BLOCK0, MI_CELL0, MI_NBLOCK, MI_NCELL,
                       MI_NREMOVED, MI_NWALL, MI_P0, MI_PBLOCK, MI_SEED, MI_WALL0, MOTION_FREE, MOTION_LEAVING,
                       MOTION_REMOVED, NO_ERROR_KEY, NO_PARTNER, P_BETA, P_ESTAR, P_GSTAR, P_KN, P_KT, P_MODEL,
-                      P_MU_R, P_MU_S, ST_UNSTABLE, S_CAUSE, S_CODE, S_I, S_J, S_NREMOVED, S_STEP, TQ_ROLL, T_E,
+                      P_MU_R, P_MU_S, ST_OK, ST_UNSTABLE, S_CAUSE, S_CODE, S_I, S_J, S_NREMOVED, S_STEP, TQ_ROLL, T_E,
                       T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX, T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W)
 from ..physics.bond import bond_step
 from ..physics.contact import contact_force, limited_spin
@@ -355,7 +355,7 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, psys, mfp, mip, ptab,
     :func:`~dembpm.physics.contact.contact_force`, its loads to the entry's slots, its history
     in place (an entry apart: history reset)."""
     e = cuda.grid(1)
-    if e >= total:
+    if e >= total or ctl[G_HALT] != 0:
         return
     dt = fp[FP_DT]
     i = ni[e]
@@ -437,7 +437,7 @@ def k_bonds(step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bs
     :func:`~dembpm.physics.bond.bond_step`; loads to the bond's slots; a break recorded with the
     midpoint and strain the CPU's log takes."""
     b = cuda.grid(1)
-    if b >= bL.shape[0] or bstate[b] != CAUSE_NONE:
+    if b >= bL.shape[0] or bstate[b] != CAUSE_NONE or ctl[G_HALT] != 0:
         return
     L = bL[b]
     R = bR[b]
@@ -507,7 +507,7 @@ def k_particles(stages, x, v, w, f, t, mass, inertia, fixed, fext, nbr_off, nj, 
     ``pwf[i, k]`` (k: the wall's index among its member's) for the per-block sums."""
     i = cuda.grid(1)
     n = x.shape[0]
-    if i >= n:
+    if i >= n or ctl[G_HALT] != 0:
         return
     m = psys[i]
     w0 = mip[m, MI_WALL0]
@@ -631,12 +631,12 @@ def k_particles(stages, x, v, w, f, t, mass, inertia, fixed, fext, nbr_off, nj, 
 
 
 @cuda.jit
-def k_wall_blocks(pwf, blk_start, blk_member, mip, wblk):
+def k_wall_blocks(pwf, blk_start, blk_member, mip, wblk, ctl):
     """Reaction on each of its member's walls from each particle block: the block's particles'
     terms in slot order."""
     g = cuda.grid(1)
     nw = pwf.shape[1]
-    if g >= wblk.shape[0] * nw:
+    if g >= wblk.shape[0] * nw or ctl[G_HALT] != 0:
         return
     c = g // nw
     k = g - c * nw
@@ -659,8 +659,9 @@ def k_finish(step, x, v, w, f, t, mass, inertia, fixed, psys, mfp, mip, ni, nj, 
              wf_last, wf_sum, fp, ip, status, ctl):
     """The serial end of a step (one thread): wall reactions summed over blocks in block order,
     walls moved, particles that left the domain removed (slot order), rebuild flag, the first
-    error decoded into the status; then the next step's wall velocities and the flags reset."""
-    if cuda.grid(1) != 0:
+    error decoded into the status; then the next step's wall velocities and the flags reset; a
+    rebuild due or an error halts the steps launched after this one (``G_HALT``)."""
+    if cuda.grid(1) != 0 or ctl[G_HALT] != 0:
         return
     dt = fp[FP_DT]
     time = step * dt
@@ -741,3 +742,5 @@ def k_finish(step, x, v, w, f, t, mass, inertia, fixed, psys, mfp, mip, ni, nj, 
     ctl[G_BROKE] = 0
     ctl[G_REBUILD] = ip[IP_REBUILD]
     ctl[G_CODE] = status[S_CODE]
+    if ip[IP_REBUILD] != 0 or status[S_CODE] != ST_OK:
+        ctl[G_HALT] = 1                         # the host acts before the next step
