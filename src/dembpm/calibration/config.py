@@ -69,6 +69,7 @@ from __future__ import annotations
 import math
 import os
 
+from ..engine.simulation import BACKENDS
 from .._validate import ParameterError, config_value, read_toml, sections
 from ..scenarios import defaults as D
 
@@ -147,6 +148,12 @@ def resolve(raw: dict, base_dir: str = ".") -> dict:
         raise ParameterError(f"[sensitivity] method = {m!r} must be \"oat\", \"morris\" or \"both\"")
     if cfg["study"].get("scheduler") and "workers" in cfg["study"]:
         raise ParameterError("[study] give workers (local processes) or scheduler (Dask), not both")
+    backend = cfg["study"].get("backend", "cpu")
+    if backend not in BACKENDS:
+        raise ParameterError(f"[study] backend = {backend!r} must be one of {', '.join(BACKENDS)}")
+    if backend != "cpu" and ("workers" in cfg["study"] or cfg["study"].get("scheduler")):
+        raise ParameterError(f"[study] backend = {backend!r} runs each round as one batch on this machine's GPU: "
+                             "give no workers or scheduler with it")
     build(cfg)                                   # builds every object: all values checked now
     return cfg
 
