@@ -375,6 +375,7 @@ class _Device:
                   "_xref": self.p0, "_wp": self.w0, "_wv": self.w0, "_wref": self.w0, "_wf_last": self.w0,
                   "_wf_sum": self.w0}
         mem = self.memory()
+        failed = self._member_of_error(status)
         for k, s in enumerate(self.sims):
             for name, arr in get.items():
                 r = ranges.get(name, self.b0)
@@ -386,8 +387,8 @@ class _Device:
             s._fp[L.FP_REMOVED_P:L.FP_REMOVED_P + 3] = mfp[k, L.MF_REMOVED_P:L.MF_REMOVED_P + 3]
             s._status[L.S_NREMOVED] = mip[k, L.MI_NREMOVED]
             for slot in (L.S_CODE, L.S_STEP, L.S_CAUSE):
-                s._status[slot] = status[slot] if self._member_of_error(status) == k else L.ST_OK
-            if self._member_of_error(status) == k:
+                s._status[slot] = status[slot] if failed == k else L.ST_OK
+            if failed == k:
                 i, j = int(status[L.S_I]), int(status[L.S_J])
                 s._status[L.S_I] = i - self.p0[k]
                 s._status[L.S_J] = j - self.p0[k] if j >= 0 else (j + self.w0[k] if j != L.NO_PARTNER else j)
