@@ -86,11 +86,27 @@ IP_REBUILD = 6             # 1: rebuild the neighbour list before the next step
 IP_NREBUILD = 7            # rebuilds so far
 IP_RESUME_MID = 8          # 1: resume the interrupted step after its bond stage (log was full)
 IP_STAGES = 9              # stage mask (profiling; a normal run has ALL_STAGES)
-IP_NCOL = 10               # colours of the current contact-block colouring
+                           # (slot 10 is free: it held the count of block colours)
 IP_PBLOCK = 11             # particles per particle block
 IP_REMOVE_ESCAPED = 12     # 1: a particle leaving the domain is removed (MUSEN); 0: the run stops
 IP_ROLLING_LIMIT = 13      # 1: the rolling torque never reverses a spin within a step (22a); 0: in full (MUSEN)
 N_IP = 14
+
+# ---------------------------------------------------------------- per-element result slots
+# Each contact and each bond writes its loads to its own slots; each particle then gathers
+# them in a fixed order (engine/kernels.py, gather_loads) — on the CPU and on the GPU alike.
+# a neighbour entry's results res (entries, N_RC): contact_force's loads, in its order
+RC_F = 0                   # 3: force on the owner i [N] (the partner receives −F)
+RC_T1 = 3                  # 3: torque on i [N m]
+RC_T2 = 6                  # 3: torque on the partner [N m]
+RC_MR1 = 9                 # rolling-torque size on i [N m]
+RC_MR2 = 10                # rolling-torque size on the partner [N m]
+N_RC = 11
+# a bond's results bres (bonds, N_RB)
+RB_FL = 0                  # 3: force on L [N] (R receives −F)
+RB_TL = 3                  # 3: torque on L [N m]
+RB_TR = 6                  # 3: torque on R [N m]
+N_RB = 9
 
 # stage mask bits
 STAGE_CONTACTS = 1
@@ -116,9 +132,6 @@ ST_NBR_OVERFLOW = 1        # neighbour list too small: Python enlarges it, the s
 ST_LIVE_OVERFLOW = 2       # live-history buffer too small: as above
 ST_LOG_FULL = 3            # broken-bond log full: Python enlarges it, the step resumes
 ST_UNSTABLE = 4            # NaN, domain or overlap guard: Python raises SimulationError
-ST_COLOR_FAIL = 5          # more than MAX_COLORS block colours needed
-
-MAX_COLORS = 64            # colours of a block colouring (bits of one uint64 mask)
 
 # instability causes (S_CAUSE)
 ERR_NONE = 0

@@ -16,7 +16,6 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(HERE)), "benchma
 import numpy as np  # noqa: E402
 
 import factories as F  # noqa: E402
-from dembpm import layout as L  # noqa: E402
 from dembpm.engine import Particles, PlaneWall, Simulation  # noqa: E402
 from dembpm.engine.simulation import SimulationError  # noqa: E402
 from scenes import small_granule_between_plates  # noqa: E402
@@ -79,15 +78,15 @@ def case_granule():
 
 
 def case_blocks():
-    """216 touching spheres in 4 contact blocks and 3 bond blocks: where the CPU's block colours
-    do not follow block order, the order of a particle's partner terms differs."""
+    """216 touching spheres in several particle blocks and bond blocks: both backends gather
+    each particle's loads in the same order whatever the blocks (the same gather_loads)."""
     make = lambda be: F.bonded_cluster(n_side=6, seed=2, velocity_scale=0.05, backend=be)   # noqa: E731
     a, b = both(make, 30, 15)
     out = compare(a, b)
     c = make("cuda")
     c.run(30, 15)
     out["repeat_bitwise"] = all(np.array_equal(getattr(b, k), getattr(c, k)) for k in STATE)
-    out["blocks"] = [a._n_particle_blocks(), len(a._chunk_start) - 1, int(a._ip[L.IP_NCOL])]
+    out["blocks"] = list(a.block_counts)
     return out
 
 

@@ -1,8 +1,8 @@
 """The CUDA backend (every kernel, under Numba's CUDA simulator) against the CPU backend on tiny
-systems.  The simulator runs IEEE doubles like the CPU (no FMA contraction), so where the
-summation order is the CPU's — one contact block and one bond block — the runs agree bit for
-bit; with several blocks they agree to round-off.  The cases run in two child processes (the
-simulator must be switched on before numba.cuda is imported), side by side."""
+systems.  The simulator runs IEEE doubles like the CPU (no FMA contraction), and both backends
+sum each particle's loads in one order (the same gather_loads, whatever the blocks), so the
+runs agree bit for bit.  The cases run in two child processes (the simulator must be switched
+on before numba.cuda is imported), side by side."""
 import json
 import os
 import subprocess
@@ -89,12 +89,10 @@ def test_hooke_wall_rolling_bitwise(cases):
     assert r["contacts"][0] >= 1
 
 
-def test_several_blocks_agree_to_round_off_and_repeat_bitwise(cases):
+def test_several_blocks_bitwise_and_repeat_bitwise(cases):
     r = cases["blocks"]
     assert r["blocks"][0] >= 3 and r["blocks"][1] >= 2, r["blocks"]
-    assert r["position"][1] < 1e-14                 # relative to the largest value
-    for k in ("velocity", "angular_velocity", "force", "torque"):
-        assert r[k][1] < 1e-10, (k, r[k])
+    assert_bitwise(r)
     assert r["log"] and r["broken"][0] == r["broken"][1]
     assert r["rebuilds"][0] == r["rebuilds"][1] and r["entries"][0] == r["entries"][1]
     assert r["repeat_bitwise"]                       # the same run twice: the same bits

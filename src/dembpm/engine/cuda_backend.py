@@ -60,17 +60,6 @@ def unavailable_reason() -> str | None:
     return None
 
 
-def particle_bonds(bL, bR, n):
-    """CSR list of each particle's bonds, ascending bond slot: (offsets (n+1), bond slots)."""
-    nb = bL.shape[0]
-    ends = np.concatenate([bL, bR]).astype(np.int64)
-    slots = np.concatenate([np.arange(nb), np.arange(nb)])
-    o = np.lexsort((slots, ends))
-    off = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(ends, minlength=n), out=off[1:])
-    return off, slots[o].astype(np.int32)
-
-
 def _cat(arrays, dtype=None):
     out = np.concatenate(arrays) if len(arrays) > 1 else np.asarray(arrays[0])
     return out.astype(dtype) if dtype is not None and out.dtype != dtype else out
@@ -192,16 +181,12 @@ class _Device:
         self.bonds = (to(bL), to(bR), to(btype)) + tuple(
             to(cat(k)) for k in ("_bd", "_bL0", "_bxi", "_bMn", "_bMt", "_bep", "_bstate", "_bbreak", "_bevents", "_bid"))
         self.bsys = to(np.repeat(np.arange(M), nb_).astype(np.int32))
-        boff, badj = particle_bonds(bL, bR, n)
-        self.badj_off, self.badj = to(boff), to(badj)
-        if a.contacts_between_bonded:
-            self.adj_off, self.adj_b = to(np.zeros(1, np.int64)), to(np.zeros(0, np.int32))
-        else:
-            self.adj_off = to(np.concatenate([[0]] + [s._adj_off[1:] + 2 * self.b0[k] if s.n_bonds else
-                                                      np.full(s.n_particles, 2 * self.b0[k]) for k, s in enumerate(sims)])
-                              .astype(np.int64))
-            self.adj_b = to(_cat([s._adj_b + self.b0[k] for k, s in enumerate(sims)], np.int32))
-        self.bres = cuda.device_array((max(self.nb, 1), G.N_RB))
+        # each particle's bonds, ascending slot (the gather order; also the exclusion list)
+        self.badj_off = to(np.concatenate([[0]] + [s._adj_off[1:] + 2 * self.b0[k] for k, s in enumerate(sims)])
+                           .astype(np.int64))
+        self.badj = to(_cat([s._adj_b + self.b0[k] for k, s in enumerate(sims)], np.int32))
+        self.adj_off, self.adj_b = self.badj_off, self.badj
+        self.bres = cuda.device_array((max(self.nb, 1), L.N_RB))
         self.brec = cuda.device_array((max(self.nb, 1), G.N_BR))
         # cells
         self.ncell = int(c0[-1])
@@ -241,7 +226,7 @@ class _Device:
     # ---------------------------------------------------------------- buffers
     def _entry_buffers(self, cap):
         cuda, G = self.cuda, self.G
-        self.res = cuda.device_array((cap, G.N_RC))
+        self.res = cuda.device_array((cap, L.N_RC))
         self.touch = cuda.device_array(cap, np.int8)
         self.rev = cuda.device_array(cap, np.int32)
 
@@ -382,7 +367,6 @@ class _Device:
                 getattr(s, name)[:] = arr[r[k]:r[k + 1]]
             for slot in (L.IP_FIRST, L.IP_REBUILD, L.IP_NREBUILD):
                 s._ip[slot] = ip[slot]
-            s._ip[L.IP_NCOL] = 0                # no block colouring of this list (the CPU loop rebuilds)
             s._fp[L.FP_REMOVED_KE] = mfp[k, L.MF_REMOVED_KE]
             s._fp[L.FP_REMOVED_P:L.FP_REMOVED_P + 3] = mfp[k, L.MF_REMOVED_P:L.MF_REMOVED_P + 3]
             s._status[L.S_NREMOVED] = mip[k, L.MI_NREMOVED]
@@ -397,6 +381,7 @@ class _Device:
             j = nj[e0:e1].astype(np.int64)
             s._nbr_j = np.where(j >= 0, j - self.p0[k], j + self.w0[k]).astype(np.int32)
             s._nbr_h = nh[e0:e1].copy()
+            s._list_replaced()
             self._log_breaks(s, step0, done, brec[self.b0[k]:self.b0[k + 1]] if brec is not None else None)
             s._device_bytes = mem
 
@@ -433,11 +418,11 @@ class _Device:
         def size(*arrays):
             return int(sum(a.size * a.dtype.itemsize for a in arrays if a is not None))
         part = size(self.x, self.v, self.w, self.f, self.t, self.rad, self.mass, self.inertia, self.mat, self.fixed,
-                    self.fext, self.xref, self.pwf, self.badj_off, self.adj_off, self.cell_of, self.order, self.cnt,
+                    self.fext, self.xref, self.pwf, self.badj_off, self.cell_of, self.order, self.cnt,
                     self.roff, self.rcnt, self.off, self.psys, *(self.spare or ())[:1])
         contacts = size(self.nj, self.nh, self.ni, self.res, self.touch, self.rev, self.cell_start, self.cell_cnt,
                         *(self.spare or ())[1:])
-        bonds = size(*self.bonds, self.badj, self.adj_b, self.bres, self.brec, self.bsys)
+        bonds = size(*self.bonds, self.badj, self.bres, self.brec, self.bsys)
         return dict(particles=part, contacts=contacts, bonds=bonds, total=part + contacts + bonds)
 
 

@@ -14,9 +14,9 @@ Deterministic accumulation without float atomics, in two passes:
 * one thread per particle then gathers, in a fixed order, what its elements give it: the
   entries it is the partner of (``rev``, ascending entry index), the entries it owns (in entry
   order, summed from zero and added at once), its bonds (``badj``, ascending bond slot) — and
-  integrates.  This is the CPU kernels' order whenever the CPU has one contact block and one
-  bond block (a small granule); with several blocks only the order of the partner terms
-  differs (the CPU takes them block colour by block colour).
+  integrates.  The gather is the CPU kernels' own :func:`dembpm.engine.kernels.gather_loads`
+  compiled for the device, and the CPU runs the same two passes: the two sum identically
+  whatever the block and thread counts.
 
 Integer atomics only count (cell and partner counts) and take slots, whose order is then fixed
 by sorting each short list; the smallest error key is found with an integer ``atomic.min``.
@@ -33,11 +33,13 @@ from ..layout import (CAUSE_LEFT_DOMAIN, CAUSE_NONE, ERRKEY_SHIFT, ERR_DOMAIN, E
                       MF_HI, MF_LO, MF_REMOVED_KE, MF_REMOVED_P, MF_SKIN, MI_BLOCK0, MI_CELL0, MI_NBLOCK, MI_NCELL,
                       MI_NREMOVED, MI_NWALL, MI_P0, MI_PBLOCK, MI_SEED, MI_WALL0, MOTION_FREE, MOTION_LEAVING,
                       MOTION_REMOVED, NO_ERROR_KEY, NO_PARTNER, P_BETA, P_ESTAR, P_GSTAR, P_KN, P_KT, P_MODEL,
-                      P_MU_R, P_MU_S, ST_OK, ST_UNSTABLE, S_CAUSE, S_CODE, S_I, S_J, S_NREMOVED, S_STEP, TQ_ROLL, T_E,
+                      P_MU_R, P_MU_S, STAGE_CONTACTS, STAGE_INTEGRATE, ST_OK, ST_UNSTABLE, S_CAUSE, S_CODE, S_I, S_J, S_NREMOVED, S_STEP, TQ_ROLL, T_E,
                       T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX, T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W)
 from ..physics.bond import bond_step
 from ..physics.contact import contact_force, limited_spin
 from ..physics.walls import schedule_velocity, wall_gap
+from ..layout import RB_FL, RB_TL, RB_TR, RC_F, RC_MR1, RC_MR2, RC_T1, RC_T2  # noqa: F401 (result slots)
+from .kernels import gather_loads
 from .neighbor import bonded_active, cell_index
 
 
@@ -58,7 +60,7 @@ def device_version(fn, _made={}):
     return _made[py]
 
 
-# the shared physics (and two neighbour-search helpers), compiled for the device from their Python source
+# the shared physics (and the neighbour-search and load-gathering helpers of the CPU kernels), compiled for the device from their Python source
 d_contact_force = device_version(contact_force)
 d_bond_step = device_version(bond_step)
 d_limited_spin = device_version(limited_spin)
@@ -66,19 +68,8 @@ d_wall_gap = device_version(wall_gap)
 d_schedule_velocity = device_version(schedule_velocity)
 d_cell_index = device_version(cell_index)
 d_bonded_active = device_version(bonded_active)
+d_gather_loads = device_version(gather_loads)
 
-# result slots of a neighbour entry, res (entries, N_RC) — contact_force's loads, in its order
-RC_F = 0           # 3: force on the owner i (the partner receives −F)
-RC_T1 = 3          # 3: torque on i
-RC_T2 = 6          # 3: torque on the partner
-RC_MR1 = 9         # rolling-torque size on i
-RC_MR2 = 10        # rolling-torque size on the partner
-N_RC = 11
-# result slots of a bond, bres (bonds, N_RB)
-RB_FL = 0          # 3: force on L (R receives −F)
-RB_TL = 3          # 3: torque on L
-RB_TR = 6          # 3: torque on R
-N_RB = 9
 # break record of a bond, brec (bonds, N_BR): at the step it broke
 BR_POS = 0         # 3: midpoint of its particles [m]
 BR_STRAIN = 3      # strain [-]
@@ -519,72 +510,19 @@ def k_particles(stages, x, v, w, f, t, mass, inertia, fixed, fext, nbr_off, nj, 
         fx += fext[i, 0]
         fy += fext[i, 1]
         fz += fext[i, 2]
-    tx = 0.0
-    ty = 0.0
-    tz = 0.0
-    troll = 0.0
     for k in range(pwf.shape[1]):
         pwf[i, k, 0] = 0.0
         pwf[i, k, 1] = 0.0
         pwf[i, k, 2] = 0.0
-    if stages & 1:
-        for q in range(roff[i], roff[i + 1]):               # contacts of lower owners, in entry order
-            e = rev[q]
-            if touch[e] != 0:
-                fx -= res[e, RC_F]
-                fy -= res[e, RC_F + 1]
-                fz -= res[e, RC_F + 2]
-                tx += res[e, RC_T2]
-                ty += res[e, RC_T2 + 1]
-                tz += res[e, RC_T2 + 2]
-                troll += res[e, RC_MR2]
-        ox = 0.0
-        oy = 0.0
-        oz = 0.0
-        otx = 0.0
-        oty = 0.0
-        otz = 0.0
-        oroll = 0.0
-        for e in range(nbr_off[i], nbr_off[i + 1]):         # own contacts, summed, then added
-            if touch[e] != 0:
-                ox += res[e, RC_F]
-                oy += res[e, RC_F + 1]
-                oz += res[e, RC_F + 2]
-                otx += res[e, RC_T1]
-                oty += res[e, RC_T1 + 1]
-                otz += res[e, RC_T1 + 2]
-                oroll += res[e, RC_MR1]
-                j = nj[e]
-                if j < 0:
-                    pwf[i, -1 - j - w0, 0] = -res[e, RC_F]
-                    pwf[i, -1 - j - w0, 1] = -res[e, RC_F + 1]
-                    pwf[i, -1 - j - w0, 2] = -res[e, RC_F + 2]
-        fx += ox
-        fy += oy
-        fz += oz
-        tx += otx
-        ty += oty
-        tz += otz
-        troll += oroll
-    if stages & 2:
-        for q in range(badj_off[i], badj_off[i + 1]):       # bonds, ascending slot
-            b = badj[q]
-            if bstate[b] != CAUSE_NONE:
-                continue
-            if bL[b] == i:
-                fx += bres[b, RB_FL]
-                fy += bres[b, RB_FL + 1]
-                fz += bres[b, RB_FL + 2]
-                tx += bres[b, RB_TL]
-                ty += bres[b, RB_TL + 1]
-                tz += bres[b, RB_TL + 2]
-            else:
-                fx -= bres[b, RB_FL]
-                fy -= bres[b, RB_FL + 1]
-                fz -= bres[b, RB_FL + 2]
-                tx += bres[b, RB_TR]
-                ty += bres[b, RB_TR + 1]
-                tz += bres[b, RB_TR + 2]
+    if stages & STAGE_CONTACTS:
+        for e in range(nbr_off[i], nbr_off[i + 1]):         # wall reactions, for the per-block sums
+            j = nj[e]
+            if j < 0 and touch[e] != 0:
+                pwf[i, -1 - j - w0, 0] = -res[e, RC_F]
+                pwf[i, -1 - j - w0, 1] = -res[e, RC_F + 1]
+                pwf[i, -1 - j - w0, 2] = -res[e, RC_F + 2]
+    fx, fy, fz, tx, ty, tz, troll = d_gather_loads(i, fx, fy, fz, stages, nbr_off, nj, res, touch, roff, rev,
+                                                   badj_off, badj, bL, bstate, bres)
     f[i, 0] = fx
     f[i, 1] = fy
     f[i, 2] = fz
@@ -592,7 +530,7 @@ def k_particles(stages, x, v, w, f, t, mass, inertia, fixed, fext, nbr_off, nj, 
     t[i, 1] = ty
     t[i, 2] = tz
     t[i, TQ_ROLL] = troll
-    if (stages & 4) == 0 or fixed[i] == MOTION_REMOVED:
+    if (stages & STAGE_INTEGRATE) == 0 or fixed[i] == MOTION_REMOVED:
         return
     dt = fp[FP_DT]
     h = 0.5 * dt if ip[IP_FIRST] != 0 else dt

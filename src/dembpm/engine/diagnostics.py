@@ -16,9 +16,9 @@ from .kernels import pair_row
 def diagnostics(P, NB, B, W, T, out):
     x, v, w, f, t, rad, mass, inertia, mat, fixed, fext, pid = P
     (nbr_off, nbr_j, nbr_h, live_off, live_j, live_h, cnt, cell_of, order, cell_start, xref,
-     adj_off, adj_b, used, color_of, color_off, color_blocks) = NB      # half list: each pair once
+     adj_off, adj_b, rev_off, rev, res, touch) = NB      # half list: each pair once
     (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
-     chunk_start, color_chunk, chunk_flag) = B
+     chunk_start, chunk_flag, bres) = B
     wkind, wp, wa, wr, wmat, st, sv, sn, wref, wv, wf_last, wf_sum, wf_chunk = W
     btab, ptab = T
     for k in range(out.shape[0]):

@@ -6,26 +6,28 @@ history, break log), or the run became unstable.  The loop order of one step is 
 :meth:`dembpm.engine.simulation.Simulation.run` and ARCHITECTURE.md.  Every slot, column, code
 and id the loop indexes is named in :mod:`dembpm.layout`.
 
-Race-free, deterministic accumulation:
+Race-free, deterministic accumulation without colouring, in two passes per step (the CUDA
+backend runs the very same scheme, :mod:`dembpm.engine.cuda_kernels`):
 
-* contacts: a *half* Verlet list (pair (i, j > i) held by i, walls as entries −1 − wall); each
-  pair is computed once (:func:`contact_block`, through the model dispatch
-  :func:`dembpm.physics.contact.contact_force`) and its force added to both particles.  Particles
-  are cut into fixed blocks of consecutive slots, the blocks coloured so that blocks of one
-  colour touch no common particle; colours run one after another, the blocks of a colour in
-  parallel, each block serially;
-* bonds: the same scheme with blocks of consecutive bonds (:func:`bond_block`);
+* pass A (parallel over tasks: the particle blocks' contacts, then the bond blocks): each
+  element is computed once and writes its loads to its *own* result slots — a neighbour entry
+  of the half Verlet list (pair (i, j > i) held by i, walls as entries −1 − wall) to
+  ``res[e, RC_*]`` (:func:`contact_block`, through the model dispatch
+  :func:`dembpm.physics.contact.contact_force`), a bond to ``bres[b, RB_*]``
+  (:func:`bond_block`).  No element writes a particle's loads;
+* pass B (parallel over particle blocks): each particle gathers its loads in a fixed order
+  (:func:`gather_loads`: the entries it is the partner of, ascending; those it owns, summed and
+  added at once; its bonds, ascending slot), then integrates.
 * SIMD (contacts): inside a block, the contact physics runs over sub-blocks of touching pairs
   whose inputs were gathered into contiguous scratch rows, in a loop that LLVM vectorises
-  across pairs; the loads are then added in entry order.  Lane arithmetic is the scalar IEEE
-  arithmetic (no FMA contraction, no reassociation), so the bits are those of one pair at a
-  time.  Bonds stay one at a time: the same scheme for them was measured no faster
+  across pairs.  Lane arithmetic is the scalar IEEE arithmetic (no FMA contraction, no
+  reassociation), so the bits are those of one pair at a time.  Bonds stay one at a time
   (ARCHITECTURE.md, Numba notes);
 * reductions (wall reactions, errors, displacements) use the per-block partial results,
   combined serially in block order.
 
-The summation order therefore never depends on the thread count: 1 and 2 threads give
-bitwise identical results.
+No sum depends on the thread count or on which thread ran which task: 1 and 2 threads give
+bitwise identical results, and so does the CUDA backend's simulator.
 """
 import math
 
@@ -37,12 +39,12 @@ from ..layout import (ALL_STAGES, CAUSE_LEFT_DOMAIN, CAUSE_NONE, E_CODE, E_I, E_
                       ERR_DOMAIN, ERR_NAN, ERR_NONE, FP_REMOVED_KE, FP_REMOVED_P, IP_REMOVE_ESCAPED,
                       MOTION_FREE, MOTION_LEAVING, MOTION_REMOVED, S_NREMOVED,
                       ERR_OVERLAP, FP_DT, FP_GUARD, FP_GX, FP_GY, FP_GZ, FP_HI, FP_LO, FP_SKIN,
-                      IP_BONDED_CONTACTS, IP_FIRST, IP_NCOL, IP_NREBUILD, IP_PBLOCK, IP_REBUILD,
+                      IP_BONDED_CONTACTS, IP_FIRST, IP_NREBUILD, IP_PBLOCK, IP_REBUILD,
                       IP_RESUME_MID, IP_ROLLING_LIMIT, IP_SEED, IP_STAGES, NO_PARTNER, P_BETA, P_ESTAR, P_GSTAR, P_KN, P_KT,
                       P_MODEL, P_MU_R, P_MU_S, S_CAUSE, S_CODE, S_I, S_J, S_LOGN, S_NEED, S_RESUME, S_STEP,
                       STAGE_BONDS, STAGE_CONTACTS, STAGE_INTEGRATE, ST_LOG_FULL, ST_OK, ST_UNSTABLE,
                       T_E, T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX, T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W,
-                      TQ_ROLL)
+                      TQ_ROLL, RC_F, RC_T1, RC_T2, RC_MR1, RC_MR2, RB_FL, RB_TL, RB_TR)
 from ..physics.bond import bond_step
 from ..physics.contact import contact_force, limited_spin
 from ..physics.walls import schedule_velocity, wall_gap
@@ -51,12 +53,24 @@ from .neighbor import rebuild
 
 def block_sizes(n_particles: int, n_bonds: int) -> tuple[int, int]:
     """Particles per particle block and bonds per bond block.  They depend on the system size
-    only — never on the thread count, so the summation order (and every result bit) does not
-    either.  Large blocks keep a block's data in cache; at least ~64 blocks leave work to share
-    between threads."""
+    only — never on the thread count.  Particle forces do not depend on them at all (each
+    particle gathers in its own fixed order); the per-block partial sums of the wall reactions
+    do.  Large blocks keep a block's data in cache; at least ~64 blocks of each kind leave
+    work to share between threads."""
     pb = int(min(1024, max(64, n_particles // 64)))
-    bb = int(min(4096, max(256, n_bonds // 64)))
+    bb = int(min(4096, max(64, n_bonds // 64)))
     return pb, bb
+
+
+def task_order(n_particle_blocks: int, n_bond_blocks: int) -> np.ndarray:
+    """The tasks of pass A — particle block c as c, bond block k as −1 − k — interleaved in
+    proportion (by the midpoint of each task's share of its kind), so that the contiguous
+    share of the tasks each thread takes holds contacts and bonds alike.  Scheduling only:
+    no result depends on it."""
+    pos = np.concatenate([(np.arange(n_particle_blocks) + 0.5) / max(n_particle_blocks, 1),
+                          (np.arange(n_bond_blocks) + 0.5) / max(n_bond_blocks, 1)])
+    ids = np.concatenate([np.arange(n_particle_blocks), -1 - np.arange(n_bond_blocks)])
+    return ids[np.argsort(pos, kind="stable")].astype(np.int64)
 
 
 @inline_kernel
@@ -80,7 +94,7 @@ def collect_breaks(step, start, x, pid, B, LOG, status):
     """Append the bonds broken at ``step`` (chunk-flagged) to the log, in bond order, from bond
     index ``start``. Returns -1 when done, else the bond index where the log became full."""
     (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
-     chunk_start, color_chunk, chunk_flag) = B
+     chunk_start, chunk_flag, bres) = B
     lstep, lbond, lL, lR, lpos, lcause, lstrain = LOG
     cap = lstep.shape[0]
     nch = chunk_start.shape[0] - 1
@@ -116,11 +130,12 @@ def collect_breaks(step, start, x, pid, B, LOG, status):
 
 
 @kernel
-def bond_block(b0, b1, step, x, v, w, f, t, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak,
-               bevents, bid, btab, dt, seed):
-    """Bonds b0 … b1-1 of one block, serially: kinematics, law, breakage; loads added to both
-    particles.  Returns 1 if a bond broke.  (Not inlined: one call per block keeps the step
-    loop small enough for LLVM to optimise this hot loop well.)"""
+def bond_block(b0, b1, step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak,
+               bevents, bid, bres, btab, dt, seed):
+    """Bonds b0 … b1-1 of one block, serially: kinematics, law, breakage; the loads on L and R
+    to the bond's result slots ``bres[b, RB_*]`` (a broken bond writes none: the gather skips
+    it).  Returns 1 if a bond broke.  (Not inlined: one call per block keeps the step loop
+    small enough for LLVM to optimise this hot loop well.)"""
     broke = 0
     for b in range(b0, b1):
         if bstate[b] != CAUSE_NONE:
@@ -154,18 +169,15 @@ def bond_block(b0, b1, step, x, v, w, f, t, fixed, bL, bR, btype, bd, bL0, bxi, 
             bbreak[b] = step
             broke = 1
             continue
-        f[L, 0] += FLx
-        f[L, 1] += FLy
-        f[L, 2] += FLz
-        f[R, 0] -= FLx
-        f[R, 1] -= FLy
-        f[R, 2] -= FLz
-        t[L, 0] += TLx
-        t[L, 1] += TLy
-        t[L, 2] += TLz
-        t[R, 0] += TRx
-        t[R, 1] += TRy
-        t[R, 2] += TRz
+        bres[b, RB_FL] = FLx
+        bres[b, RB_FL + 1] = FLy
+        bres[b, RB_FL + 2] = FLz
+        bres[b, RB_TL] = TLx
+        bres[b, RB_TL + 1] = TLy
+        bres[b, RB_TL + 2] = TLz
+        bres[b, RB_TR] = TRx
+        bres[b, RB_TR + 1] = TRy
+        bres[b, RB_TR + 2] = TRz
     return broke
 
 
@@ -198,31 +210,17 @@ R_MR2 = 14
 R_NROWS = 15
 
 
-@inline_kernel
-def add_own_loads(i, f, t, fx, fy, fz, tx, ty, tz, troll):
-    """Add the loads particle i collected from the contacts it owns; returns the cleared
-    accumulators (fx, fy, fz, tx, ty, tz, troll) for the next owner."""
-    f[i, 0] += fx
-    f[i, 1] += fy
-    f[i, 2] += fz
-    t[i, 0] += tx
-    t[i, 1] += ty
-    t[i, 2] += tz
-    t[i, TQ_ROLL] += troll
-    return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-
-
 @kernel
-def contact_block(c, i0, i1, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_h,
+def contact_block(c, i0, i1, x, v, w, rad, mass, mat, nbr_off, nbr_j, nbr_h, res, touch,
                   wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard):
     """All contacts owned by particles i0 … i1-1 (block ``c``), their neighbour entries taken in
     sub-blocks of ``SIMD_PAIRS`` entries: (1) gather the touching particle pairs' inputs into
     contiguous scratch rows (pairs apart: their history is reset); (2) evaluate
     :func:`~dembpm.physics.contact.contact_force` across the gathered pairs in one loop that
     LLVM vectorises (lanes = pairs, per-lane IEEE arithmetic); (3) walk the entries again in
-    order — pair results from the scratch, wall contacts computed there — adding loads to both
-    bodies in the order of a one-pair-at-a-time loop: each particle sums the contacts it owns
-    in entry order and adds them after its last entry (same bits)."""
+    order — pair results from the scratch, wall contacts computed there — writing each entry's
+    loads to its result slots ``res[e, RC_*]`` and ``touch[e]`` (1: in contact), its new
+    history, the block's wall reactions (entry order) and its first overlap error."""
     S = SIMD_PAIRS + 4                       # row r of pair k at r * S + k (a constant stride, not a
                                              # power of two: rows 4 KiB apart alias in the load/store unit)
     g = np.empty(C_NROWS * S)
@@ -231,7 +229,6 @@ def contact_block(c, i0, i1, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_
     e_end = nbr_off[i1]
     gi = i0                                  # owner of the entry being gathered
     si = i0                                  # owner of the entry being applied
-    fx, fy, fz, tx, ty, tz, troll = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0    # loads of owner si so far
     for e0 in range(nbr_off[i0], e_end, SIMD_PAIRS):
         e1 = min(e0 + SIMD_PAIRS, e_end)
         # 1. gather the touching pairs
@@ -313,38 +310,29 @@ def contact_block(c, i0, i1, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_
             o[R_FEL * S + k] = fel
             o[R_MR1 * S + k] = mr1
             o[R_MR2 * S + k] = mr2
-        # 3. loads in entry order (walls computed here, one at a time)
+        # 3. results in entry order (walls computed here, one at a time)
         k = 0
         for e in range(e0, e1):
-            while nbr_off[si + 1] <= e:              # the previous owner's entries are done
-                fx, fy, fz, tx, ty, tz, troll = add_own_loads(si, f, t, fx, fy, fz, tx, ty, tz, troll)
+            while nbr_off[si + 1] <= e:
                 si += 1
             i = si
             j = nbr_j[e]
             if j >= 0:
                 if k >= m or ent[k] != e:                 # apart (history reset while gathering)
+                    touch[e] = 0
                     continue
-                Fx = o[R_F * S + k]
-                Fy = o[(R_F + 1) * S + k]
-                Fz = o[(R_F + 2) * S + k]
-                f[j, 0] -= Fx
-                f[j, 1] -= Fy
-                f[j, 2] -= Fz
-                t[j, 0] += o[R_T2 * S + k]
-                t[j, 1] += o[(R_T2 + 1) * S + k]
-                t[j, 2] += o[(R_T2 + 2) * S + k]
-                t[j, TQ_ROLL] += o[R_MR2 * S + k]
+                for q in range(3):
+                    res[e, RC_F + q] = o[(R_F + q) * S + k]
+                    res[e, RC_T1 + q] = o[(R_T1 + q) * S + k]
+                    res[e, RC_T2 + q] = o[(R_T2 + q) * S + k]
+                    nbr_h[e, q] = o[(R_H + q) * S + k]
+                res[e, RC_MR1] = o[R_MR1 * S + k]
+                res[e, RC_MR2] = o[R_MR2 * S + k]
+                touch[e] = 1
                 if g[C_OV * S + k] > guard * min(rad[i], rad[j]) and chunk_err[c, E_CODE] == ERR_NONE:
                     chunk_err[c, E_CODE] = ERR_OVERLAP
                     chunk_err[c, E_I] = i
                     chunk_err[c, E_J] = j
-                T1x = o[R_T1 * S + k]
-                T1y = o[(R_T1 + 1) * S + k]
-                T1z = o[(R_T1 + 2) * S + k]
-                mr1 = o[R_MR1 * S + k]
-                hx = o[R_H * S + k]
-                hy = o[(R_H + 1) * S + k]
-                hz = o[(R_H + 2) * S + k]
                 k += 1
             else:
                 q = -1 - j
@@ -352,6 +340,7 @@ def contact_block(c, i0, i1, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_
                 gap, nx, ny, nz = wall_gap(wkind[q], wp[q, 0], wp[q, 1], wp[q, 2],
                                            wa[q, 0], wa[q, 1], wa[q, 2], wr[q], x[i, 0], x[i, 1], x[i, 2], ri)
                 if gap >= 0.0:
+                    touch[e] = 0
                     if nbr_h[e, 0] != 0.0 or nbr_h[e, 1] != 0.0 or nbr_h[e, 2] != 0.0:
                         nbr_h[e, 0] = 0.0
                         nbr_h[e, 1] = 0.0
@@ -362,6 +351,21 @@ def contact_block(c, i0, i1, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_
                     v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
                     wv[q, 0], wv[q, 1], wv[q, 2], 0.0, 0.0, 0.0,
                     nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2], pair_row(ptab, mat[i], wmat[q]), dt)
+                res[e, RC_F] = Fx
+                res[e, RC_F + 1] = Fy
+                res[e, RC_F + 2] = Fz
+                res[e, RC_T1] = T1x
+                res[e, RC_T1 + 1] = T1y
+                res[e, RC_T1 + 2] = T1z
+                res[e, RC_T2] = T2x
+                res[e, RC_T2 + 1] = T2y
+                res[e, RC_T2 + 2] = T2z
+                res[e, RC_MR1] = mr1
+                res[e, RC_MR2] = mr2
+                nbr_h[e, 0] = hx
+                nbr_h[e, 1] = hy
+                nbr_h[e, 2] = hz
+                touch[e] = 1
                 wf_chunk[c, q, 0] -= Fx
                 wf_chunk[c, q, 1] -= Fy
                 wf_chunk[c, q, 2] -= Fz
@@ -369,19 +373,74 @@ def contact_block(c, i0, i1, x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j, nbr_
                     chunk_err[c, E_CODE] = ERR_OVERLAP
                     chunk_err[c, E_I] = i
                     chunk_err[c, E_J] = j
-            fx += Fx
-            fy += Fy
-            fz += Fz
-            tx += T1x
-            ty += T1y
-            tz += T1z
-            troll += mr1
-            nbr_h[e, 0] = hx
-            nbr_h[e, 1] = hy
-            nbr_h[e, 2] = hz
-    while si < i1:                                   # the last owners, and particles without entries
-        fx, fy, fz, tx, ty, tz, troll = add_own_loads(si, f, t, fx, fy, fz, tx, ty, tz, troll)
-        si += 1
+
+
+@inline_kernel
+def gather_loads(i, fx, fy, fz, stages, nbr_off, nbr_j, res, touch, rev_off, rev, adj_off, adj_b, bL, bstate, bres):
+    """Particle i's loads from its elements' result slots, added to its own load (fx, fy, fz)
+    in one fixed order: the contacts it is the partner of (ascending entry), the contacts it
+    owns (summed from zero, then added), its bonds (ascending slot; broken ones skipped).
+    ``stages``: the stage mask (contacts, bonds).  Returns (fx, fy, fz, tx, ty, tz, troll).
+    The CPU kernels and the CUDA backend (a device version of this very function) both call it,
+    so the two sum identically whatever the blocks and threads."""
+    tx = 0.0
+    ty = 0.0
+    tz = 0.0
+    troll = 0.0
+    if (stages & STAGE_CONTACTS) != 0:
+        for q in range(rev_off[i], rev_off[i + 1]):         # contacts of lower owners
+            e = rev[q]
+            if touch[e] != 0:
+                fx -= res[e, RC_F]
+                fy -= res[e, RC_F + 1]
+                fz -= res[e, RC_F + 2]
+                tx += res[e, RC_T2]
+                ty += res[e, RC_T2 + 1]
+                tz += res[e, RC_T2 + 2]
+                troll += res[e, RC_MR2]
+        ox = 0.0
+        oy = 0.0
+        oz = 0.0
+        otx = 0.0
+        oty = 0.0
+        otz = 0.0
+        oroll = 0.0
+        for e in range(nbr_off[i], nbr_off[i + 1]):         # own contacts, summed, then added
+            if touch[e] != 0:
+                ox += res[e, RC_F]
+                oy += res[e, RC_F + 1]
+                oz += res[e, RC_F + 2]
+                otx += res[e, RC_T1]
+                oty += res[e, RC_T1 + 1]
+                otz += res[e, RC_T1 + 2]
+                oroll += res[e, RC_MR1]
+        fx += ox
+        fy += oy
+        fz += oz
+        tx += otx
+        ty += oty
+        tz += otz
+        troll += oroll
+    if (stages & STAGE_BONDS) != 0:
+        for q in range(adj_off[i], adj_off[i + 1]):         # bonds, ascending slot
+            b = adj_b[q]
+            if bstate[b] != CAUSE_NONE:
+                continue
+            if bL[b] == i:
+                fx += bres[b, RB_FL]
+                fy += bres[b, RB_FL + 1]
+                fz += bres[b, RB_FL + 2]
+                tx += bres[b, RB_TL]
+                ty += bres[b, RB_TL + 1]
+                tz += bres[b, RB_TL + 2]
+            else:
+                fx -= bres[b, RB_FL]
+                fy -= bres[b, RB_FL + 1]
+                fz -= bres[b, RB_FL + 2]
+                tx += bres[b, RB_TR]
+                ty += bres[b, RB_TR + 1]
+                tz += bres[b, RB_TR + 2]
+    return fx, fy, fz, tx, ty, tz, troll
 
 
 @parallel_kernel
@@ -389,16 +448,15 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
     """Advance up to ``nsteps`` steps from global step ``step0``; return the steps completed."""
     x, v, w, f, t, rad, mass, inertia, mat, fixed, fext, pid = P
     (nbr_off, nbr_j, nbr_h, live_off, live_j, live_h, cnt, cell_of, order, cell_start, xref,
-     adj_off, adj_b, used, color_of, color_off, color_blocks) = NB
+     adj_off, adj_b, rev_off, rev, res, touch) = NB
     (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
-     chunk_start, color_chunk, chunk_flag) = B
+     chunk_start, chunk_flag, bres) = B
     wkind, wp, wa, wr, wmat, st, sv, sn, wref, wv, wf_last, wf_sum, wf_chunk = W
     btab, ptab = T
-    chunk_err, chunk_disp = S
+    chunk_err, chunk_disp, tasks = S
 
     n = x.shape[0]
     nw = wkind.shape[0]
-    ncol = color_chunk.shape[0] - 1
     pb = ip[IP_PBLOCK]
     npch = (n + pb - 1) // pb
     dt = fp[FP_DT]
@@ -444,41 +502,27 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                 wv[k, 1] = vy
                 wv[k, 2] = vz
 
-            # 2a. every particle's own loads: gravity (÷ mass scaling) and the external load
-            for c in prange(npch):
-                for i in range(c * pb, min(n, (c + 1) * pb)):
-                    mi = mass[i]
-                    f[i, 0] = mi * gx
-                    f[i, 1] = mi * gy
-                    f[i, 2] = mi * gz
-                    if has_fext:
-                        f[i, 0] += fext[i, 0]
-                        f[i, 1] += fext[i, 1]
-                        f[i, 2] += fext[i, 2]
-                    t[i, 0] = 0.0
-                    t[i, 1] = 0.0
-                    t[i, 2] = 0.0
-                    t[i, TQ_ROLL] = 0.0
-
-            # 2b. contacts, block colour by block colour: each pair once, added to both bodies
-            ncc = ip[IP_NCOL] if do_contacts else 0
-            for col in range(ncc):
-                for q in prange(color_off[col], color_off[col + 1]):
-                    c = color_blocks[q]
+            # 2. pass A: every contact (by particle block: task c >= 0) and every bond (by bond
+            #    block: task -1 - block) to its own result slots; the tasks are independent, in
+            #    the order of task_order (a contiguous share of it holds both kinds alike)
+            for q in prange(tasks.shape[0]):
+                c = tasks[q]
+                if c >= 0 and do_contacts:
                     for k in range(nw):
                         wf_chunk[c, k, 0] = 0.0
                         wf_chunk[c, k, 1] = 0.0
                         wf_chunk[c, k, 2] = 0.0
                     chunk_err[c, E_CODE] = ERR_NONE
-                    contact_block(c, c * pb, min(n, (c + 1) * pb), x, v, w, f, t, rad, mass, mat, nbr_off, nbr_j,
-                                  nbr_h, wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard)
-
-            # 3. bonds, colour by colour (no two bonds of a colour share a particle)
-            for col in range(ncol if do_bonds else 0):
-                for ch in prange(color_chunk[col], color_chunk[col + 1]):
-                    chunk_flag[ch] = bond_block(chunk_start[ch], chunk_start[ch + 1], step, x, v, w, f, t,
-                                                fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak,
-                                                bevents, bid, btab, dt, seed)
+                    contact_block(c, c * pb, min(n, (c + 1) * pb), x, v, w, rad, mass, mat, nbr_off, nbr_j, nbr_h,
+                                  res, touch, wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard)
+                elif c < 0 and do_bonds:
+                    ch = -1 - c
+                    chunk_flag[ch] = bond_block(chunk_start[ch], chunk_start[ch + 1], step, x, v, w, fixed, bL, bR,
+                                                btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
+                                                bres, btab, dt, seed)
+            if not do_contacts:
+                for c in range(npch):
+                    chunk_err[c, E_CODE] = ERR_NONE
 
             # 4. broken-bond log (serial, in bond order)
             any_broke = False
@@ -512,27 +556,46 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
             wf_sum[k, 1] += sy
             wf_sum[k, 2] += sz
 
-        # 6. leapfrog (half kick on the very first step), stability and displacement checks
+        # 6. pass B, per particle block: gather the loads (gravity ÷ mass scaling, external
+        #    load, contacts, bonds), leapfrog (half kick on the very first step), stability and
+        #    displacement checks
         h = 0.5 * dt if ip[IP_FIRST] != 0 else dt
-        for c in prange(npch if do_integrate else 0):
+        for c in prange(npch):
             dmax = 0.0
             chunk_err[c, E_LEFT] = 0
             for i in range(c * pb, min(n, (c + 1) * pb)):
-                if fixed[i] == MOTION_REMOVED:
+                mi = mass[i]
+                fx = mi * gx
+                fy = mi * gy
+                fz = mi * gz
+                if has_fext:
+                    fx += fext[i, 0]
+                    fy += fext[i, 1]
+                    fz += fext[i, 2]
+                fx, fy, fz, tx, ty, tz, troll = gather_loads(i, fx, fy, fz, stages, nbr_off, nbr_j, res, touch,
+                                                             rev_off, rev, adj_off, adj_b, bL, bstate, bres)
+                f[i, 0] = fx
+                f[i, 1] = fy
+                f[i, 2] = fz
+                t[i, 0] = tx
+                t[i, 1] = ty
+                t[i, 2] = tz
+                t[i, TQ_ROLL] = troll
+                if not do_integrate or fixed[i] == MOTION_REMOVED:
                     continue
                 if fixed[i] == MOTION_FREE:
-                    km = h / mass[i]
+                    km = h / mi
                     ki = h / inertia[i]
-                    v[i, 0] += km * f[i, 0]
-                    v[i, 1] += km * f[i, 1]
-                    v[i, 2] += km * f[i, 2]
+                    v[i, 0] += km * fx
+                    v[i, 1] += km * fy
+                    v[i, 2] += km * fz
                     if rolling_limit:
-                        w[i, 0], w[i, 1], w[i, 2] = limited_spin(w[i, 0], w[i, 1], w[i, 2], ki * t[i, 0],
-                                                                 ki * t[i, 1], ki * t[i, 2], ki * t[i, TQ_ROLL])
+                        w[i, 0], w[i, 1], w[i, 2] = limited_spin(w[i, 0], w[i, 1], w[i, 2], ki * tx, ki * ty,
+                                                                 ki * tz, ki * troll)
                     else:
-                        w[i, 0] += ki * t[i, 0]
-                        w[i, 1] += ki * t[i, 1]
-                        w[i, 2] += ki * t[i, 2]
+                        w[i, 0] += ki * tx
+                        w[i, 1] += ki * ty
+                        w[i, 2] += ki * tz
                 x[i, 0] += dt * v[i, 0]
                 x[i, 1] += dt * v[i, 1]
                 x[i, 2] += dt * v[i, 2]

@@ -1,13 +1,11 @@
-"""Linked cells feeding a half Verlet list with a skin (theory.md (42)), and block colouring.
+"""Linked cells feeding a half Verlet list with a skin (theory.md (42)), and its partner index.
 
 The Verlet list is a *half* list in CSR form: particle i holds the pairs (i, j) with j > i,
 each with its tangential history; walls are entries too, encoded as j = −1 − wall.  Each pair
-is computed once and its force added to both particles.  To make that race-free and
-deterministic the particles are cut into fixed blocks of consecutive indices, and the blocks
-are coloured (:func:`color_contact_blocks`) so that blocks of one colour touch no common
-particle; colours run one after another, the blocks of a colour in parallel, each block
-serially.  Bonds use the same scheme with blocks of consecutive bonds
-(:func:`color_bond_blocks`).
+is computed once, its loads written to the entry's own result slots; each particle then
+gathers the entries it owns (``nbr_off``) and those it is the partner of (the partner index
+``rev_off``/``rev``, built here: entry indices ascending) — race-free and in a fixed order
+(:func:`dembpm.engine.kernels.gather_loads`).
 
 Buffers are sized in Python.  :func:`rebuild` never writes past a buffer: it returns a
 non-zero code and the size it needs, leaving the current list intact, and Python enlarges the
@@ -17,12 +15,11 @@ identity when the new list is filled.
 """
 import math
 
-import numpy as np
 from numba import prange
 
 from .._jit import inline_kernel, kernel, parallel_kernel
-from ..layout import (CAUSE_NONE, MOTION_REMOVED, FP_CELL, FP_LO, FP_SKIN, IP_BONDED_CONTACTS, IP_NCELL, IP_NCOL, IP_PBLOCK, MAX_COLORS,
-                      ST_COLOR_FAIL, ST_LIVE_OVERFLOW, ST_NBR_OVERFLOW, ST_OK)
+from ..layout import (CAUSE_NONE, MOTION_REMOVED, FP_CELL, FP_LO, FP_SKIN, IP_BONDED_CONTACTS, IP_NCELL,
+                      ST_LIVE_OVERFLOW, ST_NBR_OVERFLOW, ST_OK)
 from ..physics.walls import wall_gap
 
 
@@ -117,9 +114,9 @@ def _put(k, i, j, nbr_j, nbr_h, live_off, live_j, live_h):
 
 @parallel_kernel
 def rebuild(x, rad, NB, bonds, walls, fp, ip):
-    """Rebuild the half Verlet list and colour its blocks. Returns (status code, needed size)."""
+    """Rebuild the half Verlet list and its partner index. Returns (status code, needed size)."""
     (nbr_off, nbr_j, nbr_h, live_off, live_j, live_h, cnt, cell_of, order, cell_start, xref,
-     adj_off, adj_b, used, color_of, color_off, color_blocks) = NB
+     adj_off, adj_b, rev_off, rev, res, touch) = NB
     bL, bR, bstate, fixed = bonds
     wkind, wp, wa, wr, wref = walls
     n = x.shape[0]
@@ -196,94 +193,52 @@ def rebuild(x, rad, NB, bonds, walls, fp, ip):
         wref[w, 0] = wp[w, 0]
         wref[w, 1] = wp[w, 1]
         wref[w, 2] = wp[w, 2]
-    # 5. colour the particle blocks for race-free scatter of pair forces
-    ncol = color_contact_blocks(nbr_off, nbr_j, ip[IP_PBLOCK], used, color_of, color_off, color_blocks)
-    if ncol < 0:
-        return ST_COLOR_FAIL, 0
-    ip[IP_NCOL] = ncol
+    # 5. the partner index
+    partners(nbr_off, nbr_j, rev_off, rev)
     return ST_OK, total
 
 
 @kernel
-def _first_free(mask):
-    for bit in range(MAX_COLORS):
-        if (mask >> np.uint64(bit)) & np.uint64(1) == np.uint64(0):
-            return bit
-    return -1
-
-
-@kernel
-def color_contact_blocks(nbr_off, nbr_j, block_size, used, color_of, color_off, color_blocks):
-    """Greedy colouring of particle blocks [k·block_size, (k+1)·block_size): a block touches its
-    particles and their partners j.  ``used`` (n, uint64) is scratch.  Fills color_off /
-    color_blocks (blocks grouped by colour, ascending) and returns the number of colours, or
-    -1 if MAX_COLORS colours do not suffice."""
-    n = used.shape[0]
-    nblk = color_of.shape[0]
-    one = np.uint64(1)
+def partners(nbr_off, nbr_j, rev_off, rev):
+    """The partner index of a half list: for each particle j, the entries (i, j) of lower
+    owners, entry indices ascending (``rev[rev_off[j]:rev_off[j + 1]]``).  Serial: the
+    counting fill in entry order makes each particle's list ascending without a sort."""
+    n = rev_off.shape[0] - 1
+    total = nbr_off[n]
+    for i in range(n + 1):
+        rev_off[i] = 0
+    for e in range(total):
+        j = nbr_j[e]
+        if j >= 0:
+            rev_off[j + 1] += 1
     for i in range(n):
-        used[i] = np.uint64(0)
-    ncol = 0
-    for k in range(nblk):
-        m = np.uint64(0)
-        for i in range(k * block_size, min(n, (k + 1) * block_size)):
-            m |= used[i]
-            for e in range(nbr_off[i], nbr_off[i + 1]):
-                j = nbr_j[e]
-                if j >= 0:
-                    m |= used[j]
-        c = _first_free(m)
-        if c < 0:
-            return -1
-        color_of[k] = c
-        bit = one << np.uint64(c)
-        for i in range(k * block_size, min(n, (k + 1) * block_size)):
-            used[i] |= bit
-            for e in range(nbr_off[i], nbr_off[i + 1]):
-                j = nbr_j[e]
-                if j >= 0:
-                    used[j] |= bit
-        if c + 1 > ncol:
-            ncol = c + 1
-    _group_by_color(color_of, ncol, color_off, color_blocks)
-    return ncol
+        rev_off[i + 1] += rev_off[i]
+    for e in range(total):
+        j = nbr_j[e]
+        if j >= 0:
+            rev[rev_off[j]] = e
+            rev_off[j] += 1
+    for i in range(n, 0, -1):
+        rev_off[i] = rev_off[i - 1]
+    rev_off[0] = 0
 
 
 @kernel
-def _group_by_color(color_of, ncol, color_off, color_blocks):
-    for c in range(ncol + 1):
-        color_off[c] = 0
-    for k in range(color_of.shape[0]):
-        color_off[color_of[k] + 1] += 1
-    for c in range(ncol):
-        color_off[c + 1] += color_off[c]
-    q = 0
-    for c in range(ncol):
-        for k in range(color_of.shape[0]):
-            if color_of[k] == c:
-                color_blocks[q] = k
-                q += 1
-
-
-@kernel
-def color_bond_blocks(bL, bR, block_start, n):
-    """Greedy colouring of bond blocks [block_start[k], block_start[k+1]): blocks of one colour
-    share no particle. Returns the colour of each block (-1 everywhere if MAX_COLORS do not suffice)."""
-    nblk = block_start.shape[0] - 1
-    used = np.zeros(n, dtype=np.uint64)
-    col = np.empty(nblk, dtype=np.int64)
-    one = np.uint64(1)
-    for k in range(nblk):
-        m = np.uint64(0)
-        for b in range(block_start[k], block_start[k + 1]):
-            m |= used[bL[b]] | used[bR[b]]
-        c = _first_free(m)
-        if c < 0:
-            col[:] = -1
-            return col
-        col[k] = c
-        bit = one << np.uint64(c)
-        for b in range(block_start[k], block_start[k + 1]):
-            used[bL[b]] |= bit
-            used[bR[b]] |= bit
-    return col
+def particle_bonds(bL, bR, n, off, adj):
+    """Each particle's bonds, bond slots ascending (CSR: ``adj[off[p]:off[p + 1]]``; ``off``
+    (n + 1), ``adj`` (2 bonds)); serial counting fill in slot order."""
+    for p in range(n + 1):
+        off[p] = 0
+    for b in range(bL.shape[0]):
+        off[bL[b] + 1] += 1
+        off[bR[b] + 1] += 1
+    for p in range(n):
+        off[p + 1] += off[p]
+    for b in range(bL.shape[0]):
+        adj[off[bL[b]]] = b
+        off[bL[b]] += 1
+        adj[off[bR[b]]] = b
+        off[bR[b]] += 1
+    for p in range(n, 0, -1):
+        off[p] = off[p - 1]
+    off[0] = 0

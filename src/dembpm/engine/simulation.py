@@ -19,7 +19,7 @@ from .._jit import set_threads
 from . import kernels as K
 from .diagnostics import diagnostics
 from .materials import BondModel, MaterialTable
-from .neighbor import color_bond_blocks
+from .neighbor import partners, particle_bonds
 from .timestep import TimeStepWarning, advise
 from .walls import CylinderWall, PlaneWall
 
@@ -322,9 +322,9 @@ class Simulation:
         self._pid = perm.astype(np.int32)
 
     def _init_bonds(self, bonds: Bonds):
-        """Bonds with L < R (internal slots), sorted by (L, R), cut into blocks of consecutive bonds,
-        the blocks greedily coloured (no two blocks of a colour share a particle) and grouped by
-        colour."""
+        """Bonds with L < R (internal slots), sorted by (L, R) and cut into blocks of consecutive
+        bonds; each particle's bonds listed by ascending slot (``_adj_off``/``_adj_b``: the
+        gather order of its bond loads, and the bonded pairs the neighbour search may exclude)."""
         nb = len(bonds)
         lft = self._inv[bonds.i]
         rgt = self._inv[bonds.j]
@@ -343,21 +343,8 @@ class Simulation:
             raise V.ParameterError("bond length L0 (m) must be positive: two bonded particles coincide")
         ids = np.arange(nb, dtype=np.int64)
         o = np.lexsort((rgt, lft))
-        lft, rgt, model, d, L0, ids = lft[o], rgt[o], model[o], d[o], L0[o], ids[o]
-        bstart = np.append(np.arange(0, nb, self._bblock), nb).astype(np.int64)
-        bcol = (color_bond_blocks(lft.astype(np.int32), rgt.astype(np.int32), bstart, len(self._x))
-                if nb else np.zeros(0, np.int64))
-        if nb and bcol[0] < 0:
-            raise V.ParameterError(f"bond blocks need more than {L.MAX_COLORS} colours: "
-                                   "too many bonds per particle")
-        ncol = int(bcol.max()) + 1 if nb else 0
-        blocks = np.argsort(bcol, kind="stable")
-        o = np.concatenate([np.arange(bstart[k], bstart[k + 1]) for k in blocks]) if nb else np.zeros(0, int)
-        sizes = np.diff(bstart)[blocks]
-        self._chunk_start = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
-        self._color_chunk = np.searchsorted(bcol[blocks], np.arange(ncol + 1)).astype(np.int64)
-        self._chunk_flag = np.zeros(len(blocks), dtype=np.int8)
-        self.n_colors = ncol
+        self._chunk_start = np.append(np.arange(0, nb, self._bblock), nb).astype(np.int64)
+        self._chunk_flag = np.zeros(len(self._chunk_start) - 1, dtype=np.int8)
         self._bL = lft[o].astype(np.int32)
         self._bR = rgt[o].astype(np.int32)
         self._btype = model[o].astype(np.int32)
@@ -373,17 +360,11 @@ class Simulation:
         self._bstate = np.zeros(nb, dtype=np.int8)
         self._bbreak = np.full(nb, -1, dtype=np.int64)
         self._bevents = np.zeros(nb, dtype=np.int32)
+        self._bres = np.zeros((nb, L.N_RB))            # each bond's loads of the current step (RB_*)
         n = len(self._x)
-        if not self.contacts_between_bonded and nb:
-            ends = np.concatenate([self._bL, self._bR])
-            bidx = np.concatenate([np.arange(nb), np.arange(nb)])
-            o = np.argsort(ends, kind="stable")
-            self._adj_b = bidx[o].astype(np.int32)
-            self._adj_off = np.zeros(n + 1, dtype=np.int64)
-            np.cumsum(np.bincount(ends, minlength=n), out=self._adj_off[1:])
-        else:                                  # no bonds to exclude (offsets for every particle: the
-            self._adj_b = np.zeros(0, dtype=np.int32)          # neighbour scan reads them unless
-            self._adj_off = np.zeros(1 if self.contacts_between_bonded else n + 1, dtype=np.int64)  # excluding
+        self._adj_off = np.zeros(n + 1, dtype=np.int64)
+        self._adj_b = np.zeros(2 * nb, dtype=np.int32)
+        particle_bonds(self._bL, self._bR, n, self._adj_off, self._adj_b)
 
     def _init_walls(self):
         """Wall geometry, materials, velocity-schedule knots and reaction accumulators."""
@@ -411,6 +392,7 @@ class Simulation:
         self._wf_chunk = np.zeros((npch, nw, 3))
         self._chunk_err = np.zeros((npch, L.N_ERR), dtype=np.int64)
         self._chunk_disp = np.zeros(npch)
+        self._tasks = K.task_order(npch, len(self._chunk_start) - 1)      # pass A's tasks
 
     def _init_tables(self):
         """The bond-type table (columns ``T_*``) and the pair table (columns ``P_*``)."""
@@ -441,7 +423,8 @@ class Simulation:
         self._status = np.zeros(L.N_STATUS, dtype=np.int64)
 
     def _alloc_buffers(self, ncell):
-        """Neighbour-list, cell, colouring and break-log buffers (enlarged on overflow)."""
+        """Neighbour-list (entries, their result slots, the partner index), cell and break-log
+        buffers (enlarged on overflow)."""
         n = len(self._x)
         npch = self._n_particle_blocks()
         self._nbr_off = np.zeros(n + 1, dtype=np.int64)
@@ -455,10 +438,8 @@ class Simulation:
         self._order = np.zeros(n, dtype=np.int32)
         self._cell_start = np.zeros(int(np.prod(ncell)) + 1, dtype=np.int64)
         self._xref = self._x.copy()
-        self._used = np.zeros(n, dtype=np.uint64)
-        self._color_of = np.zeros(npch, dtype=np.int64)
-        self._color_off = np.zeros(L.MAX_COLORS + 1, dtype=np.int64)
-        self._color_blocks = np.zeros(npch, dtype=np.int64)
+        self._rev_off = np.zeros(n + 1, dtype=np.int64)
+        self._entry_buffers(0)
         self._log_alloc(max(256, len(self._bL) // 64))
 
     def _choose_time_step(self, dt, advisor_factor):
@@ -537,15 +518,14 @@ class Simulation:
         P = (self._x, self._v, self._w, self._f, self._t, self._r, self._m, self._I, self._mat, self._fixed,
              self._fext, self._pid)
         NB = (self._nbr_off, self._nbr_j, self._nbr_h, self._live_off, self._live_j, self._live_h, self._cnt,
-              self._cell_of, self._order, self._cell_start, self._xref, self._adj_off, self._adj_b, self._used,
-              self._color_of, self._color_off, self._color_blocks)
+              self._cell_of, self._order, self._cell_start, self._xref, self._adj_off, self._adj_b, self._rev_off,
+              self._rev, self._res, self._touch)
         B = (self._bL, self._bR, self._btype, self._bd, self._bL0, self._bxi, self._bMn, self._bMt, self._bep,
-             self._bstate, self._bbreak, self._bevents, self._bid, self._chunk_start, self._color_chunk,
-             self._chunk_flag)
+             self._bstate, self._bbreak, self._bevents, self._bid, self._chunk_start, self._chunk_flag, self._bres)
         W = (self._wkind, self._wp, self._wa, self._wr, self._wmat, self._st, self._sv, self._sn, self._wref,
              self._wv, self._wf_last, self._wf_sum, self._wf_chunk)
         T = (self._btab, self._ptab)
-        S = (self._chunk_err, self._chunk_disp)
+        S = (self._chunk_err, self._chunk_disp, self._tasks)
         return P, NB, B, W, T, S
 
     def _grow(self, name_j, name_h, need):
@@ -557,7 +537,23 @@ class Simulation:
         new_h[:old_h.shape[0]] = old_h
         setattr(self, name_j, new_j)
         setattr(self, name_h, new_h)
+        if name_j == "_nbr_j":
+            self._entry_buffers(cap)
         log.debug("%s enlarged to %d entries", name_j.strip("_"), cap)
+
+    def _entry_buffers(self, cap):
+        """Per-entry buffers of the neighbour list, ``cap`` entries: result slots (``RC_*``), the
+        in-contact flag, the partner index (contents valid after the next rebuild)."""
+        self._res = np.zeros((cap, L.N_RC))
+        self._touch = np.zeros(cap, dtype=np.int8)
+        self._rev = np.zeros(cap, dtype=np.int32)
+
+    def _list_replaced(self):
+        """The neighbour list was replaced from outside the compiled loop (the CUDA backend's
+        download): the per-entry buffers sized for it and its partner index rebuilt."""
+        if self._res.shape[0] < self._nbr_j.shape[0]:
+            self._entry_buffers(self._nbr_j.shape[0])
+        partners(self._nbr_off, self._nbr_j, self._rev_off, self._rev)
 
     # ------------------------------------------------------------------ running
     def run(self, steps: int, output_interval: int | None = None, callback=None) -> list[Output]:
@@ -569,22 +565,23 @@ class Simulation:
             if rebuild flag:                      # a particle or wall moved > skin/2, first step,
                 rebuild half Verlet list          # or a bond broke with bonded contacts off
                 (overflow -> return; Python enlarges the buffer and repeats the step)
-                colour the particle blocks        # blocks of one colour share no particle
+                partner index: for each j, the entries (i, j) ascending
             wall velocities v_w(t - dt/2)
-            for each particle (parallel):  f_i = m_i g/s + f_ext,i ; T_i = 0
-            for each particle-block colour:
-                for each block (parallel), particle i, entry (i, j > i) or wall
-                  (SIMD_PAIRS entries at a time: touching pairs gathered, contact_force
-                   vectorised across them, loads applied in entry order):
+            pass A, parallel over tasks (the particle blocks' contacts, then the bond blocks):
+                particle block: its entries (i, j > i) or walls, SIMD_PAIRS at a time
+                  (touching pairs gathered, contact_force vectorised across them):
                     if overlap: contact_force once per pair, by the pair's model id (Hertz–Mindlin,
-                                Hooke): f_i += F, f_j -= F, T_i, T_j; history
-                    else: history = 0             # forgotten on separation
-            for each bond-block colour:
-                for each block (parallel), bond: (an end removed? break "left domain") kinematics, law,
-                                                 breakage; loads to L and R
+                                Hooke) -> the entry's result slots res[e], history; wall
+                                reactions of the block (entry order)
+                    else: history = 0, touch[e] = 0      # forgotten on separation
+                bond block, each bond: (an end removed? break "left domain") kinematics, law,
+                                       breakage -> the bond's result slots bres[b]
             log the bonds broken in this step     # (log full -> return; Python enlarges it)
             wall reactions: last value, running sum (serial over blocks)
-            for each particle (parallel): v += h f/m, x += dt v               # h = dt/2 first step
+            pass B, parallel over particle blocks, each particle i:
+                f_i = m_i g/s + f_ext,i ; gather_loads: − entries it is the partner of (ascending),
+                + its own entries (summed, then added), ± its bonds (ascending slot)
+                v += h f/m, x += dt v             # h = dt/2 on the first step
                 ω += h T/I, the rolling part cut so that it does not reverse ω (22a)
                 check NaN/Inf, domain; displacement since the last rebuild
             walls: p += dt v_w(t + dt/2)
@@ -621,10 +618,6 @@ class Simulation:
             if code == L.ST_LIVE_OVERFLOW:
                 self._grow("_live_j", "_live_h", self._status[L.S_NEED])
                 continue
-            if code == L.ST_COLOR_FAIL:
-                raise SimulationError(f"step {self.step}: the contact blocks need more than {L.MAX_COLORS} colours "
-                                      "(a particle has too many neighbours for the block size)", self.step, [],
-                                      "colouring", list(self.outputs))
             if code == L.ST_LOG_FULL:
                 at = self._status[L.S_RESUME]
                 while at >= 0:
@@ -714,6 +707,11 @@ class Simulation:
     def n_bonds(self) -> int:
         """Bonds created (active or broken)."""
         return int(self._bL.shape[0])
+
+    @property
+    def block_counts(self) -> tuple[int, int]:
+        """(particle blocks, bond blocks): the parallel tasks of the two passes of a step."""
+        return self._n_particle_blocks(), len(self._chunk_start) - 1
 
     @property
     def n_active_bonds(self) -> int:
@@ -908,11 +906,12 @@ class Simulation:
                                       self._mat, self._fixed, self._fext, self._pid, self._xref, self._cnt,
                                       self._cell_of, self._order, self._nbr_off, self._live_off,
                                       self._chunk_err, self._chunk_disp, self._wf_chunk, self._adj_off,
-                                      self._perm, self._inv, self._used, self._color_of, self._color_blocks))
-        contacts = sum(a.nbytes for a in (self._nbr_j, self._nbr_h, self._live_j, self._live_h, self._cell_start))
+                                      self._perm, self._inv, self._rev_off))
+        contacts = sum(a.nbytes for a in (self._nbr_j, self._nbr_h, self._live_j, self._live_h, self._cell_start,
+                                          self._res, self._touch, self._rev))
         bonds = sum(a.nbytes for a in (self._bL, self._bR, self._btype, self._bd, self._bL0, self._bxi, self._bMn,
                                        self._bMt, self._bep, self._bstate, self._bbreak, self._bevents, self._bid,
-                                       self._chunk_start, self._chunk_flag, self._adj_b, self._bond_slot))
+                                       self._chunk_start, self._chunk_flag, self._adj_b, self._bond_slot, self._bres))
         log_ = sum(a.nbytes for a in self._log)
         return dict(particles=part, contacts=contacts, bonds=bonds, log=log_,
                     total=part + contacts + bonds + log_)
