@@ -52,7 +52,7 @@ def main(argv=None):
     per_step = timed(sim, steps)
     mem = sim.memory_bytes()
     res = dict(scene=a.scene, threads=a.threads, steps=steps, n_particles=n, n_bonds=nb,
-               n_contact_entries=sim.neighbour_entries, n_particle_blocks=sim.block_counts[0], n_bond_blocks=sim.block_counts[1],
+               n_contact_entries=sim.neighbour_entries, n_blocks=sim.block_count,
                us_per_step=per_step * 1e6, steps_per_s=1.0 / per_step,
                ns_per_particle_step=per_step * 1e9 / n, ns_per_bond_step=per_step * 1e9 / max(nb, 1),
                engine_bytes=mem["total"],

@@ -86,7 +86,7 @@ IP_REBUILD = 6             # 1: rebuild the neighbour list before the next step
 IP_NREBUILD = 7            # rebuilds so far
 IP_RESUME_MID = 8          # 1: resume the interrupted step after its bond stage (log was full)
 IP_STAGES = 9              # stage mask (profiling; a normal run has ALL_STAGES)
-                           # (slot 10 is free: it held the count of block colours)
+IP_THREADS = 10            # threads the step shares its work among (one block range each)
 IP_PBLOCK = 11             # particles per particle block
 IP_REMOVE_ESCAPED = 12     # 1: a particle leaving the domain is removed (MUSEN); 0: the run stops
 IP_ROLLING_LIMIT = 13      # 1: the rolling torque never reverses a spin within a step (22a); 0: in full (MUSEN)
@@ -107,6 +107,9 @@ RB_FL = 0                  # 3: force on L [N] (R receives −F)
 RB_TL = 3                  # 3: torque on L [N m]
 RB_TR = 6                  # 3: torque on R [N m]
 N_RB = 9
+# a bond that broke in this step exerts no load: its slots hold the break record instead
+RB_BREAK_POS = 0           # 3: midpoint of its particles at the start of the step [m]
+RB_BREAK_STRAIN = 3        # strain at the break [-]
 
 # stage mask bits
 STAGE_CONTACTS = 1
@@ -147,7 +150,8 @@ E_CODE = 0
 E_I = 1
 E_J = 2
 E_LEFT = 3                 # particles of the block that left the domain in this step
-N_ERR = 4
+E_ENTRY = 4                # overlap error: its neighbour entry (the smallest is kept)
+N_ERR = 5
 
 # ---------------------------------------------------------------- diagnostics vector (N_DIAG,) float64
 D_KE_TRANS = 0             # translational kinetic energy [J]

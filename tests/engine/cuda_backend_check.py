@@ -86,7 +86,7 @@ def case_blocks():
     c = make("cuda")
     c.run(30, 15)
     out["repeat_bitwise"] = all(np.array_equal(getattr(b, k), getattr(c, k)) for k in STATE)
-    out["blocks"] = list(a.block_counts)
+    out["blocks"] = a.block_count
     return out
 
 

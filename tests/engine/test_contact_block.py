@@ -39,7 +39,7 @@ def test_contact_stage_equals_the_pair_by_pair_sum():
     sim.run(1)
     # the test exercises what it is named for: a particle block holds more than one sub-block of
     # entries on average, so sub-blocks end inside blocks (and inside a particle's entries)
-    pb, _ = K.block_sizes(len(x), 0)
+    pb = K.block_size(len(x))
     assert sim.neighbour_entries / -(-len(x) // pb) > 1.2 * K.SIMD_PAIRS
     dt = sim.dt
     F = np.zeros_like(x)

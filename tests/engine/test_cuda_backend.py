@@ -91,7 +91,7 @@ def test_hooke_wall_rolling_bitwise(cases):
 
 def test_several_blocks_bitwise_and_repeat_bitwise(cases):
     r = cases["blocks"]
-    assert r["blocks"][0] >= 3 and r["blocks"][1] >= 2, r["blocks"]
+    assert r["blocks"] >= 3, r["blocks"]
     assert_bitwise(r)
     assert r["log"] and r["broken"][0] == r["broken"][1]
     assert r["rebuilds"][0] == r["rebuilds"][1] and r["entries"][0] == r["entries"][1]

@@ -39,7 +39,7 @@ def test_same_seed_bitwise_identical(reference):
 
 def test_one_and_two_threads_bitwise_identical(reference):
     sim = run(threads=2)
-    assert min(sim.block_counts) > 2 and sim.n_particles > 128   # work really splits
+    assert sim.block_count > 2 and sim.n_particles > 128   # work really splits
     for a, b in zip(reference, fingerprint(sim)):
         assert np.array_equal(a, b)
 

@@ -187,7 +187,6 @@ class _Device:
         self.badj = to(_cat([s._adj_b + self.b0[k] for k, s in enumerate(sims)], np.int32))
         self.adj_off, self.adj_b = self.badj_off, self.badj
         self.bres = cuda.device_array((max(self.nb, 1), L.N_RB))
-        self.brec = cuda.device_array((max(self.nb, 1), G.N_BR))
         # cells
         self.ncell = int(c0[-1])
         self.cell_of = cuda.device_array(n, np.int32)
@@ -330,7 +329,7 @@ class _Device:
                                              self.fp, self.res, self.touch, self.ctl)
         if stages & L.STAGE_BONDS and self.nb:
             G.k_bonds[G.grid(self.nb)](step, self.x, self.v, self.w, self.fixed, *b, self.bsys, self.mip,
-                                       self.btab, dt, self.bres, self.brec, self.ctl)
+                                       self.btab, dt, self.bres, self.ctl)
         G.k_particles[G.grid(n)](stages, self.x, self.v, self.w, self.f, self.t, self.mass, self.inertia,
                                  self.fixed, self.fext, self.off, self.nj, self.res, self.touch, self.roff,
                                  self.rev, self.badj_off, self.badj, b[0], b[9], self.bres, self.pwf,
@@ -355,7 +354,7 @@ class _Device:
         fp, ip, status = self.fp.copy_to_host(), self.ip.copy_to_host(), self.status.copy_to_host()
         mfp, mip = self.mfp.copy_to_host(), self.mip.copy_to_host()
         off, nj, nh = self.off.copy_to_host(), self.nj.copy_to_host(), self.nh.copy_to_host()
-        brec = self.brec.copy_to_host() if self.nb else None
+        brec = self.bres.copy_to_host() if self.nb else None     # broken bonds: their records
         ranges = {"_x": self.p0, "_v": self.p0, "_w": self.p0, "_f": self.p0, "_t": self.p0, "_fixed": self.p0,
                   "_xref": self.p0, "_wp": self.w0, "_wv": self.w0, "_wref": self.w0, "_wf_last": self.w0,
                   "_wf_sum": self.w0}
@@ -408,9 +407,9 @@ class _Device:
         lbond[nlog:need] = sim._bid[sel]
         lL[nlog:need] = sim._pid[sim._bL[sel]]
         lR[nlog:need] = sim._pid[sim._bR[sel]]
-        lpos[nlog:need] = rec[:, G.BR_POS:G.BR_POS + 3]
+        lpos[nlog:need] = rec[:, L.RB_BREAK_POS:L.RB_BREAK_POS + 3]
         lcause[nlog:need] = sim._bstate[sel]
-        lstrain[nlog:need] = rec[:, G.BR_STRAIN]
+        lstrain[nlog:need] = rec[:, L.RB_BREAK_STRAIN]
         sim._status[L.S_LOGN] = need
 
     def memory(self) -> dict:
@@ -422,7 +421,7 @@ class _Device:
                     self.roff, self.rcnt, self.off, self.psys, *(self.spare or ())[:1])
         contacts = size(self.nj, self.nh, self.ni, self.res, self.touch, self.rev, self.cell_start, self.cell_cnt,
                         *(self.spare or ())[1:])
-        bonds = size(*self.bonds, self.badj, self.bres, self.brec, self.bsys)
+        bonds = size(*self.bonds, self.badj, self.bres, self.bsys)
         return dict(particles=part, contacts=contacts, bonds=bonds, total=part + contacts + bonds)
 
 

@@ -15,8 +15,8 @@ Deterministic accumulation without float atomics, in two passes:
   entries it is the partner of (``rev``, ascending entry index), the entries it owns (in entry
   order, summed from zero and added at once), its bonds (``badj``, ascending bond slot) — and
   integrates.  The gather is the CPU kernels' own :func:`dembpm.engine.kernels.gather_loads`
-  compiled for the device, and the CPU runs the same two passes: the two sum identically
-  whatever the block and thread counts.
+  compiled for the device, and the CPU's sweep computes the same elements into the same
+  slots: the two sum identically whatever the block and thread counts.
 
 Integer atomics only count (cell and partner counts) and take slots, whose order is then fixed
 by sorting each short list; the smallest error key is found with an integer ``atomic.min``.
@@ -39,7 +39,7 @@ from ..physics.bond import bond_step
 from ..physics.contact import contact_force, limited_spin
 from ..physics.walls import schedule_velocity, wall_gap
 from ..layout import RB_FL, RB_TL, RB_TR, RC_F, RC_MR1, RC_MR2, RC_T1, RC_T2  # noqa: F401 (result slots)
-from .kernels import gather_loads
+from .kernels import break_record, gather_loads
 from .neighbor import bonded_active, cell_index
 
 
@@ -69,11 +69,8 @@ d_schedule_velocity = device_version(schedule_velocity)
 d_cell_index = device_version(cell_index)
 d_bonded_active = device_version(bonded_active)
 d_gather_loads = device_version(gather_loads)
+d_break_record = device_version(break_record)
 
-# break record of a bond, brec (bonds, N_BR): at the step it broke
-BR_POS = 0         # 3: midpoint of its particles [m]
-BR_STRAIN = 3      # strain [-]
-N_BR = 4
 
 THREADS = 128      # threads per block of every element-parallel launch
 
@@ -423,7 +420,7 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, psys, mfp, mip, ptab,
 
 @cuda.jit
 def k_bonds(step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
-            bsys, mip, btab, dt, bres, brec, ctl):
+            bsys, mip, btab, dt, bres, ctl):
     """One thread per bond: kinematics, law and breakage through the shared
     :func:`~dembpm.physics.bond.bond_step`; loads to the bond's slots; a break recorded with the
     midpoint and strain the CPU's log takes."""
@@ -435,7 +432,7 @@ def k_bonds(step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bs
     if fixed[L] == MOTION_REMOVED or fixed[R] == MOTION_REMOVED:
         bstate[b] = CAUSE_LEFT_DOMAIN
         bbreak[b] = step
-        record_break(b, L, R, x, bL0, brec)
+        d_break_record(b, L, R, x, bL0, bres)
         ctl[G_BROKE] = 1
         return
     ty = btype[b]
@@ -462,7 +459,7 @@ def k_bonds(step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bs
     if cause != CAUSE_NONE:
         bstate[b] = int(cause)
         bbreak[b] = step
-        record_break(b, L, R, x, bL0, brec)
+        d_break_record(b, L, R, x, bL0, bres)
         ctl[G_BROKE] = 1
         return
     bres[b, RB_FL] = FLx
@@ -474,18 +471,6 @@ def k_bonds(step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bs
     bres[b, RB_TR] = TRx
     bres[b, RB_TR + 1] = TRy
     bres[b, RB_TR + 2] = TRz
-
-
-@cuda.jit(device=True)
-def record_break(b, L, R, x, bL0, brec):
-    ex = x[L, 0] - x[R, 0]
-    ey = x[L, 1] - x[R, 1]
-    ez = x[L, 2] - x[R, 2]
-    l = math.sqrt(ex * ex + ey * ey + ez * ez)
-    brec[b, BR_POS] = 0.5 * (x[L, 0] + x[R, 0])
-    brec[b, BR_POS + 1] = 0.5 * (x[L, 1] + x[R, 1])
-    brec[b, BR_POS + 2] = 0.5 * (x[L, 2] + x[R, 2])
-    brec[b, BR_STRAIN] = (l - bL0[b]) / bL0[b]
 
 
 @cuda.jit

@@ -6,28 +6,35 @@ history, break log), or the run became unstable.  The loop order of one step is 
 :meth:`dembpm.engine.simulation.Simulation.run` and ARCHITECTURE.md.  Every slot, column, code
 and id the loop indexes is named in :mod:`dembpm.layout`.
 
-Race-free, deterministic accumulation without colouring, in two passes per step (the CUDA
-backend runs the very same scheme, :mod:`dembpm.engine.cuda_kernels`):
+Race-free, deterministic accumulation without colouring (the CUDA backend sums in the very
+same order, :mod:`dembpm.engine.cuda_kernels`):
 
-* pass A (parallel over tasks: the particle blocks' contacts, then the bond blocks): each
-  element is computed once and writes its loads to its *own* result slots — a neighbour entry
-  of the half Verlet list (pair (i, j > i) held by i, walls as entries −1 − wall) to
-  ``res[e, RC_*]`` (:func:`contact_block`, through the model dispatch
+* every element is computed once and writes its loads to its *own* result slots — a
+  neighbour entry of the half Verlet list (pair (i, j > i) held by i, walls as entries
+  −1 − wall) to ``res[e, RC_*]`` (:func:`contact_block`, through the model dispatch
   :func:`dembpm.physics.contact.contact_force`), a bond to ``bres[b, RB_*]``
   (:func:`bond_block`).  No element writes a particle's loads;
-* pass B (parallel over particle blocks): each particle gathers its loads in a fixed order
-  (:func:`gather_loads`: the entries it is the partner of, ascending; those it owns, summed and
-  added at once; its bonds, ascending slot), then integrates.
+* each particle gathers its loads in one fixed order (:func:`gather_loads`: the entries it is
+  the partner of, ascending; those it owns, summed and added at once; its bonds, ascending
+  slot), then integrates;
+* the sweep: particles are cut into blocks; an element belongs to the block of i (of L).  No
+  element of a later block reads an earlier block's particles (j > i, R > L), so a serial
+  sweep — block c's elements, then block c's particles gather and integrate — integrates each
+  particle only after every element that reads it, with its results still in cache.  With
+  several threads the blocks are split into one contiguous range per thread: first the
+  "boundary" elements (partner in a later range) of all ranges, in parallel; then each range
+  sweeps its blocks, in parallel.  Two parallel regions per step, whatever the system;
 * SIMD (contacts): inside a block, the contact physics runs over sub-blocks of touching pairs
   whose inputs were gathered into contiguous scratch rows, in a loop that LLVM vectorises
   across pairs.  Lane arithmetic is the scalar IEEE arithmetic (no FMA contraction, no
   reassociation), so the bits are those of one pair at a time.  Bonds stay one at a time
   (ARCHITECTURE.md, Numba notes);
 * reductions (wall reactions, errors, displacements) use the per-block partial results,
-  combined serially in block order.
+  combined serially in block order; of several overlap errors in a block the smallest entry
+  is kept, whichever phase found it.
 
-No sum depends on the thread count or on which thread ran which task: 1 and 2 threads give
-bitwise identical results, and so does the CUDA backend's simulator.
+No sum depends on the thread count, the ranges or which thread ran what: 1 and 2 threads give
+bitwise identical results, and so does the CUDA backend under Numba's simulator.
 """
 import math
 
@@ -39,38 +46,26 @@ from ..layout import (ALL_STAGES, CAUSE_LEFT_DOMAIN, CAUSE_NONE, E_CODE, E_I, E_
                       ERR_DOMAIN, ERR_NAN, ERR_NONE, FP_REMOVED_KE, FP_REMOVED_P, IP_REMOVE_ESCAPED,
                       MOTION_FREE, MOTION_LEAVING, MOTION_REMOVED, S_NREMOVED,
                       ERR_OVERLAP, FP_DT, FP_GUARD, FP_GX, FP_GY, FP_GZ, FP_HI, FP_LO, FP_SKIN,
-                      IP_BONDED_CONTACTS, IP_FIRST, IP_NREBUILD, IP_PBLOCK, IP_REBUILD,
+                      IP_BONDED_CONTACTS, IP_FIRST, IP_NREBUILD, IP_THREADS, IP_PBLOCK, IP_REBUILD,
                       IP_RESUME_MID, IP_ROLLING_LIMIT, IP_SEED, IP_STAGES, NO_PARTNER, P_BETA, P_ESTAR, P_GSTAR, P_KN, P_KT,
                       P_MODEL, P_MU_R, P_MU_S, S_CAUSE, S_CODE, S_I, S_J, S_LOGN, S_NEED, S_RESUME, S_STEP,
                       STAGE_BONDS, STAGE_CONTACTS, STAGE_INTEGRATE, ST_LOG_FULL, ST_OK, ST_UNSTABLE,
                       T_E, T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX, T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W,
-                      TQ_ROLL, RC_F, RC_T1, RC_T2, RC_MR1, RC_MR2, RB_FL, RB_TL, RB_TR)
+                      TQ_ROLL, RC_F, RC_T1, RC_T2, RC_MR1, RC_MR2, RB_BREAK_POS, RB_BREAK_STRAIN, RB_FL, RB_TL, RB_TR,
+                      E_ENTRY)
 from ..physics.bond import bond_step
 from ..physics.contact import contact_force, limited_spin
 from ..physics.walls import schedule_velocity, wall_gap
 from .neighbor import rebuild
 
 
-def block_sizes(n_particles: int, n_bonds: int) -> tuple[int, int]:
-    """Particles per particle block and bonds per bond block.  They depend on the system size
-    only — never on the thread count.  Particle forces do not depend on them at all (each
-    particle gathers in its own fixed order); the per-block partial sums of the wall reactions
-    do.  Large blocks keep a block's data in cache; at least ~64 blocks of each kind leave
-    work to share between threads."""
-    pb = int(min(1024, max(64, n_particles // 64)))
-    bb = int(min(4096, max(64, n_bonds // 64)))
-    return pb, bb
-
-
-def task_order(n_particle_blocks: int, n_bond_blocks: int) -> np.ndarray:
-    """The tasks of pass A — particle block c as c, bond block k as −1 − k — interleaved in
-    proportion (by the midpoint of each task's share of its kind), so that the contiguous
-    share of the tasks each thread takes holds contacts and bonds alike.  Scheduling only:
-    no result depends on it."""
-    pos = np.concatenate([(np.arange(n_particle_blocks) + 0.5) / max(n_particle_blocks, 1),
-                          (np.arange(n_bond_blocks) + 0.5) / max(n_bond_blocks, 1)])
-    ids = np.concatenate([np.arange(n_particle_blocks), -1 - np.arange(n_bond_blocks)])
-    return ids[np.argsort(pos, kind="stable")].astype(np.int64)
+def block_size(n_particles: int) -> int:
+    """Particles per block.  It depends on the system size only — never on the thread count.
+    Particle forces do not depend on it at all (each particle gathers in its own fixed order);
+    the per-block partial sums of the wall reactions do.  A block's contacts, bonds and
+    particles are one unit of work: large blocks keep its data in cache, at least ~64 blocks
+    leave work to share between threads."""
+    return int(min(1024, max(64, n_particles // 64)))
 
 
 @inline_kernel
@@ -90,9 +85,10 @@ def type_row(btab, ty):
 
 
 @kernel
-def collect_breaks(step, start, x, pid, B, LOG, status):
-    """Append the bonds broken at ``step`` (chunk-flagged) to the log, in bond order, from bond
-    index ``start``. Returns -1 when done, else the bond index where the log became full."""
+def collect_breaks(step, start, pid, B, LOG, status):
+    """Append the bonds broken at ``step`` (flagged per particle block) to the log, in bond
+    order, from bond index ``start``, with the break records their result slots hold
+    (``RB_BREAK_*``).  Returns -1 when done, else the bond index where the log became full."""
     (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
      chunk_start, chunk_flag, bres) = B
     lstep, lbond, lL, lR, lpos, lcause, lstrain = LOG
@@ -108,43 +104,52 @@ def collect_breaks(step, start, x, pid, B, LOG, status):
             if nlog >= cap:
                 status[S_LOGN] = nlog
                 return b
-            L = bL[b]
-            R = bR[b]
-            ex = x[L, 0] - x[R, 0]
-            ey = x[L, 1] - x[R, 1]
-            ez = x[L, 2] - x[R, 2]
-            l = math.sqrt(ex * ex + ey * ey + ez * ez)
             lstep[nlog] = step
             lbond[nlog] = bid[b]
-            lL[nlog] = pid[L]
-            lR[nlog] = pid[R]
-            lpos[nlog, 0] = 0.5 * (x[L, 0] + x[R, 0])
-            lpos[nlog, 1] = 0.5 * (x[L, 1] + x[R, 1])
-            lpos[nlog, 2] = 0.5 * (x[L, 2] + x[R, 2])
+            lL[nlog] = pid[bL[b]]
+            lR[nlog] = pid[bR[b]]
+            lpos[nlog, 0] = bres[b, RB_BREAK_POS]
+            lpos[nlog, 1] = bres[b, RB_BREAK_POS + 1]
+            lpos[nlog, 2] = bres[b, RB_BREAK_POS + 2]
             lcause[nlog] = bstate[b]
-            lstrain[nlog] = (l - bL0[b]) / bL0[b]
+            lstrain[nlog] = bres[b, RB_BREAK_STRAIN]
             nlog += 1
         chunk_flag[ch] = 0
     status[S_LOGN] = nlog
     return -1
 
 
+@inline_kernel
+def break_record(b, L, R, x, bL0, bres):
+    """A bond broken now: its midpoint and strain (start-of-step positions) to its slots."""
+    ex = x[L, 0] - x[R, 0]
+    ey = x[L, 1] - x[R, 1]
+    ez = x[L, 2] - x[R, 2]
+    l = math.sqrt(ex * ex + ey * ey + ez * ez)
+    bres[b, RB_BREAK_POS] = 0.5 * (x[L, 0] + x[R, 0])
+    bres[b, RB_BREAK_POS + 1] = 0.5 * (x[L, 1] + x[R, 1])
+    bres[b, RB_BREAK_POS + 2] = 0.5 * (x[L, 2] + x[R, 2])
+    bres[b, RB_BREAK_STRAIN] = (l - bL0[b]) / bL0[b]
+
+
 @kernel
-def bond_block(b0, b1, step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak,
+def bond_block(b0, b1, rlo, rhi, step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak,
                bevents, bid, bres, btab, dt, seed):
-    """Bonds b0 … b1-1 of one block, serially: kinematics, law, breakage; the loads on L and R
-    to the bond's result slots ``bres[b, RB_*]`` (a broken bond writes none: the gather skips
-    it).  Returns 1 if a bond broke.  (Not inlined: one call per block keeps the step loop
-    small enough for LLVM to optimise this hot loop well.)"""
+    """Bonds b0 … b1-1 whose R lies in [rlo, rhi), serially: kinematics, law, breakage; the
+    loads on L and R to the bond's result slots ``bres[b, RB_*]`` (a bond broken now writes its
+    break record there instead; the gather skips it).  Returns 1 if a bond broke.  (Not
+    inlined: one call per block keeps the step loop small enough for LLVM to optimise this hot
+    loop well.)"""
     broke = 0
     for b in range(b0, b1):
-        if bstate[b] != CAUSE_NONE:
+        R = bR[b]
+        if bstate[b] != CAUSE_NONE or R < rlo or R >= rhi:
             continue
         L = bL[b]
-        R = bR[b]
         if fixed[L] == MOTION_REMOVED or fixed[R] == MOTION_REMOVED:     # removed with its particle
             bstate[b] = np.int8(CAUSE_LEFT_DOMAIN)
             bbreak[b] = step
+            break_record(b, L, R, x, bL0, bres)
             broke = 1
             continue
         (cause, eps, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz,
@@ -167,6 +172,7 @@ def bond_block(b0, b1, step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, b
         if cause != CAUSE_NONE:
             bstate[b] = np.int8(int(cause))
             bbreak[b] = step
+            break_record(b, L, R, x, bL0, bres)
             broke = 1
             continue
         bres[b, RB_FL] = FLx
@@ -210,17 +216,31 @@ R_MR2 = 14
 R_NROWS = 15
 
 
+@inline_kernel
+def overlap_error(c, e, i, j, chunk_err):
+    """An overlap beyond the guard at entry e of block c: kept if it is the block's first error
+    or an overlap at a smaller entry."""
+    code = chunk_err[c, E_CODE]
+    if code == ERR_NONE or (code == ERR_OVERLAP and e < chunk_err[c, E_ENTRY]):
+        chunk_err[c, E_CODE] = ERR_OVERLAP
+        chunk_err[c, E_I] = i
+        chunk_err[c, E_J] = j
+        chunk_err[c, E_ENTRY] = e
+
+
 @kernel
-def contact_block(c, i0, i1, x, v, w, rad, mass, mat, nbr_off, nbr_j, nbr_h, res, touch,
+def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, nbr_j, nbr_h, res, touch,
                   wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard):
-    """All contacts owned by particles i0 … i1-1 (block ``c``), their neighbour entries taken in
-    sub-blocks of ``SIMD_PAIRS`` entries: (1) gather the touching particle pairs' inputs into
+    """The contacts owned by particles i0 … i1-1 (block ``c``) with a partner j in [jlo, jhi)
+    and, if ``walls``, their wall contacts; their neighbour entries taken in sub-blocks of
+    ``SIMD_PAIRS`` entries: (1) gather the touching particle pairs' inputs into
     contiguous scratch rows (pairs apart: their history is reset); (2) evaluate
     :func:`~dembpm.physics.contact.contact_force` across the gathered pairs in one loop that
     LLVM vectorises (lanes = pairs, per-lane IEEE arithmetic); (3) walk the entries again in
     order — pair results from the scratch, wall contacts computed there — writing each entry's
     loads to its result slots ``res[e, RC_*]`` and ``touch[e]`` (1: in contact), its new
-    history, the block's wall reactions (entry order) and its first overlap error."""
+    history, the block's wall reactions (entry order) and its overlap error of the smallest
+    entry (whatever entries another call took first)."""
     S = SIMD_PAIRS + 4                       # row r of pair k at r * S + k (a constant stride, not a
                                              # power of two: rows 4 KiB apart alias in the load/store unit)
     g = np.empty(C_NROWS * S)
@@ -237,7 +257,7 @@ def contact_block(c, i0, i1, x, v, w, rad, mass, mat, nbr_off, nbr_j, nbr_h, res
             while nbr_off[gi + 1] <= e:
                 gi += 1
             j = nbr_j[e]
-            if j < 0:
+            if j < jlo or j >= jhi:                  # a wall, or a partner another call takes
                 continue
             i = gi
             ex = x[j, 0] - x[i, 0]
@@ -318,6 +338,8 @@ def contact_block(c, i0, i1, x, v, w, rad, mass, mat, nbr_off, nbr_j, nbr_h, res
             i = si
             j = nbr_j[e]
             if j >= 0:
+                if j < jlo or j >= jhi:                       # another call's
+                    continue
                 if k >= m or ent[k] != e:                 # apart (history reset while gathering)
                     touch[e] = 0
                     continue
@@ -329,12 +351,10 @@ def contact_block(c, i0, i1, x, v, w, rad, mass, mat, nbr_off, nbr_j, nbr_h, res
                 res[e, RC_MR1] = o[R_MR1 * S + k]
                 res[e, RC_MR2] = o[R_MR2 * S + k]
                 touch[e] = 1
-                if g[C_OV * S + k] > guard * min(rad[i], rad[j]) and chunk_err[c, E_CODE] == ERR_NONE:
-                    chunk_err[c, E_CODE] = ERR_OVERLAP
-                    chunk_err[c, E_I] = i
-                    chunk_err[c, E_J] = j
+                if g[C_OV * S + k] > guard * min(rad[i], rad[j]):
+                    overlap_error(c, e, i, j, chunk_err)
                 k += 1
-            else:
+            elif walls:
                 q = -1 - j
                 ri = rad[i]
                 gap, nx, ny, nz = wall_gap(wkind[q], wp[q, 0], wp[q, 1], wp[q, 2],
@@ -369,10 +389,8 @@ def contact_block(c, i0, i1, x, v, w, rad, mass, mat, nbr_off, nbr_j, nbr_h, res
                 wf_chunk[c, q, 0] -= Fx
                 wf_chunk[c, q, 1] -= Fy
                 wf_chunk[c, q, 2] -= Fz
-                if -gap > guard * ri and chunk_err[c, E_CODE] == ERR_NONE:
-                    chunk_err[c, E_CODE] = ERR_OVERLAP
-                    chunk_err[c, E_I] = i
-                    chunk_err[c, E_J] = j
+                if -gap > guard * ri:
+                    overlap_error(c, e, i, j, chunk_err)
 
 
 @inline_kernel
@@ -453,7 +471,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
      chunk_start, chunk_flag, bres) = B
     wkind, wp, wa, wr, wmat, st, sv, sn, wref, wv, wf_last, wf_sum, wf_chunk = W
     btab, ptab = T
-    chunk_err, chunk_disp, tasks = S
+    chunk_err, chunk_disp = S
 
     n = x.shape[0]
     nw = wkind.shape[0]
@@ -480,6 +498,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
     for s in range(nsteps):
         step = step0 + s
         time = step * dt
+        h = 0.5 * dt if ip[IP_FIRST] != 0 else dt
         resume_mid = ip[IP_RESUME_MID] != 0
         ip[IP_RESUME_MID] = 0
         if not resume_mid:
@@ -502,27 +521,113 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                 wv[k, 1] = vy
                 wv[k, 2] = vz
 
-            # 2. pass A: every contact (by particle block: task c >= 0) and every bond (by bond
-            #    block: task -1 - block) to its own result slots; the tasks are independent, in
-            #    the order of task_order (a contiguous share of it holds both kinds alike)
-            for q in prange(tasks.shape[0]):
-                c = tasks[q]
-                if c >= 0 and do_contacts:
-                    for k in range(nw):
-                        wf_chunk[c, k, 0] = 0.0
-                        wf_chunk[c, k, 1] = 0.0
-                        wf_chunk[c, k, 2] = 0.0
-                    chunk_err[c, E_CODE] = ERR_NONE
-                    contact_block(c, c * pb, min(n, (c + 1) * pb), x, v, w, rad, mass, mat, nbr_off, nbr_j, nbr_h,
-                                  res, touch, wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard)
-                elif c < 0 and do_bonds:
-                    ch = -1 - c
-                    chunk_flag[ch] = bond_block(chunk_start[ch], chunk_start[ch + 1], step, x, v, w, fixed, bL, bR,
-                                                btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
-                                                bres, btab, dt, seed)
-            if not do_contacts:
-                for c in range(npch):
-                    chunk_err[c, E_CODE] = ERR_NONE
+            # 2. the sweep.  Particle blocks are split into one contiguous range per thread.  An
+            #    element (contact (i, j > i), bond (L, R > L)) belongs to the block of i (of L);
+            #    it is "boundary" if j (R) lies in a later range.  (a) all boundary elements,
+            #    in parallel; (b) each range in parallel, its blocks in order: the block's other
+            #    elements, then its particles gather their loads and integrate.  No element of a
+            #    later block reads an earlier block's particles (j > i), so each particle is
+            #    integrated only after every element that reads it; each element writes only its
+            #    own result slots, and each particle sums them in one fixed order
+            #    (gather_loads): no result depends on the ranges or the thread count.
+            for c in range(npch):
+                for k in range(nw):
+                    wf_chunk[c, k, 0] = 0.0
+                    wf_chunk[c, k, 1] = 0.0
+                    wf_chunk[c, k, 2] = 0.0
+                chunk_err[c, E_CODE] = ERR_NONE
+                chunk_flag[c] = 0
+            nt = max(1, min(ip[IP_THREADS], npch))
+            nlead = ((nt - 1) * npch) // nt              # blocks of the ranges before the last
+            for c in prange(nlead):
+                rg = (c * nt) // npch                    # the block's range
+                while ((rg + 1) * npch) // nt <= c:
+                    rg += 1
+                hi = min(n, (((rg + 1) * npch) // nt) * pb)   # first particle of the next range
+                if do_contacts:
+                    contact_block(c, c * pb, min(n, (c + 1) * pb), hi, n, False, x, v, w, rad, mass, mat, nbr_off,
+                                  nbr_j, nbr_h, res, touch, wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab,
+                                  dt, guard)
+                if do_bonds:
+                    if bond_block(chunk_start[c], chunk_start[c + 1], hi, n, step, x, v, w, fixed, bL, bR, btype,
+                                  bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid, bres, btab, dt,
+                                  seed) != 0:
+                        chunk_flag[c] = 1
+            for rg in prange(nt):
+                hi = min(n, (((rg + 1) * npch) // nt) * pb)
+                for c in range((rg * npch) // nt, ((rg + 1) * npch) // nt):
+                    if do_contacts:
+                        contact_block(c, c * pb, min(n, (c + 1) * pb), 0, hi, True, x, v, w, rad, mass, mat,
+                                      nbr_off, nbr_j, nbr_h, res, touch, wkind, wp, wa, wr, wmat, wv, wf_chunk,
+                                      chunk_err, ptab, dt, guard)
+                    if do_bonds:
+                        if bond_block(chunk_start[c], chunk_start[c + 1], 0, hi, step, x, v, w, fixed, bL, bR,
+                                      btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid, bres, btab,
+                                      dt, seed) != 0:
+                            chunk_flag[c] = 1
+                    # the block's particles: gravity (÷ mass scaling), external load and the
+                    # gathered loads; leapfrog (half kick on the very first step); stability
+                    # and displacement checks
+                    dmax = 0.0
+                    chunk_err[c, E_LEFT] = 0
+                    for i in range(c * pb, min(n, (c + 1) * pb)):
+                        mi = mass[i]
+                        fx = mi * gx
+                        fy = mi * gy
+                        fz = mi * gz
+                        if has_fext:
+                            fx += fext[i, 0]
+                            fy += fext[i, 1]
+                            fz += fext[i, 2]
+                        fx, fy, fz, tx, ty, tz, troll = gather_loads(i, fx, fy, fz, stages, nbr_off, nbr_j, res, touch,
+                                                                     rev_off, rev, adj_off, adj_b, bL, bstate, bres)
+                        f[i, 0] = fx
+                        f[i, 1] = fy
+                        f[i, 2] = fz
+                        t[i, 0] = tx
+                        t[i, 1] = ty
+                        t[i, 2] = tz
+                        t[i, TQ_ROLL] = troll
+                        if not do_integrate or fixed[i] == MOTION_REMOVED:
+                            continue
+                        if fixed[i] == MOTION_FREE:
+                            km = h / mi
+                            ki = h / inertia[i]
+                            v[i, 0] += km * fx
+                            v[i, 1] += km * fy
+                            v[i, 2] += km * fz
+                            if rolling_limit:
+                                w[i, 0], w[i, 1], w[i, 2] = limited_spin(w[i, 0], w[i, 1], w[i, 2], ki * tx, ki * ty,
+                                                                         ki * tz, ki * troll)
+                            else:
+                                w[i, 0] += ki * tx
+                                w[i, 1] += ki * ty
+                                w[i, 2] += ki * tz
+                        x[i, 0] += dt * v[i, 0]
+                        x[i, 1] += dt * v[i, 1]
+                        x[i, 2] += dt * v[i, 2]
+                        q = x[i, 0] + x[i, 1] + x[i, 2] + v[i, 0] + v[i, 1] + v[i, 2] + w[i, 0] + w[i, 1] + w[i, 2]
+                        if not math.isfinite(q):
+                            if chunk_err[c, E_CODE] == ERR_NONE or chunk_err[c, E_CODE] == ERR_OVERLAP:
+                                chunk_err[c, E_CODE] = ERR_NAN
+                                chunk_err[c, E_I] = i
+                                chunk_err[c, E_J] = NO_PARTNER
+                        elif (x[i, 0] < lox or x[i, 0] > hix or x[i, 1] < loy or x[i, 1] > hiy
+                              or x[i, 2] < loz or x[i, 2] > hiz):
+                            if remove_escaped:                      # removed at the end of this step
+                                fixed[i] = MOTION_LEAVING
+                                chunk_err[c, E_LEFT] += 1
+                            elif chunk_err[c, E_CODE] == ERR_NONE or chunk_err[c, E_CODE] == ERR_OVERLAP:
+                                chunk_err[c, E_CODE] = ERR_DOMAIN
+                                chunk_err[c, E_I] = i
+                                chunk_err[c, E_J] = NO_PARTNER
+                        ddx = x[i, 0] - xref[i, 0]
+                        ddy = x[i, 1] - xref[i, 1]
+                        ddz = x[i, 2] - xref[i, 2]
+                        d2 = ddx * ddx + ddy * ddy + ddz * ddz
+                        if d2 > dmax:
+                            dmax = d2
+                    chunk_disp[c] = dmax
 
             # 4. broken-bond log (serial, in bond order)
             any_broke = False
@@ -533,7 +638,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
             if any_broke:
                 if not bonded_contacts:
                     ip[IP_REBUILD] = 1   # the freed pair must enter the contact list
-                at = collect_breaks(step, 0, x, pid, B, LOG, status)
+                at = collect_breaks(step, 0, pid, B, LOG, status)
                 if at >= 0:
                     status[S_CODE] = ST_LOG_FULL
                     status[S_STEP] = step
@@ -556,71 +661,6 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
             wf_sum[k, 1] += sy
             wf_sum[k, 2] += sz
 
-        # 6. pass B, per particle block: gather the loads (gravity ÷ mass scaling, external
-        #    load, contacts, bonds), leapfrog (half kick on the very first step), stability and
-        #    displacement checks
-        h = 0.5 * dt if ip[IP_FIRST] != 0 else dt
-        for c in prange(npch):
-            dmax = 0.0
-            chunk_err[c, E_LEFT] = 0
-            for i in range(c * pb, min(n, (c + 1) * pb)):
-                mi = mass[i]
-                fx = mi * gx
-                fy = mi * gy
-                fz = mi * gz
-                if has_fext:
-                    fx += fext[i, 0]
-                    fy += fext[i, 1]
-                    fz += fext[i, 2]
-                fx, fy, fz, tx, ty, tz, troll = gather_loads(i, fx, fy, fz, stages, nbr_off, nbr_j, res, touch,
-                                                             rev_off, rev, adj_off, adj_b, bL, bstate, bres)
-                f[i, 0] = fx
-                f[i, 1] = fy
-                f[i, 2] = fz
-                t[i, 0] = tx
-                t[i, 1] = ty
-                t[i, 2] = tz
-                t[i, TQ_ROLL] = troll
-                if not do_integrate or fixed[i] == MOTION_REMOVED:
-                    continue
-                if fixed[i] == MOTION_FREE:
-                    km = h / mi
-                    ki = h / inertia[i]
-                    v[i, 0] += km * fx
-                    v[i, 1] += km * fy
-                    v[i, 2] += km * fz
-                    if rolling_limit:
-                        w[i, 0], w[i, 1], w[i, 2] = limited_spin(w[i, 0], w[i, 1], w[i, 2], ki * tx, ki * ty,
-                                                                 ki * tz, ki * troll)
-                    else:
-                        w[i, 0] += ki * tx
-                        w[i, 1] += ki * ty
-                        w[i, 2] += ki * tz
-                x[i, 0] += dt * v[i, 0]
-                x[i, 1] += dt * v[i, 1]
-                x[i, 2] += dt * v[i, 2]
-                q = x[i, 0] + x[i, 1] + x[i, 2] + v[i, 0] + v[i, 1] + v[i, 2] + w[i, 0] + w[i, 1] + w[i, 2]
-                if not math.isfinite(q):
-                    if chunk_err[c, E_CODE] == ERR_NONE or chunk_err[c, E_CODE] == ERR_OVERLAP:
-                        chunk_err[c, E_CODE] = ERR_NAN
-                        chunk_err[c, E_I] = i
-                        chunk_err[c, E_J] = NO_PARTNER
-                elif (x[i, 0] < lox or x[i, 0] > hix or x[i, 1] < loy or x[i, 1] > hiy
-                      or x[i, 2] < loz or x[i, 2] > hiz):
-                    if remove_escaped:                      # removed at the end of this step
-                        fixed[i] = MOTION_LEAVING
-                        chunk_err[c, E_LEFT] += 1
-                    elif chunk_err[c, E_CODE] == ERR_NONE or chunk_err[c, E_CODE] == ERR_OVERLAP:
-                        chunk_err[c, E_CODE] = ERR_DOMAIN
-                        chunk_err[c, E_I] = i
-                        chunk_err[c, E_J] = NO_PARTNER
-                ddx = x[i, 0] - xref[i, 0]
-                ddy = x[i, 1] - xref[i, 1]
-                ddz = x[i, 2] - xref[i, 2]
-                d2 = ddx * ddx + ddy * ddy + ddz * ddz
-                if d2 > dmax:
-                    dmax = d2
-            chunk_disp[c] = dmax
         ip[IP_FIRST] = 0
 
         # 7. walls move with their schedule (midpoint velocity of the step)

@@ -203,7 +203,7 @@ class Simulation:
         self.domain = self._choose_domain(particles, domain)
         cell, ncell = self._choose_cells(len(particles), float(particles.radius.max()))
         self._place_particles(particles, sort_particles)
-        self._pblock, self._bblock = K.block_sizes(len(particles), len(bonds))
+        self._pblock = K.block_size(len(particles))
         self._init_bonds(bonds)
         self._init_walls()
         self._init_tables()
@@ -322,8 +322,8 @@ class Simulation:
         self._pid = perm.astype(np.int32)
 
     def _init_bonds(self, bonds: Bonds):
-        """Bonds with L < R (internal slots), sorted by (L, R) and cut into blocks of consecutive
-        bonds; each particle's bonds listed by ascending slot (``_adj_off``/``_adj_b``: the
+        """Bonds with L < R (internal slots), sorted by (L, R) and grouped by the particle block of
+        L; each particle's bonds listed by ascending slot (``_adj_off``/``_adj_b``: the
         gather order of its bond loads, and the bonded pairs the neighbour search may exclude)."""
         nb = len(bonds)
         lft = self._inv[bonds.i]
@@ -343,14 +343,16 @@ class Simulation:
             raise V.ParameterError("bond length L0 (m) must be positive: two bonded particles coincide")
         ids = np.arange(nb, dtype=np.int64)
         o = np.lexsort((rgt, lft))
-        self._chunk_start = np.append(np.arange(0, nb, self._bblock), nb).astype(np.int64)
-        self._chunk_flag = np.zeros(len(self._chunk_start) - 1, dtype=np.int8)
         self._bL = lft[o].astype(np.int32)
         self._bR = rgt[o].astype(np.int32)
         self._btype = model[o].astype(np.int32)
         self._bd = d[o]
         self._bL0 = L0[o]
         self._bid = ids[o].astype(np.int32)
+        # the bonds of particle block c (those whose L lies in it): chunk_start[c] … chunk_start[c+1]-1
+        npch = self._n_particle_blocks()
+        self._chunk_start = np.searchsorted(self._bL, np.arange(npch + 1) * self._pblock).astype(np.int64)
+        self._chunk_flag = np.zeros(npch, dtype=np.int8)     # 1: a bond of the block broke this step
         self._bond_slot = np.empty(nb, dtype=np.int64)
         self._bond_slot[self._bid] = np.arange(nb)     # user bond id -> slot
         self._bxi = np.zeros((nb, 3))
@@ -392,7 +394,6 @@ class Simulation:
         self._wf_chunk = np.zeros((npch, nw, 3))
         self._chunk_err = np.zeros((npch, L.N_ERR), dtype=np.int64)
         self._chunk_disp = np.zeros(npch)
-        self._tasks = K.task_order(npch, len(self._chunk_start) - 1)      # pass A's tasks
 
     def _init_tables(self):
         """The bond-type table (columns ``T_*``) and the pair table (columns ``P_*``)."""
@@ -525,7 +526,7 @@ class Simulation:
         W = (self._wkind, self._wp, self._wa, self._wr, self._wmat, self._st, self._sv, self._sn, self._wref,
              self._wv, self._wf_last, self._wf_sum, self._wf_chunk)
         T = (self._btab, self._ptab)
-        S = (self._chunk_err, self._chunk_disp, self._tasks)
+        S = (self._chunk_err, self._chunk_disp)
         return P, NB, B, W, T, S
 
     def _grow(self, name_j, name_h, need):
@@ -567,23 +568,27 @@ class Simulation:
                 (overflow -> return; Python enlarges the buffer and repeats the step)
                 partner index: for each j, the entries (i, j) ascending
             wall velocities v_w(t - dt/2)
-            pass A, parallel over tasks (the particle blocks' contacts, then the bond blocks):
-                particle block: its entries (i, j > i) or walls, SIMD_PAIRS at a time
-                  (touching pairs gathered, contact_force vectorised across them):
+            the sweep over particle blocks (an element — entry (i, j > i) or wall, bond (L, R > L) —
+            belongs to the block of i or L; the blocks are split into one range per thread):
+              (a) parallel: the "boundary" elements, whose j or R lies in a later range
+              (b) parallel over ranges, each range's blocks in order, for block c:
+                  its other entries, SIMD_PAIRS at a time (touching pairs gathered,
+                  contact_force vectorised across them):
                     if overlap: contact_force once per pair, by the pair's model id (Hertz–Mindlin,
                                 Hooke) -> the entry's result slots res[e], history; wall
                                 reactions of the block (entry order)
                     else: history = 0, touch[e] = 0      # forgotten on separation
-                bond block, each bond: (an end removed? break "left domain") kinematics, law,
-                                       breakage -> the bond's result slots bres[b]
+                  its other bonds: (an end removed? break "left domain") kinematics, law,
+                                   breakage -> the bond's slots bres[b] (a break: its record)
+                  each particle i of c: f_i = m_i g/s + f_ext,i ; gather_loads: − entries it is
+                    the partner of (ascending), + its own entries (summed, then added), ± its
+                    bonds (ascending slot)
+                    v += h f/m, x += dt v         # h = dt/2 on the first step
+                    ω += h T/I, the rolling part cut so that it does not reverse ω (22a)
+                    check NaN/Inf, domain; displacement since the last rebuild
+                  (no later block's element reads block c's particles: j > i, R > L)
             log the bonds broken in this step     # (log full -> return; Python enlarges it)
             wall reactions: last value, running sum (serial over blocks)
-            pass B, parallel over particle blocks, each particle i:
-                f_i = m_i g/s + f_ext,i ; gather_loads: − entries it is the partner of (ascending),
-                + its own entries (summed, then added), ± its bonds (ascending slot)
-                v += h f/m, x += dt v             # h = dt/2 on the first step
-                ω += h T/I, the rolling part cut so that it does not reverse ω (22a)
-                check NaN/Inf, domain; displacement since the last rebuild
             walls: p += dt v_w(t + dt/2)
             particles that left the domain: removed (serial; energy and momentum booked, rebuild);
                 their bonds break with cause "left domain" in the next bond stage
@@ -597,6 +602,7 @@ class Simulation:
         steps = V.integer("steps", steps, 0)
         interval = steps if output_interval is None else V.integer("output_interval", output_interval, 1)
         set_threads(self.threads)
+        self._ip[L.IP_THREADS] = self.threads
         target = self.step + steps
         t_start = _time.perf_counter()
         while self.step < target:
@@ -624,7 +630,7 @@ class Simulation:
                     n = self._status[L.S_LOGN]
                     self._log_alloc(2 * self._log[0].shape[0], keep=n)
                     P, NB, B, W, T, S = self._tuples()
-                    at = K.collect_breaks(self.step, at, self._x, self._pid, B, self._log, self._status)
+                    at = K.collect_breaks(self.step, at, self._pid, B, self._log, self._status)
                 self._ip[L.IP_RESUME_MID] = 1
                 continue
             if code == L.ST_UNSTABLE:
@@ -709,9 +715,10 @@ class Simulation:
         return int(self._bL.shape[0])
 
     @property
-    def block_counts(self) -> tuple[int, int]:
-        """(particle blocks, bond blocks): the parallel tasks of the two passes of a step."""
-        return self._n_particle_blocks(), len(self._chunk_start) - 1
+    def block_count(self) -> int:
+        """Particle blocks: the units of work of a step (a block's contacts and bonds, then its
+        particles' gather and integration)."""
+        return self._n_particle_blocks()
 
     @property
     def n_active_bonds(self) -> int:
