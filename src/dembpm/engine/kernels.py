@@ -64,8 +64,10 @@ def block_size(n_particles: int) -> int:
     Particle forces do not depend on it at all (each particle gathers in its own fixed order);
     the per-block partial sums of the wall reactions do.  A block's contacts, bonds and
     particles are one unit of work: large blocks keep its data in cache, at least ~64 blocks
-    leave work to share between threads."""
-    return int(min(1024, max(64, n_particles // 64)))
+    leave work to share between threads, and blocks of nearly equal size share it evenly."""
+    target = int(min(1024, max(64, n_particles // 64)))
+    nblocks = max(1, -(-n_particles // target))
+    return max(1, -(-n_particles // nblocks))          # blocks of nearly equal size
 
 
 @inline_kernel
