@@ -19,7 +19,8 @@ from factories import materials  # noqa: E402
 
 SCRIPT = os.path.join(os.path.dirname(__file__), "cuda_backend_check.py")
 GROUPS = (("granule", "unstable", "one_bond", "removal"), ("blocks", "two_spheres", "walls_hooke", "checkpoint"),
-          ("batch",), ("executor",))
+          ("batch",))
+SLOW_GROUPS = (("executor",),)          # the calibration round (slow: marked, run with -m slow)
 STATE = ("position", "velocity", "angular_velocity", "force", "torque")
 
 
@@ -40,11 +41,10 @@ def cli_runs(tmp_path_factory):
     return d, procs
 
 
-@pytest.fixture(scope="module")
-def cases(cli_runs):
+def _run_cases(groups):
     env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1")
     procs = [subprocess.Popen([sys.executable, SCRIPT, *g], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                              text=True) for g in GROUPS]
+                              text=True) for g in groups]
     out = {}
     for p in procs:
         stdout, stderr = p.communicate(timeout=1200)
@@ -53,6 +53,16 @@ def cases(cli_runs):
             d = json.loads(line)
             out[d.pop("case")] = d
     return out
+
+
+@pytest.fixture(scope="module")
+def cases():
+    return _run_cases(GROUPS)
+
+
+@pytest.fixture(scope="module")
+def slow_cases():
+    return _run_cases(SLOW_GROUPS)
 
 
 def assert_bitwise(r):
@@ -115,10 +125,11 @@ def test_batch_of_three_equals_each_run_alone(cases):
     assert [s for k, s in rec if k == 1] == [40, 80]
 
 
-def test_calibration_round_as_one_batch(cases):
+@pytest.mark.slow
+def test_calibration_round_as_one_batch(slow_cases):
     """The evaluator hands a round of three SPT evaluations to the batching executor, which runs
     them as one batch on the device: the records equal those of the serial CPU executor."""
-    r = cases["executor"]
+    r = slow_cases["executor"]
     assert r["batches"] == [[3, "cuda"]]
     assert r["status"] == ["ok"] * 3 and all(r["curves_equal"]) and all(r["summary_equal"])
     assert r["points"] >= 10 and r["steps"] >= 50
@@ -146,6 +157,7 @@ def test_checkpoint_resume_bitwise(cases):
     assert r["backend"] == "cuda"
 
 
+@pytest.mark.slow
 def test_spt_results_pipeline_unchanged_with_cuda(cli_runs):
     """``dembpm spt --backend cuda`` (simulator) writes the CPU run's results: the same series,
     break log and summary bit for bit (a 41-sphere granule: one block), the backend recorded."""

@@ -184,7 +184,7 @@ class Simulation:
     CPU loop; ``"cuda"``: the same physics on an NVIDIA GPU, :mod:`dembpm.engine.cuda_backend`).
 
     Set-up runs in named steps (each a method below): check the inputs, choose the domain and
-    the linked cells, place the particles (Morton order), bonds (sorted, blocked, coloured),
+    the linked cells, place the particles (Morton order), bonds (sorted, grouped by particle block),
     walls, tables and parameters, neighbour buffers, time step.
     """
 
