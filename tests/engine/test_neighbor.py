@@ -103,3 +103,36 @@ def test_bonded_pairs_excluded_when_switched_off_and_enter_after_break():
             assert sim.force[0, 0] > 0                     # repulsion on L (at +x)
     assert out[False][0] == 0 and out[False][1] == 0.0     # bonded, contact switched off
     assert out[True][0] == 1 and out[True][1] > 0          # contact acts between bonded particles
+
+
+def test_partner_index_lists_each_particles_entries_ascending():
+    """The partner index of a live list: for each j exactly the entries (i, j) of the half
+    list, ascending (the gather order of the partner terms)."""
+    from dembpm.engine.neighbor import partners
+    from factories import bonded_cluster
+    sim = bonded_cluster(n_side=6, seed=2, velocity_scale=0.05)
+    sim.run(30)
+    off, nj = sim._nbr_off, sim._nbr_j[:sim._nbr_off[-1]]
+    rev_off = np.zeros_like(off)
+    rev = np.full(len(nj), -1, dtype=np.int32)
+    partners(off, nj, rev_off, rev)
+    assert (nj >= 0).sum() > 100                     # a real list, with partners
+    for j in range(len(off) - 1):
+        got = rev[rev_off[j]:rev_off[j + 1]]
+        assert got.tolist() == np.nonzero(nj == j)[0].tolist()
+    assert np.array_equal(rev_off, sim._rev_off) and np.array_equal(rev, sim._rev[:len(nj)])   # the engine's own
+
+
+def test_particle_bond_lists_ascending_and_complete():
+    from dembpm.engine.neighbor import particle_bonds
+    rng = np.random.default_rng(2)
+    n, nb = 50, 300
+    L = rng.integers(0, n - 1, nb)
+    R = L + 1 + (rng.integers(0, n, nb) % (n - 1 - L))
+    o = np.lexsort((R, L))
+    L, R = L[o].astype(np.int32), R[o].astype(np.int32)
+    off = np.zeros(n + 1, dtype=np.int64)
+    adj = np.full(2 * nb, -1, dtype=np.int32)
+    particle_bonds(L, R, n, off, adj)
+    for p in range(n):
+        assert adj[off[p]:off[p + 1]].tolist() == np.nonzero((L == p) | (R == p))[0].tolist()
