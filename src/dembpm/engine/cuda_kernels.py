@@ -38,8 +38,8 @@ from ..layout import (CAUSE_LEFT_DOMAIN, CAUSE_NONE, ERRKEY_SHIFT, ERR_DOMAIN, E
 from ..physics.bond import bond_step
 from ..physics.contact import contact_force, limited_spin
 from ..physics.walls import schedule_velocity, wall_gap
-from ..layout import RB_FL, RB_TL, RB_TR, RC_F, RC_MR1, RC_MR2, RC_T1, RC_T2  # noqa: F401 (result slots)
-from .kernels import break_record, gather_loads
+from ..layout import RC_F  # noqa: E402 (the force slot, for the wall reactions)
+from .kernels import break_record, gather_loads, put_bond, put_bond_loads, put_contact
 from .neighbor import bonded_active, cell_index
 
 
@@ -70,6 +70,9 @@ d_cell_index = device_version(cell_index)
 d_bonded_active = device_version(bonded_active)
 d_gather_loads = device_version(gather_loads)
 d_break_record = device_version(break_record)
+d_put_contact = device_version(put_contact)
+d_put_bond = device_version(put_bond)
+d_put_bond_loads = device_version(put_bond_loads)
 
 
 THREADS = 128      # threads per block of every element-parallel launch
@@ -401,21 +404,7 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, psys, mfp, mip, ptab,
              ptab[a, b, P_MU_S], ptab[a, b, P_MU_R], ptab[a, b, P_KN], ptab[a, b, P_KT]), dt)
         if -gap > guard * ri:
             cuda.atomic.min(ctl, G_ERRKEY, (block_of(int(i), m, mip) * 2 + 1) * ERRKEY_SHIFT + e)
-    res[e, RC_F] = Fx
-    res[e, RC_F + 1] = Fy
-    res[e, RC_F + 2] = Fz
-    res[e, RC_T1] = T1x
-    res[e, RC_T1 + 1] = T1y
-    res[e, RC_T1 + 2] = T1z
-    res[e, RC_T2] = T2x
-    res[e, RC_T2 + 1] = T2y
-    res[e, RC_T2 + 2] = T2z
-    res[e, RC_MR1] = mr1
-    res[e, RC_MR2] = mr2
-    nh[e, 0] = hx
-    nh[e, 1] = hy
-    nh[e, 2] = hz
-    touch[e] = 1
+    d_put_contact(e, res, nh, touch, Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, mr1, mr2, hx, hy, hz)
 
 
 @cuda.jit
@@ -447,30 +436,14 @@ def k_bonds(step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bs
          btab[ty, T_SHEAR]),
         (bxi[b, 0], bxi[b, 1], bxi[b, 2], bMn[b], bMt[b, 0], bMt[b, 1], bMt[b, 2],
          bep[b], float(bevents[b])), mip[bsys[b], MI_SEED], bid[b])
-    bxi[b, 0] = xix
-    bxi[b, 1] = xiy
-    bxi[b, 2] = xiz
-    bMn[b] = Mn
-    bMt[b, 0] = Mtx
-    bMt[b, 1] = Mty
-    bMt[b, 2] = Mtz
-    bep[b] = eps_p
-    bevents[b] = int(events)
+    d_put_bond(b, bxi, bMn, bMt, bep, bevents, xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events)
     if cause != CAUSE_NONE:
         bstate[b] = int(cause)
         bbreak[b] = step
         d_break_record(b, L, R, x, bL0, bres)
         ctl[G_BROKE] = 1
         return
-    bres[b, RB_FL] = FLx
-    bres[b, RB_FL + 1] = FLy
-    bres[b, RB_FL + 2] = FLz
-    bres[b, RB_TL] = TLx
-    bres[b, RB_TL + 1] = TLy
-    bres[b, RB_TL + 2] = TLz
-    bres[b, RB_TR] = TRx
-    bres[b, RB_TR + 1] = TRy
-    bres[b, RB_TR + 2] = TRz
+    d_put_bond_loads(b, bres, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz)
 
 
 @cuda.jit

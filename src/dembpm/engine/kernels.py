@@ -122,6 +122,55 @@ def collect_breaks(step, start, pid, B, LOG, status):
 
 
 @inline_kernel
+def put_contact(e, res, nh, touch, Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, mr1, mr2, hx, hy, hz):
+    """A touching entry's loads to its result slots ``res[e, RC_*]``, its new history, touch = 1
+    (CPU and CUDA kernels alike)."""
+    res[e, RC_F] = Fx
+    res[e, RC_F + 1] = Fy
+    res[e, RC_F + 2] = Fz
+    res[e, RC_T1] = T1x
+    res[e, RC_T1 + 1] = T1y
+    res[e, RC_T1 + 2] = T1z
+    res[e, RC_T2] = T2x
+    res[e, RC_T2 + 1] = T2y
+    res[e, RC_T2 + 2] = T2z
+    res[e, RC_MR1] = mr1
+    res[e, RC_MR2] = mr2
+    nh[e, 0] = hx
+    nh[e, 1] = hy
+    nh[e, 2] = hz
+    touch[e] = 1
+
+
+@inline_kernel
+def put_bond(b, bxi, bMn, bMt, bep, bevents, xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events):
+    """A bond's new stored state (CPU and CUDA kernels alike)."""
+    bxi[b, 0] = xix
+    bxi[b, 1] = xiy
+    bxi[b, 2] = xiz
+    bMn[b] = Mn
+    bMt[b, 0] = Mtx
+    bMt[b, 1] = Mty
+    bMt[b, 2] = Mtz
+    bep[b] = eps_p
+    bevents[b] = int(events)
+
+
+@inline_kernel
+def put_bond_loads(b, bres, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz):
+    """An active bond's loads on L and R to its result slots ``bres[b, RB_*]``."""
+    bres[b, RB_FL] = FLx
+    bres[b, RB_FL + 1] = FLy
+    bres[b, RB_FL + 2] = FLz
+    bres[b, RB_TL] = TLx
+    bres[b, RB_TL + 1] = TLy
+    bres[b, RB_TL + 2] = TLz
+    bres[b, RB_TR] = TRx
+    bres[b, RB_TR + 1] = TRy
+    bres[b, RB_TR + 2] = TRz
+
+
+@inline_kernel
 def break_record(b, L, R, x, bL0, bres):
     """A bond broken now: its midpoint and strain (start-of-step positions) to its slots."""
     ex = x[L, 0] - x[R, 0]
@@ -162,30 +211,14 @@ def bond_block(b0, b1, rlo, rhi, step, x, v, w, fixed, bL, bR, btype, bd, bL0, b
             dt, bd[b], bL0[b], type_row(btab, btype[b]),
             (bxi[b, 0], bxi[b, 1], bxi[b, 2], bMn[b], bMt[b, 0], bMt[b, 1], bMt[b, 2],
              bep[b], float(bevents[b])), seed, bid[b])
-        bxi[b, 0] = xix
-        bxi[b, 1] = xiy
-        bxi[b, 2] = xiz
-        bMn[b] = Mn
-        bMt[b, 0] = Mtx
-        bMt[b, 1] = Mty
-        bMt[b, 2] = Mtz
-        bep[b] = eps_p
-        bevents[b] = int(events)
+        put_bond(b, bxi, bMn, bMt, bep, bevents, xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events)
         if cause != CAUSE_NONE:
             bstate[b] = np.int8(int(cause))
             bbreak[b] = step
             break_record(b, L, R, x, bL0, bres)
             broke = 1
             continue
-        bres[b, RB_FL] = FLx
-        bres[b, RB_FL + 1] = FLy
-        bres[b, RB_FL + 2] = FLz
-        bres[b, RB_TL] = TLx
-        bres[b, RB_TL + 1] = TLy
-        bres[b, RB_TL + 2] = TLz
-        bres[b, RB_TR] = TRx
-        bres[b, RB_TR + 1] = TRy
-        bres[b, RB_TR + 2] = TRz
+        put_bond_loads(b, bres, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz)
     return broke
 
 
@@ -345,14 +378,11 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
                 if k >= m or ent[k] != e:                 # apart (history reset while gathering)
                     touch[e] = 0
                     continue
-                for q in range(3):
-                    res[e, RC_F + q] = o[(R_F + q) * S + k]
-                    res[e, RC_T1 + q] = o[(R_T1 + q) * S + k]
-                    res[e, RC_T2 + q] = o[(R_T2 + q) * S + k]
-                    nbr_h[e, q] = o[(R_H + q) * S + k]
-                res[e, RC_MR1] = o[R_MR1 * S + k]
-                res[e, RC_MR2] = o[R_MR2 * S + k]
-                touch[e] = 1
+                put_contact(e, res, nbr_h, touch, o[R_F * S + k], o[(R_F + 1) * S + k], o[(R_F + 2) * S + k],
+                            o[R_T1 * S + k], o[(R_T1 + 1) * S + k], o[(R_T1 + 2) * S + k],
+                            o[R_T2 * S + k], o[(R_T2 + 1) * S + k], o[(R_T2 + 2) * S + k],
+                            o[R_MR1 * S + k], o[R_MR2 * S + k],
+                            o[R_H * S + k], o[(R_H + 1) * S + k], o[(R_H + 2) * S + k])
                 if g[C_OV * S + k] > guard * min(rad[i], rad[j]):
                     overlap_error(c, e, i, j, chunk_err)
                 k += 1
@@ -373,21 +403,7 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
                     v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
                     wv[q, 0], wv[q, 1], wv[q, 2], 0.0, 0.0, 0.0,
                     nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2], pair_row(ptab, mat[i], wmat[q]), dt)
-                res[e, RC_F] = Fx
-                res[e, RC_F + 1] = Fy
-                res[e, RC_F + 2] = Fz
-                res[e, RC_T1] = T1x
-                res[e, RC_T1 + 1] = T1y
-                res[e, RC_T1 + 2] = T1z
-                res[e, RC_T2] = T2x
-                res[e, RC_T2 + 1] = T2y
-                res[e, RC_T2 + 2] = T2z
-                res[e, RC_MR1] = mr1
-                res[e, RC_MR2] = mr2
-                nbr_h[e, 0] = hx
-                nbr_h[e, 1] = hy
-                nbr_h[e, 2] = hz
-                touch[e] = 1
+                put_contact(e, res, nbr_h, touch, Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, mr1, mr2, hx, hy, hz)
                 wf_chunk[c, q, 0] -= Fx
                 wf_chunk[c, q, 1] -= Fy
                 wf_chunk[c, q, 2] -= Fz
