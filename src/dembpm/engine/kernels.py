@@ -156,9 +156,12 @@ def put_bond(b, bxi, bMn, bMt, bep, bevents, xix, xiy, xiz, Mn, Mtx, Mty, Mtz, e
     bevents[b] = int(events)
 
 
-@inline_kernel
+@kernel
 def put_bond_loads(b, bres, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz):
-    """An active bond's loads on L and R to its result slots ``bres[b, RB_*]``."""
+    """An active bond's loads on L and R to its result slots ``bres[b, RB_*]``.  (A plain
+    compiled function that LLVM inlines, not an IR-inlined one: :func:`bond_block` passes
+    ``bres`` to it and to :func:`break_record` on two paths that join, and the IR-inlined
+    versions left an atomic incref/decref of ``bres`` in the loop, once per bond.)"""
     bres[b, RB_FL] = FLx
     bres[b, RB_FL + 1] = FLy
     bres[b, RB_FL + 2] = FLz
@@ -170,7 +173,7 @@ def put_bond_loads(b, bres, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz):
     bres[b, RB_TR + 2] = TRz
 
 
-@inline_kernel
+@kernel
 def break_record(b, L, R, x, bL0, bres):
     """A bond broken now: its midpoint and strain (start-of-step positions) to its slots."""
     ex = x[L, 0] - x[R, 0]
