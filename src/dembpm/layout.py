@@ -90,7 +90,8 @@ IP_THREADS = 10            # threads the step shares its work among (one block r
 IP_PBLOCK = 11             # particles per particle block
 IP_REMOVE_ESCAPED = 12     # 1: a particle leaving the domain is removed (MUSEN); 0: the run stops
 IP_ROLLING_LIMIT = 13      # 1: the rolling torque never reverses a spin within a step (22a); 0: in full (MUSEN)
-N_IP = 14
+IP_ONE_MATERIAL = 14       # the material every particle has (one pair-table row for all their contacts); -1: several
+N_IP = 15
 
 # ---------------------------------------------------------------- per-element result slots
 # Each contact and each bond writes its loads to its own slots; each particle then gathers

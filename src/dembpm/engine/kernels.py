@@ -47,7 +47,7 @@ from ..layout import (ALL_STAGES, CAUSE_LEFT_DOMAIN, CAUSE_NONE, E_CODE, E_I, E_
                       MOTION_FREE, MOTION_LEAVING, MOTION_REMOVED, S_NREMOVED,
                       ERR_OVERLAP, FP_DT, FP_GUARD, FP_GX, FP_GY, FP_GZ, FP_HI, FP_LO, FP_SKIN,
                       IP_BONDED_CONTACTS, IP_FIRST, IP_NREBUILD, IP_THREADS, IP_PBLOCK, IP_REBUILD,
-                      IP_RESUME_MID, IP_ROLLING_LIMIT, IP_SEED, IP_STAGES, NO_PARTNER, P_BETA, P_ESTAR, P_GSTAR, P_KN, P_KT,
+                      IP_RESUME_MID, IP_ROLLING_LIMIT, IP_ONE_MATERIAL, IP_SEED, IP_STAGES, NO_PARTNER, P_BETA, P_ESTAR, P_GSTAR, P_KN, P_KT,
                       P_MODEL, P_MU_R, P_MU_S, S_CAUSE, S_CODE, S_I, S_J, S_LOGN, S_NEED, S_RESUME, S_STEP,
                       STAGE_BONDS, STAGE_CONTACTS, STAGE_INTEGRATE, ST_LOG_FULL, ST_OK, ST_UNSTABLE,
                       T_E, T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX, T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W,
@@ -266,15 +266,47 @@ def overlap_error(c, e, i, j, chunk_err):
         chunk_err[c, E_ENTRY] = e
 
 
+@inline_kernel
+def pair_contacts(g, o, S, k, row, dt):
+    """Pair k of a gathered contact sub-block (scratch rows ``C_*`` of stride S in ``g``):
+    :func:`~dembpm.physics.contact.contact_force` with the pair-table ``row``, its results to
+    the rows ``R_*`` of ``o``.  Called in loops over k that LLVM vectorises."""
+    (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel, mr1, mr2) = contact_force(
+        g[C_N * S + k], g[(C_N + 1) * S + k], g[(C_N + 2) * S + k], g[C_OV * S + k],
+        g[C_RI * S + k], g[C_RJ * S + k], g[C_RSTAR * S + k], g[C_MSTAR * S + k],
+        g[C_VI * S + k], g[(C_VI + 1) * S + k], g[(C_VI + 2) * S + k],
+        g[C_WI * S + k], g[(C_WI + 1) * S + k], g[(C_WI + 2) * S + k],
+        g[C_VJ * S + k], g[(C_VJ + 1) * S + k], g[(C_VJ + 2) * S + k],
+        g[C_WJ * S + k], g[(C_WJ + 1) * S + k], g[(C_WJ + 2) * S + k],
+        g[C_H * S + k], g[(C_H + 1) * S + k], g[(C_H + 2) * S + k], row, dt)
+    o[R_F * S + k] = Fx
+    o[(R_F + 1) * S + k] = Fy
+    o[(R_F + 2) * S + k] = Fz
+    o[R_T1 * S + k] = T1x
+    o[(R_T1 + 1) * S + k] = T1y
+    o[(R_T1 + 2) * S + k] = T1z
+    o[R_T2 * S + k] = T2x
+    o[(R_T2 + 1) * S + k] = T2y
+    o[(R_T2 + 2) * S + k] = T2z
+    o[R_H * S + k] = hx
+    o[(R_H + 1) * S + k] = hy
+    o[(R_H + 2) * S + k] = hz
+    o[R_FEL * S + k] = fel
+    o[R_MR1 * S + k] = mr1
+    o[R_MR2 * S + k] = mr2
+
+
 @kernel
 def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, nbr_j, nbr_h, res, touch,
-                  wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, dt, guard):
+                  wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, one_mat, dt, guard):
     """The contacts owned by particles i0 … i1-1 (block ``c``) with a partner j in [jlo, jhi)
     and, if ``walls``, their wall contacts; their neighbour entries taken in sub-blocks of
     ``SIMD_PAIRS`` entries: (1) gather the touching particle pairs' inputs into
     contiguous scratch rows (pairs apart: their history is reset); (2) evaluate
     :func:`~dembpm.physics.contact.contact_force` across the gathered pairs in one loop that
-    LLVM vectorises (lanes = pairs, per-lane IEEE arithmetic); (3) walk the entries again in
+    LLVM vectorises (lanes = pairs, per-lane IEEE arithmetic) — with one loop-invariant
+    pair-table row when every particle has one material (``one_mat`` ≥ 0, then no material is
+    read per pair) or the sub-block's pairs share one, else with each pair's row gathered too; (3) walk the entries again in
     order — pair results from the scratch, wall contacts computed there — writing each entry's
     loads to its result slots ``res[e, RC_*]`` and ``touch[e]`` (1: in contact), its new
     history, the block's wall reactions (entry order) and its overlap error of the smallest
@@ -284,6 +316,9 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
     g = np.empty(C_NROWS * S)
     o = np.empty(R_NROWS * S)
     ent = np.empty(SIMD_PAIRS, np.int64)
+    mpair = np.empty(SIMD_PAIRS, np.int64)
+    nmat = ptab.shape[0]
+    row1 = pair_row(ptab, max(one_mat, 0), max(one_mat, 0))
     e_end = nbr_off[i1]
     gi = i0                                  # owner of the entry being gathered
     si = i0                                  # owner of the entry being applied
@@ -291,6 +326,7 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
         e1 = min(e0 + SIMD_PAIRS, e_end)
         # 1. gather the touching pairs
         m = 0
+        mixed = False
         for e in range(e0, e1):
             while nbr_off[gi + 1] <= e:
                 gi += 1
@@ -329,45 +365,37 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
                 g[(C_VJ + q) * S + m] = v[j, q]
                 g[(C_WJ + q) * S + m] = w[j, q]
                 g[(C_H + q) * S + m] = nbr_h[e, q]
-            a = mat[i]
-            b = mat[j]
-            g[C_ROW * S + m] = ptab[a, b, P_MODEL]              # pair_row's order
-            g[(C_ROW + 1) * S + m] = ptab[a, b, P_ESTAR]
-            g[(C_ROW + 2) * S + m] = ptab[a, b, P_GSTAR]
-            g[(C_ROW + 3) * S + m] = ptab[a, b, P_BETA]
-            g[(C_ROW + 4) * S + m] = ptab[a, b, P_MU_S]
-            g[(C_ROW + 5) * S + m] = ptab[a, b, P_MU_R]
-            g[(C_ROW + 6) * S + m] = ptab[a, b, P_KN]
-            g[(C_ROW + 7) * S + m] = ptab[a, b, P_KT]
+            if one_mat < 0:
+                mpair[m] = mat[i] * nmat + mat[j]      # the pair-table row, as one index
+                if mpair[m] != mpair[0]:
+                    mixed = True
             m += 1
-        # 2. the physics, across the gathered pairs
-        for k in range(m):
-            (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel, mr1, mr2) = contact_force(
-                g[C_N * S + k], g[(C_N + 1) * S + k], g[(C_N + 2) * S + k], g[C_OV * S + k],
-                g[C_RI * S + k], g[C_RJ * S + k], g[C_RSTAR * S + k], g[C_MSTAR * S + k],
-                g[C_VI * S + k], g[(C_VI + 1) * S + k], g[(C_VI + 2) * S + k],
-                g[C_WI * S + k], g[(C_WI + 1) * S + k], g[(C_WI + 2) * S + k],
-                g[C_VJ * S + k], g[(C_VJ + 1) * S + k], g[(C_VJ + 2) * S + k],
-                g[C_WJ * S + k], g[(C_WJ + 1) * S + k], g[(C_WJ + 2) * S + k],
-                g[C_H * S + k], g[(C_H + 1) * S + k], g[(C_H + 2) * S + k],
-                (g[C_ROW * S + k], g[(C_ROW + 1) * S + k], g[(C_ROW + 2) * S + k], g[(C_ROW + 3) * S + k],
-                 g[(C_ROW + 4) * S + k], g[(C_ROW + 5) * S + k], g[(C_ROW + 6) * S + k], g[(C_ROW + 7) * S + k]),
-                dt)
-            o[R_F * S + k] = Fx
-            o[(R_F + 1) * S + k] = Fy
-            o[(R_F + 2) * S + k] = Fz
-            o[R_T1 * S + k] = T1x
-            o[(R_T1 + 1) * S + k] = T1y
-            o[(R_T1 + 2) * S + k] = T1z
-            o[R_T2 * S + k] = T2x
-            o[(R_T2 + 1) * S + k] = T2y
-            o[(R_T2 + 2) * S + k] = T2z
-            o[R_H * S + k] = hx
-            o[(R_H + 1) * S + k] = hy
-            o[(R_H + 2) * S + k] = hz
-            o[R_FEL * S + k] = fel
-            o[R_MR1 * S + k] = mr1
-            o[R_MR2 * S + k] = mr2
+        # 2. the physics, across the gathered pairs: with one pair-table row for the sub-block
+        #    (loop-invariant: every particle has one material, or these pairs share theirs) or,
+        #    where materials differ, each pair's row gathered as well
+        if one_mat >= 0:
+            for k in range(m):
+                pair_contacts(g, o, S, k, row1, dt)
+        elif m > 0 and not mixed:
+            row = pair_row(ptab, mpair[0] // nmat, mpair[0] % nmat)
+            for k in range(m):
+                pair_contacts(g, o, S, k, row, dt)
+        else:
+            for k in range(m):
+                a = mpair[k] // nmat
+                b = mpair[k] % nmat
+                g[C_ROW * S + k] = ptab[a, b, P_MODEL]              # pair_row's order
+                g[(C_ROW + 1) * S + k] = ptab[a, b, P_ESTAR]
+                g[(C_ROW + 2) * S + k] = ptab[a, b, P_GSTAR]
+                g[(C_ROW + 3) * S + k] = ptab[a, b, P_BETA]
+                g[(C_ROW + 4) * S + k] = ptab[a, b, P_MU_S]
+                g[(C_ROW + 5) * S + k] = ptab[a, b, P_MU_R]
+                g[(C_ROW + 6) * S + k] = ptab[a, b, P_KN]
+                g[(C_ROW + 7) * S + k] = ptab[a, b, P_KT]
+            for k in range(m):
+                pair_contacts(g, o, S, k, (g[C_ROW * S + k], g[(C_ROW + 1) * S + k], g[(C_ROW + 2) * S + k],
+                                           g[(C_ROW + 3) * S + k], g[(C_ROW + 4) * S + k], g[(C_ROW + 5) * S + k],
+                                           g[(C_ROW + 6) * S + k], g[(C_ROW + 7) * S + k]), dt)
         # 3. results in entry order (walls computed here, one at a time)
         k = 0
         for e in range(e0, e1):
@@ -511,6 +539,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
     bonded_contacts = ip[IP_BONDED_CONTACTS] != 0
     remove_escaped = ip[IP_REMOVE_ESCAPED] != 0
     rolling_limit = ip[IP_ROLLING_LIMIT] != 0
+    one_mat = ip[IP_ONE_MATERIAL]
     stages = ip[IP_STAGES]
     do_contacts = (stages & STAGE_CONTACTS) != 0
     do_bonds = (stages & STAGE_BONDS) != 0
@@ -568,7 +597,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                 if do_contacts:
                     contact_block(c, c * pb, min(n, (c + 1) * pb), hi, n, False, x, v, w, rad, mass, mat, nbr_off,
                                   nbr_j, nbr_h, res, touch, wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab,
-                                  dt, guard)
+                                  one_mat, dt, guard)
                 if do_bonds:
                     if bond_block(chunk_start[c], chunk_start[c + 1], hi, n, step, x, v, w, fixed, bL, bR, btype,
                                   bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid, bres, btab, dt,
@@ -580,7 +609,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                     if do_contacts:
                         contact_block(c, c * pb, min(n, (c + 1) * pb), 0, hi, True, x, v, w, rad, mass, mat,
                                       nbr_off, nbr_j, nbr_h, res, touch, wkind, wp, wa, wr, wmat, wv, wf_chunk,
-                                      chunk_err, ptab, dt, guard)
+                                      chunk_err, ptab, one_mat, dt, guard)
                     if do_bonds:
                         if bond_block(chunk_start[c], chunk_start[c + 1], 0, hi, step, x, v, w, fixed, bL, bR,
                                       btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid, bres, btab,

@@ -421,6 +421,8 @@ class Simulation:
         self._ip[L.IP_PBLOCK] = self._pblock
         self._ip[L.IP_REMOVE_ESCAPED] = int(self.remove_escaped)
         self._ip[L.IP_ROLLING_LIMIT] = int(self.rolling_limit)
+        one = self._mat.size > 0 and bool(np.all(self._mat == self._mat[0]))   # materials never change
+        self._ip[L.IP_ONE_MATERIAL] = int(self._mat[0]) if one else -1
         self._status = np.zeros(L.N_STATUS, dtype=np.int64)
 
     def _alloc_buffers(self, ncell):
