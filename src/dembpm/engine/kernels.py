@@ -186,42 +186,172 @@ def break_record(b, L, R, x, bL0, bres):
     bres[b, RB_BREAK_STRAIN] = (l - bL0[b]) / bL0[b]
 
 
+#: bonds per vector sub-block of :func:`bond_block` (a power of two: NONNEG, below)
+SIMD_BONDS = 64
+# scratch rows of a bond sub-block (inputs of bond_step)
+G_B = 0            # 3 rows: x_L − x_R
+G_VL = 3           # 3 rows each: v_L, v_R, ω_L, ω_R
+G_VR = 6
+G_WL = 9
+G_WR = 12
+G_D = 15           # diameter, initial length
+G_L0 = 16
+G_XI = 17          # the stored state in bond_step's order: ξ (3 rows), M_n, M_t (3), ε_p, events
+G_MN = 20
+G_MT = 21
+G_EP = 24
+G_EV = 25
+G_ROW = 26         # N_TYPE_ROW rows: the bond-type row, in type_row's order (mixed sub-blocks only)
+N_TYPE_ROW = 11
+G_NROWS = G_ROW + N_TYPE_ROW
+# scratch rows of the results (bond_step's return tuple, in its order; its strain not kept)
+O_CAUSE = 0
+O_FL = 1           # 3 rows each: force on L, torques on L and R
+O_TL = 4
+O_TR = 7
+O_XI = 10          # the new state: ξ (3 rows), M_n, M_t (3), ε_p, events
+O_MN = 13
+O_MT = 14
+O_EP = 17
+O_EV = 18
+O_NROWS = 19
+
+
+@inline_kernel
+def bond_lane(g, o, S, k, row, dt, seed, key):
+    """Bond k of a gathered sub-block (scratch rows ``G_*`` of stride S in ``g``, its id in
+    ``key[k]``): :func:`~dembpm.physics.bond.bond_step` with the bond-type ``row``, its results
+    to the rows ``O_*`` of ``o``.  Called in loops over k that LLVM vectorises."""
+    (cause, eps, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz,
+     xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events) = bond_step(
+        g[G_B * S + k], g[(G_B + 1) * S + k], g[(G_B + 2) * S + k],
+        g[G_VL * S + k], g[(G_VL + 1) * S + k], g[(G_VL + 2) * S + k],
+        g[G_VR * S + k], g[(G_VR + 1) * S + k], g[(G_VR + 2) * S + k],
+        g[G_WL * S + k], g[(G_WL + 1) * S + k], g[(G_WL + 2) * S + k],
+        g[G_WR * S + k], g[(G_WR + 1) * S + k], g[(G_WR + 2) * S + k],
+        dt, g[G_D * S + k], g[G_L0 * S + k], row,
+        (g[G_XI * S + k], g[(G_XI + 1) * S + k], g[(G_XI + 2) * S + k], g[G_MN * S + k],
+         g[G_MT * S + k], g[(G_MT + 1) * S + k], g[(G_MT + 2) * S + k], g[G_EP * S + k], g[G_EV * S + k]),
+        seed, key[k])
+    o[O_CAUSE * S + k] = cause
+    o[O_FL * S + k] = FLx
+    o[(O_FL + 1) * S + k] = FLy
+    o[(O_FL + 2) * S + k] = FLz
+    o[O_TL * S + k] = TLx
+    o[(O_TL + 1) * S + k] = TLy
+    o[(O_TL + 2) * S + k] = TLz
+    o[O_TR * S + k] = TRx
+    o[(O_TR + 1) * S + k] = TRy
+    o[(O_TR + 2) * S + k] = TRz
+    o[O_XI * S + k] = xix
+    o[(O_XI + 1) * S + k] = xiy
+    o[(O_XI + 2) * S + k] = xiz
+    o[O_MN * S + k] = Mn
+    o[O_MT * S + k] = Mtx
+    o[(O_MT + 1) * S + k] = Mty
+    o[(O_MT + 2) * S + k] = Mtz
+    o[O_EP * S + k] = eps_p
+    o[O_EV * S + k] = events
+
+
 @kernel
 def bond_block(b0, b1, rlo, rhi, step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak,
                bevents, bid, bres, btab, dt, seed):
-    """Bonds b0 … b1-1 whose R lies in [rlo, rhi), serially: kinematics, law, breakage; the
-    loads on L and R to the bond's result slots ``bres[b, RB_*]`` (a bond broken now writes its
-    break record there instead; the gather skips it).  Returns 1 if a bond broke.  (Not
-    inlined: one call per block keeps the step loop small enough for LLVM to optimise this hot
-    loop well.)"""
+    """Bonds b0 … b1-1 whose R lies in [rlo, rhi), in sub-blocks of ``SIMD_BONDS``: (1) gather
+    the active bonds' inputs into contiguous scratch rows (a bond with a removed end breaks
+    here, "left domain"); (2) evaluate :func:`~dembpm.physics.bond.bond_step` — kinematics,
+    law, breakage — across them in one loop that LLVM vectorises (lanes = bonds, per-lane IEEE
+    arithmetic: the bits of one bond at a time), with one loop-invariant bond-type row when
+    the sub-block's bonds share a type, else with each bond's row gathered too; (3) in bond
+    order, each bond's new state to its arrays and its loads on L and R to its result slots
+    ``bres[b, RB_*]`` (a bond broken now writes its break record there instead; the gather
+    skips it).  Returns 1 if a bond broke.  (Not inlined: one call per block keeps the step
+    loop small enough for LLVM to optimise these hot loops well.)"""
+    S = SIMD_BONDS + 4                       # row r of bond k at r * S + k (constant stride, not a power of two)
+    g = np.empty(G_NROWS * S)
+    o = np.empty(O_NROWS * S)
+    ent = np.empty(SIMD_BONDS, np.int64)
+    key = np.empty(SIMD_BONDS, np.int64)
     broke = 0
-    for b in range(max(b0, 0), b1):                  # (never negative: NONNEG, see contact_block)
-        R = bR[b]
-        L = bL[b]
-        if bstate[b] != CAUSE_NONE or R < rlo or R >= rhi or R < 0 or L < 0:
-            continue
-        if fixed[L] == MOTION_REMOVED or fixed[R] == MOTION_REMOVED:     # removed with its particle
-            bstate[b] = np.int8(CAUSE_LEFT_DOMAIN)
-            bbreak[b] = step
-            break_record(b, L, R, x, bL0, bres)
-            broke = 1
-            continue
-        (cause, eps, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz,
-         xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events) = bond_step(
-            x[L, 0] - x[R, 0], x[L, 1] - x[R, 1], x[L, 2] - x[R, 2],
-            v[L, 0], v[L, 1], v[L, 2], v[R, 0], v[R, 1], v[R, 2],
-            w[L, 0], w[L, 1], w[L, 2], w[R, 0], w[R, 1], w[R, 2],
-            dt, bd[b], bL0[b], type_row(btab, btype[b]),
-            (bxi[b, 0], bxi[b, 1], bxi[b, 2], bMn[b], bMt[b, 0], bMt[b, 1], bMt[b, 2],
-             bep[b], float(bevents[b])), seed, bid[b])
-        put_bond(b, bxi, bMn, bMt, bep, bevents, xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events)
-        if cause != CAUSE_NONE:
-            bstate[b] = np.int8(int(cause))
-            bbreak[b] = step
-            break_record(b, L, R, x, bL0, bres)
-            broke = 1
-            continue
-        put_bond_loads(b, bres, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz)
+    for s0 in range(max(b0, 0), b1, SIMD_BONDS):     # (never negative: NONNEG)
+        s1 = min(s0 + SIMD_BONDS, b1)
+        # 1. gather the active bonds
+        m = 0
+        t0 = btype[s0]
+        mixed = False
+        for b in range(s0, s1):
+            R = bR[b]
+            L = bL[b]
+            if bstate[b] != CAUSE_NONE or R < rlo or R >= rhi or R < 0 or L < 0:
+                continue
+            if fixed[L] == MOTION_REMOVED or fixed[R] == MOTION_REMOVED:     # removed with its particle
+                bstate[b] = np.int8(CAUSE_LEFT_DOMAIN)
+                bbreak[b] = step
+                break_record(b, L, R, x, bL0, bres)
+                broke = 1
+                continue
+            if btype[b] != t0:
+                mixed = True
+            mk = m & (SIMD_BONDS - 1)                # = m (< SIMD_BONDS): NONNEG
+            ent[mk] = b
+            key[mk] = bid[b]
+            for q in range(3):
+                g[(G_B + q) * S + mk] = x[L, q] - x[R, q]
+                g[(G_VL + q) * S + mk] = v[L, q]
+                g[(G_VR + q) * S + mk] = v[R, q]
+                g[(G_WL + q) * S + mk] = w[L, q]
+                g[(G_WR + q) * S + mk] = w[R, q]
+                g[(G_XI + q) * S + mk] = bxi[b, q]
+                g[(G_MT + q) * S + mk] = bMt[b, q]
+            g[G_D * S + mk] = bd[b]
+            g[G_L0 * S + mk] = bL0[b]
+            g[G_MN * S + mk] = bMn[b]
+            g[G_EP * S + mk] = bep[b]
+            g[G_EV * S + mk] = float(bevents[b])
+            m += 1
+        # 2. the physics, across the gathered bonds
+        if not mixed:
+            row = type_row(btab, t0)
+            for k in range(m):
+                bond_lane(g, o, S, k, row, dt, seed, key)
+        else:
+            for k in range(m):
+                ty = btype[ent[k & (SIMD_BONDS - 1)]]
+                g[G_ROW * S + k] = btab[ty, T_LAW]                  # type_row's order
+                g[(G_ROW + 1) * S + k] = btab[ty, T_E]
+                g[(G_ROW + 2) * S + k] = btab[ty, T_G]
+                g[(G_ROW + 3) * S + k] = btab[ty, T_SIG_Y]
+                g[(G_ROW + 4) * S + k] = btab[ty, T_SIG_YC]
+                g[(G_ROW + 5) * S + k] = btab[ty, T_EPS_B]
+                g[(G_ROW + 6) * S + k] = btab[ty, T_EPS_BC]
+                g[(G_ROW + 7) * S + k] = btab[ty, T_SIG_MAX]
+                g[(G_ROW + 8) * S + k] = btab[ty, T_TAU_MAX]
+                g[(G_ROW + 9) * S + k] = btab[ty, T_W]
+                g[(G_ROW + 10) * S + k] = btab[ty, T_SHEAR]
+            for k in range(m):
+                bond_lane(g, o, S, k, (g[G_ROW * S + k], g[(G_ROW + 1) * S + k], g[(G_ROW + 2) * S + k],
+                                       g[(G_ROW + 3) * S + k], g[(G_ROW + 4) * S + k], g[(G_ROW + 5) * S + k],
+                                       g[(G_ROW + 6) * S + k], g[(G_ROW + 7) * S + k], g[(G_ROW + 8) * S + k],
+                                       g[(G_ROW + 9) * S + k], g[(G_ROW + 10) * S + k]), dt, seed, key)
+        # 3. results in bond order
+        for k in range(m):
+            kk = k & (SIMD_BONDS - 1)
+            b = ent[kk]
+            if b < 0:                                # (never: NONNEG)
+                continue
+            put_bond(b, bxi, bMn, bMt, bep, bevents, o[O_XI * S + kk], o[(O_XI + 1) * S + kk],
+                     o[(O_XI + 2) * S + kk], o[O_MN * S + kk], o[O_MT * S + kk], o[(O_MT + 1) * S + kk],
+                     o[(O_MT + 2) * S + kk], o[O_EP * S + kk], o[O_EV * S + kk])
+            cause = o[O_CAUSE * S + kk]
+            if cause != CAUSE_NONE:
+                bstate[b] = np.int8(int(cause))
+                bbreak[b] = step
+                break_record(b, bL[b], bR[b], x, bL0, bres)
+                broke = 1
+                continue
+            put_bond_loads(b, bres, o[O_FL * S + kk], o[(O_FL + 1) * S + kk], o[(O_FL + 2) * S + kk],
+                           o[O_TL * S + kk], o[(O_TL + 1) * S + kk], o[(O_TL + 2) * S + kk],
+                           o[O_TR * S + kk], o[(O_TR + 1) * S + kk], o[(O_TR + 2) * S + kk])
     return broke
 
 

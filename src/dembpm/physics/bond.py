@@ -127,24 +127,20 @@ def plastic_law(law, eps, eps_p, E, sig_y, sig_yc, W, seed, bond_id, events):
     to η σ_y (or −η σ_yc), η = W·U with U = uniform(seed, bond id, event); ε_p is set so that
     E (ε_T − ε_p) equals the dropped stress."""
     sig = E * (eps - eps_p)
+    # (each branch returns: a variable assigned in several branches trips Numba's SSA check
+    # when this is inlined three levels deep, as in the vectorised bond loop)
     if law == ELASTO_PLASTIC:
         if sig > sig_y:
-            sig = sig_y
-            eps_p = eps - sig_y / E
-        elif sig < -sig_yc:
-            sig = -sig_yc
-            eps_p = eps + sig_yc / E
-    else:
-        if sig >= sig_y:
-            eta = W * uniform(seed, bond_id, events)
-            events += 1.0
-            sig = eta * sig_y
-            eps_p = eps - sig / E
-        elif sig <= -sig_yc:
-            eta = W * uniform(seed, bond_id, events)
-            events += 1.0
-            sig = -eta * sig_yc
-            eps_p = eps - sig / E
+            return sig_y, eps - sig_y / E, events
+        if sig < -sig_yc:
+            return -sig_yc, eps + sig_yc / E, events
+        return sig, eps_p, events
+    if sig >= sig_y:
+        s = W * uniform(seed, bond_id, events) * sig_y            # η σ_y, η = W U
+        return s, eps - s / E, events + 1.0
+    if sig <= -sig_yc:
+        s = -(W * uniform(seed, bond_id, events)) * sig_yc        # −η σ_yc
+        return s, eps - s / E, events + 1.0
     return sig, eps_p, events
 
 
