@@ -39,6 +39,7 @@ CAUSE_COMPRESSION_STRAIN = 2
 CAUSE_NORMAL_STRESS = 3
 CAUSE_SHEAR_STRESS = 4
 CAUSE_LEFT_DOMAIN = 5      # one of its particles left the domain and was removed
+CAUSE_DRAW_DUE = -1        # (never stored) bond_step without draws: a random draw is due, call it again with draws
 CAUSE_NAMES = {CAUSE_TENSION_STRAIN: "tension strain", CAUSE_COMPRESSION_STRAIN: "compression strain",
                CAUSE_NORMAL_STRESS: "normal stress", CAUSE_SHEAR_STRESS: "shear stress",
                CAUSE_LEFT_DOMAIN: "left domain"}

@@ -38,7 +38,7 @@ def bond_args(a, k):
     return (2.5e-4 + a[0] * 2e-6, a[1] * 2e-6, a[2] * 2e-6, a[3], a[4], a[5], a[6], a[7], a[8],
             a[9] * 30, a[10] * 30, a[11] * 30, a[12] * 30, a[13] * 30, a[14] * 30, 5e-8, 2.5e-4, 2.5e-4,
             BT, (a[15] * 1e-8, a[16] * 1e-8, a[17] * 1e-8, a[18] * 1e-9, a[19] * 1e-9, a[20] * 1e-9,
-                 a[21] * 1e-9, 0.0, 0.0), 7, k)
+                 a[21] * 1e-9, 0.0, 0.0), 7, k, True)
 
 
 def spin_args(a):        # spins, kicks and rolling parts of every regime: full, cut, none

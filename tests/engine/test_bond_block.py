@@ -7,7 +7,8 @@ per-bond IEEE arithmetic, so one call must give, bit for bit, what the plain Pyt
 ``bond_step`` gives bond by bond: the new stored state of every bond, its loads (result slots)
 or, for a bond broken now, its cause and break record.  Checked on a crushed agglomerate
 (bonds yielding, cracking and breaking) with one bond type and with two types mixed at
-random, and with a removed particle (its bonds break "left domain")."""
+random, and with a removed particle (its bonds break "left domain").  Bonds whose random draw
+is due this step (cracking) are recomputed one at a time with the draw: they are checked too."""
 import numpy as np
 import pytest
 
@@ -59,7 +60,8 @@ def _reference(sim, B, x, v, w, fixed, step):
         else:
             out = bond_step.py_func(*(xL - xR), *v[L], *v[R], *w[L], *w[R], dt, bd[b], bL0[b],
                                     tuple(float(c) for c in btab[btype[b]]),
-                                    (*bxi[b], bMn[b], *bMt[b], bep[b], float(bevents[b])), seed, int(bid[b]))
+                                    (*bxi[b], bMn[b], *bMt[b], bep[b], float(bevents[b])), seed, int(bid[b]),
+                                    True)
             cause = out[0]
             bxi[b], bMn[b], bMt[b], bep[b], bevents[b] = out[11:14], out[14], out[15:18], out[18], int(out[19])
             if cause == Lo.CAUSE_NONE:
@@ -90,12 +92,14 @@ def test_bond_stage_is_bond_step_bond_by_bond_bit_for_bit(two_types):
         t = sim._btype[active]
         assert 0.3 < t.mean() < 0.7                                         # sub-blocks are mixed
     step = 10 ** 6
+    events_before = sim._bevents.copy()
     with np.errstate(over="ignore"):                   # uint64 wrap-around of the draws, on purpose
         ref = _reference(sim, B, x, v, w, fixed, step)
     (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid, _, _, bres) = B
     broke = K.bond_block(0, nb, 0, len(x), step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep,
                          bstate, bbreak, bevents, bid, bres, sim._btab, sim.dt, int(sim._ip[Lo.IP_SEED]))
     assert broke == 1
+    assert np.any(bevents != events_before)             # random draws were due in this call
     assert (bstate == Lo.CAUSE_LEFT_DOMAIN).sum() >= 1
     for got, want in zip((bxi, bMn, bMt, bep, bevents, bstate, bbreak), ref[:7]):
         assert np.array_equal(got, want)

@@ -435,7 +435,7 @@ def k_bonds(step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bs
          btab[ty, T_EPS_B], btab[ty, T_EPS_BC], btab[ty, T_SIG_MAX], btab[ty, T_TAU_MAX], btab[ty, T_W],
          btab[ty, T_SHEAR]),
         (bxi[b, 0], bxi[b, 1], bxi[b, 2], bMn[b], bMt[b, 0], bMt[b, 1], bMt[b, 2],
-         bep[b], float(bevents[b])), mip[bsys[b], MI_SEED], bid[b])
+         bep[b], float(bevents[b])), mip[bsys[b], MI_SEED], bid[b], True)
     d_put_bond(b, bxi, bMn, bMt, bep, bevents, xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events)
     if cause != CAUSE_NONE:
         bstate[b] = int(cause)

@@ -42,7 +42,7 @@ import numpy as np
 from numba import prange
 
 from .._jit import inline_kernel, kernel, parallel_kernel
-from ..layout import (ALL_STAGES, CAUSE_LEFT_DOMAIN, CAUSE_NONE, E_CODE, E_I, E_J, E_LEFT,  # noqa: F401
+from ..layout import (ALL_STAGES, CAUSE_DRAW_DUE, CAUSE_LEFT_DOMAIN, CAUSE_NONE, E_CODE, E_I, E_J, E_LEFT,  # noqa: F401
                       ERR_DOMAIN, ERR_NAN, ERR_NONE, FP_REMOVED_KE, FP_REMOVED_P, IP_REMOVE_ESCAPED,
                       MOTION_FREE, MOTION_LEAVING, MOTION_REMOVED, S_NREMOVED,
                       ERR_OVERLAP, FP_DT, FP_GUARD, FP_GX, FP_GY, FP_GZ, FP_HI, FP_LO, FP_SKIN,
@@ -218,10 +218,11 @@ O_NROWS = 19
 
 
 @inline_kernel
-def bond_lane(g, o, S, k, row, dt, seed, key):
+def bond_lane(g, o, S, k, row, dt, seed, key, draws):
     """Bond k of a gathered sub-block (scratch rows ``G_*`` of stride S in ``g``, its id in
-    ``key[k]``): :func:`~dembpm.physics.bond.bond_step` with the bond-type ``row``, its results
-    to the rows ``O_*`` of ``o``.  Called in loops over k that LLVM vectorises."""
+    ``key[k]``): :func:`~dembpm.physics.bond.bond_step` with the bond-type ``row`` (and
+    ``draws``), its results to the rows ``O_*`` of ``o``.  Called in loops over k that LLVM
+    vectorises (draws False), and once for a bond whose draw is due (draws True)."""
     (cause, eps, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz,
      xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events) = bond_step(
         g[G_B * S + k], g[(G_B + 1) * S + k], g[(G_B + 2) * S + k],
@@ -232,7 +233,7 @@ def bond_lane(g, o, S, k, row, dt, seed, key):
         dt, g[G_D * S + k], g[G_L0 * S + k], row,
         (g[G_XI * S + k], g[(G_XI + 1) * S + k], g[(G_XI + 2) * S + k], g[G_MN * S + k],
          g[G_MT * S + k], g[(G_MT + 1) * S + k], g[(G_MT + 2) * S + k], g[G_EP * S + k], g[G_EV * S + k]),
-        seed, key[k])
+        seed, key[k], draws)
     o[O_CAUSE * S + k] = cause
     o[O_FL * S + k] = FLx
     o[(O_FL + 1) * S + k] = FLy
@@ -313,7 +314,7 @@ def bond_block(b0, b1, rlo, rhi, step, x, v, w, fixed, bL, bR, btype, bd, bL0, b
         if not mixed:
             row = type_row(btab, t0)
             for k in range(m):
-                bond_lane(g, o, S, k, row, dt, seed, key)
+                bond_lane(g, o, S, k, row, dt, seed, key, False)
         else:
             for k in range(m):
                 ty = btype[ent[k & (SIMD_BONDS - 1)]]
@@ -332,13 +333,15 @@ def bond_block(b0, b1, rlo, rhi, step, x, v, w, fixed, bL, bR, btype, bd, bL0, b
                 bond_lane(g, o, S, k, (g[G_ROW * S + k], g[(G_ROW + 1) * S + k], g[(G_ROW + 2) * S + k],
                                        g[(G_ROW + 3) * S + k], g[(G_ROW + 4) * S + k], g[(G_ROW + 5) * S + k],
                                        g[(G_ROW + 6) * S + k], g[(G_ROW + 7) * S + k], g[(G_ROW + 8) * S + k],
-                                       g[(G_ROW + 9) * S + k], g[(G_ROW + 10) * S + k]), dt, seed, key)
+                                       g[(G_ROW + 9) * S + k], g[(G_ROW + 10) * S + k]), dt, seed, key, False)
         # 3. results in bond order
         for k in range(m):
             kk = k & (SIMD_BONDS - 1)
             b = ent[kk]
             if b < 0:                                # (never: NONNEG)
                 continue
+            if o[O_CAUSE * S + kk] == CAUSE_DRAW_DUE:   # a random draw is due: this bond again, with it
+                bond_lane(g, o, S, kk, type_row(btab, btype[b]), dt, seed, key, True)
             put_bond(b, bxi, bMn, bMt, bep, bevents, o[O_XI * S + kk], o[(O_XI + 1) * S + kk],
                      o[(O_XI + 2) * S + kk], o[O_MN * S + kk], o[O_MT * S + kk], o[(O_MT + 1) * S + kk],
                      o[(O_MT + 2) * S + kk], o[O_EP * S + kk], o[O_EV * S + kk])

@@ -24,7 +24,7 @@ Law ids and break causes are named in :mod:`dembpm.layout` (registry, see ARCHIT
 import math
 
 from .._jit import body, helper
-from ..layout import (CAUSE_COMPRESSION_STRAIN, CAUSE_NAMES, CAUSE_NONE, CAUSE_NORMAL_STRESS,  # noqa: F401
+from ..layout import (CAUSE_COMPRESSION_STRAIN, CAUSE_DRAW_DUE, CAUSE_NAMES, CAUSE_NONE, CAUSE_NORMAL_STRESS,  # noqa: F401
                       CAUSE_SHEAR_STRESS, CAUSE_TENSION_STRAIN, ELASTIC, ELASTO_PLASTIC, MICRO_CRACKING)
 from .rng import uniform
 
@@ -119,13 +119,14 @@ def beam_kinematics(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
 
 
 @helper
-def plastic_law(law, eps, eps_p, E, sig_y, sig_yc, W, seed, bond_id, events):
+def plastic_law(law, eps, eps_p, E, sig_y, sig_yc, W, seed, bond_id, events, draws):
     """Normal stress of the elasto-plastic (38) or micro-cracking (39) law (theory.md).
 
     Returns (sigma_b, eps_p, events).  Elasto-plastic: return mapping onto ±yield.  Micro-
     cracking: when the trial stress reaches the yield stress σ_y (or −σ_yc) the stress drops
     to η σ_y (or −η σ_yc), η = W·U with U = uniform(seed, bond id, event); ε_p is set so that
-    E (ε_T − ε_p) equals the dropped stress."""
+    E (ε_T − ε_p) equals the dropped stress.  Without ``draws`` a due draw is not made:
+    events = −1 says so (see :func:`bond_step`)."""
     sig = E * (eps - eps_p)
     # (each branch returns: a variable assigned in several branches trips Numba's SSA check
     # when this is inlined three levels deep, as in the vectorised bond loop)
@@ -135,6 +136,8 @@ def plastic_law(law, eps, eps_p, E, sig_y, sig_yc, W, seed, bond_id, events):
         if sig < -sig_yc:
             return -sig_yc, eps + sig_yc / E, events
         return sig, eps_p, events
+    if (sig >= sig_y or sig <= -sig_yc) and not draws:
+        return sig, eps_p, -1.0
     if sig >= sig_y:
         s = W * uniform(seed, bond_id, events) * sig_y            # η σ_y, η = W U
         return s, eps - s / E, events + 1.0
@@ -166,8 +169,14 @@ def bond_energy(sig_b, E, G, d, L0, xix, xiy, xiz, Mn, Mtx, Mty, Mtz):
 
 @body
 def bond_step(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
-              wLx, wLy, wLz, wRx, wRy, wRz, dt, d, L0, params, state, seed, bond_id):
+              wLx, wLy, wLz, wRx, wRy, wRz, dt, d, L0, params, state, seed, bond_id, draws):
     """One bond, one step: kinematics, law, breakage and the loads on L and R.
+
+    ``draws``: True makes the random draws of the micro-cracking law (every caller but one).
+    False — the vectorised CPU pass, where the 64-bit integer arithmetic of a draw is costly
+    in every lane — returns cause = ``CAUSE_DRAW_DUE`` (everything else undefined) for a bond
+    that needs one; the caller then calls again with draws.  Either way the bits of a bond's
+    results are the same.
 
     ``params`` is the bond type's row (law, E, G, σ_y, σ_yc, ε_b, ε_bc, σ_max, τ_max, W,
     shear option) and ``state`` the stored (ξ_x, ξ_y, ξ_z, M_n, M_tx, M_ty, M_tz, ε_p, events).
@@ -191,7 +200,10 @@ def bond_step(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
             cause = float(CAUSE_TENSION_STRAIN)
         elif eps < -eps_bc:
             cause = float(CAUSE_COMPRESSION_STRAIN)
-        sig, eps_p, events = plastic_law(law, eps, eps_p, E, sig_y, sig_yc, W, seed, bond_id, events)
+        sig, eps_p, events = plastic_law(law, eps, eps_p, E, sig_y, sig_yc, W, seed, bond_id, events, draws)
+        if events < 0.0:
+            return (float(CAUSE_DRAW_DUE), eps, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                    0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         if shear_opt != 0.0:
             lim = sig_y * L0 / G                             # |ξ_t| at which G|ξ_t|/L0 = σ_y
             xi2 = xix * xix + xiy * xiy + xiz * xiz
@@ -199,6 +211,9 @@ def bond_step(bx, by, bz, vLx, vLy, vLz, vRx, vRy, vRz,
                 if law == ELASTO_PLASTIC:
                     s = lim / math.sqrt(xi2)                 # MUSEN's shear cap
                 else:
+                    if not draws:
+                        return (float(CAUSE_DRAW_DUE), eps, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
                     s = W * uniform(seed, bond_id, events)  # independent shear drop
                     events += 1.0
                 xix *= s
