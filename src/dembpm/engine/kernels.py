@@ -24,11 +24,14 @@ same order, :mod:`dembpm.engine.cuda_kernels`):
   several threads the blocks are split into one contiguous range per thread: first the
   "boundary" elements (partner in a later range) of all ranges, in parallel; then each range
   sweeps its blocks, in parallel.  Two parallel regions per step, whatever the system;
-* SIMD (contacts): inside a block, the contact physics runs over sub-blocks of touching pairs
-  whose inputs were gathered into contiguous scratch rows, in a loop that LLVM vectorises
-  across pairs.  Lane arithmetic is the scalar IEEE arithmetic (no FMA contraction, no
-  reassociation), so the bits are those of one pair at a time.  Bonds stay one at a time
-  (ARCHITECTURE.md, Numba notes);
+* SIMD: inside a block, the contact physics runs over sub-blocks of touching pairs, the bond
+  physics over sub-blocks of active bonds, whose inputs were gathered into contiguous scratch
+  rows, in loops that LLVM vectorises across pairs / bonds (AVX2: 4 lanes).  Lane arithmetic
+  is the scalar IEEE arithmetic (no FMA contraction, no reassociation), so the bits are those
+  of one element at a time.  A bond whose random draw is due (micro-cracking) is recomputed
+  on its own with the draw (``bond_step(..., draws=False)`` says so), keeping the 64-bit
+  integer draw arithmetic out of the vector loop.  A sub-block whose elements share one table
+  row (one particle material; one bond type) takes it loop-invariant;
 * reductions (wall reactions, errors, displacements) use the per-block partial results,
   combined serially in block order; of several overlap errors in a block the smallest entry
   is kept, whichever phase found it.

@@ -580,8 +580,10 @@ class Simulation:
                                 Hooke) -> the entry's result slots res[e], history; wall
                                 reactions of the block (entry order)
                     else: history = 0, touch[e] = 0      # forgotten on separation
-                  its other bonds: (an end removed? break "left domain") kinematics, law,
-                                   breakage -> the bond's slots bres[b] (a break: its record)
+                  its other bonds, in sub-blocks of SIMD_BONDS: (an end removed? break "left
+                    domain") kinematics, law, breakage across the sub-block, vectorised, a
+                    bond whose random draw is due again with it -> the bond's slots bres[b]
+                    (a break: its record)
                   each particle i of c: f_i = m_i g/s + f_ext,i ; gather_loads: − entries it is
                     the partner of (ascending), + its own entries (summed, then added), ± its
                     bonds (ascending slot)
