@@ -462,7 +462,6 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
     ent = np.empty(SIMD_PAIRS, np.int64)
     mpair = np.empty(SIMD_PAIRS, np.int64)
     nmat = ptab.shape[0]
-    row1 = pair_row(ptab, max(one_mat, 0), max(one_mat, 0))
     e_end = nbr_off[i1]
     i0 = max(i0, 0)                          # (indices are never negative: saying so removes
     e_start = max(nbr_off[i0], 0)            #  Numba's wraparound code from every access)
@@ -520,14 +519,12 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
         # 2. the physics, across the gathered pairs: with one pair-table row for the sub-block
         #    (loop-invariant: every particle has one material, or these pairs share theirs) or,
         #    where materials differ, each pair's row gathered as well
-        if one_mat >= 0:
-            for k in range(m):
-                pair_contacts(g, o, S, k, row1, dt)
-        elif m > 0 and not mixed:
-            row = pair_row(ptab, mpair[0] // nmat, mpair[0] % nmat)
+        if m > 0 and (one_mat >= 0 or not mixed):
+            r = one_mat * (nmat + 1) if one_mat >= 0 else mpair[0]
+            row = pair_row(ptab, r // nmat, r % nmat)
             for k in range(m):
                 pair_contacts(g, o, S, k, row, dt)
-        else:
+        elif m > 0:
             for k in range(m):
                 a = mpair[k] // nmat
                 b = mpair[k] % nmat
