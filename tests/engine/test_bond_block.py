@@ -6,8 +6,9 @@ sub-block's bonds share a type, else with each bond's row gathered.  Lane arithm
 per-bond IEEE arithmetic, so one call must give, bit for bit, what the plain Python
 ``bond_step`` gives bond by bond: the new stored state of every bond, its loads (result slots)
 or, for a bond broken now, its cause and break record.  Checked on a crushed agglomerate
-(bonds yielding, cracking and breaking) with one bond type and with two types mixed at
-random, and with a removed particle (its bonds break "left domain").  Bonds whose random draw
+(bonds yielding, cracking and breaking) with each bond-type mix of ``MIXES`` — the loop with the
+cracking law as a constant and the general one — and with a removed particle (its bonds
+break "left domain").  Bonds whose random draw
 is due this step (cracking) are recomputed one at a time with the draw: they are checked too."""
 import numpy as np
 import pytest
@@ -19,7 +20,19 @@ from dembpm.physics.bond import bond_step
 from factories import STEEL
 
 
-def _granule(two_types):
+MC = ("micro-cracking", 502e6, 0.30, 1.0, dict(yield_stress=2.5e6, breakage_strain=0.0033))
+MC2 = ("micro-cracking", 420e6, 0.28, 0.9, dict(yield_stress=2.1e6, breakage_strain=0.0040))
+EP = ("elasto-plastic", 400e6, 0.25, 0.9, dict(yield_stress=2.0e6, breakage_strain=0.004))
+EL = ("elastic", 502e6, 0.30, 1.0, dict(normal_strength=4.0e6, shear_strength=4.0e6))
+#: bond-type mixes: the vectorised loop with the law a constant (every bond of a sub-block
+#: cracking: one type, or several cracking types mixed) and the general loop (another law, one
+#: type or mixed with cracking)
+MIXES = {"one cracking type": (MC,), "two cracking types mixed": (MC, MC2),
+         "cracking and elasto-plastic mixed": (MC, EP), "cracking and elastic mixed": (MC, EL),
+         "one elastic type": (EL,)}
+
+
+def _granule(types):
     from dembpm.granules.bonds import gap_window_pairs
     from dembpm.granules.packing import pack_sphere
     d = 0.25e-3
@@ -28,11 +41,8 @@ def _granule(two_types):
     grain = Material("poraver", 792.395, 502e6, 0.30)
     mats = MaterialTable((grain, STEEL), {("poraver", "poraver"): PairProperties(0.1, 0.87, 0.1),
                                           ("poraver", "steel"): PairProperties(0.1, 0.48, 0.1)})
-    models = [BondModel("micro-cracking", 502e6, 0.30, d, yield_stress=2.5e6, breakage_strain=0.0033)]
-    model = np.zeros(len(i), int)
-    if two_types:
-        models.append(BondModel("elasto-plastic", 400e6, 0.25, 0.9 * d, yield_stress=2.0e6, breakage_strain=0.004))
-        model = np.random.default_rng(4).integers(0, 2, len(i))
+    models = [BondModel(law, E, nu, f * d, **kw) for law, E, nu, f, kw in types]
+    model = np.random.default_rng(4).integers(0, len(types), len(i))
     x = pk.position
     zlo, zhi = x[:, 2].min() - 0.5 * d, x[:, 2].max() + 0.5 * d
     walls = [PlaneWall((0, 0, zlo), (0, 0, 1), material="steel"),
@@ -77,9 +87,10 @@ def _reference(sim, B, x, v, w, fixed, step):
     return bxi, bMn, bMt, bep, bevents, bstate, bbreak, bres
 
 
-@pytest.mark.parametrize("two_types", [False, True], ids=["one type", "two types mixed"])
-def test_bond_stage_is_bond_step_bond_by_bond_bit_for_bit(two_types):
-    sim = _granule(two_types)
+@pytest.mark.parametrize("mix", list(MIXES))
+def test_bond_stage_is_bond_step_bond_by_bond_bit_for_bit(mix):
+    types = MIXES[mix]
+    sim = _granule(types)
     P, NB, B, W, T, S = sim._tuples()
     x, v, w, fixed = P[0], P[1], P[2], P[9].copy()
     fixed[sim._bL[np.flatnonzero(sim._bstate == Lo.CAUSE_NONE)[0]]] = Lo.MOTION_REMOVED   # a removed end
@@ -87,8 +98,9 @@ def test_bond_stage_is_bond_step_bond_by_bond_bit_for_bit(two_types):
     active = bstate == Lo.CAUSE_NONE
     nb = len(bstate)
     assert nb > 4 * K.SIMD_BONDS and active.sum() > 3 * K.SIMD_BONDS        # several sub-blocks
-    assert sim.bond_state()["events"].sum() > 0                             # cracked bonds (draws)
-    if two_types:
+    if any(t[0] == "micro-cracking" for t in types):
+        assert sim.bond_state()["events"].sum() > 0                         # cracked bonds (draws)
+    if len(types) == 2:
         t = sim._btype[active]
         assert 0.3 < t.mean() < 0.7                                         # sub-blocks are mixed
     step = 10 ** 6
@@ -99,7 +111,8 @@ def test_bond_stage_is_bond_step_bond_by_bond_bit_for_bit(two_types):
     broke = K.bond_block(0, nb, 0, len(x), step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep,
                          bstate, bbreak, bevents, bid, bres, sim._btab, sim.dt, int(sim._ip[Lo.IP_SEED]))
     assert broke == 1
-    assert np.any(bevents != events_before)             # random draws were due in this call
+    if any(t[0] == "micro-cracking" for t in types):
+        assert np.any(bevents != events_before)         # random draws were due in this call
     assert (bstate == Lo.CAUSE_LEFT_DOMAIN).sum() >= 1
     for got, want in zip((bxi, bMn, bMt, bep, bevents, bstate, bbreak), ref[:7]):
         assert np.array_equal(got, want)

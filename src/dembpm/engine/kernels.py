@@ -45,7 +45,7 @@ import numpy as np
 from numba import prange
 
 from .._jit import inline_kernel, kernel, parallel_kernel
-from ..layout import (ALL_STAGES, CAUSE_DRAW_DUE, CAUSE_LEFT_DOMAIN, CAUSE_NONE, E_CODE, E_I, E_J, E_LEFT,  # noqa: F401
+from ..layout import (ALL_STAGES, MICRO_CRACKING, N_TYPE_COLUMNS, CAUSE_DRAW_DUE, CAUSE_LEFT_DOMAIN, CAUSE_NONE, E_CODE, E_I, E_J, E_LEFT,  # noqa: F401
                       ERR_DOMAIN, ERR_NAN, ERR_NONE, FP_REMOVED_KE, FP_REMOVED_P, IP_REMOVE_ESCAPED,
                       MOTION_FREE, MOTION_LEAVING, MOTION_REMOVED, S_NREMOVED,
                       ERR_OVERLAP, FP_DT, FP_GUARD, FP_GX, FP_GY, FP_GZ, FP_HI, FP_LO, FP_SKIN,
@@ -204,8 +204,10 @@ G_MN = 20
 G_MT = 21
 G_EP = 24
 G_EV = 25
-G_ROW = 26         # N_TYPE_ROW rows: the bond-type row, in type_row's order (mixed sub-blocks only)
-N_TYPE_ROW = 11
+G_ROW = 26         # N_TYPE_ROW rows: each bond's bond-type row, in type_row's order
+N_TYPE_ROW = N_TYPE_COLUMNS
+assert (T_LAW, T_E, T_G, T_SIG_Y, T_SIG_YC, T_EPS_B, T_EPS_BC, T_SIG_MAX, T_TAU_MAX, T_W, T_SHEAR) == tuple(
+    range(N_TYPE_ROW))                 # type_row's order is the table's column order
 G_NROWS = G_ROW + N_TYPE_ROW
 # scratch rows of the results (bond_step's return tuple, in its order; its strain not kept)
 O_CAUSE = 0
@@ -256,6 +258,15 @@ def bond_lane(g, o, S, k, row, dt, seed, key, draws):
     o[(O_MT + 2) * S + k] = Mtz
     o[O_EP * S + k] = eps_p
     o[O_EV * S + k] = events
+
+
+@inline_kernel
+def lane_row(g, S, k, law):
+    """The bond-type row of bond k of a sub-block (scratch rows ``G_ROW`` …), in type_row's
+    order, with the law id ``law`` — a constant where the caller knows it."""
+    return (law, g[(G_ROW + 1) * S + k], g[(G_ROW + 2) * S + k], g[(G_ROW + 3) * S + k], g[(G_ROW + 4) * S + k],
+            g[(G_ROW + 5) * S + k], g[(G_ROW + 6) * S + k], g[(G_ROW + 7) * S + k], g[(G_ROW + 8) * S + k],
+            g[(G_ROW + 9) * S + k], g[(G_ROW + 10) * S + k])
 
 
 @kernel
@@ -313,30 +324,31 @@ def bond_block(b0, b1, rlo, rhi, step, x, v, w, fixed, bL, bR, btype, bd, bL0, b
             g[G_EP * S + mk] = bep[b]
             g[G_EV * S + mk] = float(bevents[b])
             m += 1
-        # 2. the physics, across the gathered bonds
-        if not mixed:
-            row = type_row(btab, t0)
-            for k in range(m):
-                bond_lane(g, o, S, k, row, dt, seed, key, False)
-        else:
-            for k in range(m):
-                ty = btype[ent[k & (SIMD_BONDS - 1)]]
-                g[G_ROW * S + k] = btab[ty, T_LAW]                  # type_row's order
-                g[(G_ROW + 1) * S + k] = btab[ty, T_E]
-                g[(G_ROW + 2) * S + k] = btab[ty, T_G]
-                g[(G_ROW + 3) * S + k] = btab[ty, T_SIG_Y]
-                g[(G_ROW + 4) * S + k] = btab[ty, T_SIG_YC]
-                g[(G_ROW + 5) * S + k] = btab[ty, T_EPS_B]
-                g[(G_ROW + 6) * S + k] = btab[ty, T_EPS_BC]
-                g[(G_ROW + 7) * S + k] = btab[ty, T_SIG_MAX]
-                g[(G_ROW + 8) * S + k] = btab[ty, T_TAU_MAX]
-                g[(G_ROW + 9) * S + k] = btab[ty, T_W]
-                g[(G_ROW + 10) * S + k] = btab[ty, T_SHEAR]
-            for k in range(m):
-                bond_lane(g, o, S, k, (g[G_ROW * S + k], g[(G_ROW + 1) * S + k], g[(G_ROW + 2) * S + k],
-                                       g[(G_ROW + 3) * S + k], g[(G_ROW + 4) * S + k], g[(G_ROW + 5) * S + k],
-                                       g[(G_ROW + 6) * S + k], g[(G_ROW + 7) * S + k], g[(G_ROW + 8) * S + k],
-                                       g[(G_ROW + 9) * S + k], g[(G_ROW + 10) * S + k]), dt, seed, key, False)
+        # 2. the physics, across the gathered bonds, each with its bond-type row in the scratch
+        #    (one type: its row filled in; mixed types: each bond's gathered).  When every bond
+        #    of the sub-block cracks (the study's law), the law id is a constant in the loop:
+        #    LLVM drops the other laws' code from it (agg1: bond stage -14 %)
+        if m > 0:
+            if not mixed:
+                for r in range(N_TYPE_ROW):                         # (type_row's order = column order)
+                    val = btab[t0, r]
+                    for k in range(m):
+                        g[(G_ROW + r) * S + k] = val
+                cracking = btab[t0, T_LAW] == MICRO_CRACKING
+            else:
+                cracking = True
+                for k in range(m):
+                    ty = btype[ent[k & (SIMD_BONDS - 1)]]
+                    for r in range(N_TYPE_ROW):
+                        g[(G_ROW + r) * S + k] = btab[ty, r]
+                    if btab[ty, T_LAW] != MICRO_CRACKING:
+                        cracking = False
+            if cracking:
+                for k in range(m):
+                    bond_lane(g, o, S, k, lane_row(g, S, k, float(MICRO_CRACKING)), dt, seed, key, False)
+            else:
+                for k in range(m):
+                    bond_lane(g, o, S, k, lane_row(g, S, k, g[G_ROW * S + k]), dt, seed, key, False)
         # 3. results in bond order
         for k in range(m):
             kk = k & (SIMD_BONDS - 1)
@@ -689,6 +701,9 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
     do_contacts = (stages & STAGE_CONTACTS) != 0
     do_bonds = (stages & STAGE_BONDS) != 0
     do_integrate = (stages & STAGE_INTEGRATE) != 0
+    zero = np.int64(0)                       # typed values, not literals (see the sweep below)
+    with_walls = np.bool_(True)
+    no_walls = np.bool_(False)
 
     for s in range(nsteps):
         step = step0 + s
@@ -734,13 +749,17 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                 chunk_flag[c] = 0
             nt = max(1, min(ip[IP_THREADS], npch))
             nlead = ((nt - 1) * npch) // nt              # blocks of the ranges before the last
-            for c in prange(nlead):
+            # (the arguments of contact_block and bond_block are typed alike at both call sites:
+            #  the prange index converted, no literal 0 / True / False — each distinct argument
+            #  type would compile another copy of them, ~20–40 s of cold compile each)
+            for cq in prange(nlead):
+                c = np.int64(cq)
                 rg = (c * nt) // npch                    # the block's range
                 while ((rg + 1) * npch) // nt <= c:
                     rg += 1
                 hi = min(n, (((rg + 1) * npch) // nt) * pb)   # first particle of the next range
                 if do_contacts:
-                    contact_block(c, c * pb, min(n, (c + 1) * pb), hi, n, False, x, v, w, rad, mass, mat, nbr_off,
+                    contact_block(c, c * pb, min(n, (c + 1) * pb), hi, n, no_walls, x, v, w, rad, mass, mat, nbr_off,
                                   nbr_j, nbr_h, res, touch, wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab,
                                   one_mat, dt, guard)
                 if do_bonds:
@@ -752,11 +771,11 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                 hi = min(n, (((rg + 1) * npch) // nt) * pb)
                 for c in range((rg * npch) // nt, ((rg + 1) * npch) // nt):
                     if do_contacts:
-                        contact_block(c, c * pb, min(n, (c + 1) * pb), 0, hi, True, x, v, w, rad, mass, mat,
+                        contact_block(c, c * pb, min(n, (c + 1) * pb), zero, hi, with_walls, x, v, w, rad, mass, mat,
                                       nbr_off, nbr_j, nbr_h, res, touch, wkind, wp, wa, wr, wmat, wv, wf_chunk,
                                       chunk_err, ptab, one_mat, dt, guard)
                     if do_bonds:
-                        if bond_block(chunk_start[c], chunk_start[c + 1], 0, hi, step, x, v, w, fixed, bL, bR,
+                        if bond_block(chunk_start[c], chunk_start[c + 1], zero, hi, step, x, v, w, fixed, bL, bR,
                                       btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid, bres, btab,
                                       dt, seed) != 0:
                             chunk_flag[c] = 1
