@@ -57,7 +57,7 @@ from ..layout import (ALL_STAGES, MICRO_CRACKING, N_TYPE_COLUMNS, CAUSE_DRAW_DUE
                       TQ_ROLL, RC_F, RC_T1, RC_T2, RC_MR1, RC_MR2, RB_BREAK_POS, RB_BREAK_STRAIN, RB_FL, RB_TL, RB_TR,
                       E_ENTRY)
 from ..physics.bond import bond_step
-from ..physics.contact import contact_force, limited_spin
+from ..physics.contact import contact_force, limited_spin, root
 from ..physics.walls import schedule_velocity, wall_gap
 from .neighbor import rebuild
 
@@ -374,7 +374,7 @@ def bond_block(b0, b1, rlo, rhi, step, x, v, w, fixed, bL, bR, btype, bd, bL0, b
 
 
 #: neighbour entries per vector sub-block of :func:`contact_block` (the scratch of ``C_NROWS`` +
-#: ``R_NROWS`` rows of this many doubles, ~47 KB, stays in the L1/L2 caches)
+#: ``R_NROWS`` rows of this many doubles, ~49 KB, stays in the L1/L2 caches)
 SIMD_PAIRS = 128
 assert SIMD_PAIRS & (SIMD_PAIRS - 1) == 0
 # NONNEG: Numba guards every array index of a signed type against a negative value
@@ -384,22 +384,23 @@ assert SIMD_PAIRS & (SIMD_PAIRS - 1) == 0
 # nothing), a loop starts from ``max(start, 0)``, an index read from an array is tested
 # ``< 0`` with its other range checks.  In contact_block this took 65 -> 53 ns per touching
 # entry (agg1, Zen 3); results bit for bit the same.
-# scratch rows of a contact sub-block (inputs of contact_force)
-C_N = 0            # 3 rows: unit normal from i to j
-C_OV = 3           # overlap
-C_RI = 4           # radii, effective radius and mass
-C_RJ = 5
-C_RSTAR = 6
-C_MSTAR = 7
-C_VI = 8           # 3 rows each: v_i, ω_i, v_j, ω_j
-C_WI = 11
-C_VJ = 14
-C_WJ = 17
-C_H = 20           # 3 rows: stored tangential displacement
-C_ROW = 23         # N_PAIR_ROW rows: the pair-table row, in pair_row's order
+# scratch rows of a contact sub-block (the pair's inputs: the geometry that contact_force takes
+# — unit normal, overlap, R*, m* — is computed in the vector loop, with its square root and
+# three divisions, not one pair at a time in the gather: contact stage -9 %)
+C_E = 0            # 3 rows: x_j − x_i
+C_RI = 3           # radii and masses of i and j
+C_RJ = 4
+C_MI = 5
+C_MJ = 6
+C_VI = 7           # 3 rows each: v_i, ω_i, v_j, ω_j
+C_WI = 10
+C_VJ = 13
+C_WJ = 16
+C_H = 19           # 3 rows: stored tangential displacement
+C_ROW = 22         # N_PAIR_ROW rows: the pair-table row, in pair_row's order
 N_PAIR_ROW = 8
 C_NROWS = C_ROW + N_PAIR_ROW
-# scratch rows of the results (contact_force's return tuple, in its order)
+# scratch rows of the results (contact_force's return tuple, in its order; then the overlap)
 R_F = 0            # 3 rows: force on i
 R_T1 = 3           # 3 rows: torque on i
 R_T2 = 6           # 3 rows: torque on j
@@ -407,7 +408,8 @@ R_H = 9            # 3 rows: new tangential displacement
 R_FEL = 12
 R_MR1 = 13
 R_MR2 = 14
-R_NROWS = 15
+R_OV = 15          # overlap (for the guard)
+R_NROWS = 16
 
 
 @inline_kernel
@@ -424,17 +426,29 @@ def overlap_error(c, e, i, j, chunk_err):
 
 @inline_kernel
 def pair_contacts(g, o, S, k, row, dt):
-    """Pair k of a gathered contact sub-block (scratch rows ``C_*`` of stride S in ``g``):
-    :func:`~dembpm.physics.contact.contact_force` with the pair-table ``row``, its results to
-    the rows ``R_*`` of ``o``.  Called in loops over k that LLVM vectorises."""
+    """Pair k of a gathered contact sub-block (scratch rows ``C_*`` of stride S in ``g``): its
+    geometry — n = e/|e|, overlap r_i + r_j − |e|, R* = r_i r_j/(r_i + r_j), m* = m_i m_j/(m_i +
+    m_j) — and :func:`~dembpm.physics.contact.contact_force` with the pair-table ``row``; its
+    results and overlap to the rows ``R_*`` of ``o``.  Called in loops over k that LLVM vectorises."""
+    ex = g[C_E * S + k]
+    ey = g[(C_E + 1) * S + k]
+    ez = g[(C_E + 2) * S + k]
+    ri = g[C_RI * S + k]
+    rj = g[C_RJ * S + k]
+    mi = g[C_MI * S + k]
+    mj = g[C_MJ * S + k]
+    rs = ri + rj
+    dd = root(ex * ex + ey * ey + ez * ez)
+    inv = 1.0 / dd
+    ov = rs - dd
     (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel, mr1, mr2) = contact_force(
-        g[C_N * S + k], g[(C_N + 1) * S + k], g[(C_N + 2) * S + k], g[C_OV * S + k],
-        g[C_RI * S + k], g[C_RJ * S + k], g[C_RSTAR * S + k], g[C_MSTAR * S + k],
+        ex * inv, ey * inv, ez * inv, ov, ri, rj, ri * rj / rs, mi * mj / (mi + mj),
         g[C_VI * S + k], g[(C_VI + 1) * S + k], g[(C_VI + 2) * S + k],
         g[C_WI * S + k], g[(C_WI + 1) * S + k], g[(C_WI + 2) * S + k],
         g[C_VJ * S + k], g[(C_VJ + 1) * S + k], g[(C_VJ + 2) * S + k],
         g[C_WJ * S + k], g[(C_WJ + 1) * S + k], g[(C_WJ + 2) * S + k],
         g[C_H * S + k], g[(C_H + 1) * S + k], g[(C_H + 2) * S + k], row, dt)
+    o[R_OV * S + k] = ov
     o[R_F * S + k] = Fx
     o[(R_F + 1) * S + k] = Fy
     o[(R_F + 2) * S + k] = Fz
@@ -503,20 +517,15 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
                 nbr_h[e, 1] = 0.0
                 nbr_h[e, 2] = 0.0
                 continue
-            dd = math.sqrt(d2)
-            inv = 1.0 / dd
-            mi = mass[i]
-            mj = mass[j]
             mk = m & (SIMD_PAIRS - 1)                # = m (< SIMD_PAIRS); see NONNEG below
             ent[mk] = e
-            g[C_N * S + mk] = ex * inv
-            g[(C_N + 1) * S + mk] = ey * inv
-            g[(C_N + 2) * S + mk] = ez * inv
-            g[C_OV * S + mk] = rs - dd
+            g[C_E * S + mk] = ex
+            g[(C_E + 1) * S + mk] = ey
+            g[(C_E + 2) * S + mk] = ez
             g[C_RI * S + mk] = ri
             g[C_RJ * S + mk] = rj
-            g[C_RSTAR * S + mk] = ri * rj / rs
-            g[C_MSTAR * S + mk] = mi * mj / (mi + mj)
+            g[C_MI * S + mk] = mass[i]
+            g[C_MJ * S + mk] = mass[j]
             for q in range(3):
                 g[(C_VI + q) * S + mk] = v[i, q]
                 g[(C_WI + q) * S + mk] = w[i, q]
@@ -571,7 +580,7 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
                             o[R_T2 * S + kk], o[(R_T2 + 1) * S + kk], o[(R_T2 + 2) * S + kk],
                             o[R_MR1 * S + kk], o[R_MR2 * S + kk],
                             o[R_H * S + kk], o[(R_H + 1) * S + kk], o[(R_H + 2) * S + kk])
-                if g[C_OV * S + kk] > guard * min(rad[i], rad[j]):
+                if o[R_OV * S + kk] > guard * min(rad[i], rad[j]):
                     overlap_error(c, e, i, j, chunk_err)
                 k += 1
             elif walls:
