@@ -30,8 +30,10 @@ same order, :mod:`dembpm.engine.cuda_kernels`):
   is the scalar IEEE arithmetic (no FMA contraction, no reassociation), so the bits are those
   of one element at a time.  A bond whose random draw is due (micro-cracking) is recomputed
   on its own with the draw (``bond_step(..., draws=False)`` says so), keeping the 64-bit
-  integer draw arithmetic out of the vector loop.  A sub-block whose elements share one table
-  row (one particle material; one bond type) takes it loop-invariant;
+  integer draw arithmetic out of the vector loop.  A contact sub-block whose pairs share one
+  pair-table row (one particle material) takes it loop-invariant; a bond sub-block whose
+  bonds all crack (micro-cracking, the study's law) runs a copy of the loop with the law id
+  a constant (the other laws' code folds away);
 * reductions (wall reactions, errors, displacements) use the per-block partial results,
   combined serially in block order; of several overlap errors in a block the smallest entry
   is kept, whichever phase found it.
@@ -276,8 +278,9 @@ def bond_block(b0, b1, rlo, rhi, step, x, v, w, fixed, bL, bR, btype, bd, bL0, b
     the active bonds' inputs into contiguous scratch rows (a bond with a removed end breaks
     here, "left domain"); (2) evaluate :func:`~dembpm.physics.bond.bond_step` — kinematics,
     law, breakage — across them in one loop that LLVM vectorises (lanes = bonds, per-lane IEEE
-    arithmetic: the bits of one bond at a time), with one loop-invariant bond-type row when
-    the sub-block's bonds share a type, else with each bond's row gathered too; (3) in bond
+    arithmetic: the bits of one bond at a time), each bond's type row in scratch rows too
+    (filled in when the sub-block's bonds share a type, else gathered) and, when all of them
+    crack, the law id a constant in the loop; (3) in bond
     order, each bond's new state to its arrays and its loads on L and R to its result slots
     ``bres[b, RB_*]`` (a bond broken now writes its break record there instead; the gather
     skips it).  Returns 1 if a bond broke.  (Not inlined: one call per block keeps the step
