@@ -290,6 +290,8 @@ def bond_block(b0, b1, rlo, rhi, step, x, v, w, fixed, bL, bR, btype, bd, bL0, b
     o = np.empty(O_NROWS * S)
     ent = np.empty(SIMD_BONDS, np.int64)
     key = np.empty(SIMD_BONDS, np.int64)
+    lix = np.empty(SIMD_BONDS, np.int64)     # the picked bonds' L and R
+    rix = np.empty(SIMD_BONDS, np.int64)
     broke = 0
     for s0 in range(max(b0, 0), b1, SIMD_BONDS):     # (never negative: NONNEG)
         s1 = min(s0 + SIMD_BONDS, b1)
@@ -313,20 +315,41 @@ def bond_block(b0, b1, rlo, rhi, step, x, v, w, fixed, bL, bR, btype, bd, bL0, b
             mk = m & (SIMD_BONDS - 1)                # = m (< SIMD_BONDS): NONNEG
             ent[mk] = b
             key[mk] = bid[b]
-            for q in range(3):
-                g[(G_B + q) * S + mk] = x[L, q] - x[R, q]
-                g[(G_VL + q) * S + mk] = v[L, q]
-                g[(G_VR + q) * S + mk] = v[R, q]
-                g[(G_WL + q) * S + mk] = w[L, q]
-                g[(G_WR + q) * S + mk] = w[R, q]
-                g[(G_XI + q) * S + mk] = bxi[b, q]
-                g[(G_MT + q) * S + mk] = bMt[b, q]
-            g[G_D * S + mk] = bd[b]
-            g[G_L0 * S + mk] = bL0[b]
-            g[G_MN * S + mk] = bMn[b]
-            g[G_EP * S + mk] = bep[b]
-            g[G_EV * S + mk] = float(bevents[b])
+            lix[mk] = L
+            rix[mk] = R
             m += 1
+        # (the inputs in loops over the picked bonds, one group of arrays each: fewer arrays live
+        #  per loop than in one loop over all of them — harness: gather −1.7 ns per bond)
+        for k in range(m):
+            kk = k & (SIMD_BONDS - 1)
+            L = lix[kk]
+            R = rix[kk]
+            if L < 0 or R < 0:                       # (never: NONNEG)
+                continue
+            for q in range(3):
+                g[(G_B + q) * S + kk] = x[L, q] - x[R, q]
+                g[(G_VL + q) * S + kk] = v[L, q]
+                g[(G_VR + q) * S + kk] = v[R, q]
+                g[(G_WL + q) * S + kk] = w[L, q]
+                g[(G_WR + q) * S + kk] = w[R, q]
+        for k in range(m):
+            kk = k & (SIMD_BONDS - 1)
+            b = ent[kk]
+            if b < 0:                                # (never: NONNEG)
+                continue
+            for q in range(3):
+                g[(G_XI + q) * S + kk] = bxi[b, q]
+                g[(G_MT + q) * S + kk] = bMt[b, q]
+            g[G_MN * S + kk] = bMn[b]
+            g[G_EP * S + kk] = bep[b]
+        for k in range(m):
+            kk = k & (SIMD_BONDS - 1)
+            b = ent[kk]
+            if b < 0:                                # (never: NONNEG)
+                continue
+            g[G_D * S + kk] = bd[b]
+            g[G_L0 * S + kk] = bL0[b]
+            g[G_EV * S + kk] = float(bevents[b])
         # 2. the physics, across the gathered bonds, each with its bond-type row in the scratch
         #    (one type: its row filled in; mixed types: each bond's gathered).  When every bond
         #    of the sub-block cracks (the study's law), the law id is a constant in the loop:
