@@ -1,15 +1,16 @@
 """The vectorised bond stage (kernels.bond_block) against bond_step applied bond by bond.
 
-bond_block gathers sub-blocks of ``SIMD_BONDS`` bonds into scratch rows and evaluates
-``bond_step`` across them in a vectorised loop — with one loop-invariant bond-type row when a
-sub-block's bonds share a type, else with each bond's row gathered.  Lane arithmetic is
+bond_block gathers sub-blocks of ``SIMD_BONDS`` bonds into scratch rows — each bond's bond-type
+row too (filled in when the sub-block's bonds share a type, else gathered) — and evaluates
+``bond_step`` across them in a vectorised loop: with the law id a constant when every bond of
+the sub-block cracks, else the general loop.  Lane arithmetic is
 per-bond IEEE arithmetic, so one call must give, bit for bit, what the plain Python
 ``bond_step`` gives bond by bond: the new stored state of every bond, its loads (result slots)
 or, for a bond broken now, its cause and break record.  Checked on a crushed agglomerate
-(bonds yielding, cracking and breaking) with each bond-type mix of ``MIXES`` — the loop with the
-cracking law as a constant and the general one — and with a removed particle (its bonds
-break "left domain").  Bonds whose random draw
-is due this step (cracking) are recomputed one at a time with the draw: they are checked too."""
+(bonds yielding, cracking and breaking) with each bond-type mix of ``MIXES`` — both loops, one
+type and mixed — and with a removed particle (its bonds break "left domain").  Bonds whose
+random draw is due this step (cracking) are recomputed one at a time with the draw: they are
+checked too."""
 import numpy as np
 import pytest
 
