@@ -99,11 +99,10 @@ N_IP = 15
 # them in a fixed order (engine/kernels.py, gather_loads) — on the CPU and on the GPU alike.
 # a neighbour entry's results res (entries, N_RC): contact_force's loads, in its order
 RC_F = 0                   # 3: force on the owner i [N] (the partner receives −F)
-RC_T1 = 3                  # 3: torque on i [N m]
-RC_T2 = 6                  # 3: torque on the partner [N m]
-RC_MR1 = 9                 # rolling-torque size on i [N m]
-RC_MR2 = 10                # rolling-torque size on the partner [N m]
-N_RC = 11
+RC_C = 3                   # 3: n × F_t [N]: the torque on each body is its radius times this
+                           #    plus its rolling torque (physics.contact.body_torque)
+RC_MR = 6                  # μ_r |F_n,el| [N]: its rolling torque's size per metre of radius
+N_RC = 7
 # a bond's results bres (bonds, N_RB)
 RB_FL = 0                  # 3: force on L [N] (R receives −F)
 RB_TL = 3                  # 3: torque on L [N m]

@@ -12,12 +12,14 @@ import numpy as np  # noqa: E402
 from numba import cuda  # noqa: E402
 
 from dembpm.physics.bond import bond_step  # noqa: E402
-from dembpm.physics.contact import contact_force, hertz_row, hooke_row, limited_spin  # noqa: E402
+from dembpm.physics.contact import (CF_C, CF_LEN, CF_MR, body_torque, contact_force, hertz_row,  # noqa: E402
+                                    hooke_row, limited_spin)
 
 hm_dev = cuda.jit(device=True)(contact_force.py_func)
 bs_dev = cuda.jit(device=True)(bond_step.py_func)
 ls_dev = cuda.jit(device=True)(limited_spin.py_func)
-NC = 15                                  # contact_force's outputs
+bt_dev = cuda.jit(device=True)(body_torque)
+NC = CF_LEN                              # contact_force's outputs
 N = 64
 rng = np.random.default_rng(int(sys.argv[1]) if len(sys.argv) > 1 else 0)
 A = rng.normal(size=(N, 24))
@@ -46,13 +48,16 @@ def spin_args(a):        # spins, kicks and rolling parts of every regime: full,
 
 
 @cuda.jit
-def gpu(A, outc, outb, outs):
+def gpu(A, outc, outb, outs, outt):
     i = cuda.grid(1)
     if i < A.shape[0]:
         a = A[i]
         r = hm_dev(*contact_args(a, i))
         for q in range(NC):
             outc[i, q] = r[q]
+        tq = bt_dev(1e-3, r[CF_C.start], r[CF_C.start + 1], r[CF_C.start + 2], r[CF_MR], a[7] * 50, a[8] * 50, a[9] * 50)
+        for q in range(4):
+            outt[i, q] = tq[q]
         u = ls_dev(*spin_args(a))
         for q in range(3):
             outs[i, q] = u[q]
@@ -64,12 +69,16 @@ def gpu(A, outc, outb, outs):
 outc = np.zeros((N, NC))
 outb = np.zeros((N, 20))
 outs = np.zeros((N, 3))
-gpu[2, 32](A, outc, outb, outs)
+outt = np.zeros((N, 4))
+gpu[2, 32](A, outc, outb, outs, outt)
 refc = np.array([contact_force(*contact_args(A[i], i)) for i in range(N)])   # compiled CPU bodies
+reft = np.array([body_torque(1e-3, *refc[i, CF_C], refc[i, CF_MR], *(A[i, 7:10] * 50)) for i in range(N)])
 refb = np.array([bond_step(*bond_args(A[i], i)) for i in range(N)])
 refs = np.array([limited_spin(*spin_args(A[i])) for i in range(N)])
 print("max_rel_diff", max(np.max(np.abs(outc - refc) / (np.abs(refc) + 1e-300)),
                           np.max(np.abs(outb - refb) / (np.abs(refb) + 1e-300)),
-                          np.max(np.abs(outs - refs) / (np.abs(refs) + 1e-300))))
+                          np.max(np.abs(outs - refs) / (np.abs(refs) + 1e-300)),
+                          np.max(np.abs(outt - reft) / (np.abs(reft) + 1e-300))))
 print("broken", int(np.sum(refb[:, 0] > 0)), "intact", int(np.sum(refb[:, 0] == 0)))
-print("bitwise_equal", bool(np.array_equal(outc, refc) and np.array_equal(outb, refb) and np.array_equal(outs, refs)))
+print("bitwise_equal", bool(np.array_equal(outc, refc) and np.array_equal(outb, refb) and np.array_equal(outs, refs)
+                                     and np.array_equal(outt, reft)))

@@ -14,7 +14,8 @@ import pytest
 
 from dembpm.engine import Material, MaterialTable, PairProperties, Particles, PlaneWall, Simulation
 from dembpm.engine import kernels as K
-from dembpm.physics.contact import contact_force
+from dembpm.layout import TQ_ROLL
+from dembpm.physics.contact import CF_C, CF_F, CF_MR, body_torque, contact_force
 
 from factories import GRAIN, STEEL, materials
 
@@ -74,6 +75,7 @@ def test_contact_stage_equals_the_pair_by_pair_sum(kind):
     dt = sim.dt
     F = np.zeros_like(x)
     T = np.zeros_like(x)
+    roll = np.zeros(len(x))                              # rolling-torque sizes
     m = sim.mass
     steel = mats.index("steel")
     touching = 0
@@ -88,10 +90,12 @@ def test_contact_stage_equals_the_pair_by_pair_sum(kind):
             out = contact_force.py_func(*n, r[i] + r[j] - d, r[i], r[j], r[i] * r[j] / (r[i] + r[j]),
                                         m[i] * m[j] / (m[i] + m[j]), *v[i], *w[i], *v[j], *w[j], 0.0, 0.0, 0.0,
                                         tuple(sim._ptab[mat[i], mat[j]]), dt)
-            F[i] += out[0:3]
-            F[j] -= out[0:3]
-            T[i] += out[3:6]
-            T[j] += out[6:9]
+            F[i] += out[CF_F]
+            F[j] -= out[CF_F]
+            for k in (i, j):
+                tq = body_torque(r[k], *out[CF_C], out[CF_MR], *w[k])
+                T[k] += tq[0:3]
+                roll[k] += tq[3]
         for k, (z0, nz, vz) in enumerate(((zlo, 1.0, 0.0), (zhi, -1.0, -0.1))):
             gap = nz * (x[i, 2] - z0) - r[i]
             if gap >= 0.0:
@@ -99,12 +103,15 @@ def test_contact_stage_equals_the_pair_by_pair_sum(kind):
             out = contact_force.py_func(0.0, 0.0, -nz, -gap, r[i], 0.0, r[i], m[i], *v[i], *w[i],
                                         0.0, 0.0, vz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                                         tuple(sim._ptab[mat[i], steel]), dt)
-            F[i] += out[0:3]
-            T[i] += out[3:6]
+            F[i] += out[CF_F]
+            tq = body_torque(r[i], *out[CF_C], out[CF_MR], *w[i])
+            T[i] += tq[0:3]
+            roll[i] += tq[3]
     assert touching > 500
     scale = np.abs(F).max()
     assert np.allclose(sim.force, F, rtol=1e-10, atol=1e-12 * scale)
-    assert np.allclose(sim.torque[:, :3], T, rtol=1e-10, atol=1e-12 * np.abs(T).max())
+    assert np.allclose(sim.torque, T, rtol=1e-10, atol=1e-12 * np.abs(T).max())
+    assert np.allclose(sim._user(sim._t[:, TQ_ROLL]), roll, rtol=1e-10, atol=0.0) and roll.max() > 0.0
 
 
 

@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from dembpm.physics.contact import (damping_beta, effective_moduli, hertz_mindlin, hertz_normal,
-                                    limited_spin, rolling_torque)
+from dembpm.physics.contact import (CF_C, CF_F, CF_FEL, CF_H, CF_LEN, CF_MR, body_torque, damping_beta,
+                                    effective_moduli, hertz_mindlin, hertz_normal, limited_spin, rolling_torque)
 
 E1, NU1, E2, NU2 = 1e8, 0.3, 210e9, 0.28
 
@@ -60,15 +60,36 @@ def test_directed_contact_is_exactly_antisymmetric(seed):
     R1, R2, m1, m2, ov = 0.5e-3, 0.3e-3, 1e-6, 3e-7, 1e-6
     a = _call(n, ov, R1, R2, m1, m2, v1, w1, v2, w2, h, pair)
     b = _call(-n, ov, R2, R1, m2, m1, v2, w2, v1, w1, -h, pair)
-    assert a[0:3] == tuple(-q for q in b[0:3])
-    assert a[9:12] == tuple(-q for q in b[9:12])
-    assert a[3:6] == b[6:9] and a[6:9] == b[3:6]
-    assert a[12] == b[12]
-    # torque on each body is R_i n × F_t + its rolling torque (μ_r = 0.1 here)
-    F = np.array(a[0:3])
+    assert len(a) == CF_LEN
+    assert a[CF_F] == tuple(-q for q in b[CF_F])
+    assert a[CF_H] == tuple(-q for q in b[CF_H])
+    assert a[CF_C] == b[CF_C]                  # n × F_t: (−n) × (−F_t), the same bits
+    assert a[CF_FEL] == b[CF_FEL] and a[CF_MR] == b[CF_MR]
+    # torque on each body is R_i n × F_t + its rolling torque (μ_r = 0.1 here), theory.md (22), (23)
+    F = np.array(a[CF_F])
     Ft = F - np.dot(F, n) * n
-    roll1 = -0.1 * R1 * a[12] * w1 / np.linalg.norm(w1)
-    assert np.allclose(a[3:6], R1 * np.cross(n, Ft) + roll1, rtol=1e-12, atol=1e-30)
+    for R, w in ((R1, w1), (R2, w2)):
+        T = body_torque(R, *a[CF_C], a[CF_MR], *w)
+        roll = -0.1 * R * a[CF_FEL] * w / np.linalg.norm(w)
+        assert np.allclose(T[0:3], R * np.cross(n, Ft) + roll, rtol=1e-12, atol=1e-30)
+        assert T[3] == pytest.approx(0.1 * R * a[CF_FEL], rel=1e-15)
+
+
+def test_body_torque_of_summed_contacts_is_the_sum_of_their_torques():
+    """The engine sums n × F_t and μ_r |F_n,el| over a body's contacts and takes the torque once
+    (body_torque): the same, to rounding, as the sum of each contact's torque — the rolling
+    torques all point along −ω̂ of the same body."""
+    rng = np.random.default_rng(3)
+    R, w = 0.4e-3, rng.normal(size=3) * 30.0
+    pair = (7e7, 2.8e7, damping_beta(0.3), 0.5, 0.1)
+    outs = []
+    for seed in range(6):
+        n, v1, _, v2, w2, h = _args(seed)
+        outs.append(_call(n, 1e-6 * (1 + seed), R, 0.3e-3, 1e-6, 3e-7, v1, w, v2, w2, h, pair))
+    each = np.sum([body_torque(R, *o[CF_C], o[CF_MR], *w) for o in outs], axis=0)
+    once = body_torque(R, *np.sum([o[CF_C] for o in outs], axis=0), sum(o[CF_MR] for o in outs), *w)
+    assert np.allclose(once, each, rtol=1e-13, atol=0.0)
+    assert np.linalg.norm(each[0:3]) > 0 and each[3] > 0
 
 
 def test_coulomb_cap_and_history_reset():
@@ -79,11 +100,11 @@ def test_coulomb_cap_and_history_reset():
     h = np.array([1e-4, 0.0, 0.0])          # far beyond the Coulomb limit
     r = _call(n, ov, R, R, m, m, z, z, z, z, h, pair)
     fn = hertz_normal(ov, R / 2, pair[0])[0]
-    ft = np.array(r[0:3]) - np.dot(r[0:3], n) * n
+    ft = np.array(r[CF_F]) - np.dot(r[CF_F], n) * n
     assert np.linalg.norm(ft) == pytest.approx(0.3 * fn, rel=1e-12)
     assert ft[0] > 0 and abs(ft[1]) < 1e-20
     St = 8 * pair[1] * math.sqrt(R / 2 * ov)
-    assert r[9] == pytest.approx(np.linalg.norm(ft) / St, rel=1e-12)   # ξ_t = F_t / S_t
+    assert r[CF_H][0] == pytest.approx(np.linalg.norm(ft) / St, rel=1e-12)   # ξ_t = F_t / S_t
 
 
 def test_tangential_spring_and_history_rotation():
@@ -95,15 +116,19 @@ def test_tangential_spring_and_history_rotation():
     z = np.zeros(3)
     h = np.array([3e-9, 0.0, 4e-9])         # |h| = 5e-9, tilted out of the plane
     r = _call(n, ov, R, R, m, m, z, z, z, z, h, pair)
-    assert math.hypot(r[9], r[10]) == pytest.approx(5e-9, rel=1e-14) and r[11] == 0.0
+    hx, hy, hz = r[CF_H]
+    assert math.hypot(hx, hy) == pytest.approx(5e-9, rel=1e-14) and hz == 0.0
     St = 8 * pair[1] * math.sqrt(R / 2 * ov)
     assert r[0] == pytest.approx(St * 5e-9, rel=1e-12)
 
 
 def test_rolling_torque():
-    t = rolling_torque(0.1, 1e-3, 2.0, 0.0, 0.0, -7.0)
+    """(22): size M against the spin, none without spin; body_torque's size is μ_r R |F_n,el|."""
+    t = rolling_torque(0.1 * 1e-3 * 2.0, 0.0, 0.0, -7.0)
     assert t == pytest.approx((0.0, 0.0, 0.1 * 1e-3 * 2.0), rel=1e-15)
-    assert rolling_torque(0.1, 1e-3, 2.0, 0.0, 0.0, 0.0) == (0.0, 0.0, 0.0)
+    assert rolling_torque(0.1 * 1e-3 * 2.0, 0.0, 0.0, 0.0) == (0.0, 0.0, 0.0)
+    assert body_torque(1e-3, 0.0, 0.0, 0.0, 0.1 * 2.0, 3.0, 0.0, 4.0) == pytest.approx(
+        (-0.2e-3 * 0.6, 0.0, -0.2e-3 * 0.8, 0.2e-3), rel=1e-14)
 
 
 def test_limited_spin_cuts_only_the_rolling_torque_that_would_reverse_the_spin():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from dembpm.layout import HERTZ_MINDLIN, HOOKE, N_PAIR_COLUMNS, P_KN, P_KT, P_MODEL
-from dembpm.physics.contact import (contact_energy, contact_force, damping_beta, hertz_energy, hertz_mindlin,
+from dembpm.physics.contact import (CF_C, CF_F, CF_FEL, CF_H, contact_energy, contact_force, damping_beta, hertz_energy, hertz_mindlin,
                                     hertz_row, hooke, hooke_row)
 
 KN, KT = 2.0e4, 6.0e3
@@ -24,7 +24,7 @@ def test_linear_normal_force_and_energy(ov):
     """Elastic normal force k_n ξ (repulsive: on 1 along −n), energy ½ k_n ξ² whose derivative is it."""
     r = call((KN, KT, 0.0, 0.5, 0.0), ov)
     assert r[2] == pytest.approx(-KN * ov, rel=1e-14) and r[0] == 0.0 and r[1] == 0.0
-    assert r[12] == pytest.approx(KN * ov, rel=1e-14)
+    assert r[CF_FEL] == pytest.approx(KN * ov, rel=1e-14)
     row = hooke_row(KN, KT, 0.0, 0.5, 0.0)
     e = contact_energy(ov, RS, row)
     assert e == pytest.approx(0.5 * KN * ov * ov, rel=1e-14)
@@ -50,14 +50,14 @@ def test_tangential_spring_damping_and_coulomb_cap():
     ov, beta = 1e-6, damping_beta(0.5)
     h = (1e-8, 0.0, 0.0)
     r = call((KN, KT, beta, 10.0, 0.0), ov, h=h, dt=0.0)       # dt = 0: history not incremented
-    assert r[0] == pytest.approx(KT * 1e-8, rel=1e-14) and r[9] == pytest.approx(1e-8, rel=1e-14)
+    assert r[0] == pytest.approx(KT * 1e-8, rel=1e-14) and r[CF_H][0] == pytest.approx(1e-8, rel=1e-14)
     vt = 0.01
     rv = call((KN, KT, beta, 10.0, 0.0), ov, h=h, v2=(vt, 0.0, 0.0), dt=0.0)
     assert rv[0] - r[0] == pytest.approx(-2.0 * beta * math.sqrt(KT * MS) * vt, rel=1e-12)
     big = (1e-3, 0.0, 0.0)
     rc = call((KN, KT, beta, 0.3, 0.0), ov, h=big, dt=0.0)
     assert rc[0] == pytest.approx(0.3 * KN * ov, rel=1e-12)
-    assert rc[9] == pytest.approx(0.3 * KN * ov / KT, rel=1e-12)
+    assert rc[CF_H][0] == pytest.approx(0.3 * KN * ov / KT, rel=1e-12)
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -69,8 +69,8 @@ def test_hooke_contact_is_exactly_antisymmetric(seed):
     pair = (KN, KT, damping_beta(0.3), 0.5, 0.1)
     a = hooke(*n, 1e-6, R1, R2, RS, MS, *v1, *w1, *v2, *w2, *h, pair, 1e-7)
     b = hooke(*(-n), 1e-6, R2, R1, RS, MS, *v2, *w2, *v1, *w1, *(-np.array(h)), pair, 1e-7)
-    assert a[0:3] == tuple(-q for q in b[0:3]) and a[9:12] == tuple(-q for q in b[9:12])
-    assert a[3:6] == b[6:9] and a[6:9] == b[3:6]
+    assert a[CF_F] == tuple(-q for q in b[CF_F]) and a[CF_H] == tuple(-q for q in b[CF_H])
+    assert a[CF_C] == b[CF_C]
 
 
 def test_dispatch_follows_the_model_id():
@@ -81,8 +81,8 @@ def test_dispatch_follows_the_model_id():
     hz = contact_force(*args, hertz_row(*pair5), 1e-7)
     hk = contact_force(*args, hooke_row(KN, KT, pair5[2], 0.5, 0.1), 1e-7)
     assert hz == call(pair5, ov, model=hertz_mindlin)
-    assert hk[12] == pytest.approx(KN * ov, rel=1e-14)
-    assert hz[12] == pytest.approx(4 / 3 * 7e7 * math.sqrt(RS) * ov ** 1.5, rel=1e-12)
+    assert hk[CF_FEL] == pytest.approx(KN * ov, rel=1e-14)
+    assert hz[CF_FEL] == pytest.approx(4 / 3 * 7e7 * math.sqrt(RS) * ov ** 1.5, rel=1e-12)
     assert contact_energy(ov, RS, hertz_row(*pair5)) == hertz_energy(ov, RS, 7e7)
     assert len(hertz_row(*pair5)) == N_PAIR_COLUMNS == len(hooke_row(KN, KT, 0.0, 0.0, 0.0))
     assert hertz_row(*pair5)[P_MODEL] == HERTZ_MINDLIN and hooke_row(KN, KT, 0, 0, 0)[P_MODEL] == HOOKE

@@ -330,7 +330,7 @@ class _Device:
         if stages & L.STAGE_BONDS and self.nb:
             G.k_bonds[G.grid(self.nb)](step, self.x, self.v, self.w, self.fixed, *b, self.bsys, self.mip,
                                        self.btab, dt, self.bres, self.ctl)
-        G.k_particles[G.grid(n)](stages, self.x, self.v, self.w, self.f, self.t, self.mass, self.inertia,
+        G.k_particles[G.grid(n)](stages, self.x, self.v, self.w, self.f, self.t, self.rad, self.mass, self.inertia,
                                  self.fixed, self.fext, self.off, self.nj, self.res, self.touch, self.roff,
                                  self.rev, self.badj_off, self.badj, b[0], b[9], self.bres, self.pwf,
                                  self.xref, self.psys, self.mfp, self.mip, self.fp, self.ip, self.ctl)

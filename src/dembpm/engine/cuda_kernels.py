@@ -374,7 +374,7 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, psys, mfp, mip, ptab,
         a = mat[i]
         b = mat[j]
         ov = rs - dd
-        (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel, mr1, mr2) = d_contact_force(
+        (Fx, Fy, Fz, Cx, Cy, Cz, hx, hy, hz, fel, mr) = d_contact_force(
             ex * inv, ey * inv, ez * inv, ov, ri, rj, ri * rj / rs, mi * mj / (mi + mj),
             v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
             v[j, 0], v[j, 1], v[j, 2], w[j, 0], w[j, 1], w[j, 2],
@@ -395,7 +395,7 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, psys, mfp, mip, ptab,
             return
         a = mat[i]
         b = wmat[q]
-        (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel, mr1, mr2) = d_contact_force(
+        (Fx, Fy, Fz, Cx, Cy, Cz, hx, hy, hz, fel, mr) = d_contact_force(
             nx, ny, nz, -gap, ri, 0.0, ri, mass[i],
             v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
             wv[q, 0], wv[q, 1], wv[q, 2], 0.0, 0.0, 0.0,
@@ -404,7 +404,7 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, psys, mfp, mip, ptab,
              ptab[a, b, P_MU_S], ptab[a, b, P_MU_R], ptab[a, b, P_KN], ptab[a, b, P_KT]), dt)
         if -gap > guard * ri:
             cuda.atomic.min(ctl, G_ERRKEY, (block_of(int(i), m, mip) * 2 + 1) * ERRKEY_SHIFT + e)
-    d_put_contact(e, res, nh, touch, Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, mr1, mr2, hx, hy, hz)
+    d_put_contact(e, res, nh, touch, Fx, Fy, Fz, Cx, Cy, Cz, mr, hx, hy, hz)
 
 
 @cuda.jit
@@ -447,7 +447,7 @@ def k_bonds(step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bs
 
 
 @cuda.jit
-def k_particles(stages, x, v, w, f, t, mass, inertia, fixed, fext, nbr_off, nj, res, touch, roff, rev,
+def k_particles(stages, x, v, w, f, t, rad, mass, inertia, fixed, fext, nbr_off, nj, res, touch, roff, rev,
                 badj_off, badj, bL, bstate, bres, pwf, xref, psys, mfp, mip, fp, ip, ctl):
     """One thread per particle: gather its loads (gravity and external load; the contacts it is
     the partner of; those it owns; its bonds), then the leapfrog kick and drift (a half kick on
@@ -480,7 +480,7 @@ def k_particles(stages, x, v, w, f, t, mass, inertia, fixed, fext, nbr_off, nj, 
                 pwf[i, -1 - j - w0, 1] = -res[e, RC_F + 1]
                 pwf[i, -1 - j - w0, 2] = -res[e, RC_F + 2]
     fx, fy, fz, tx, ty, tz, troll = d_gather_loads(i, fx, fy, fz, stages, nbr_off, nj, res, touch, roff, rev,
-                                                   badj_off, badj, bL, bstate, bres)
+                                                   badj_off, badj, bL, bstate, bres, rad, w)
     f[i, 0] = fx
     f[i, 1] = fy
     f[i, 2] = fz

@@ -56,10 +56,10 @@ from ..layout import (ALL_STAGES, MICRO_CRACKING, N_TYPE_COLUMNS, CAUSE_DRAW_DUE
                       P_MODEL, P_MU_R, P_MU_S, S_CAUSE, S_CODE, S_I, S_J, S_LOGN, S_NEED, S_RESUME, S_STEP,
                       STAGE_BONDS, STAGE_CONTACTS, STAGE_INTEGRATE, ST_LOG_FULL, ST_OK, ST_UNSTABLE,
                       T_E, T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX, T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W,
-                      TQ_ROLL, RC_F, RC_T1, RC_T2, RC_MR1, RC_MR2, RB_BREAK_POS, RB_BREAK_STRAIN, RB_FL, RB_TL, RB_TR,
+                      TQ_ROLL, RC_F, RC_C, RC_MR, RB_BREAK_POS, RB_BREAK_STRAIN, RB_FL, RB_TL, RB_TR,
                       E_ENTRY)
 from ..physics.bond import bond_step
-from ..physics.contact import contact_force, limited_spin, root
+from ..physics.contact import body_torque, contact_force, limited_spin, root
 from ..physics.walls import schedule_velocity, wall_gap
 from .neighbor import rebuild
 
@@ -127,20 +127,16 @@ def collect_breaks(step, start, pid, B, LOG, status):
 
 
 @inline_kernel
-def put_contact(e, res, nh, touch, Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, mr1, mr2, hx, hy, hz):
-    """A touching entry's loads to its result slots ``res[e, RC_*]``, its new history, touch = 1
-    (CPU and CUDA kernels alike)."""
+def put_contact(e, res, nh, touch, Fx, Fy, Fz, Cx, Cy, Cz, mr, hx, hy, hz):
+    """A touching entry's loads to its result slots ``res[e, RC_*]`` (force, n × F_t, μ_r |F_n,el|),
+    its new history, touch = 1 (CPU and CUDA kernels alike)."""
     res[e, RC_F] = Fx
     res[e, RC_F + 1] = Fy
     res[e, RC_F + 2] = Fz
-    res[e, RC_T1] = T1x
-    res[e, RC_T1 + 1] = T1y
-    res[e, RC_T1 + 2] = T1z
-    res[e, RC_T2] = T2x
-    res[e, RC_T2 + 1] = T2y
-    res[e, RC_T2 + 2] = T2z
-    res[e, RC_MR1] = mr1
-    res[e, RC_MR2] = mr2
+    res[e, RC_C] = Cx
+    res[e, RC_C + 1] = Cy
+    res[e, RC_C + 2] = Cz
+    res[e, RC_MR] = mr
     nh[e, 0] = hx
     nh[e, 1] = hy
     nh[e, 2] = hz
@@ -428,14 +424,12 @@ N_PAIR_ROW = 8
 C_NROWS = C_ROW + N_PAIR_ROW
 # scratch rows of the results (contact_force's return tuple, in its order; then the overlap)
 R_F = 0            # 3 rows: force on i
-R_T1 = 3           # 3 rows: torque on i
-R_T2 = 6           # 3 rows: torque on j
-R_H = 9            # 3 rows: new tangential displacement
-R_FEL = 12
-R_MR1 = 13
-R_MR2 = 14
-R_OV = 15          # overlap (for the guard)
-R_NROWS = 16
+R_C = 3            # 3 rows: n × F_t
+R_H = 6            # 3 rows: new tangential displacement
+R_FEL = 9
+R_MR = 10          # μ_r |F_n,el|
+R_OV = 11          # overlap (for the guard)
+R_NROWS = 12
 
 
 @inline_kernel
@@ -467,7 +461,7 @@ def pair_contacts(g, o, S, k, row, dt):
     dd = root(ex * ex + ey * ey + ez * ez)
     inv = 1.0 / dd
     ov = rs - dd
-    (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel, mr1, mr2) = contact_force(
+    (Fx, Fy, Fz, Cx, Cy, Cz, hx, hy, hz, fel, mr) = contact_force(
         ex * inv, ey * inv, ez * inv, ov, ri, rj, ri * rj / rs, mi * mj / (mi + mj),
         g[C_VI * S + k], g[(C_VI + 1) * S + k], g[(C_VI + 2) * S + k],
         g[C_WI * S + k], g[(C_WI + 1) * S + k], g[(C_WI + 2) * S + k],
@@ -478,18 +472,14 @@ def pair_contacts(g, o, S, k, row, dt):
     o[R_F * S + k] = Fx
     o[(R_F + 1) * S + k] = Fy
     o[(R_F + 2) * S + k] = Fz
-    o[R_T1 * S + k] = T1x
-    o[(R_T1 + 1) * S + k] = T1y
-    o[(R_T1 + 2) * S + k] = T1z
-    o[R_T2 * S + k] = T2x
-    o[(R_T2 + 1) * S + k] = T2y
-    o[(R_T2 + 2) * S + k] = T2z
+    o[R_C * S + k] = Cx
+    o[(R_C + 1) * S + k] = Cy
+    o[(R_C + 2) * S + k] = Cz
     o[R_H * S + k] = hx
     o[(R_H + 1) * S + k] = hy
     o[(R_H + 2) * S + k] = hz
     o[R_FEL * S + k] = fel
-    o[R_MR1 * S + k] = mr1
-    o[R_MR2 * S + k] = mr2
+    o[R_MR * S + k] = mr
 
 
 @kernel
@@ -602,9 +592,7 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
                     continue
                 kk = k & (SIMD_PAIRS - 1)
                 put_contact(e, res, nbr_h, touch, o[R_F * S + kk], o[(R_F + 1) * S + kk], o[(R_F + 2) * S + kk],
-                            o[R_T1 * S + kk], o[(R_T1 + 1) * S + kk], o[(R_T1 + 2) * S + kk],
-                            o[R_T2 * S + kk], o[(R_T2 + 1) * S + kk], o[(R_T2 + 2) * S + kk],
-                            o[R_MR1 * S + kk], o[R_MR2 * S + kk],
+                            o[R_C * S + kk], o[(R_C + 1) * S + kk], o[(R_C + 2) * S + kk], o[R_MR * S + kk],
                             o[R_H * S + kk], o[(R_H + 1) * S + kk], o[(R_H + 2) * S + kk])
                 if o[R_OV * S + kk] > guard * min(rad[i], rad[j]):
                     overlap_error(c, e, i, j, chunk_err)
@@ -621,12 +609,12 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
                         nbr_h[e, 1] = 0.0
                         nbr_h[e, 2] = 0.0
                     continue
-                (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, fel, mr1, mr2) = contact_force(
+                (Fx, Fy, Fz, Cx, Cy, Cz, hx, hy, hz, fel, mr) = contact_force(
                     nx, ny, nz, -gap, ri, 0.0, ri, mass[i],
                     v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
                     wv[q, 0], wv[q, 1], wv[q, 2], 0.0, 0.0, 0.0,
                     nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2], pair_row(ptab, mat[i], wmat[q]), dt)
-                put_contact(e, res, nbr_h, touch, Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, mr1, mr2, hx, hy, hz)
+                put_contact(e, res, nbr_h, touch, Fx, Fy, Fz, Cx, Cy, Cz, mr, hx, hy, hz)
                 wf_chunk[c, q, 0] -= Fx
                 wf_chunk[c, q, 1] -= Fy
                 wf_chunk[c, q, 2] -= Fz
@@ -635,10 +623,13 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
 
 
 @inline_kernel
-def gather_loads(i, fx, fy, fz, stages, nbr_off, nbr_j, res, touch, rev_off, rev, adj_off, adj_b, bL, bstate, bres):
+def gather_loads(i, fx, fy, fz, stages, nbr_off, nbr_j, res, touch, rev_off, rev, adj_off, adj_b, bL, bstate, bres,
+                 rad, w):
     """Particle i's loads from its elements' result slots, added to its own load (fx, fy, fz)
     in one fixed order: the contacts it is the partner of (ascending entry), the contacts it
-    owns (summed from zero, then added), its bonds (ascending slot; broken ones skipped).
+    owns (summed from zero, then added), its bonds (ascending slot; broken ones skipped).  Of
+    the contacts it sums n × F_t and μ_r |F_n,el|; its contact torque then follows from its
+    radius and spin, :func:`~dembpm.physics.contact.body_torque` (theory.md (22), (23)).
     ``stages``: the stage mask (contacts, bonds).  Returns (fx, fy, fz, tx, ty, tz, troll).
     The CPU kernels and the CUDA backend (a device version of this very function) both call it,
     so the two sum identically whatever the blocks and threads."""
@@ -647,39 +638,40 @@ def gather_loads(i, fx, fy, fz, stages, nbr_off, nbr_j, res, touch, rev_off, rev
     tz = 0.0
     troll = 0.0
     if (stages & STAGE_CONTACTS) != 0:
+        cx = 0.0
+        cy = 0.0
+        cz = 0.0
+        mr = 0.0
         for q in range(max(rev_off[i], 0), rev_off[i + 1]):     # contacts of lower owners
             e = rev[q]
             if e >= 0 and touch[e] != 0:                      # (e >= 0 always: NONNEG)
                 fx -= res[e, RC_F]
                 fy -= res[e, RC_F + 1]
                 fz -= res[e, RC_F + 2]
-                tx += res[e, RC_T2]
-                ty += res[e, RC_T2 + 1]
-                tz += res[e, RC_T2 + 2]
-                troll += res[e, RC_MR2]
+                cx += res[e, RC_C]
+                cy += res[e, RC_C + 1]
+                cz += res[e, RC_C + 2]
+                mr += res[e, RC_MR]
         ox = 0.0
         oy = 0.0
         oz = 0.0
-        otx = 0.0
-        oty = 0.0
-        otz = 0.0
-        oroll = 0.0
+        ocx = 0.0
+        ocy = 0.0
+        ocz = 0.0
+        omr = 0.0
         for e in range(max(nbr_off[i], 0), nbr_off[i + 1]):     # own contacts, summed, then added
             if touch[e] != 0:
                 ox += res[e, RC_F]
                 oy += res[e, RC_F + 1]
                 oz += res[e, RC_F + 2]
-                otx += res[e, RC_T1]
-                oty += res[e, RC_T1 + 1]
-                otz += res[e, RC_T1 + 2]
-                oroll += res[e, RC_MR1]
+                ocx += res[e, RC_C]
+                ocy += res[e, RC_C + 1]
+                ocz += res[e, RC_C + 2]
+                omr += res[e, RC_MR]
         fx += ox
         fy += oy
         fz += oz
-        tx += otx
-        ty += oty
-        tz += otz
-        troll += oroll
+        tx, ty, tz, troll = body_torque(rad[i], cx + ocx, cy + ocy, cz + ocz, mr + omr, w[i, 0], w[i, 1], w[i, 2])
     if (stages & STAGE_BONDS) != 0:
         for q in range(max(adj_off[i], 0), adj_off[i + 1]):     # bonds, ascending slot
             b = adj_b[q]
@@ -829,7 +821,8 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                             fy += fext[i, 1]
                             fz += fext[i, 2]
                         fx, fy, fz, tx, ty, tz, troll = gather_loads(i, fx, fy, fz, stages, nbr_off, nbr_j, res, touch,
-                                                                     rev_off, rev, adj_off, adj_b, bL, bstate, bres)
+                                                                     rev_off, rev, adj_off, adj_b, bL, bstate, bres,
+                                                                     rad, w)
                         f[i, 0] = fx
                         f[i, 1] = fy
                         f[i, 2] = fz

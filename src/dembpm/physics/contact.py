@@ -3,12 +3,17 @@
 Each sub-model is a small pure function of scalars returning a tuple of floats: they compile
 with :data:`dembpm._jit.body` for the CPU kernels and with ``numba.cuda.jit(device=True)`` for a
 GPU kernel unchanged (no NumPy, no allocation).  A model composes them for one contact: it
-returns the force on body 1 (body 2 receives the opposite force) and the torques on both
-bodies.  Each pair is computed once per step, by the kernel that owns the pair.
+returns the force on body 1 (body 2 receives the opposite force) and what the torques on both
+bodies are made of: n × F_t and the rolling friction's μ_r |F_n,el|, without the bodies' radii
+and spins.  Each pair is computed once per step, by the kernel that owns the pair; each body's
+torque follows from its sums of those over its contacts, its radius and its spin
+(:func:`body_torque`), when the engine gathers its loads: the rolling torque's square root and
+division once per body instead of twice per contact, 7 result slots per contact instead of 11.
 
 Registry: a contact model has an id (:mod:`dembpm.layout`, ``HERTZ_MINDLIN``, ``HOOKE``) stored
 per material pair in the pair table (column ``P_MODEL``); :func:`contact_force` and
-:func:`contact_energy` dispatch on it, and the kernels and diagnostics call only those two.
+:func:`contact_energy` dispatch on it, and the kernels and diagnostics call only those two (and
+:func:`body_torque`, which is the same for every model).
 See ARCHITECTURE.md "How to add a contact model".
 
 ==================  ====  ===========================================================  ==========
@@ -20,13 +25,23 @@ model               id    normal law / tangential stiffness                     
 
 Shared by both: contact-point velocity (12), history rotation (17), the tangential spring with
 its damping (18), the Coulomb limit (21), rolling friction (22) and the torques (23)
-(:func:`tangential_and_torques`).
+(:func:`tangential_loads`; the torques on each body from its radius and spin:
+:func:`body_torque`).
 """
 import math
 
 from .._jit import body, helper
 from ..layout import (HERTZ_MINDLIN, HOOKE, P_BETA, P_ESTAR, P_GSTAR, P_KN, P_KT,  # noqa: F401
                       P_MODEL, P_MU_R, P_MU_S)
+
+#: positions in :func:`contact_force`'s result tuple (tests and callers that index it; the
+#: kernels unpack it by name)
+CF_F = slice(0, 3)                   # force on 1 [N]
+CF_C = slice(3, 6)                   # n × F_t [N]
+CF_H = slice(6, 9)                   # new stored tangential displacement [m]
+CF_FEL = 9                           # |F_n,el| [N]
+CF_MR = 10                           # μ_r |F_n,el| [N]
+CF_LEN = 11
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
 HERTZ_DAMPING = 2.0 * SQRT_5_6       # prefactor of the Hertz–Mindlin dashpots (15), (18)
@@ -114,13 +129,25 @@ def coulomb_limit(fx, fy, fz, fmax):
 
 
 @helper
-def rolling_torque(mu_r, R, fn_el, wx, wy, wz):
-    """Rolling friction, theory.md (22): M_r = −μ_r R |F_n,el| ω/|ω| on a body with its own spin ω."""
+def rolling_torque(M, wx, wy, wz):
+    """Rolling friction, theory.md (22): −M ω/|ω| on a body with its own spin ω, M the size
+    (μ_r R |F_n,el|, or the sum of it over the body's contacts: they all point along −ω̂)."""
     w2 = wx * wx + wy * wy + wz * wz
     if w2 == 0.0:
         return 0.0, 0.0, 0.0
-    s = -mu_r * R * fn_el / math.sqrt(w2)
+    s = -M / math.sqrt(w2)
     return s * wx, s * wy, s * wz
+
+
+@helper
+def body_torque(R, cx, cy, cz, mr, wx, wy, wz):
+    """The contact torque on a body of radius R and spin ω, theory.md (22), (23): from C = n × F_t
+    and m_r = μ_r |F_n,el| of one contact — or their sums over all the body's contacts, as the
+    engine gathers them — the torque R C − R m_r ω̂ and the size R m_r of its rolling part (for
+    the spin limit (22a)).  Returns (T_x, T_y, T_z, M_r)."""
+    M = R * mr
+    rx, ry, rz = rolling_torque(M, wx, wy, wz)
+    return R * cx + rx, R * cy + ry, R * cz + rz, M
 
 
 @helper
@@ -164,12 +191,12 @@ def tangential_force(sx, sy, sz, ux, uy, uz, St, damp, beta, mstar, vtx, vty, vt
 
 
 @helper
-def tangential_and_torques(nx, ny, nz, fn, fel, St, damp, beta, mstar, mu_s, mu_r, R1, R2,
-                           vtx, vty, vtz, w1x, w1y, w1z, w2x, w2y, w2z, hx, hy, hz, dt):
+def tangential_loads(nx, ny, nz, fn, fel, St, damp, beta, mstar, mu_s, mu_r, vtx, vty, vtz, hx, hy, hz, dt):
     """The part both contact models share, given the normal force ``fn`` on 1 along n, the elastic
     normal force magnitude ``fel`` and the tangential stiffness ``St``: history rotation and
-    increment (17), spring with damping (18) or the Coulomb limit (21), torques (23) with each
-    body's rolling friction (22).  Returns the 15-tuple of :func:`contact_force`."""
+    increment (17), spring with damping (18) or the Coulomb limit (21), the lever-free torque
+    C = n × F_t of (23) and the rolling friction's m_r = μ_r |F_n,el| of (22).  Returns the tuple
+    of :func:`contact_force`."""
     Fnx = fn * nx
     Fny = fn * ny
     Fnz = fn * nz
@@ -182,15 +209,9 @@ def tangential_and_torques(nx, ny, nz, fn, fel, St, damp, beta, mstar, mu_s, mu_
     sz = St * uz
     Ftx, Fty, Ftz, gx, gy, gz = tangential_force(sx, sy, sz, ux, uy, uz, St, damp, beta, mstar,
                                                  vtx, vty, vtz, mu_s * abs(fn))
-    cx = ny * Ftz - nz * Fty
-    cy = nz * Ftx - nx * Ftz
-    cz = nx * Fty - ny * Ftx
-    rx, ry, rz = rolling_torque(mu_r, R1, fel, w1x, w1y, w1z)
-    qx, qy, qz = rolling_torque(mu_r, R2, fel, w2x, w2y, w2z)
     return (Fnx + Ftx, Fny + Fty, Fnz + Ftz,
-            R1 * cx + rx, R1 * cy + ry, R1 * cz + rz,
-            R2 * cx + qx, R2 * cy + qy, R2 * cz + qz,
-            gx, gy, gz, fel, mu_r * R1 * fel, mu_r * R2 * fel)
+            ny * Ftz - nz * Fty, nz * Ftx - nx * Ftz, nx * Fty - ny * Ftx,
+            gx, gy, gz, fel, mu_r * fel)
 
 
 @body
@@ -244,16 +265,17 @@ def contact_force(nx, ny, nz, overlap, R1, R2, Rstar, mstar,
     (the N_PAIR_COLUMNS values in column order, :mod:`dembpm.layout`): the one entry point the
     kernels call.  theory.md (12), (14)–(18) or (20), (21)–(23).
 
-    Returns (Fx, Fy, Fz, T1x, T1y, T1z, T2x, T2y, T2z, hx, hy, hz, Fn_el, Mr1, Mr2): the force on
-    1 (2 receives −F), the torques on 1 and 2 (R_i n × F_t plus each body's own rolling torque), the
-    updated stored tangential displacement, the elastic normal force magnitude and the sizes
-    μ_r R_i |F_n,el| of the two rolling torques (for the spin limit (22a) of the integrator).  A wall is
-    body 2 with R2 = 0, zero spin, Rstar = R1 and mstar = m1."""
+    Returns (Fx, Fy, Fz, Cx, Cy, Cz, hx, hy, hz, Fn_el, m_r): the force on 1 (2 receives −F), the
+    lever-free torque C = n × F_t (each body's torque is R_i C plus its own rolling torque,
+    theory.md (23), (22): :func:`body_torque` gives it from C and m_r — for one contact, or for a
+    body's sums of them, as the engine gathers its contacts), the updated stored tangential
+    displacement, the elastic normal force magnitude and m_r = μ_r |F_n,el|.  A wall is body 2 with
+    R2 = 0, zero spin, Rstar = R1 and mstar = m1."""
     vn, vtx, vty, vtz = contact_velocity(nx, ny, nz, R1, R2, v1x, v1y, v1z, w1x, w1y, w1z,
                                          v2x, v2y, v2z, w2x, w2y, w2z)
     fn, fel, St, damp = normal_law(row, overlap, Rstar, mstar, vn)
-    return tangential_and_torques(nx, ny, nz, fn, fel, St, damp, row[P_BETA], mstar, row[P_MU_S], row[P_MU_R],
-                                  R1, R2, vtx, vty, vtz, w1x, w1y, w1z, w2x, w2y, w2z, hx, hy, hz, dt)
+    return tangential_loads(nx, ny, nz, fn, fel, St, damp, row[P_BETA], mstar, row[P_MU_S], row[P_MU_R],
+                            vtx, vty, vtz, hx, hy, hz, dt)
 
 
 def hertz_row(Estar, Gstar, beta, mu_s, mu_r) -> tuple:
