@@ -422,14 +422,13 @@ C_H = 19           # 3 rows: stored tangential displacement
 C_ROW = 22         # N_PAIR_ROW rows: the pair-table row, in pair_row's order
 N_PAIR_ROW = 8
 C_NROWS = C_ROW + N_PAIR_ROW
-# scratch rows of the results (contact_force's return tuple, in its order; then the overlap)
+# scratch rows of the results (contact_force's return tuple, in its order, less |F_n,el|; then the overlap)
 R_F = 0            # 3 rows: force on i
 R_C = 3            # 3 rows: n × F_t
 R_H = 6            # 3 rows: new tangential displacement
-R_FEL = 9
-R_MR = 10          # μ_r |F_n,el|
-R_OV = 11          # overlap (for the guard)
-R_NROWS = 12
+R_MR = 9           # μ_r |F_n,el|  (|F_n,el| itself is not kept: nothing reads it)
+R_OV = 10          # overlap (for the guard)
+R_NROWS = 11
 
 
 @inline_kernel
@@ -478,7 +477,6 @@ def pair_contacts(g, o, S, k, row, dt):
     o[R_H * S + k] = hx
     o[(R_H + 1) * S + k] = hy
     o[(R_H + 2) * S + k] = hz
-    o[R_FEL * S + k] = fel
     o[R_MR * S + k] = mr
 
 
