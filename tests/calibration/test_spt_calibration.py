@@ -48,7 +48,7 @@ def test_target_is_reproduced_exactly(target):
 
 
 def test_post_crush_zero_scores_the_broken_granule_as_zero(target):
-    pr = SPTProblem(SMALL, SPACE, target, **{**SETTINGS, "post_crush": "zero"})
+    pr = SPTProblem(SMALL, SPACE, target, **{**SETTINGS, "post_crush": "zero", "stop_at_crush": False})
     out = pr.evaluate(TRUTH)
     u, F = np.array(out["curve"]["displacement_m"]), np.array(out["curve"]["force_N"])
     uc = out["summary"]["crushing_displacement_m"]
@@ -58,18 +58,22 @@ def test_post_crush_zero_scores_the_broken_granule_as_zero(target):
     assert out["objective"] == pytest.approx(objective(target, u, Fz), rel=1e-14)
     assert out["objective"] > 0                                     # the target is the raw curve
     assert pr.fingerprint() == SPTProblem(SMALL, SPACE, target, **SETTINGS).fingerprint()   # same simulation
+    early = SPTProblem(SMALL, SPACE, target, **{**SETTINGS, "post_crush": "zero"})       # stops at the crush:
+    assert early.stop_at_crush and early.fingerprint() != pr.fingerprint()             # its curves end there
 
 
 def test_stored_runs_are_rescored_for_a_new_target(target, tmp_path):
     """The store keys runs by the simulation; a new target curve, objective, post-crush rule or
-    narrower domain reuses them and scores them afresh."""
+    narrower domain reuses them and scores them afresh (a post_crush "zero" problem without the
+    early stop: with it, its runs end at the crushing point and are its own)."""
     a = SPTProblem(SMALL, SPACE, target, **SETTINGS)
     ra = Evaluator(a, None, tmp_path / "s.sqlite").evaluate([TRUTH])[0]
     assert ra.objective == 0.0
     narrow = ParameterSpace([Parameter("E_poraver", "core_youngs_modulus", 4e8, 6e8, "Pa"),
                              Parameter("eb_poraver_poraver", "bond.core-core.breakage_strain", 3e-3, 4e-3)])
     shifted = Curve(target.displacement_m, target.force_N + 1.0, "shifted")
-    b = SPTProblem(SMALL, narrow, shifted, **{**SETTINGS, "objective_kind": "nrmse", "post_crush": "zero"})
+    b = SPTProblem(SMALL, narrow, shifted, **{**SETTINGS, "objective_kind": "nrmse", "post_crush": "zero",
+                                              "stop_at_crush": False})
     ev = Evaluator(b, None, tmp_path / "s.sqlite")
     rb = ev.evaluate([TRUTH])[0]
     assert ev.computed == 0 and rb.source == "store"

@@ -79,3 +79,84 @@ def test_overlap_warning_beyond_the_hertz_guideline():
     assert overlap_warning(u, np.full(51, 0.02)) is None
     w = overlap_warning(u, np.linspace(0.02, 0.06, 51))
     assert w is not None and "from 2.6 mm" in w and "up to 6 %" in w     # first point above 4 %: u = 2.6 mm
+
+
+# ---------------------------------------------------------------- rule (46) read in order (online)
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+from dembpm.scenarios.analysis import crush_decision  # noqa: E402
+
+
+def _first_decision(u, F, b, **kw):
+    for k in range(len(F)):
+        cp = crush_decision(u, F, b, k, **kw)
+        if cp is not None:
+            return k, cp
+    return None, None
+
+
+@st.composite
+def curves(draw):
+    n = draw(st.integers(3, 60))
+    du = draw(st.lists(st.floats(0.5e-6, 5e-6), min_size=n - 1, max_size=n - 1))
+    u = np.concatenate([[0.0], np.cumsum(du)])
+    F = np.array(draw(st.lists(st.floats(0.0, 30.0), min_size=n, max_size=n)))
+    b0 = draw(st.integers(1, 400))
+    losses = draw(st.lists(st.integers(0, 40), min_size=n - 1, max_size=n - 1))
+    b = np.maximum(b0 - np.concatenate([[0], np.cumsum(losses)]), 0).astype(float)
+    margin = draw(st.sampled_from([0.0, 3e-6, 2e-5, np.inf]))
+    return u, F, b, margin
+
+
+@settings(max_examples=150, deadline=None)
+@given(curves())
+def test_crushing_point_is_the_first_decision_and_stays(c):
+    """crushing_point of a whole curve is what crush_decision decides first, and every longer
+    prefix from there gives it too (the SPT's early stop asks crush_decision; the summary and J
+    use crushing_point)."""
+    u, F, b, margin = c
+    k, cp = _first_decision(u, F, b, margin=margin)
+    full = crushing_point(u, F, b, margin=margin)
+    if k is None:
+        return
+    assert full == cp
+    assert crushing_point(u[:k + 1], F[:k + 1], b[:k + 1], margin=margin) == cp
+    for j in range(k + 1, len(F)):        # a longer curve keeps it
+        assert crushing_point(u[:j + 1], F[:j + 1], b[:j + 1], margin=margin) == cp
+
+
+def test_online_rule_on_typical_curves():
+    u = np.linspace(0, 0.4e-3, 201)
+    # chatter at first touch breaks no bond: no crush; the later drop with broken bonds is one
+    F = 40 * u / 0.3e-3
+    F[3:6] = [0.5, 0.1, 0.1]
+    F[u > 0.3e-3] = 3.0
+    b = np.where(u > 0.3e-3, 2000.0, 3000.0)
+    cp = crushing_point(u, F, b)
+    assert cp.rule == "force-drop" and cp.displacement_m == pytest.approx(0.3e-3, abs=2.1e-6)
+    k, dec = _first_decision(u, F, b)
+    assert dec == cp and u[k] > 0.3e-3 and u[k] < 0.31e-3           # decided at the drop
+    # the same drop without a broken bond is no crush (debris sliding, chatter)
+    assert crushing_point(u, F, np.full_like(u, 3000.0)).rule == "maximum"
+    # bonds lost before any load (pre-stressed bonds going at once) are no collapse ...
+    G = 1e4 * u + 5e6 * u ** 2
+    pre = np.where(np.arange(len(u)) >= 1, 2250.0, 3000.0)           # 25 % at the first output
+    collapse = 1500 / (1 + np.exp(-(u - 0.25e-3) / 0.005e-3))
+    cp = crushing_point(u, G, pre - collapse, margin=0.05e-3)
+    assert cp.rule == "bond-collapse" and cp.displacement_m == pytest.approx(0.25e-3, abs=4e-6)
+    k, dec = _first_decision(u, G, pre - collapse, margin=0.05e-3)
+    assert dec == cp and u[k] == pytest.approx(cp.displacement_m + 0.05e-3, abs=2.1e-6)   # the margin
+    # ... unless the granule falls apart: all but 5 % of the bonds gone decides at once
+    gone = np.where(np.arange(len(u)) >= 2, 10.0, 3000.0)
+    k, dec = _first_decision(u, G, gone, margin=np.inf)
+    assert k == 2 and dec.rule == "bond-collapse" and dec.index == 1
+    # a steeper loss within the margin replaces the first one; beyond it, it does not
+    two = 3000 - 300 / (1 + np.exp(-(u - 0.1e-3) / 0.003e-3)) - 900 / (1 + np.exp(-(u - 0.2e-3) / 0.003e-3))
+    assert crushing_point(u, G, two, margin=0.15e-3).displacement_m == pytest.approx(0.2e-3, abs=4e-6)
+    assert crushing_point(u, G, two, margin=0.05e-3).displacement_m == pytest.approx(0.1e-3, abs=4e-6)
+    assert crushing_point(u, G, two).displacement_m == pytest.approx(0.2e-3, abs=4e-6)    # margin ∞: steepest
+
+
+def test_bad_margin():
+    with pytest.raises(ParameterError, match="margin"):
+        crushing_point([0, 1], [0, 1], [3, 2], margin=-1.0)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import os
 import contextlib
 import signal
@@ -103,9 +104,19 @@ def _open_out(out, stack):
     return stack.enter_context(RunLog(out))
 
 
+def _parallelism(ex) -> int:
+    """How many runs the executor runs at once (what a "bayes" round should fill)."""
+    for attr in ("workers", "_max_workers"):
+        n = getattr(ex, attr, None)
+        if isinstance(n, int) and n > 0:
+            return n
+    return 16 if hasattr(ex, "flush") else 1          # a GPU batch: many at once; serial: one
+
+
 @_logged
 def cmd_calibrate(a, stack) -> int:
     from .calibrate import calibrate
+    from .config import optimizer_options
     from ..errors import Interrupted
     from .evaluator import Evaluator
     from .report import calibration_report, write_json
@@ -113,34 +124,46 @@ def cmd_calibrate(a, stack) -> int:
     problem, space = objs["problem"], objs["space"]
     unit = "N²" if problem.objective_kind == "sse" else "(-)"
     prog = Progress(a.json)
-    init = [space.from_preset(objs["preset"])] if cfg["pso"].get("start_from_preset") else None
+    unc = cfg["uncertainty"]
     with _executor(cfg) as ex:                  # a scheduler that cannot be reached: nothing written
+        options, seed, from_preset = optimizer_options(cfg, objs, _parallelism(ex))
+        init = [space.from_preset(objs["preset"])] if from_preset else None
+        method = cfg["optimizer"].get("method", "pso")
         runlog = _open_out(out, stack)
-        write_json(os.path.join(out, "study.json"), {"command": "calibrate", "config": cfg,
+        write_json(os.path.join(out, "study.json"), {"command": "calibrate", "config": cfg, "method": method,
+                                                     "options": options.__dict__,
                                                      "problem": problem.describe(),
                                                      "fingerprint": problem.fingerprint(),
                                                      "store": os.path.abspath(store)})
         ev = Evaluator(problem, ex, store, workers_write=cfg["study"].get("scheduler") is None,
                        stop_after=a.stop_after)
         if not a.json:
+            how = ("particle swarm (MATLAB semantics)" if method == "pso" else
+                   f"bayes (batches of {options.batch_size} points, budget {options.resolved(len(space))[1]})")
+            k = getattr(problem, "granules", 1)
             print(f"calibrating {', '.join(space.names)} of preset {problem.preset.name} against "
                   f"'{problem.curve.name}' ({len(problem.curve.displacement_m)} points, objective "
-                  f"{problem.objective_kind}); granule {problem.describe()['granule']['n_particles']} particles; "
-                  f"store {store}", flush=True)
+                  f"{problem.objective_kind}) by {how}; granule {problem.describe()['granule']['n_particles']} particles"
+                  f"{f', {k} granules per point' if k > 1 else ''}; store {store}", flush=True)
         try:
-            res = calibrate(ev, objs["pso"], seed=cfg["pso"].get("seed", 0), initial=init,
-                            callback=lambda st: prog.iteration(st, unit))
+            res = calibrate(ev, options, seed=seed, initial=init, callback=lambda st: prog.iteration(st, unit),
+                            uncertainty=unc.get("intervals", True), check=unc.get("check", True))
         except (Interrupted, KeyboardInterrupt) as e:
             return _stopped(e, ev, store)
     paths = calibration_report(res, problem, out)
     paths["run_log"] = runlog.path
+    for w in res.warnings:
+        logging.getLogger(__name__).warning(w)          # into run.log
     if a.json:
         print(json.dumps(res.to_dict(), default=float))
+        for w in res.warnings:
+            print(f"warning: {w}", file=sys.stderr)
         return 0
     print(f"best J {res.objective:.6g} {unit}: " + ", ".join(f"{k} = {v:.6g} {space[k].unit}"
                                                               for k, v in res.best.items()))
-    print(f"{res.message} (exit flag {res.exitflag}); {res.iterations} iterations, {res.evaluations} evaluations "
-          f"({res.computed} computed, {res.served} from the store, {res.failed} failed) in {res.wall_time_s:.1f} s")
+    print(f"{res.message} (exit flag {res.exitflag}); {res.iterations} {'iterations' if res.method == 'pso' else 'rounds'}, "
+          f"{res.evaluations} points, {res.spts} runs ({res.computed} computed, {res.served} from the store, "
+          f"{res.failed} failed) in {res.wall_time_s:.1f} s")
     if res.best_record is not None and res.best_record.summary:
         s = res.best_record.summary
         F, u = problem.curve.peak
@@ -149,6 +172,20 @@ def cmd_calibrate(a, stack) -> int:
         found = (f"crushing {Fs:.3f} N at {us * 1e3:.4f} mm" if Fs is not None and us is not None
                  else "no crushing point")
         print(f"{what}: {found} (experiment {F:.3f} N at {u * 1e3:.4f} mm)")
+    iv = res.intervals
+    if iv is not None:
+        print(f"intervals (region where the model's J ≤ {iv.threshold:.4g} {unit} = its best {iv.model_best:.4g} + "
+              f"SE {iv.se:.3g} from the {iv.se_source}):")
+        for p in space:
+            op = f"  (reaches the {' and '.join(iv.open_at[p.name])} bound)" if iv.open_at[p.name] else ""
+            print(f"  {p.name:28s} {iv.best[p.name]:.5g} in [{iv.lo[p.name]:.5g}, {iv.hi[p.name]:.5g}] {p.unit}{op}")
+        if iv.checks:
+            agree = sum(c["agrees"] for c in iv.checks)
+            print(f"  checked by {len(iv.checks)} evaluations inside and outside: {agree} agree")
+    for w in res.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    if not res.warnings:
+        print("no warnings: the best point is inside the domain and within the noise level of J")
     print(f"results: {os.path.abspath(out)}")
     for k, v in paths.items():
         print(f"  {k:15s} {v}")

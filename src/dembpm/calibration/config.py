@@ -39,6 +39,26 @@
     max_strain = 0.3                     # optional (default: just past the last curve point)
     granules = 5                         # ensemble objective: mean J over the granules of seeds
                                          # seed … seed+4 (default 1: one granule)
+    stop_at_crush = true                 # end each SPT where its crushing point is decided (J is the
+                                         # full run's; default: on with post_crush = "zero")
+    crush_margin = 0.1                   # rule (46)'s margin, fraction of the granule height
+
+    [optimizer]
+    method = "pso"                       # "pso" (the study's: options in [pso]) or "bayes"
+    # "bayes" (theory.md (56)):
+    seed = 0
+    batch_size = 4                       # q points per round (default: fills the workers)
+    initial_points = 10                  # Latin-hypercube design (default max(5·n, q))
+    max_evaluations = 60                 # budget of points (default initial + 20·n)
+    max_rounds = 50                      # optional
+    ei_tolerance = 1e-3                  # stop: largest expected improvement (ln J) below this …
+    stall_rounds = 3                     # … for this many rounds (and no better point)
+    min_evaluations = 30                 # not before this many points (default initial + 10·n)
+    start_from_preset = false            # first design point at the preset's values
+
+    [uncertainty]
+    intervals = true                     # an interval for every parameter (theory.md (58))
+    check = true                         # evaluate points inside and outside each interval
 
     [pso]                                # MATLAB particleswarm options
     seed = 0
@@ -72,6 +92,7 @@ import os
 from ..engine.simulation import BACKENDS
 from .._validate import ParameterError, config_value, read_toml, sections
 from ..scenarios import defaults as D
+from .calibrate import METHODS
 
 DEFAULT_CURVE = "coated"              # the study's calibration target
 
@@ -89,7 +110,15 @@ SCHEMA = {
     "spt": {"seed": ("", 0, 2 ** 63 - 1, "int"), "velocity_m_per_s": ("m/s", 0.0, INF, "num"),
             "dt_s": ("s", 0.0, INF, "dt"), "outputs": ("count", 2, 10 ** 7, "int"),
             "max_strain": ("-", 0.0, 0.95, "num"), "threads": ("count", 1, 64, "int"),
-            "granules": ("count", 1, 10 ** 4, "int")},
+            "granules": ("count", 1, 10 ** 4, "int"), "stop_at_crush": ("", None, None, "bool"),
+            "crush_margin": ("fraction of the granule height", 0.0, 1.0, "num0")},
+    "optimizer": {"method": ("", None, None, "str"), "seed": ("", 0, 2 ** 63 - 1, "int"),
+                  "batch_size": ("points", 1, 10 ** 6, "int"), "initial_points": ("points", 2, 10 ** 6, "int"),
+                  "max_evaluations": ("points", 2, 10 ** 9, "int"), "max_rounds": ("rounds", 0, 10 ** 9, "int"),
+                  "ei_tolerance": ("ln J", 0.0, INF, "num0"), "stall_rounds": ("rounds", 1, 10 ** 6, "int"),
+                  "min_evaluations": ("points", 0, 10 ** 9, "int"),
+                  "start_from_preset": ("", None, None, "bool")},
+    "uncertainty": {"intervals": ("", None, None, "bool"), "check": ("", None, None, "bool")},
     "pso": {"seed": ("", 0, 2 ** 63 - 1, "int"), "swarm_size": ("particles", 2, 10 ** 6, "int"),
             "max_iterations": ("iterations", 0, 10 ** 9, "int"),
             "max_stall_iterations": ("iterations", 1, 10 ** 9, "int"),
@@ -143,6 +172,14 @@ def resolve(raw: dict, base_dir: str = ".") -> dict:
     if c not in ("coated", "uncoated") and not os.path.isabs(c):
         c = os.path.join(base_dir, c)
     t["curve"] = c
+    om = cfg["optimizer"].get("method", "pso")
+    if om not in METHODS:
+        raise ParameterError(f"[optimizer] method = {om!r} must be one of {', '.join(repr(x) for x in METHODS)}")
+    if om == "pso":
+        extra = sorted(set(cfg["optimizer"]) - {"method"})
+        if extra:
+            raise ParameterError(f"[optimizer] {extra[0]} is an option of method = \"bayes\"; the PSO's options "
+                                 "are in [pso]")
     m = cfg["sensitivity"].get("method", "both")
     if m not in ("oat", "morris", "both"):
         raise ParameterError(f"[sensitivity] method = {m!r} must be \"oat\", \"morris\" or \"both\"")
@@ -183,7 +220,8 @@ def build(cfg: dict) -> dict:
     if "max_displacement_m" in cfg["target"]:
         cur = cur.truncated(cfg["target"]["max_displacement_m"])
     keys = {"seed": "seed", "velocity_m_per_s": "velocity", "dt_s": "dt", "max_strain": "max_strain",
-            "outputs": "outputs", "threads": "threads", "granules": "granules"}              # absent keys: SPTProblem's defaults
+            "outputs": "outputs", "threads": "threads", "granules": "granules", "stop_at_crush": "stop_at_crush",
+            "crush_margin": "crush_margin"}              # absent keys: SPTProblem's defaults
     kw = {keys[k]: v for k, v in cfg["spt"].items() if k in keys}
     for key, name in (("objective", "objective_kind"), ("post_crush", "post_crush")):
         if key in cfg["target"]:
@@ -194,4 +232,24 @@ def build(cfg: dict) -> dict:
     sens = cfg["sensitivity"]
     if isinstance(sens.get("base"), dict):
         space.search(sens["base"])                # names and numbers checked
-    return {"preset": p, "space": space, "curve": cur, "problem": problem, "pso": opts}
+    bayes = None
+    if cfg["optimizer"].get("method", "pso") == "bayes":
+        from .bayes import BayesOptions
+        bo = {k: v for k, v in cfg["optimizer"].items() if k not in ("method", "seed", "start_from_preset")}
+        bayes = BayesOptions(**bo)
+        bayes.resolved(len(space))                # a budget below the initial design: refused now
+    return {"preset": p, "space": space, "curve": cur, "problem": problem, "pso": opts, "bayes": bayes}
+
+
+def optimizer_options(cfg: dict, objs: dict, parallel: int):
+    """(options, seed, start_from_preset) of the configured method; "bayes" without a
+    batch_size gets the points that fill ``parallel`` workers (an ensemble point is K runs)."""
+    if cfg["optimizer"].get("method", "pso") == "pso":
+        return objs["pso"], cfg["pso"].get("seed", 0), cfg["pso"].get("start_from_preset", False)
+    from dataclasses import replace
+    o = objs["bayes"]
+    if "batch_size" not in cfg["optimizer"]:
+        k = getattr(objs["problem"], "granules", 1)
+        o = replace(o, batch_size=max(1, -(-int(parallel) // int(k))))
+        o.resolved(len(objs["space"]))
+    return o, cfg["optimizer"].get("seed", 0), cfg["optimizer"].get("start_from_preset", False)

@@ -65,6 +65,13 @@ class SPTProblem:
     that includes the post-crush points can prefer granules whose bonds break at once.
     The stored curve is always the raw one.
 
+    ``stop_at_crush`` (default: on with ``post_crush = "zero"``): each SPT ends at the output
+    where rule (46) decides its crushing point — nothing after it changes J (the scored force
+    is 0 there, and no later point can move the crushing point), so J is the full run's
+    (tested) at a fraction of the cost (a granule whose bonds all break at once stops within
+    the first outputs).  The stored curve then ends there; the setting is part of the
+    fingerprint.  ``crush_margin`` [fraction of the granule height]: rule (46)'s margin.
+
     ``granules`` = K > 1: the ensemble objective, theory.md (53) — a point is scored by the mean of J over the
     K granules of seeds ``seed, seed + 1, …, seed + K − 1`` (fixed, so the objective stays
     deterministic).  Each granule is a member problem (:attr:`members`: this problem with one
@@ -76,7 +83,8 @@ class SPTProblem:
     def __init__(self, preset, space: ParameterSpace, curve: Curve | None = None, *, objective_kind: str = "sse",
                  seed: int = D.SEED, velocity: float = D.SPT_VELOCITY, dt=None, max_strain: float | None = None,
                  outputs: int = 300, threads: int = 1, granule=None, name: str = "",
-                 post_crush: str = "zero", granules: int = 1):
+                 post_crush: str = "zero", granules: int = 1, stop_at_crush: bool | None = None,
+                 crush_margin: float = D.SPT_CRUSH_MARGIN):
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         if not isinstance(space, ParameterSpace):
             raise V.ParameterError("space must be a ParameterSpace")
@@ -91,6 +99,15 @@ class SPTProblem:
         if post_crush not in POST_CRUSH:
             raise V.ParameterError(f"post_crush must be one of {POST_CRUSH}, got {post_crush!r}")
         self.post_crush = post_crush
+        if stop_at_crush is None:
+            stop_at_crush = post_crush == "zero"
+        if not isinstance(stop_at_crush, bool):
+            raise V.ParameterError(f"stop_at_crush = {stop_at_crush!r} must be true or false")
+        if stop_at_crush and post_crush != "zero":
+            raise V.ParameterError('stop_at_crush = true needs post_crush = "zero": with "raw" the force after the '
+                                   "crushing point counts in J")
+        self.stop_at_crush = stop_at_crush
+        self.crush_margin = V.number("crush_margin", crush_margin, "fraction of the granule height", 0.0, math.inf)
         self.seed = V.integer("seed", seed, 0)
         self.velocity = V.number("velocity", velocity, "m/s", 0.0, math.inf, lo_open=True, hi_open=True)
         self.dt = None if dt is None else V.number("dt", dt, "s", 0.0, math.inf, lo_open=True, hi_open=True)
@@ -130,7 +147,8 @@ class SPTProblem:
             self._members = [SPTProblem(self.preset, self.space, self.curve, objective_kind=self.objective_kind,
                                         seed=s, velocity=self.velocity, dt=self.dt, max_strain=self._max_strain_given,
                                         outputs=self.outputs, threads=self.threads, name=self.name,
-                                        post_crush=self.post_crush) for s in self.ensemble_seeds]
+                                        post_crush=self.post_crush, stop_at_crush=self.stop_at_crush,
+                                        crush_margin=self.crush_margin) for s in self.ensemble_seeds]
         return self._members
 
     def __getstate__(self):                 # members are rebuilt where needed, not shipped to workers
@@ -180,7 +198,8 @@ class SPTProblem:
                 "objective": self.objective_kind, "post_crush": self.post_crush, "seed": self.seed,
                 "velocity_m_per_s": self.velocity,
                 "dt_s": self.dt if self.dt is not None else "advised", "max_strain": self.max_strain,
-                "outputs": self.outputs, "threads": self.threads,
+                "outputs": self.outputs, "threads": self.threads, "stop_at_crush": self.stop_at_crush,
+                "crush_margin": self.crush_margin,
                 **({"ensemble_seeds": self.ensemble_seeds} if self.granules > 1 else {}),
                 "granule": {"n_particles": len(g), "n_bonds": g.n_bonds, "height_m": self.height,
                             "digest": hashlib.sha256(g.position.tobytes() + g.radius.tobytes()
@@ -188,7 +207,8 @@ class SPTProblem:
 
     def fingerprint(self) -> str:
         """What determines the *simulation*: preset, parameter names → preset fields, SPT
-        settings, granule, dembpm version and the digest of the simulation code.  Not the thread count (results are bitwise the same
+        settings (the early stop and the crushing margin included: they decide where a stored
+        curve ends), granule, dembpm version and the digest of the simulation code.  Not the thread count (results are bitwise the same
         on any), nor the bounds, the target curve or the objective: stored runs are re-scored
         (:meth:`score`), so a new target, objective or narrower domain reuses them."""
         d = self.describe()
@@ -206,6 +226,23 @@ class SPTProblem:
             return float(np.mean([self._objective(c) for c in record.curve["members"]]))
         return self._objective(record.curve)
 
+    def noise_level(self, record) -> float | None:
+        """The noise level of J at a point (theory.md (57)): Σᵢ s²(xᵢ), the sample variance over
+        the ensemble's granules of their scored force at each target point — the J that even the
+        true parameters would leave.  None for one granule, a failed point or no target."""
+        from .objective import simulated_at
+        if record is None or record.status != "ok" or self.curve is None or "members" not in record.curve:
+            return None
+        F = []
+        for m, c in zip(self.members, record.curve["members"]):
+            u = np.asarray(c["displacement_m"], float)
+            F.append(simulated_at(u, m.scored_force(u, c["force_N"], c.get("active_bonds")), self.curve.displacement_m))
+        return float(np.sum(np.var(np.array(F), axis=0, ddof=1)))
+
+    def target_sum_of_squares(self) -> float | None:
+        """Σᵢ F_exp(xᵢ)² [N²]: the J of a granule that carries no load."""
+        return None if self.curve is None else float(np.sum(self.curve.force_N ** 2))
+
     def _objective(self, curve: dict) -> float:
         if self.curve is None or not curve:
             return math.nan
@@ -217,7 +254,12 @@ class SPTProblem:
         from ..scenarios.spt import SPT
         p = self.space.apply(self.preset, values)
         return SPT(p, seed=self.seed, velocity=self.velocity, max_strain=self.max_strain, dt=self.dt,
-                   outputs=self.outputs, threads=self.threads, granule=self._granule(), snapshots=0)
+                   outputs=self.outputs, threads=self.threads, granule=self._granule(), snapshots=0,
+                   crush_margin=self.crush_margin, stop_at_crush=self.stop_at_crush)
+
+    def crush_rule(self) -> dict:
+        """The arguments of rule (46) for this problem's granule (its margin in m)."""
+        return {"margin": self.crush_margin * self.height}
 
     def evaluate(self, values: dict) -> dict:
         return self.outcome(values, self.scenario(values).run())
@@ -227,8 +269,8 @@ class SPTProblem:
         s = r.series
         u, F = s["displacement_m"], s["punch_force_N"]
         keep = ("crushing_force_N", "crushing_displacement_m", "crushing_rule", "stiffness_N_per_m",
-                "energy_absorbed_J", "broken_bonds", "n_particles", "n_bonds", "steps", "dt_s", "wall_time_s",
-                "quasi_static_ratio")
+                "energy_absorbed_J", "energy_to_crush_J", "broken_bonds", "n_particles", "n_bonds", "steps", "dt_s",
+                "wall_time_s", "quasi_static_ratio", "stopped_at_crush", "travel_m")
         curve = {"displacement_m": [float(x) for x in u], "force_N": [float(x) for x in F],
                  "active_bonds": [int(b) for b in s["active_bonds"]]}
         return {"objective": self._objective(curve), "summary": {k: r.summary[k] for k in keep}, "curve": curve}
@@ -241,7 +283,7 @@ class SPTProblem:
         if self.post_crush != "zero":
             return F
         from ..scenarios.analysis import crushing_point
-        cp = crushing_point(u, F, bonds)
+        cp = crushing_point(u, F, bonds, **self.crush_rule())
         if cp.rule in ("force-drop", "bond-collapse"):
             return np.where(np.asarray(u) > cp.displacement_m, 0.0, F)
         return F

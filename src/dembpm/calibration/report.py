@@ -83,20 +83,43 @@ def best_curve_plot(curve, record, path, label="best simulation", problem=None):
     return save_png(fig, path)
 
 
+def calibration_summary(result, problem) -> dict:
+    """The calibration's outcome in short (summary.json): method, best point, J, the intervals
+    with their checks, the warnings and diagnostics, the cost."""
+    space = problem.space
+    iv = None if result.intervals is None else result.intervals.to_dict(space)
+    unit = "N²" if getattr(problem, "objective_kind", "sse") == "sse" else "-"
+    return {"kind": "calibration", "method": result.method, "objective_unit": unit,
+            "best": {p.name: {"value": result.best[p.name], "unit": p.unit,
+                              "interval": None if iv is None else [iv["parameters"][p.name]["lo"],
+                                                                   iv["parameters"][p.name]["hi"]]}
+                     for p in space},
+            "objective": result.objective, "trusted": not result.warnings, "warnings": list(result.warnings),
+            "diagnostics": result.diagnostics, "intervals": iv, "exitflag": result.exitflag, "message": result.message,
+            "points": result.evaluations, "runs": result.spts, "computed": result.computed, "served": result.served,
+            "failed": result.failed, "wall_time_s": result.wall_time_s}
+
+
 def calibration_report(result, problem, out: str) -> dict:
-    """Write ``calibration.json``, ``history.csv``, ``objective_history.png`` and
-    ``best_curve.png`` into ``out``."""
+    """Write ``calibration.json`` (everything, with the history), ``summary.json`` (the outcome:
+    best point, intervals, warnings), ``history.csv``, ``objective_history.png``,
+    ``best_curve.png`` and ``uncertainty.png`` into ``out``."""
+    from ..io.jsontext import json_text
     os.makedirs(out, exist_ok=True)
     space = problem.space
     d = result.to_dict()
     d["parameters"] = space.to_dict()["parameters"]
     d["objective_kind"] = getattr(problem, "objective_kind", "")
-    paths = {"summary": write_json(os.path.join(out, "calibration.json"), d)}
+    paths = {"calibration": write_json(os.path.join(out, "calibration.json"), d),
+             "summary": write_text(os.path.join(out, "summary.json"),
+                                   json_text(calibration_summary(result, problem), indent=2))}
     rows = []
     for h in result.history:
         r = {"iteration": h["iteration"], "evaluations": h["evaluations"], "best_objective": h["best"],
-             "mean_objective": h["mean"], "inertia": h["inertia"], "neighborhood": h["neighborhood"],
-             "stall_counter": h["stall"]}
+             "mean_objective": h["mean"]}
+        for k in ("inertia", "neighborhood", "stall", "ei_max"):
+            if k in h:
+                r["stall_counter" if k == "stall" else k] = h[k]
         for p in space:
             r[f"best_{p.name}_{p.unit}"] = h["best_values"][p.name]
         rows.append(r)
@@ -104,6 +127,8 @@ def calibration_report(result, problem, out: str) -> dict:
     unit = "N²" if getattr(problem, "objective_kind", "sse") == "sse" else "-"
     paths["objective_plot"] = objective_history_plot(result.history, os.path.join(out, "objective_history.png"),
                                                      unit)
+    if result.intervals is not None:
+        paths["uncertainty_plot"] = uncertainty_plot(result, space, os.path.join(out, "uncertainty.png"), unit)
     if getattr(problem, "curve", None) is not None:
         paths["curve_plot"] = best_curve_plot(problem.curve, result.best_record,
                                               os.path.join(out, "best_curve.png"), problem=problem)
@@ -113,6 +138,89 @@ def calibration_report(result, problem, out: str) -> dict:
                                             [{"displacement_m": u, "force_N": f}
                                              for u, f in zip(c["displacement_m"], c["force_N"])])
     return paths
+
+
+def uncertainty_plot(result, space, path, unit="N²"):
+    """Two parameters: the surrogate's J over them (log colour scale) with every evaluation, the
+    best point, the region J ≤ T and the intervals, the check points (inside / outside, filled
+    where they agree).  More parameters: J along each parameter through the model's best
+    point, the threshold T and the interval."""
+    plt = pyplot()
+    from matplotlib.patches import Rectangle
+    iv = result.intervals
+    model = iv.model
+    lb, ub = space.search_bounds
+    xb = space.search(iv.best)
+    X = np.vstack([model.X])
+    if len(space) == 2:
+        fig, ax = plt.subplots(figsize=(6.4, 5.0))
+        g = np.linspace(0.0, 1.0, 121)
+        A, B = np.meshgrid(lb[0] + g * (ub[0] - lb[0]), lb[1] + g * (ub[1] - lb[1]))
+        J = model.predict_J(np.column_stack([A.ravel(), B.ravel()])).reshape(A.shape)
+        Jc = np.log10(np.maximum(J, 1e-12))
+        cs = ax.contourf(A, B, Jc, levels=30, cmap="viridis")
+        fig.colorbar(cs, ax=ax, label=f"log10 model J [{unit}]")
+        ax.contour(A, B, J, levels=[iv.threshold], colors="w", linewidths=1.5)
+        ax.plot(X[:, 0], X[:, 1], "k.", ms=3, alpha=0.6, label=f"evaluations ({len(X)})")
+        p0, p1 = space.parameters
+        ax.add_patch(Rectangle(
+            (p0.to_search(iv.lo[p0.name]), p1.to_search(iv.lo[p1.name])),
+            p0.to_search(iv.hi[p0.name]) - p0.to_search(iv.lo[p0.name]),
+            p1.to_search(iv.hi[p1.name]) - p1.to_search(iv.lo[p1.name]), fill=False, ec="w", ls="--", lw=1,
+            label=f"intervals (J ≤ {iv.threshold:.4g} {unit})"))
+        bx = space.search(result.best)
+        ax.plot([bx[0]], [bx[1]], "r*", ms=12, label="best evaluated point")
+        for c in iv.checks:
+            cx = space.search(c["values"])
+            ax.plot([cx[0]], [cx[1]], "o" if c["where"] == "inside" else "s", ms=6,
+                    mfc=("C2" if c["where"] == "inside" else "C1") if c["agrees"] else "none",
+                    mec="C2" if c["where"] == "inside" else "C1")
+        ax.set_xlabel(f"{'log10 ' if p0.log else ''}{p0.name} [{p0.unit}]")
+        ax.set_ylabel(f"{'log10 ' if p1.log else ''}{p1.name} [{p1.unit}]")
+        ax.set_title("surrogate J; white: the region and the intervals; circles/squares: checks inside/outside",
+                     fontsize=8)
+        ax.legend(fontsize=7, loc="lower right")
+        # an inset around the region, which is often small against the domain
+        lo = np.array([space[p.name].to_search(iv.lo[p.name]) for p in space])
+        hi = np.array([space[p.name].to_search(iv.hi[p.name]) for p in space])
+        pad = np.maximum(1.5 * (hi - lo), 0.02 * (ub - lb))
+        ins = ax.inset_axes([0.02, 0.62, 0.36, 0.36])
+        ga, gb = np.meshgrid(np.linspace(lo[0] - pad[0], hi[0] + pad[0], 81), np.linspace(lo[1] - pad[1], hi[1] + pad[1], 81))
+        Ji = model.predict_J(np.column_stack([ga.ravel(), gb.ravel()])).reshape(ga.shape)
+        ins.contourf(ga, gb, np.log10(np.maximum(Ji, 1e-12)), levels=20, cmap="viridis")
+        ins.contour(ga, gb, Ji, levels=[iv.threshold], colors="w", linewidths=1)
+        near = np.all((X >= [lo - pad]) & (X <= [hi + pad]), axis=1)
+        ins.plot(X[near, 0], X[near, 1], "k.", ms=3)
+        ins.plot([bx[0]], [bx[1]], "r*", ms=8)
+        ins.set_xlim(lo[0] - pad[0], hi[0] + pad[0])
+        ins.set_ylim(lo[1] - pad[1], hi[1] + pad[1])
+        ins.tick_params(labelsize=6)
+    else:
+        n = len(space)
+        cols = min(n, 4)
+        rows_ = -(-n // cols)
+        fig, axes = plt.subplots(rows_, cols, figsize=(3.2 * cols, 2.6 * rows_), squeeze=False)
+        for k, p in enumerate(space):
+            ax = axes[k // cols][k % cols]
+            line = np.repeat(xb[None, :], 301, axis=0)
+            line[:, k] = np.linspace(lb[k], ub[k], 301)
+            m, s = model.predict(line)
+            J = np.exp(m) - model.eps
+            ax.semilogy(line[:, k], np.maximum(J, 1e-12), "C0-")
+            ax.fill_between(line[:, k], np.maximum(np.exp(m - s) - model.eps, 1e-12), np.exp(m + s) - model.eps,
+                            color="C0", alpha=0.2, lw=0)
+            ax.axhline(iv.threshold, color="k", ls="--", lw=0.8)
+            ax.axvspan(p.to_search(iv.lo[p.name]), p.to_search(iv.hi[p.name]), color="C2", alpha=0.2)
+            ax.axvline(xb[k], color="C3", lw=0.8)
+            ax.set_xlabel(f"{'log10 ' if p.log else ''}{p.name} [{p.unit}]", fontsize=8)
+            ax.set_ylabel(f"model J [{unit}]", fontsize=8)
+            ax.tick_params(labelsize=7)
+        for k in range(n, rows_ * cols):
+            axes[k // cols][k % cols].set_visible(False)
+        fig.suptitle(f"model J along each parameter through its best point (band: ±1 sd); dashed: T = "
+                     f"{iv.threshold:.4g} {unit}; green: the interval", fontsize=9)
+    fig.tight_layout()
+    return save_png(fig, path)
 
 
 # --------------------------------------------------------------------------- sensitivity

@@ -64,3 +64,46 @@ def rastrigin_batch(X):
 
 
 BATCH = {"sphere": sphere_batch, "rosenbrock": rosenbrock_batch, "rastrigin": rastrigin_batch}
+
+
+# --------------------------------------------------------------------------- a synthetic calibration
+#: the known optimum of :func:`synthetic_lf` and the shape of its landscape
+SYNTHETIC_TRUTH = {"E": 3e8, "eb": 4.5e-3}
+SYNTHETIC_PLATEAU = 18530.0       # N²: J where the bonds break at once (the coated target's own Σ F²)
+SYNTHETIC_FLOOR = 50.0            # N²: J at the optimum
+SYNTHETIC_NOISE = 0.25            # scatter of one granule's J, relative to J (none on the plateau)
+SYNTHETIC_GRANULES = 4
+
+
+def synthetic_lf_true(E: float, eb: float) -> float:
+    """The noise-free J [N²] of :func:`synthetic_lf`: a curved valley around the truth in
+    (log10 E, log10 eb), a plateau where eb < 2.5e-3 (bonds that break at once), as the LF
+    SPT objective on the study's domains looks."""
+    if eb < 2.5e-3:
+        return SYNTHETIC_PLATEAU
+    a = (math.log10(E) - math.log10(SYNTHETIC_TRUTH["E"])) / 0.35
+    b = (math.log10(eb) - math.log10(SYNTHETIC_TRUTH["eb"])) / 0.15 + 0.6 * a
+    return SYNTHETIC_FLOOR + (SYNTHETIC_PLATEAU - SYNTHETIC_FLOOR) * (1.0 - math.exp(-(a * a + b * b)))
+
+
+def synthetic_lf(values: dict) -> dict:
+    """A noisy ensemble objective with a known optimum (:data:`SYNTHETIC_TRUTH`): the mean of
+    :data:`SYNTHETIC_GRANULES` "granules", each J + σ z with σ = 0.25 J √(1 − J/plateau) (no
+    scatter on the plateau, where every granule carries nothing), z standard normal drawn from
+    the point's exact bits (so a point always scores the same: the store and resume work as
+    for SPTs); the summary carries the members' sd, as an SPT ensemble point does."""
+    E, eb = float(values["E"]), float(values["eb"])
+    J = synthetic_lf_true(E, eb)
+    key = int.from_bytes(np.array([E, eb]).tobytes()[:16], "little")
+    z = np.random.default_rng([key & (2 ** 64 - 1), key >> 64]).standard_normal(SYNTHETIC_GRANULES)
+    sigma = SYNTHETIC_NOISE * J * math.sqrt(max(1.0 - J / SYNTHETIC_PLATEAU, 0.0))
+    members = np.maximum(J + sigma * z, 0.0)
+    return {"objective": float(np.mean(members)),
+            "summary": {"granules": SYNTHETIC_GRANULES, "objective_sd": float(np.std(members, ddof=1)),
+                        "objective_members": members.tolist(), "true_objective": J}}
+
+
+def synthetic_lf_space():
+    from .space import Parameter, ParameterSpace
+    return ParameterSpace([Parameter("E", "E", 1e8, 1e10, "Pa", log=True),
+                           Parameter("eb", "eb", 1e-5, 1e-2, "-", log=True)], "synthetic-LF")

@@ -1,6 +1,7 @@
 """Analysis of force–displacement curves, theory.md (45)–(49). SI units."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,39 +17,110 @@ class CrushingPoint:
     rule: str          # "force-drop", "bond-collapse" or "maximum" ("none" for an empty curve)
 
 
-def crushing_point(u, force, bonds=None, drop: float = 0.3, min_peak: float = 0.1,
-                   min_collapse: float = 0.05) -> CrushingPoint:
-    """The crushing point of a compression curve.
-
-    Rule "force-drop": the first force maximum that is followed by a major drop — the force
-    falls to (1 − ``drop``) of that maximum before it is exceeded again.  Rule "bond-collapse"
-    (used when no such drop exists, e.g. when fragments stay between the plates and the force
-    keeps rising): the onset of the bond collapse, the point of steepest loss of bonds per
-    displacement (``bonds`` = active bonds at each point) — provided the curve loses at least
-    ``min_collapse`` of its initial bonds in all (a few bonds breaking while the granule stays
-    whole is no crush).  Peaks below ``min_peak`` × the largest force (contact chatter at first
-    touch) are not candidates.  Otherwise rule "maximum": the largest force."""
-    u = np.asarray(u, float)
-    F = np.asarray(force, float)
+def _crush_arguments(drop, min_peak, min_collapse, margin):
     drop = V.number("drop", drop, "fraction of the peak force", 0.0, 1.0, lo_open=True, hi_open=True)
     min_peak = V.number("min_peak", min_peak, "fraction of the largest force", 0.0, 1.0)
     min_collapse = V.number("min_collapse", min_collapse, "fraction of the initial bonds", 0.0, 1.0)
+    if not (isinstance(margin, (int, float)) and not isinstance(margin, bool) and margin >= 0.0):
+        raise V.ParameterError(f"margin = {margin!r} m must be a travel ≥ 0 m (math.inf: decided at the end)")
+    return drop, min_peak, min_collapse, float(margin)
+
+
+def crush_decision(u, force, bonds, k: int, drop: float = 0.3, min_peak: float = 0.1, min_collapse: float = 0.05,
+                   margin: float = math.inf) -> CrushingPoint | None:
+    """The crushing point that rule (46) decides at point ``k`` of a curve with a bond series,
+    from the points ``0 … k`` alone (None: nothing decided there).  Because it reads no later
+    point, a run may stop at the first ``k`` that decides: the curve it has is all that
+    :func:`crushing_point` of the whole run would use.  ``margin`` [m]: how far past its onset a
+    steepest bond loss must stand before it is decided (theory.md (46))."""
+    drop, min_peak, min_collapse, margin = _crush_arguments(drop, min_peak, min_collapse, margin)
+    u = np.asarray(u, float)[:k + 1]
+    F = np.asarray(force, float)[:k + 1]
+    b = np.asarray(bonds, float)[:k + 1]
+    return _decide(u, F, b, drop, min_peak, min_collapse, margin)
+
+
+def _decide(u, F, b, drop, min_peak, min_collapse, margin):
+    """Rule (46) at the last point of the arrays (all of the same length ≥ 1)."""
+    k = len(F) - 1
+    if k < 1 or b[0] <= 0:
+        return None
+    # a major force drop below the running peak, with bonds broken in it
+    p = int(np.argmax(F[:k]))
+    if F[p] > 0.0 and F[k] <= (1.0 - drop) * F[p] and b[p] - b[k] >= 1.0:
+        return CrushingPoint(p, float(F[p]), float(u[p]), "force-drop")
+    # bond collapse: the steepest loss of bonds per displacement (interval j between j−1 and j)
+    loss = b[:-1] - b[1:]
+    du = np.diff(u)
+    rate = np.where((du > 0) & (loss > 0), loss / np.where(du > 0, du, 1.0), 0.0)
+    if b[k] <= min_collapse * b[0]:                # disintegrated: (1 − min_collapse) of the bonds gone
+        if np.any(rate > 0):
+            j = int(np.argmax(rate))
+            return CrushingPoint(j, float(F[j]), float(u[j]), "bond-collapse")
+        return None
+    c = _steepest_loaded_loss(F, loss, rate, min_peak, min_collapse * b[0])
+    if c is not None and u[k] - u[c] >= margin:
+        return CrushingPoint(c, float(F[c]), float(u[c]), "bond-collapse")
+    return None
+
+
+def _steepest_loaded_loss(F, loss, rate, min_peak, min_bonds):
+    """The onset index of the steepest bond loss among the intervals that start under load
+    (force ≥ ``min_peak`` × the largest force so far), when those intervals lose ≥ ``min_bonds``
+    bonds in all; else None."""
+    loaded = (F[:-1] >= min_peak * float(np.max(F))) & (rate > 0)
+    if not np.any(loaded) or float(np.sum(loss[loaded])) < min_bonds:
+        return None
+    return int(np.argmax(np.where(loaded, rate, -1.0)))
+
+
+def crushing_point(u, force, bonds=None, drop: float = 0.3, min_peak: float = 0.1,
+                   min_collapse: float = 0.05, margin: float = math.inf) -> CrushingPoint:
+    """The crushing point of a compression curve, theory.md (46).
+
+    With a bond series (``bonds``: active bonds at each point) the rule reads the curve in
+    order and the first point that decides it gives the crushing point — no later point
+    changes it (:func:`crush_decision`), so an SPT may stop there:
+
+    * "force-drop": the force falls to (1 − ``drop``) of the running peak, and bonds broke
+      between the peak and that point (chatter at first touch breaks none): the peak;
+    * "bond-collapse": the onset of the steepest loss of bonds per displacement among the
+      intervals that start under load (force ≥ ``min_peak`` × the largest force so far), once
+      those intervals have lost ≥ ``min_collapse`` of the initial bonds and that onset has stood
+      ``margin`` [m] of travel without a steeper loss (``math.inf``: at the end of the curve);
+      or, as soon as all but ``min_collapse`` of the bonds are gone (a granule that falls apart,
+      under load or not), the onset of the steepest loss of all;
+    * at the end of the curve, undecided: the steepest loaded loss if the loaded intervals lost
+      ≥ ``min_collapse`` of the bonds, else "maximum": the largest force.
+
+    Without a bond series (a force curve alone) only the drop rule applies, with the whole
+    curve's largest force for its floor (peaks below ``min_peak`` × it — contact chatter — are
+    not candidates), else "maximum"."""
+    drop, min_peak, min_collapse, margin = _crush_arguments(drop, min_peak, min_collapse, margin)
+    u = np.asarray(u, float)
+    F = np.asarray(force, float)
     if len(F) == 0:
         return CrushingPoint(-1, 0.0, 0.0, "none")
-    floor = min_peak * float(np.max(F))
-    peak = 0
-    for k in range(1, len(F)):
-        if F[k] > F[peak]:
-            peak = k
-        elif F[k] <= (1.0 - drop) * F[peak] and F[peak] > 0 and F[peak] >= floor:
-            return CrushingPoint(peak, float(F[peak]), float(u[peak]), "force-drop")
     b = None if bonds is None else np.asarray(bonds, float)
-    if b is not None and len(b) > 2 and b[0] > 0 and (b[0] - b[-1]) >= min_collapse * b[0]:
+    if b is not None and len(b) == len(F) and b[0] > 0:
+        for k in range(1, len(F)):
+            cp = _decide(u[:k + 1], F[:k + 1], b[:k + 1], drop, min_peak, min_collapse, margin)
+            if cp is not None:
+                return cp
+        loss = b[:-1] - b[1:]
         du = np.diff(u)
-        rate = np.where(du > 0, -np.diff(b) / np.where(du > 0, du, 1.0), 0.0)
-        if np.any(rate > 0):
-            k = int(np.argmax(rate))         # steepest loss between k and k+1: onset at k
-            return CrushingPoint(k, float(F[k]), float(u[k]), "bond-collapse")
+        rate = np.where((du > 0) & (loss > 0), loss / np.where(du > 0, du, 1.0), 0.0)
+        c = _steepest_loaded_loss(F, loss, rate, min_peak, min_collapse * b[0])
+        if c is not None:
+            return CrushingPoint(c, float(F[c]), float(u[c]), "bond-collapse")
+    else:
+        floor = min_peak * float(np.max(F))
+        peak = 0
+        for k in range(1, len(F)):
+            if F[k] > F[peak]:
+                peak = k
+            elif F[k] <= (1.0 - drop) * F[peak] and F[peak] > 0 and F[peak] >= floor:
+                return CrushingPoint(peak, float(F[peak]), float(u[peak]), "force-drop")
     k = int(np.argmax(F))
     return CrushingPoint(k, float(F[k]), float(u[k]), "maximum")
 

@@ -14,6 +14,9 @@ CHECKPOINT_EVERY = 50          # outputs between checkpoints
 SPT_VELOCITY = 0.01            # m/s, punch (study: 10 mm/s)
 SPT_MAX_STRAIN = 0.35          # punch travel / granule height (study)
 SPT_DROP = 0.3                 # force drop that marks the crushing point, theory.md (46)
+SPT_CRUSH_MARGIN = 0.1         # travel (fraction of the granule height) a steepest bond loss must stand
+                               # before rule (46) decides it
+SPT_STOP_AT_CRUSH = False      # stop an SPT at the output where its crushing point is decided
 
 MPT_TARGET_MASS = 7.1e-3       # kg of granules (study), used when no count is given
 MPT_CYLINDER_DIAMETER = 50e-3  # m, inner diameter (study)

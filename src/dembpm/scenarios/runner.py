@@ -136,14 +136,23 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
     name = state["scenario"].__class__.__name__
     log.info("%s from step %d to %d (dt %.4e s, output every %d steps): %d particles, %d bonds, %d walls",
              name, sim.step, steps, sim.dt, every, sim.n_particles, sim.n_bonds, len(sim.walls))
+    stop_now = getattr(state["scenario"], "end_condition", None)   # a scenario that may end early (SPT)
     try:
         chunk = every * max(int(checkpoint_every), 1)
         while sim.step < steps:
             n = min(steps - sim.step, chunk)
             if stop_after is not None:
                 n = min(n, max(stop_after - sim.step, 0))
-            if n > 0:
+            if n > 0 and stop_now is None:
                 sim.run(n, output_interval=every, callback=cb)
+            elif n > 0:                        # output by output (the same steps), asking at each one
+                end = sim.step + n
+                while sim.step < end:
+                    sim.run(min(every, end - sim.step), output_interval=every, callback=cb)
+                    if stop_now(state):
+                        log.info("stopped early at step %d of %d (the scenario's end condition)", sim.step, steps)
+                        steps = state["steps"] = sim.step
+                        break
             state["wall_time_s"] = state.get("wall_time_s", 0.0) + time.perf_counter() - t0
             t0 = time.perf_counter()
             o = sim.outputs[-1] if sim.outputs else None

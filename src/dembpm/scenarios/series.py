@@ -7,17 +7,26 @@ from __future__ import annotations
 import numpy as np
 
 
+def punch_curve(outputs, punch: int) -> tuple:
+    """(displacement [m], punch force [N] (mean over each output interval), active bonds) of
+    the outputs: the columns the crushing rule reads (the same arrays :func:`series_of` gives)."""
+    return (np.array([-x.wall_displacement[punch, 2] for x in outputs]),
+            np.array([x.wall_force_mean[punch, 2] for x in outputs]),
+            np.array([x.active_bonds for x in outputs], dtype=np.int64))
+
+
 def series_of(sim, punch: int, base: int) -> dict:
     """Series of the recorded outputs; ``punch`` and ``base`` are wall indices."""
     o = sim.outputs
     b0 = sim.n_bonds
+    u, F, bonds = punch_curve(o, punch)
     return {
         "time_s": np.array([x.time for x in o]),
-        "displacement_m": np.array([-x.wall_displacement[punch, 2] for x in o]),
-        "punch_force_N": np.array([x.wall_force_mean[punch, 2] for x in o]),          # mean over the interval
+        "displacement_m": u,
+        "punch_force_N": F,                                                            # mean over the interval
         "punch_force_last_step_N": np.array([x.wall_force[punch, 2] for x in o]),     # as MUSEN saves it
         "base_force_N": np.array([-x.wall_force_mean[base, 2] for x in o]),
-        "active_bonds": np.array([x.active_bonds for x in o], dtype=np.int64),
+        "active_bonds": bonds,
         "bonds_change_rel": np.array([(x.active_bonds - b0) / max(b0, 1) for x in o]),
         "contacts": np.array([x.contacts for x in o], dtype=np.int64),
         "overlap_mean_rel": np.array([x.overlap_mean_rel for x in o]),

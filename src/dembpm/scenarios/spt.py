@@ -11,10 +11,10 @@ from ..granules.agglomerate import Agglomerate, generate
 from ..granules.presets import Preset, preset as get_preset
 from ..engine import PlaneWall
 from ..engine.simulation import check_backend
-from .analysis import crushing_point, energy_absorbed, initial_stiffness
+from .analysis import crush_decision, crushing_point, energy_absorbed, initial_stiffness
 from .result import Result
 from .runner import execute
-from .series import quasi_static_ratio, series_of
+from .series import punch_curve, quasi_static_ratio, series_of
 from .setup import simulation
 
 
@@ -28,12 +28,19 @@ class SPT:
     height; study: 0.35).  ``dt`` [s]: None = the advisor's step.  ``outputs``: number of
     recorded points.  ``plates``: (base, punch) heights [m] in the granule's frame (a scene's own
     plates, :func:`dembpm.granules.external.scene_plates`); default: on the granule's extremes.
-    Strain is punch travel / granule height either way."""
+    Strain is punch travel / granule height either way.
+
+    The crushing point is rule (46) with ``drop`` and a margin of ``crush_margin`` × the granule
+    height.  ``stop_at_crush``: end the run at the output where that rule decides the crushing
+    point (nothing later can change it; a run where it is never decided goes to ``max_strain``)
+    — what a calibration needs when nothing after the crush counts; the summary says so
+    (``stopped_at_crush``) and its energy and broken bonds are those up to the stop."""
 
     def __init__(self, preset=D.PRESET, *, seed: int = D.SEED, velocity: float = D.SPT_VELOCITY,
                  max_strain: float = D.SPT_MAX_STRAIN, dt=None, outputs: int = D.OUTPUTS, threads: int = D.THREADS,
                  granule: Agglomerate | None = None, overlap_guard: float = D.OVERLAP_GUARD, drop: float = D.SPT_DROP,
-                 snapshots: int = D.SNAPSHOTS, plates=None, backend: str = D.BACKEND):
+                 snapshots: int = D.SNAPSHOTS, plates=None, backend: str = D.BACKEND,
+                 crush_margin: float = D.SPT_CRUSH_MARGIN, stop_at_crush: bool = D.SPT_STOP_AT_CRUSH):
         self.backend = check_backend(backend)
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         self.seed = V.integer("seed", seed, 0)
@@ -43,7 +50,11 @@ class SPT:
         self.threads = threads
         self.snapshots = V.integer("snapshots", snapshots, 0)
         self.dt = dt
-        self.drop = drop
+        self.drop = V.number("drop", drop, "fraction of the peak force", 0.0, 1.0, lo_open=True, hi_open=True)
+        self.crush_margin = V.number("crush_margin", crush_margin, "fraction of the granule height", 0.0, math.inf)
+        if not isinstance(stop_at_crush, bool):
+            raise V.ParameterError(f"stop_at_crush = {stop_at_crush!r} must be true or false")
+        self.stop_at_crush = stop_at_crush
         self.overlap_guard = V.number("overlap_guard", overlap_guard, "fraction of the smaller radius", 0.0, 1.0,
                                       lo_open=True)
         self.granule = granule
@@ -91,8 +102,28 @@ class SPT:
         state["sim"].set_time_step(dt)
         return self._targets(state)
 
+    def crush_rule(self, height: float) -> dict:
+        """The arguments of rule (46) for a granule of ``height`` [m]."""
+        return {"drop": self.drop, "margin": self.crush_margin * height}
+
+    @property
+    def end_condition(self):
+        """What :func:`~dembpm.scenarios.runner.execute` asks at each output whether the run
+        ends there (:meth:`crush_decided`), or None (``stop_at_crush`` off: the run goes to
+        ``max_strain``)."""
+        return self.crush_decided if self.stop_at_crush else None
+
+    def crush_decided(self, state) -> bool:
+        """Has rule (46) decided the crushing point at the run's last output?"""
+        u, F, b = punch_curve(state["sim"].outputs, PUNCH)
+        if len(u) < 2 or crush_decision(u, F, b, len(u) - 1, **self.crush_rule(state["height"])) is None:
+            return False
+        state["stopped_at_crush"] = True
+        return True
+
     def result(self, state) -> Result:
-        r = spt_result(state["sim"], state["height"], self, state.get("wall_time_s", 0.0))
+        r = spt_result(state["sim"], state["height"], self, state.get("wall_time_s", 0.0),
+                       bool(state.get("stopped_at_crush", False)))
         r.snapshots = list(state.get("snapshots", []))
         return r
 
@@ -104,10 +135,10 @@ class SPT:
         return self.result(state)
 
 
-def spt_result(sim, height, scen: SPT, wall_time) -> Result:
+def spt_result(sim, height, scen: SPT, wall_time, stopped_at_crush: bool = False) -> Result:
     s = series_of(sim, punch=PUNCH, base=BASE)
     s["strain"] = s["displacement_m"] / height
-    cp = crushing_point(s["displacement_m"], s["punch_force_N"], s["active_bonds"], drop=scen.drop)
+    cp = crushing_point(s["displacement_m"], s["punch_force_N"], s["active_bonds"], **scen.crush_rule(height))
     warnings = []
     touched = cp.rule != "none" and float(np.max(s["punch_force_N"], initial=0.0)) > 0.0
     if not touched:
@@ -128,12 +159,16 @@ def spt_result(sim, height, scen: SPT, wall_time) -> Result:
         "crushing_rule": cp.rule if touched else "none", "crushing_point_found": touched and cp.rule != "maximum",
         "stiffness_N_per_m": k if k is not None and np.isfinite(k) else None,
         "energy_absorbed_J": energy_absorbed(s["displacement_m"], s["punch_force_N"]),
+        "energy_to_crush_J": (energy_absorbed(s["displacement_m"][:cp.index + 1], s["punch_force_N"][:cp.index + 1])
+                              if touched else None),
+        "stopped_at_crush": stopped_at_crush,
+        "travel_m": float(s["displacement_m"][-1]) if len(s["displacement_m"]) else 0.0,
         "broken_bonds": sim.n_broken_bonds, "removed_particles": sim.n_removed, "n_particles": sim.n_particles,
         "n_bonds": sim.n_bonds, "steps": int(sim.step), "dt_s": sim.dt, "wall_time_s": wall_time,
         "granule_height_m": height, "quasi_static_ratio": quasi_static_ratio(s), "warnings": warnings,
     }
     config = {"scenario": "SPT", "preset": scen.preset.name, "seed": scen.seed, "velocity_m_per_s": scen.velocity,
-              "max_strain": scen.max_strain,
+              "max_strain": scen.max_strain, "crush_margin": scen.crush_margin, "stop_at_crush": scen.stop_at_crush,
               "plates_m": list(scen.plates) if scen.plates is not None else "granule extremes", "dt_s": sim.dt, "dt_advised_s": sim.advice.advised_s,
               "mass_scaling": scen.preset.mass_scaling, "threads": scen.threads, "backend": scen.backend, "preset_values": scen.preset.to_dict()}
     return Result("SPT", s, sim.broken_bonds, summary, config)
