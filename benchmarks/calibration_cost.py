@@ -133,7 +133,7 @@ def spt_problem(a, granules, curve):
     from dembpm.calibration.problem import SPTProblem
     from dembpm.calibration.space import study_space
     return SPTProblem("LF", study_space("LF"), curve, seed=1, velocity=a.velocity,
-                      dt=None if a.dt == "advised" else float(a.dt), outputs=200, granules=granules)
+                      dt=None if a.dt == "advised" else float(a.dt), max_dt=None, outputs=200, granules=granules)
 
 
 def compare_spt(a, problem, label, known=None) -> int:
@@ -193,8 +193,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="spt cases: optimiser seed")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--granules", type=int, default=4)
-    ap.add_argument("--velocity", type=float, default=0.01, help="punch velocity [m/s]")
-    ap.add_argument("--dt", default="advised", help="time step [s] or 'advised'")
+    ap.add_argument("--velocity", type=float, default=0.025, help="punch velocity [m/s] (default: theory.md (55))")
+    ap.add_argument("--dt", default="1e-7", help="time step [s] or 'advised' (default: theory.md (55))")
     ap.add_argument("--pso-budget", type=int, default=1200, help="PSO evaluation budget [points]")
     ap.add_argument("--bayes-budget", type=int, default=60, help="bayes evaluation budget [points]")
     ap.add_argument("--store", default=None)

@@ -15,6 +15,9 @@ granules leave anyway).
     python benchmarks/convergence.py run  [--presets LF HF-A] [--workers 2] [--store FILE]
     python benchmarks/convergence.py report [--store FILE] [--out docs/results/convergence]
 
+(default store: results/convergence/runs.sqlite under the current folder; the whole grid costs
+~3 h for LF and ~2 h for HF-A on the project's 2-core machine.)
+
 ``run`` computes what the store lacks (resumable: Ctrl-C and run again), longest runs first;
 ``report`` prints the table and writes ``convergence.csv``, ``convergence.json`` and
 ``convergence.png``.  Every run is kept in the store with its curve, so the statistics are
@@ -34,7 +37,7 @@ import time
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-DEFAULT_STORE = os.path.join(HERE, "..", "docs", "results", "convergence", "runs.sqlite")
+DEFAULT_STORE = os.path.join("results", "convergence", "runs.sqlite")    # under the (ignored) results/ folder
 DTS = (5e-8, 1e-7, 2e-7, None)                 # s; None: the advisor's step for each point
 VELOCITIES = (0.01, 0.025, 0.05)               # m/s
 REFERENCE = (5e-8, 0.01)                       # the study's cell
@@ -56,8 +59,10 @@ def cell_name(dt, v) -> str:
 
 
 class CellProblem:
-    """The calibration's SPT of one granule at one setting (an ``SPTProblem``), keyed without
-    the code digest (see the module docstring)."""
+    """The calibration's SPT of one granule at one setting (an ``SPTProblem``), run to the end
+    of the travel (no early stop: the whole curve is kept, and the crushing rule can be studied
+    on it), keyed without the code digest (see the module docstring) and without the early-stop
+    settings (which do not change a run that does not stop)."""
 
     def __init__(self, preset_name, set_name, seed, dt, velocity):
         from dembpm.calibration.problem import SPTProblem
@@ -66,7 +71,8 @@ class CellProblem:
         self.preset_name, self.set_name, self.dt_cell = preset_name, set_name, dt
         space = study_space("LF" if preset_name == "LF" else preset_name)
         self.inner = SPTProblem(preset_name, space, curve("coated").truncated(MAX_DISPLACEMENT), seed=seed,
-                                velocity=velocity, dt=dt, outputs=OUTPUTS)
+                                velocity=velocity, dt=dt, max_dt=None, outputs=OUTPUTS,
+                                stop_at_crush=False)
         self.space, self.seed = space, seed
         values = SETS[preset_name][set_name]
         self.values = space.from_preset(self.inner.preset) if values is None else dict(values)
@@ -79,7 +85,7 @@ class CellProblem:
     def fingerprint(self) -> str:
         from dembpm.calibration.problem import _digest
         d = self.describe()
-        for k in ("name", "threads", "curve", "objective", "post_crush", "code"):
+        for k in ("name", "threads", "curve", "objective", "post_crush", "code", "stop_at_crush", "crush_margin"):
             d.pop(k, None)
         d["space"] = {p.name: list(p.keys) for p in self.space}
         return _digest(d)
@@ -195,10 +201,12 @@ def analyse(store_path, presets, first_seed) -> dict:
                             dm, dse, dn = mean_se(pair)
                             rm, rse, _ = mean_se([ref[g][name] for g in mine if g in ref])
                             st.update(diff=dm, diff_se=dse, pairs=dn, ref_se=rse,
-                                      within=bool(abs(dm) <= rse) if np.isfinite(rse) else None)
+                                      within=bool(abs(dm) <= rse) if np.isfinite(rse) else None,
+                                      significant=bool(abs(dm) > 2.0 * dse) if np.isfinite(dse) else None)
                             ok = ok and bool(st["within"])
                         row["stats"][name] = st
                     row["equivalent"] = ok if ref and (dt, v) != REFERENCE else None
+                    row["significant"] = [n for n, st in row["stats"].items() if st.get("significant")]
                     cells.append(row)
     return {"cells": cells, "codes": sorted(c for c in codes if c), "rule": "|paired mean difference| <= SE of the "
             "study cell's mean, for every statistic"}
@@ -218,14 +226,15 @@ def cmd_report(a) -> int:
             continue
         diffs = "; ".join(
             f"{n.split('_')[0]} {st['diff'] * STATS[n][1]:+.3g} ± {st['diff_se'] * STATS[n][1]:.2g}"
-            f" (SE {st['ref_se'] * STATS[n][1]:.2g}){'' if st.get('within') else ' ✗'}"
+            f" (SE {st['ref_se'] * STATS[n][1]:.2g}){'' if st.get('within') else ' ✗'}{'*' if st.get('significant') else ''}"
             for n, st in row["stats"].items() if "diff" in st)
         lines.append(f"{row['preset']:5s} {row['set']:10s} {cell_name(None if row['dt_s'] == 'advised' else row['dt_s'], row['velocity_m_per_s']):28s}"
                      f" n={row['granules']} {row['wall_time_s']:6.0f} s  "
                      f"{'EQUIVALENT' if row['equivalent'] else 'differs   '}  {diffs}")
     text = "\n".join(lines)
     print(text)
-    print(f"\nrule: {res['rule']}; runs computed by code {', '.join(res['codes'])}")
+    print(f"\nrule: {res['rule']} (✗: outside; *: the paired difference is > 2 of its SE from 0); "
+          f"runs computed by code {', '.join(res['codes'])}")
     if a.out:
         write_outputs(res, a.out)
     return 0

@@ -70,7 +70,7 @@ def main(argv=None) -> int:
     points = [{**base, a.parameter: float(10 ** c if par.log else c)} for c in coord]
     target = curve("coated")
     store = a.store or os.path.join(tempfile.mkdtemp(prefix="dembpm-ensobj-"), "e.sqlite")
-    kw = dict(seed=a.seed, velocity=a.velocity, outputs=300)
+    kw = dict(seed=a.seed, velocity=a.velocity, outputs=300, max_dt=None)      # the advised step, as measured
     one = SPTProblem(p, space, target, **kw)
     ens = SPTProblem(p, space, target, granules=a.granules, **kw)
     t0 = time.perf_counter()

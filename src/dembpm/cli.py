@@ -92,7 +92,10 @@ def _finish(result, out, as_json, run_log=None, quiet_warnings=False) -> int:
             else:
                 print(f"crushing point ({s['crushing_rule']}): {s['crushing_force_N']:.3f} N at "
                       f"{s['crushing_displacement_m'] * 1e3:.4f} mm; stiffness {_num(s.get('stiffness_N_per_m'))} "
-                      f"N/m; energy {s['energy_absorbed_J']:.4g} J")
+                      f"N/m; energy {s['energy_absorbed_J']:.4g} J ({s['energy_to_crush_J']:.4g} J to the crushing point)")
+                if s.get("stopped_at_crush"):
+                    print(f"stopped where the crushing point was decided (--stop-at-crush), after "
+                          f"{s['travel_m'] * 1e3:.4f} mm of punch travel")
         else:
             thr = (f"{s['threshold_N']:g} N" if s.get("threshold_rule") == "force" else
                    f"{s['threshold_stress_Pa'] / 1e6:.4g} MPa = {s['threshold_N']:.4g} N")
@@ -306,7 +309,7 @@ def _cmd_spt(a) -> int:
                 print(f"materials from the scene: {n}")
     scen = SPT(p, seed=a.seed, velocity=velocity, max_strain=a.max_strain, dt=a.dt, threads=a.threads, backend=a.backend,
                outputs=a.outputs, snapshots=a.snapshots, overlap_guard=a.overlap_guard, granule=granule,
-               plates=plates)
+               plates=plates, stop_at_crush=a.stop_at_crush)
     return _execute(scen, a.out or f"results/spt_{a.preset}_seed{a.seed}", a, extra)
 
 
@@ -490,6 +493,8 @@ def main(argv=None) -> int:
                     help=f"punch velocity [m/s] (default {D.SPT_VELOCITY:g})")
     ss.add_argument("--max-strain", type=float, default=D.SPT_MAX_STRAIN,
                     help=f"punch travel / granule height [-] (default {D.SPT_MAX_STRAIN:g})")
+    ss.add_argument("--stop-at-crush", action="store_true",
+                    help="end the run where its crushing point is decided (theory.md (46), (46a))")
     ss.add_argument("--granule", default=None, metavar="FILE",
                     help="compress this granule instead of the preset's: a dembpm .npz template (agglomerate --save), "
                          "a LAMMPS bpm/sphere .data file or a MUSEN text scene (its spheres and solid bonds, L0 and diameters from the file; "

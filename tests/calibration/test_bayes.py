@@ -174,6 +174,7 @@ max_displacement_m = 3e-4
 [spt]
 seed = 1
 velocity_m_per_s = 0.05
+max_dt_s = "none"
 outputs = 100
 [optimizer]
 method = "bayes"

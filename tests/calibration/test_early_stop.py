@@ -16,7 +16,7 @@ SPACE = ParameterSpace([Parameter("E_poraver", "core_youngs_modulus", 2e8, 2e9, 
                         Parameter("eb_poraver_poraver", "bond.core-core.breakage_strain", 1e-5, 1e-1, log=True)])
 X = np.linspace(0.0, 0.3e-3, 31)
 TARGET = Curve(X, np.where(X < 0.15e-3, 4.0 * X / 0.15e-3, 0.0), "synthetic")
-SETTINGS = dict(seed=1, velocity=0.05, outputs=100, max_strain=0.35)
+SETTINGS = dict(seed=1, velocity=0.05, outputs=100, max_strain=0.35, max_dt=None)
 
 
 @pytest.mark.parametrize("eb, stops", [(1e-5, True),      # bonds break at once: stops in the first outputs
@@ -64,3 +64,17 @@ def test_stop_at_crush_needs_post_crush_zero_and_is_in_the_fingerprint():
     a = SPTProblem(SMALL, SPACE, TARGET, **SETTINGS).fingerprint()
     b = SPTProblem(SMALL, SPACE, TARGET, stop_at_crush=False, **SETTINGS).fingerprint()
     assert a != b
+
+
+def test_calibration_defaults_follow_the_convergence_rule():
+    """theory.md (55): 25 mm/s and the advised step capped at 1e-7 s by default (LF's advised step
+    is ~4.9e-7 s); a larger cap leaves the advised step."""
+    from dembpm.calibration.space import study_space
+    from dembpm.scenarios import defaults as D
+    pr = SPTProblem("LF", study_space("LF"), TARGET, seed=1)
+    assert pr.velocity == D.CALIBRATION_VELOCITY == 0.025 and pr.max_dt == D.CALIBRATION_MAX_DT == 1e-7
+    values = {"E_poraver": 5e8, "eb_poraver_poraver": 0.0033}
+    sim = pr.scenario(values).start()["sim"]
+    assert sim.dt == 1e-7 and sim.advice.advised_s > 4e-7
+    uncapped = SPTProblem("LF", study_space("LF"), TARGET, seed=1, max_dt=1e-6).scenario(values).start()["sim"]
+    assert uncapped.dt == uncapped.advice.advised_s

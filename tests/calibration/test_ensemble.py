@@ -126,7 +126,8 @@ def test_ensemble_options_need_ensemble_and_bad_values_are_refused(tmp_path):
     for args, msg in ((["--workers", "2"], "--workers is an --ensemble option"),
                       (["--ensemble", "2", "--granule", "g.npz"], "cannot take --granule"),
                       (["--ensemble", "2", "--diameter-range", "1e-5", "2e-5"], "outer_diameter"),
-                      (["--ensemble", "2", "--workers", "1", "--scheduler", "tcp://x:1"], "not both")):
+                      (["--ensemble", "2", "--workers", "1", "--scheduler", "tcp://x:1"], "not both"),
+                      (["--ensemble", "2", "--stop-at-crush"], "--stop-at-crush with --ensemble")):
         p = _cli(*FAST, *args, "--out", str(tmp_path / "x"), cwd=tmp_path)
         _, err = p.communicate(timeout=120)
         assert p.returncode == 2 and msg in err and len(err.strip().splitlines()) == 1, err

@@ -29,7 +29,7 @@ SMALL = preset("LF", **{"structure.outer_diameter": 1.0e-3, "structure.packing":
 SPACE = ParameterSpace([Parameter("E_poraver", "core_youngs_modulus", 2e8, 2e9, "Pa", log=True),
                         Parameter("eb_poraver_poraver", "bond.core-core.breakage_strain", 1e-3, 1e-2, log=True)])
 TRUTH = {"E_poraver": 5e8, "eb_poraver_poraver": 0.0033}
-SETTINGS = dict(seed=1, velocity=0.05, outputs=100, max_strain=0.35, post_crush="raw")
+SETTINGS = dict(seed=1, velocity=0.05, outputs=100, max_strain=0.35, post_crush="raw", max_dt=None)
 
 
 @pytest.fixture(scope="module")
@@ -143,6 +143,7 @@ max_displacement_m = 3e-4
 [spt]
 seed = 1
 velocity_m_per_s = 0.05
+max_dt_s = "none"
 outputs = 100
 [pso]
 seed = 2

@@ -11,7 +11,8 @@ from dembpm.scenarios.config import KEYWORDS, SCHEMA, resolve, scenario_from
 
 EXPECTED = {
     SPT: dict(preset=D.PRESET, seed=D.SEED, velocity=D.SPT_VELOCITY, max_strain=D.SPT_MAX_STRAIN, outputs=D.OUTPUTS,
-              threads=D.THREADS, overlap_guard=D.OVERLAP_GUARD, drop=D.SPT_DROP, snapshots=D.SNAPSHOTS),
+              threads=D.THREADS, overlap_guard=D.OVERLAP_GUARD, drop=D.SPT_DROP, snapshots=D.SNAPSHOTS,
+              crush_margin=D.SPT_CRUSH_MARGIN, stop_at_crush=D.SPT_STOP_AT_CRUSH),
     MPT: dict(preset=D.PRESET, seed=D.SEED, cylinder_diameter=D.MPT_CYLINDER_DIAMETER, height=D.MPT_HEIGHT,
               velocity=D.MPT_VELOCITY, displacement=D.MPT_DISPLACEMENT, threshold=None, threshold_stress=None,
               outputs=D.OUTPUTS, threads=D.THREADS, overlap_guard=D.OVERLAP_GUARD, snapshots=D.SNAPSHOTS),

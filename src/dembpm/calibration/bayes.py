@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _validate as V
-from .surrogate import Surrogate, expected_improvement
+from .surrogate import Surrogate, expected_improvement, one_blas_thread
 
 
 @dataclass(frozen=True)
@@ -145,8 +145,9 @@ class BayesianOptimizer:
             if o.max_rounds is not None and rounds >= o.max_rounds:
                 return result(0, f"maximum number of rounds {o.max_rounds} reached")
             q = min(o.batch_size, self.budget - len(f))
-            model = Surrogate(self.lb, self.ub, X, f, se, seed=self.seed + rounds)
-            batch, ei_max = self.propose(model, q, rng)
+            with one_blas_thread():
+                model = Surrogate(self.lb, self.ub, X, f, se, seed=self.seed + rounds)
+                batch, ei_max = self.propose(model, q, rng)
             rounds += 1
             fb, seb = self._eval(batch_fun, batch)
             before = float(np.min(f))

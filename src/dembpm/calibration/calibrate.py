@@ -123,12 +123,15 @@ def calibrate(evaluator: Evaluator, options=None, seed: int = 0, initial=None, c
                             hist, rec, method, diag, warn, None, spts, space)
     counts = (evaluator.computed, evaluator.served)
     if uncertainty and np.sum(np.isfinite(f)) >= 3:
+        from .surrogate import one_blas_thread
         from .trust import check_points, intervals, judge_checks
-        iv = intervals(space, X, f, se, best_se=_standard_error(rec) if rec is not None else None, seed=seed)
+        with one_blas_thread():
+            iv = intervals(space, X, f, se, best_se=_standard_error(rec) if rec is not None else None, seed=seed)
         if check:
             pts = check_points(space, iv)
             recs = evaluator.evaluate([c["values"] for c in pts]) if pts else []
-            iv.checks = judge_checks(space, iv, pts, recs)
+            with one_blas_thread():
+                iv.checks = judge_checks(space, iv, pts, recs)
             bad = [c for c in iv.checks if not c["agrees"]]
             if len(bad) > CHECK_TOLERANCE * len(iv.checks):     # single noisy checks near T disagree at times
                 res.warnings.append(f"{len(bad)} of {len(iv.checks)} interval checks disagree with the surrogate's "

@@ -260,6 +260,9 @@ def cmd_spt_ensemble(a) -> int:
     from .executors import executor
     if a.granule:
         raise V.ParameterError("--ensemble draws its own granules (seeds): it cannot take --granule")
+    if a.stop_at_crush:
+        raise V.ParameterError("--stop-at-crush with --ensemble: an ensemble runs each member to --max-strain "
+                               "(its band and statistics need the whole curves)")
     if a.workers is not None and a.scheduler is not None:
         raise V.ParameterError("give --workers (local processes) or --scheduler (Dask), not both")
     if a.workers is not None and a.workers < 0:

@@ -33,8 +33,10 @@
 
     [spt]
     seed = 1
-    velocity_m_per_s = 0.01
+    velocity_m_per_s = 0.025             # default 0.025 (theory.md (55): equivalent to the study's 0.01)
     dt_s = "advised"                     # or a number [s]
+    max_dt_s = 1e-7                      # "advised": but no larger than this (default 1e-7, theory (55));
+                                         # "none": no cap
     outputs = 300
     max_strain = 0.3                     # optional (default: just past the last curve point)
     granules = 5                         # ensemble objective: mean J over the granules of seeds
@@ -108,7 +110,7 @@ SCHEMA = {
     "target": {"curve": ("", None, None, "str"), "objective": ("", None, None, "str"),
                "max_displacement_m": ("m", 0.0, INF, "num"), "post_crush": ("", None, None, "str")},
     "spt": {"seed": ("", 0, 2 ** 63 - 1, "int"), "velocity_m_per_s": ("m/s", 0.0, INF, "num"),
-            "dt_s": ("s", 0.0, INF, "dt"), "outputs": ("count", 2, 10 ** 7, "int"),
+            "dt_s": ("s", 0.0, INF, "dt"), "max_dt_s": ("s", 0.0, INF, "cap"), "outputs": ("count", 2, 10 ** 7, "int"),
             "max_strain": ("-", 0.0, 0.95, "num"), "threads": ("count", 1, 64, "int"),
             "granules": ("count", 1, 10 ** 4, "int"), "stop_at_crush": ("", None, None, "bool"),
             "crush_margin": ("fraction of the granule height", 0.0, 1.0, "num0")},
@@ -148,6 +150,8 @@ def _check(section, key, value):
         if value == "preset" or isinstance(value, dict):
             return value
         raise ParameterError(f'{where} must be "preset" or a table of parameter values')
+    if typ == "cap":
+        return None if value == "none" else config_value(where, value, unit, lo, hi, "num")
     if typ == "pair":
         if (not isinstance(value, list) or len(value) != 2
                 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
@@ -219,7 +223,7 @@ def build(cfg: dict) -> dict:
     cur = get_curve(cfg["target"].get("curve", DEFAULT_CURVE))
     if "max_displacement_m" in cfg["target"]:
         cur = cur.truncated(cfg["target"]["max_displacement_m"])
-    keys = {"seed": "seed", "velocity_m_per_s": "velocity", "dt_s": "dt", "max_strain": "max_strain",
+    keys = {"seed": "seed", "velocity_m_per_s": "velocity", "dt_s": "dt", "max_dt_s": "max_dt", "max_strain": "max_strain",
             "outputs": "outputs", "threads": "threads", "granules": "granules", "stop_at_crush": "stop_at_crush",
             "crush_margin": "crush_margin"}              # absent keys: SPTProblem's defaults
     kw = {keys[k]: v for k, v in cfg["spt"].items() if k in keys}

@@ -53,7 +53,9 @@ class SPTProblem:
 
     ``max_strain`` [-]: punch travel / granule height; default: just past the curve's last
     point (or 0.35 without a curve).  ``velocity`` [m/s], ``dt`` [s] (None: the advisor's step
-    for each point — stiffer points get smaller steps), ``outputs``: recorded points.
+    for each point — stiffer points get smaller steps — but no larger than ``max_dt`` [s]; None:
+    no cap), ``outputs``: recorded points.  The defaults of velocity and max_dt (25 mm/s, 1e-7 s)
+    are the cheapest setting found equivalent to the study's (10 mm/s, 5e-8 s), theory.md (55).
 
     ``post_crush``: how the simulated force after the simulated crushing point is scored.  The
     study's averaged experimental curve is 0 after the crush (the particle has failed; the
@@ -81,7 +83,8 @@ class SPTProblem:
     granule's height)."""
 
     def __init__(self, preset, space: ParameterSpace, curve: Curve | None = None, *, objective_kind: str = "sse",
-                 seed: int = D.SEED, velocity: float = D.SPT_VELOCITY, dt=None, max_strain: float | None = None,
+                 seed: int = D.SEED, velocity: float = D.CALIBRATION_VELOCITY, dt=None,
+                 max_dt: float | None = D.CALIBRATION_MAX_DT, max_strain: float | None = None,
                  outputs: int = 300, threads: int = 1, granule=None, name: str = "",
                  post_crush: str = "zero", granules: int = 1, stop_at_crush: bool | None = None,
                  crush_margin: float = D.SPT_CRUSH_MARGIN):
@@ -111,6 +114,8 @@ class SPTProblem:
         self.seed = V.integer("seed", seed, 0)
         self.velocity = V.number("velocity", velocity, "m/s", 0.0, math.inf, lo_open=True, hi_open=True)
         self.dt = None if dt is None else V.number("dt", dt, "s", 0.0, math.inf, lo_open=True, hi_open=True)
+        self.max_dt = None if max_dt is None else V.number("max_dt", max_dt, "s", 0.0, math.inf, lo_open=True,
+                                                            hi_open=True)
         self.outputs = V.integer("outputs", outputs, 2)
         self.threads = V.integer("threads", threads, 1)
         self.granule = granule
@@ -145,7 +150,8 @@ class SPTProblem:
             return None
         if getattr(self, "_members", None) is None:
             self._members = [SPTProblem(self.preset, self.space, self.curve, objective_kind=self.objective_kind,
-                                        seed=s, velocity=self.velocity, dt=self.dt, max_strain=self._max_strain_given,
+                                        seed=s, velocity=self.velocity, dt=self.dt, max_dt=self.max_dt,
+                                        max_strain=self._max_strain_given,
                                         outputs=self.outputs, threads=self.threads, name=self.name,
                                         post_crush=self.post_crush, stop_at_crush=self.stop_at_crush,
                                         crush_margin=self.crush_margin) for s in self.ensemble_seeds]
@@ -198,6 +204,7 @@ class SPTProblem:
                 "objective": self.objective_kind, "post_crush": self.post_crush, "seed": self.seed,
                 "velocity_m_per_s": self.velocity,
                 "dt_s": self.dt if self.dt is not None else "advised", "max_strain": self.max_strain,
+                **({"max_dt_s": self.max_dt} if self.dt is None and self.max_dt is not None else {}),
                 "outputs": self.outputs, "threads": self.threads, "stop_at_crush": self.stop_at_crush,
                 "crush_margin": self.crush_margin,
                 **({"ensemble_seeds": self.ensemble_seeds} if self.granules > 1 else {}),
@@ -255,7 +262,7 @@ class SPTProblem:
         p = self.space.apply(self.preset, values)
         return SPT(p, seed=self.seed, velocity=self.velocity, max_strain=self.max_strain, dt=self.dt,
                    outputs=self.outputs, threads=self.threads, granule=self._granule(), snapshots=0,
-                   crush_margin=self.crush_margin, stop_at_crush=self.stop_at_crush)
+                   crush_margin=self.crush_margin, stop_at_crush=self.stop_at_crush, max_dt=self.max_dt)
 
     def crush_rule(self) -> dict:
         """The arguments of rule (46) for this problem's granule (its margin in m)."""

@@ -34,6 +34,15 @@ NOISE_BOUNDS = (1e-8, 1.0)
 MAX_POINTS = 600          # the model is fitted on at most this many points (the best and a sample)
 
 
+def one_blas_thread():
+    """A context in which BLAS/LAPACK run on one thread: the model's matrices are small (a few
+    hundred points), a threaded BLAS beside busy simulation workers spins instead of working
+    (measured: 2.5 × slower), and one thread makes its sums the same whatever the machine's
+    core count — so a study resumed elsewhere proposes the same points."""
+    from threadpoolctl import threadpool_limits
+    return threadpool_limits(limits=1)
+
+
 def _gp_classes():
     try:
         from sklearn.gaussian_process import GaussianProcessRegressor

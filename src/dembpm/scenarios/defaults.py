@@ -18,6 +18,12 @@ SPT_CRUSH_MARGIN = 0.1         # travel (fraction of the granule height) a steep
                                # before rule (46) decides it
 SPT_STOP_AT_CRUSH = False      # stop an SPT at the output where its crushing point is decided
 
+# calibration SPTs (the calibration's problem and its TOML [spt] table): the cheapest setting that
+# docs/results/convergence found equivalent to the study's (5e-8 s, 10 mm/s) at the study's LF
+# parameters and at a calibrated set, theory.md (55)
+CALIBRATION_VELOCITY = 0.025   # m/s, punch
+CALIBRATION_MAX_DT = 1e-7      # s: the advised step, but no larger than this
+
 MPT_TARGET_MASS = 7.1e-3       # kg of granules (study), used when no count is given
 MPT_CYLINDER_DIAMETER = 50e-3  # m, inner diameter (study)
 MPT_HEIGHT = 14.3e-3           # m, fill height (the study's bed height)

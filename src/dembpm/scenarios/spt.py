@@ -26,7 +26,8 @@ class SPT:
     """One granule between a steel base plate and a punch that starts touching its top and
     moves down at ``velocity`` [m/s] (study: 10 mm/s) to ``max_strain`` (punch travel / granule
     height; study: 0.35).  ``dt`` [s]: None = the advisor's step.  ``outputs``: number of
-    recorded points.  ``plates``: (base, punch) heights [m] in the granule's frame (a scene's own
+    recorded points; ``max_dt`` [s]: with ``dt`` None, the advised step but no larger than this
+    (what a calibration uses, theory.md (55)).  ``plates``: (base, punch) heights [m] in the granule's frame (a scene's own
     plates, :func:`dembpm.granules.external.scene_plates`); default: on the granule's extremes.
     Strain is punch travel / granule height either way.
 
@@ -40,7 +41,8 @@ class SPT:
                  max_strain: float = D.SPT_MAX_STRAIN, dt=None, outputs: int = D.OUTPUTS, threads: int = D.THREADS,
                  granule: Agglomerate | None = None, overlap_guard: float = D.OVERLAP_GUARD, drop: float = D.SPT_DROP,
                  snapshots: int = D.SNAPSHOTS, plates=None, backend: str = D.BACKEND,
-                 crush_margin: float = D.SPT_CRUSH_MARGIN, stop_at_crush: bool = D.SPT_STOP_AT_CRUSH):
+                 crush_margin: float = D.SPT_CRUSH_MARGIN, stop_at_crush: bool = D.SPT_STOP_AT_CRUSH,
+                 max_dt: float | None = None):
         self.backend = check_backend(backend)
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         self.seed = V.integer("seed", seed, 0)
@@ -50,6 +52,8 @@ class SPT:
         self.threads = threads
         self.snapshots = V.integer("snapshots", snapshots, 0)
         self.dt = dt
+        self.max_dt = None if max_dt is None else V.number("max_dt", max_dt, "s", 0.0, math.inf, lo_open=True,
+                                                            hi_open=True)
         self.drop = V.number("drop", drop, "fraction of the peak force", 0.0, 1.0, lo_open=True, hi_open=True)
         self.crush_margin = V.number("crush_margin", crush_margin, "fraction of the granule height", 0.0, math.inf)
         if not isinstance(stop_at_crush, bool):
@@ -82,6 +86,8 @@ class SPT:
         domain = ((c[0] - L, c[1] - L, min(zlo, zb) - dz), (c[0] + L, c[1] + L, max(zhi, zp) + dz))
         sim = simulation(g, self.preset, walls=walls, dt=self.dt, seed=self.seed, threads=self.threads,
                          overlap_guard=self.overlap_guard, domain=domain, backend=self.backend)
+        if self.dt is None and self.max_dt is not None and sim.dt > self.max_dt:
+            sim.set_time_step(self.max_dt)
         return sim, g, zhi - zlo
 
     def start(self) -> dict:
@@ -169,6 +175,7 @@ def spt_result(sim, height, scen: SPT, wall_time, stopped_at_crush: bool = False
     }
     config = {"scenario": "SPT", "preset": scen.preset.name, "seed": scen.seed, "velocity_m_per_s": scen.velocity,
               "max_strain": scen.max_strain, "crush_margin": scen.crush_margin, "stop_at_crush": scen.stop_at_crush,
+              "max_dt_s": scen.max_dt,
               "plates_m": list(scen.plates) if scen.plates is not None else "granule extremes", "dt_s": sim.dt, "dt_advised_s": sim.advice.advised_s,
               "mass_scaling": scen.preset.mass_scaling, "threads": scen.threads, "backend": scen.backend, "preset_values": scen.preset.to_dict()}
     return Result("SPT", s, sim.broken_bonds, summary, config)
