@@ -52,6 +52,8 @@ GRANULES = {"LF": 8, "HF-A": 4}
 STATS = {"crushing_force_N": ("N", 1.0, "N"), "crushing_displacement_m": ("m", 1e3, "mm"),
          "stiffness_N_per_m": ("N/m", 1e-3, "N/mm"), "energy_to_crush_J": ("J", 1e3, "mJ"),
          "objective_N2": ("N²", 1.0, "N²")}
+LABELS = {"crushing_force_N": "crushing force", "crushing_displacement_m": "crushing displacement",
+          "stiffness_N_per_m": "stiffness", "energy_to_crush_J": "energy to crush", "objective_N2": "J"}
 
 
 def cell_name(dt, v) -> str:
@@ -225,12 +227,27 @@ def cmd_report(a) -> int:
         if row["reference"]:
             continue
         diffs = "; ".join(
-            f"{n.split('_')[0]} {st['diff'] * STATS[n][1]:+.3g} ± {st['diff_se'] * STATS[n][1]:.2g}"
+            f"{LABELS[n]} {st['diff'] * STATS[n][1]:+.3g} ± {st['diff_se'] * STATS[n][1]:.2g}"
             f" (SE {st['ref_se'] * STATS[n][1]:.2g}){'' if st.get('within') else ' ✗'}{'*' if st.get('significant') else ''}"
             for n, st in row["stats"].items() if "diff" in st)
         lines.append(f"{row['preset']:5s} {row['set']:10s} {cell_name(None if row['dt_s'] == 'advised' else row['dt_s'], row['velocity_m_per_s']):28s}"
                      f" n={row['granules']} {row['wall_time_s']:6.0f} s  "
                      f"{'EQUIVALENT' if row['equivalent'] else 'differs   '}  {diffs}")
+    for p in sorted({r["preset"] for r in res["cells"]}):
+        sets = sorted({r["set"] for r in res["cells"] if r["preset"] == p})
+        cells = {}
+        for r in res["cells"]:
+            if r["preset"] == p and not r["reference"]:
+                cells.setdefault((r["dt_s"], r["velocity_m_per_s"]), []).append(r)
+        ok = [(k, sum(x["wall_time_s"] for x in rs) / len(rs)) for k, rs in cells.items()
+              if len(rs) == len(sets) and all(x["equivalent"] for x in rs)]
+        ok.sort(key=lambda t: t[1])
+        ref = [r["wall_time_s"] for r in res["cells"] if r["preset"] == p and r["reference"]]
+        res.setdefault("equivalent_everywhere", {})[p] = [{"dt_s": k[0], "velocity_m_per_s": k[1], "wall_time_s": w}
+                                                          for k, w in ok]
+        lines.append(f"\n{p}: equivalent at every parameter set ({', '.join(sets)}): " + (
+            ", ".join(f"{cell_name(None if k[0] == 'advised' else k[0], k[1])} ({w:.0f} s per SPT against "
+                      f"{np.mean(ref):.0f} s)" for k, w in ok) if ok else "none — keep the study's settings"))
     text = "\n".join(lines)
     print(text)
     print(f"\nrule: {res['rule']} (✗: outside; *: the paired difference is > 2 of its SE from 0); "
@@ -280,7 +297,7 @@ def write_outputs(res, out):
             ax.set_xticks(range(len(DTS)))
             ax.set_xticklabels(["5e-8", "1e-7", "2e-7", "advised"], fontsize=7)
             ax.set_xlabel("time step [s]", fontsize=8)
-            ax.set_ylabel(f"{n.rsplit('_', 1)[0]} [{STATS[n][2]}]", fontsize=8)
+            ax.set_ylabel(f"{LABELS[n]} [{STATS[n][2]}]", fontsize=8)
             ax.set_title(f"{g[0]} {g[1]}", fontsize=8)
             ax.tick_params(labelsize=7)
             if gi == 0 and si == 0:

@@ -108,3 +108,26 @@ def agglomerate_between_plates(D=2.28e-3, d=0.25e-3, seed=1, punch_speed=0.5, th
     kw.setdefault("dt", 5e-8)
     return Simulation(Particles(x, pk.radius, np.zeros(len(x), int)), mats, bond_models=[bond],
                       bonds=Bonds(i, j, 0), walls=walls, mass_scaling=100.0, seed=seed, threads=threads, **kw)
+
+
+#: a calibration configuration on a small, fast LF-structure granule (1 mm, 41 spheres; the
+#: advised step uncapped): its [study] … [spt] tables, ``{out}`` the results folder
+SMALL_CALIBRATION_TOML = """
+[study]
+out = "{out}"
+workers = 0
+[preset]
+name = "LF"
+[preset.overrides]
+"structure.outer_diameter" = 1.0e-3
+[space]
+study = "LF"
+[target]
+curve = "coated"
+max_displacement_m = 3e-4
+[spt]
+seed = 1
+velocity_m_per_s = 0.05
+max_dt_s = "none"
+outputs = 100
+"""

@@ -1,6 +1,7 @@
 """The "bayes" method and the trust of a fit: recovery of a known optimum within its noise,
-resume without recomputing, store records shared with the PSO, the warnings (a best point on
-a bound), the intervals and their checks, and bad [optimizer] tables."""
+store records shared with the PSO, the warnings (a best point on a bound), the intervals and
+their checks, and bad [optimizer] tables.  (Resume without recomputing, for both methods:
+tests/calibration/test_store_evaluator.py.)"""
 import json
 import math
 import os
@@ -20,6 +21,7 @@ from dembpm.calibration.store import Store
 from dembpm.calibration.trust import fit_warnings
 from dembpm.cli import main
 from dembpm.errors import Interrupted
+from factories import SMALL_CALIBRATION_TOML
 
 SPACE = tf.synthetic_lf_space()
 OPTS = BayesOptions(batch_size=4, max_evaluations=80)
@@ -61,19 +63,6 @@ def test_random_search_of_the_same_budget_does_not():
         a, b = X[int(np.argmin(J))]
         hits += tf.synthetic_lf_true(10 ** a, 10 ** b) - tf.SYNTHETIC_FLOOR <= 6.25
     assert hits == 0
-
-
-def test_same_seed_same_points_and_ctrl_c_resume_computes_nothing_twice(tmp_path, fitted):
-    full, ev_full = fitted
-    total = ev_full.computed
-    k = 37                                                   # stops inside a round
-    with pytest.raises(Interrupted):
-        _run(tmp_path / "part.sqlite", stop_after=k)
-    assert Store(tmp_path / "part.sqlite").count() == k
-    res, ev = _run(tmp_path / "part.sqlite")
-    assert ev.computed == total - k                          # nothing computed twice
-    assert res.best == full.best and res.objective == full.objective
-    assert Store(tmp_path / "part.sqlite").count() == total
 
 
 def test_bayes_and_pso_studies_share_store_records(tmp_path):
@@ -158,24 +147,7 @@ def test_bayes_options_and_design():
         assert sorted(np.floor(lhs[:, k] / hi * 12).astype(int).tolist()) == list(range(12))
 
 
-CONFIG = """
-[study]
-out = "{out}"
-workers = 0
-[preset]
-name = "LF"
-[preset.overrides]
-"structure.outer_diameter" = 1.0e-3
-[space]
-study = "LF"
-[target]
-curve = "coated"
-max_displacement_m = 3e-4
-[spt]
-seed = 1
-velocity_m_per_s = 0.05
-max_dt_s = "none"
-outputs = 100
+CONFIG = SMALL_CALIBRATION_TOML + """
 [optimizer]
 method = "bayes"
 batch_size = 2

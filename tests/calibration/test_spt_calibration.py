@@ -21,6 +21,7 @@ from dembpm.calibration.sensitivity import one_at_a_time
 from dembpm.calibration.space import Parameter, ParameterSpace
 from dembpm.calibration.store import Store
 from dembpm.cli import main
+from factories import SMALL_CALIBRATION_TOML
 
 # the free packing: this small granule's tolerances were measured on it; a 1 mm force-biased
 # granule of 41 spheres is too loosely held for a curve that discriminates E (J 8e-5 N² at +10 %)
@@ -127,24 +128,7 @@ def test_oat_physics_on_the_granule(tmp_path):
     assert r.sensitive == {"E_poraver": True, "eb_poraver_poraver": True}
 
 
-CONFIG = """
-[study]
-out = "{out}"
-workers = 0
-[preset]
-name = "LF"
-[preset.overrides]
-"structure.outer_diameter" = 1.0e-3
-[space]
-study = "LF"
-[target]
-curve = "coated"
-max_displacement_m = 3e-4
-[spt]
-seed = 1
-velocity_m_per_s = 0.05
-max_dt_s = "none"
-outputs = 100
+CONFIG = SMALL_CALIBRATION_TOML + """
 [pso]
 seed = 2
 swarm_size = 4

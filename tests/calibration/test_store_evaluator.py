@@ -9,6 +9,7 @@ import pytest
 
 from dembpm import ParameterError
 from dembpm.calibration import testfunctions as tf
+from dembpm.calibration.bayes import BayesOptions
 from dembpm.calibration.calibrate import calibrate
 from dembpm.calibration.evaluator import Evaluator
 from dembpm.errors import Interrupted
@@ -100,20 +101,27 @@ def test_repeated_points_are_served_and_batches_deduplicated(tmp_path):
     assert Counting.calls == 3
 
 
-def _calibration(store, stop_after=None, ex=None):
+PSO = PSOOptions(swarm_size=12, max_iterations=15)
+
+
+def _calibration(store, stop_after=None, ex=None, opts=PSO):
     pr = FunctionProblem(tf.rastrigin, tf.space("rastrigin", 3))
     ev = Evaluator(pr, ex, store, stop_after=stop_after)
-    return calibrate(ev, PSOOptions(swarm_size=12, max_iterations=15), seed=7), ev
+    return calibrate(ev, opts, seed=7), ev
 
 
-def test_resume_gives_the_uninterrupted_result_without_recomputing(tmp_path):
-    full, ev_full = _calibration(tmp_path / "full.sqlite")
+@pytest.mark.parametrize("opts,k", [(PSO, 57),                                          # inside an iteration
+                                    (BayesOptions(batch_size=4, max_evaluations=40), 23)])   # inside a round
+def test_resume_gives_the_uninterrupted_result_without_recomputing(tmp_path, opts, k):
+    """Ctrl-C (here: stop_after) and the same command again: the PSO and "bayes" replay their
+    seeded sequence of points from the store and compute nothing twice (the interval checks
+    included)."""
+    full, ev_full = _calibration(tmp_path / "full.sqlite", opts=opts)
     total = ev_full.computed
-    k = 57                                          # stops inside an iteration
     with pytest.raises(Interrupted):
-        _calibration(tmp_path / "part.sqlite", stop_after=k)
+        _calibration(tmp_path / "part.sqlite", stop_after=k, opts=opts)
     assert Store(tmp_path / "part.sqlite").count() == k
-    res, ev = _calibration(tmp_path / "part.sqlite")
+    res, ev = _calibration(tmp_path / "part.sqlite", opts=opts)
     assert ev.computed == total - k and ev.served >= k
     assert res.best == full.best and res.objective == full.objective and res.iterations == full.iterations
     assert Store(tmp_path / "part.sqlite").count() == total
