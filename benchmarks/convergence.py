@@ -154,7 +154,7 @@ def statistics_of(pr, rec) -> dict:
     from dembpm.scenarios.analysis import crushing_point, energy_absorbed, initial_stiffness
     c = rec.curve
     u, F, b = (np.asarray(c[k], float) for k in ("displacement_m", "force_N", "active_bonds"))
-    cp = crushing_point(u, F, b, **pr.inner.crush_rule())
+    cp = crushing_point(u, F, b, initial_bonds=rec.summary.get("n_bonds"), **pr.inner.crush_rule())
     k = initial_stiffness(u, F, 0.5 * cp.force_N)
     upto = u <= cp.displacement_m
     return {"crushing_force_N": cp.force_N, "crushing_displacement_m": cp.displacement_m,

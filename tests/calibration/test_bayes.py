@@ -133,8 +133,8 @@ def test_interval_checks_are_evaluated_and_judged(fitted):
 
 
 def test_bayes_options_and_design():
-    assert BayesOptions().resolved(2) == (10, 50, 30)
-    assert BayesOptions(batch_size=16).resolved(2)[0] == 16
+    assert BayesOptions().resolved(2) == (20, 60, 40)
+    assert BayesOptions(batch_size=32).resolved(2)[0] == 32
     with pytest.raises(ParameterError, match=r"\[optimizer\] batch_size"):
         BayesOptions(batch_size=0)
     with pytest.raises(ParameterError, match=r"\[optimizer\] max_evaluations = 5 points is below the initial"):

@@ -54,7 +54,7 @@ def test_post_crush_zero_scores_the_broken_granule_as_zero(target):
     u, F = np.array(out["curve"]["displacement_m"]), np.array(out["curve"]["force_N"])
     uc = out["summary"]["crushing_displacement_m"]
     assert out["summary"]["crushing_rule"] in ("force-drop", "bond-collapse")
-    Fz = pr.scored_force(u, F, out["curve"]["active_bonds"])
+    Fz = pr.scored_force(u, F, out["curve"]["active_bonds"], out["curve"]["initial_bonds"])
     assert np.all(Fz[u > uc] == 0) and np.array_equal(Fz[u <= uc], F[u <= uc]) and np.any(F[u > uc] > 0)
     assert out["objective"] == pytest.approx(objective(target, u, Fz), rel=1e-14)
     assert out["objective"] > 0                                     # the target is the raw curve

@@ -84,7 +84,7 @@ def test_overlap_warning_beyond_the_hertz_guideline():
 # ---------------------------------------------------------------- rule (46) read in order (online)
 from hypothesis import given, settings, strategies as st  # noqa: E402
 
-from dembpm.scenarios.analysis import crush_decision  # noqa: E402
+from dembpm.scenarios.analysis import CrushingPoint, crush_decision  # noqa: E402
 
 
 def _first_decision(u, F, b, **kw):
@@ -105,7 +105,8 @@ def curves(draw):
     losses = draw(st.lists(st.integers(0, 40), min_size=n - 1, max_size=n - 1))
     b = np.maximum(b0 - np.concatenate([[0], np.cumsum(losses)]), 0).astype(float)
     margin = draw(st.sampled_from([0.0, 3e-6, 2e-5, np.inf]))
-    return u, F, b, margin
+    initial = draw(st.sampled_from([None, int(b[0]), int(b[0]) + draw(st.integers(1, 400))]))
+    return u, F, b, margin, initial
 
 
 @settings(max_examples=150, deadline=None)
@@ -114,15 +115,16 @@ def test_crushing_point_is_the_first_decision_and_stays(c):
     """crushing_point of a whole curve is what crush_decision decides first, and every longer
     prefix from there gives it too (the SPT's early stop asks crush_decision; the summary and J
     use crushing_point)."""
-    u, F, b, margin = c
-    k, cp = _first_decision(u, F, b, margin=margin)
-    full = crushing_point(u, F, b, margin=margin)
+    u, F, b, margin, initial = c
+    kw = dict(margin=margin, initial_bonds=initial)
+    k, cp = _first_decision(u, F, b, **kw)
+    full = crushing_point(u, F, b, **kw)
     if k is None:
         return
-    assert full == cp
-    assert crushing_point(u[:k + 1], F[:k + 1], b[:k + 1], margin=margin) == cp
+    assert full == cp and 0 <= cp.index <= k
+    assert crushing_point(u[:k + 1], F[:k + 1], b[:k + 1], **kw) == cp
     for j in range(k + 1, len(F)):        # a longer curve keeps it
-        assert crushing_point(u[:j + 1], F[:j + 1], b[:j + 1], margin=margin) == cp
+        assert crushing_point(u[:j + 1], F[:j + 1], b[:j + 1], **kw) == cp
 
 
 def test_online_rule_on_typical_curves():
@@ -150,6 +152,13 @@ def test_online_rule_on_typical_curves():
     gone = np.where(np.arange(len(u)) >= 2, 10.0, 3000.0)
     k, dec = _first_decision(u, G, gone, margin=np.inf)
     assert k == 2 and dec.rule == "bond-collapse" and dec.index == 1
+    # bonds that all broke before the first output (pre-stressed bonds of a weak granule): with
+    # the initial count the granule is decided fallen apart at the first output; without it
+    # the series carries no bonds and only the drop rule is left
+    none_left = np.zeros_like(u)
+    assert crush_decision(u, G, none_left, 0, initial_bonds=3000) == CrushingPoint(0, G[0], u[0], "bond-collapse")
+    assert crushing_point(u, G, none_left, initial_bonds=3000).index == 0
+    assert crushing_point(u, G, none_left).rule == "maximum"
     # a steeper loss within the margin replaces the first one; beyond it, it does not
     two = 3000 - 300 / (1 + np.exp(-(u - 0.1e-3) / 0.003e-3)) - 900 / (1 + np.exp(-(u - 0.2e-3) / 0.003e-3))
     assert crushing_point(u, G, two, margin=0.15e-3).displacement_m == pytest.approx(0.2e-3, abs=4e-6)

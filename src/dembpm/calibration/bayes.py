@@ -1,7 +1,8 @@
 """Surrogate-assisted (Bayesian) optimisation in batches, theory.md (56): the "bayes" method
 beside the particle swarm.
 
-1. A space-filling initial design: ``initial_points`` Latin-hypercube points in the search box
+1. A space-filling initial design: ``initial_points`` (default 10 per parameter, as the PSO's
+   first swarm) Latin-hypercube points in the search box
    (``scipy.stats.qmc.LatinHypercube``, centred discrepancy optimised; the rows of ``initial``
    first), evaluated as one batch.
 2. Each round: the Gaussian-process model of ln J (:class:`~dembpm.calibration.surrogate.Surrogate`)
@@ -37,7 +38,7 @@ from .surrogate import Surrogate, expected_improvement, one_blas_thread
 class BayesOptions:
     """Options of the "bayes" method (None = derived from the number of parameters d)."""
     batch_size: int = 4                     # q points per round (one batch of the executor)
-    initial_points: int | None = None       # the initial design: default max(5·d, q)
+    initial_points: int | None = None       # the initial design: default max(10·d, q) (the PSO's first swarm)
     max_evaluations: int | None = None      # budget of points: default initial + 20·d
     max_rounds: int | None = None           # rounds after the initial design
     min_evaluations: int | None = None      # before the EI stop may end it: default initial + 10·d
@@ -61,11 +62,11 @@ class BayesOptions:
 
     def resolved(self, nvars: int) -> tuple:
         """(initial points, budget, minimum before the EI stop) for ``nvars`` parameters."""
-        n0 = self.initial_points if self.initial_points is not None else max(5 * nvars, self.batch_size)
+        n0 = self.initial_points if self.initial_points is not None else max(10 * nvars, self.batch_size)
         budget = self.max_evaluations if self.max_evaluations is not None else n0 + 20 * nvars
         if budget < n0:
             raise V.ParameterError(f"[optimizer] max_evaluations = {budget} points is below the initial design of "
-                                   f"{n0} points ([optimizer] initial_points; default max(5 × {nvars} parameters, "
+                                   f"{n0} points ([optimizer] initial_points; default max(10 × {nvars} parameters, "
                                    "batch_size)): give a budget ≥ the initial points")
         least = self.min_evaluations if self.min_evaluations is not None else min(n0 + 10 * nvars, budget)
         return n0, budget, least

@@ -50,12 +50,12 @@
     # "bayes" (theory.md (56)):
     seed = 0
     batch_size = 4                       # q points per round (default: fills the workers)
-    initial_points = 10                  # Latin-hypercube design (default max(5·n, q))
+    initial_points = 20                  # Latin-hypercube design (default max(10·n, q))
     max_evaluations = 60                 # budget of points (default initial + 20·n)
     max_rounds = 50                      # optional
     ei_tolerance = 1e-3                  # stop: largest expected improvement (ln J) below this …
     stall_rounds = 3                     # … for this many rounds (and no better point)
-    min_evaluations = 30                 # not before this many points (default initial + 10·n)
+    min_evaluations = 40                 # not before this many points (default initial + 10·n)
     start_from_preset = false            # first design point at the preset's values
 
     [uncertainty]

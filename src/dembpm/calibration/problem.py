@@ -243,7 +243,8 @@ class SPTProblem:
         F = []
         for m, c in zip(self.members, record.curve["members"]):
             u = np.asarray(c["displacement_m"], float)
-            F.append(simulated_at(u, m.scored_force(u, c["force_N"], c.get("active_bonds")), self.curve.displacement_m))
+            F.append(simulated_at(u, m.scored_force(u, c["force_N"], c.get("active_bonds"), c.get("initial_bonds")),
+                                  self.curve.displacement_m))
         return float(np.sum(np.var(np.array(F), axis=0, ddof=1)))
 
     def target_sum_of_squares(self) -> float | None:
@@ -254,7 +255,7 @@ class SPTProblem:
         if self.curve is None or not curve:
             return math.nan
         u = np.asarray(curve["displacement_m"], float)
-        F = self.scored_force(u, curve["force_N"], curve.get("active_bonds"))
+        F = self.scored_force(u, curve["force_N"], curve.get("active_bonds"), curve.get("initial_bonds"))
         return objective(self.curve, u, F, self.objective_kind)
 
     def scenario(self, values: dict):
@@ -279,18 +280,18 @@ class SPTProblem:
                 "energy_absorbed_J", "energy_to_crush_J", "broken_bonds", "n_particles", "n_bonds", "steps", "dt_s",
                 "wall_time_s", "quasi_static_ratio", "stopped_at_crush", "travel_m")
         curve = {"displacement_m": [float(x) for x in u], "force_N": [float(x) for x in F],
-                 "active_bonds": [int(b) for b in s["active_bonds"]]}
+                 "active_bonds": [int(b) for b in s["active_bonds"]], "initial_bonds": int(r.summary["n_bonds"])}
         return {"objective": self._objective(curve), "summary": {k: r.summary[k] for k in keep}, "curve": curve}
 
-    def scored_force(self, u, F, bonds=None) -> np.ndarray:
+    def scored_force(self, u, F, bonds=None, initial_bonds=None) -> np.ndarray:
         """The simulated force as the objective sees it (``post_crush``): with ``"zero"``, 0
         beyond the crushing point that :func:`~dembpm.scenarios.analysis.crushing_point` finds
-        in the stored curve and its active-bond series."""
+        in the stored curve, its active-bond series and the bonds at the start."""
         F = np.asarray(F, float)
         if self.post_crush != "zero":
             return F
         from ..scenarios.analysis import crushing_point
-        cp = crushing_point(u, F, bonds, **self.crush_rule())
+        cp = crushing_point(u, F, bonds, initial_bonds=initial_bonds, **self.crush_rule())
         if cp.rule in ("force-drop", "bond-collapse"):
             return np.where(np.asarray(u) > cp.displacement_m, 0.0, F)
         return F

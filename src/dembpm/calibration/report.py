@@ -69,7 +69,7 @@ def best_curve_plot(curve, record, path, label="best simulation", problem=None):
         ax.plot(u * 1e3, F, "C0-", label=f"{label} (mean of {len(members)} granules)" if members else label)
         s = record.summary
         if problem is not None and hasattr(problem, "scored_force") and not members:
-            Fs = problem.scored_force(u, F, record.curve.get("active_bonds"))
+            Fs = problem.scored_force(u, F, record.curve.get("active_bonds"), record.curve.get("initial_bonds"))
             if not np.array_equal(Fs, F):
                 ax.plot(u * 1e3, Fs, "C1--", label="as scored (0 after the simulated crush)")
         if s.get("crushing_displacement_m") is not None and s.get("crushing_force_N") is not None:

@@ -20,8 +20,9 @@ Warnings, each with the numbers behind it:
 
 The interval (theory.md (58)): the surrogate of J (:mod:`~dembpm.calibration.surrogate`) is
 fitted to every evaluation; T = J*_model + SE, with J*_model the model's lowest J and SE the
-standard error of J at the best point (the granules' scatter / √K; with one granule the
-model's fitted noise); the region R = {p : J_model(p) ≤ T}, read on a dense cloud of points;
+standard error of J at the best point (the granules' scatter / √K; with one granule, where
+no scatter is known, the RMS difference between J and the model at the 10 best points — how
+rugged J is about the optimum); the region R = {p : J_model(p) ≤ T}, read on a dense cloud of points;
 each parameter's interval is R's extent along it.  ``check_points`` lists, per parameter,
 points half-way from the best point to each end of its interval (inside) and half as far
 again beyond each end (outside), the other parameters at the best point: evaluated, the
@@ -41,6 +42,7 @@ NOISE_FACTOR = 3.0            # best J > this × the noise level: "far above the
 PLATEAU_SHARE = 0.10          # one granule: best J > this share of Σ F_exp²
 CLOUD = 2 ** 14               # Sobol' points of the region cloud
 LOCAL = 4096                  # points of each local cloud around the model's best
+NEAR_POINTS = 10              # one granule: the best evaluated points whose scatter about the model is the SE
 
 
 def fit_warnings(space, X, f, best_x, best_f, last_round, noise_level=None, plateau=None) -> tuple:
@@ -113,7 +115,7 @@ class Intervals:
     threshold: float                # T [objective unit]
     model_best: float               # J*_model
     se: float                       # the SE that sets T
-    se_source: str                  # "granules" or "model noise"
+    se_source: str                  # "granules" or "model residuals"
     region_points: int
     checks: list = field(default_factory=list)
     model: object = None
@@ -151,8 +153,11 @@ def intervals(space, X, f, se=None, best_se=None, seed: int = 0) -> Intervals:
     jstar = float(J[ib])
     if best_se is not None and math.isfinite(best_se) and best_se > 0:
         se_T, src = float(best_se), "granules"
-    else:
-        se_T, src = float((jstar + model.eps) * model.noise_sd_ln), "model noise"
+    else:                                    # one granule: how far J scatters about the model near the best
+        Xf, ff = model.X[fin], model.f[fin]
+        near = np.argsort(ff, kind="stable")[:NEAR_POINTS]
+        r = ff[near] - model.predict_J(Xf[near])
+        se_T, src = float(math.sqrt(np.mean(r * r))), "model residuals"
     T = jstar + se_T
     inside = J <= T
     R = cloud[inside]

@@ -27,17 +27,39 @@ def _crush_arguments(drop, min_peak, min_collapse, margin):
 
 
 def crush_decision(u, force, bonds, k: int, drop: float = 0.3, min_peak: float = 0.1, min_collapse: float = 0.05,
-                   margin: float = math.inf) -> CrushingPoint | None:
+                   margin: float = math.inf, initial_bonds: int | None = None) -> CrushingPoint | None:
     """The crushing point that rule (46) decides at point ``k`` of a curve with a bond series,
     from the points ``0 … k`` alone (None: nothing decided there).  Because it reads no later
     point, a run may stop at the first ``k`` that decides: the curve it has is all that
     :func:`crushing_point` of the whole run would use.  ``margin`` [m]: how far past its onset a
-    steepest bond loss must stand before it is decided (theory.md (46))."""
+    steepest bond loss must stand before it is decided (theory.md (46)); ``initial_bonds``: the
+    bonds before the first point (the curve then starts from u = 0, F = 0 with them, so that
+    bonds lost before the first output count)."""
     drop, min_peak, min_collapse, margin = _crush_arguments(drop, min_peak, min_collapse, margin)
-    u = np.asarray(u, float)[:k + 1]
-    F = np.asarray(force, float)[:k + 1]
-    b = np.asarray(bonds, float)[:k + 1]
-    return _decide(u, F, b, drop, min_peak, min_collapse, margin)
+    u, F, b, shift = _with_start(u, force, bonds, initial_bonds)
+    k = k + shift
+    return _real(_decide(u[:k + 1], F[:k + 1], b[:k + 1], drop, min_peak, min_collapse, margin), u, F, shift)
+
+
+def _with_start(u, force, bonds, initial_bonds):
+    """The arrays (float), with the state before the first point prepended when
+    ``initial_bonds`` is given: (u, F, b, 1); else (u, F, b, 0)."""
+    u = np.asarray(u, float)
+    F = np.asarray(force, float)
+    b = None if bonds is None else np.asarray(bonds, float)
+    if initial_bonds is None or b is None:
+        return u, F, b, 0
+    return (np.concatenate([[0.0], u]), np.concatenate([[0.0], F]),
+            np.concatenate([[float(initial_bonds)], b]), 1)
+
+
+def _real(cp, u, F, shift):
+    """A crushing point found on the arrays of :func:`_with_start`, indexed in the given curve
+    (an onset at the prepended start becomes the first recorded point)."""
+    if cp is None or shift == 0:
+        return cp
+    i = max(cp.index, shift)
+    return CrushingPoint(i - shift, float(F[i]), float(u[i]), cp.rule)
 
 
 def _decide(u, F, b, drop, min_peak, min_collapse, margin):
@@ -54,8 +76,8 @@ def _decide(u, F, b, drop, min_peak, min_collapse, margin):
     du = np.diff(u)
     rate = np.where((du > 0) & (loss > 0), loss / np.where(du > 0, du, 1.0), 0.0)
     if b[k] <= min_collapse * b[0]:                # disintegrated: (1 − min_collapse) of the bonds gone
-        if np.any(rate > 0):
-            j = int(np.argmax(rate))
+        if np.any(rate > 0) or np.any(loss > 0):   # (a loss without travel: the largest such)
+            j = int(np.argmax(rate)) if np.any(rate > 0) else int(np.argmax(loss))
             return CrushingPoint(j, float(F[j]), float(u[j]), "bond-collapse")
         return None
     c = _steepest_loaded_loss(F, loss, rate, min_peak, min_collapse * b[0])
@@ -75,7 +97,8 @@ def _steepest_loaded_loss(F, loss, rate, min_peak, min_bonds):
 
 
 def crushing_point(u, force, bonds=None, drop: float = 0.3, min_peak: float = 0.1,
-                   min_collapse: float = 0.05, margin: float = math.inf) -> CrushingPoint:
+                   min_collapse: float = 0.05, margin: float = math.inf,
+                   initial_bonds: int | None = None) -> CrushingPoint:
     """The crushing point of a compression curve, theory.md (46).
 
     With a bond series (``bonds``: active bonds at each point) the rule reads the curve in
@@ -95,25 +118,27 @@ def crushing_point(u, force, bonds=None, drop: float = 0.3, min_peak: float = 0.
 
     Without a bond series (a force curve alone) only the drop rule applies, with the whole
     curve's largest force for its floor (peaks below ``min_peak`` × it — contact chatter — are
-    not candidates), else "maximum"."""
+    not candidates), else "maximum".  ``initial_bonds``: the bonds before the first point (a
+    simulation's bonds at its start: then bonds lost before the first output count)."""
     drop, min_peak, min_collapse, margin = _crush_arguments(drop, min_peak, min_collapse, margin)
-    u = np.asarray(u, float)
-    F = np.asarray(force, float)
-    if len(F) == 0:
+    if len(np.asarray(force)) == 0:
         return CrushingPoint(-1, 0.0, 0.0, "none")
-    b = None if bonds is None else np.asarray(bonds, float)
+    u0, F0 = np.asarray(u, float), np.asarray(force, float)
+    u, F, b, shift = _with_start(u, force, bonds, initial_bonds)
     if b is not None and len(b) == len(F) and b[0] > 0:
         for k in range(1, len(F)):
             cp = _decide(u[:k + 1], F[:k + 1], b[:k + 1], drop, min_peak, min_collapse, margin)
             if cp is not None:
-                return cp
+                return _real(cp, u, F, shift)
         loss = b[:-1] - b[1:]
         du = np.diff(u)
         rate = np.where((du > 0) & (loss > 0), loss / np.where(du > 0, du, 1.0), 0.0)
         c = _steepest_loaded_loss(F, loss, rate, min_peak, min_collapse * b[0])
         if c is not None:
-            return CrushingPoint(c, float(F[c]), float(u[c]), "bond-collapse")
+            return _real(CrushingPoint(c, float(F[c]), float(u[c]), "bond-collapse"), u, F, shift)
+        u, F = u0, F0
     else:
+        u, F = u0, F0
         floor = min_peak * float(np.max(F))
         peak = 0
         for k in range(1, len(F)):

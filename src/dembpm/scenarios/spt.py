@@ -122,7 +122,8 @@ class SPT:
     def crush_decided(self, state) -> bool:
         """Has rule (46) decided the crushing point at the run's last output?"""
         u, F, b = punch_curve(state["sim"].outputs, PUNCH)
-        if len(u) < 2 or crush_decision(u, F, b, len(u) - 1, **self.crush_rule(state["height"])) is None:
+        if len(u) < 1 or crush_decision(u, F, b, len(u) - 1, initial_bonds=state["sim"].n_bonds,
+                                        **self.crush_rule(state["height"])) is None:
             return False
         state["stopped_at_crush"] = True
         return True
@@ -144,7 +145,8 @@ class SPT:
 def spt_result(sim, height, scen: SPT, wall_time, stopped_at_crush: bool = False) -> Result:
     s = series_of(sim, punch=PUNCH, base=BASE)
     s["strain"] = s["displacement_m"] / height
-    cp = crushing_point(s["displacement_m"], s["punch_force_N"], s["active_bonds"], **scen.crush_rule(height))
+    cp = crushing_point(s["displacement_m"], s["punch_force_N"], s["active_bonds"], initial_bonds=sim.n_bonds,
+                        **scen.crush_rule(height))
     warnings = []
     touched = cp.rule != "none" and float(np.max(s["punch_force_N"], initial=0.0)) > 0.0
     if not touched:
