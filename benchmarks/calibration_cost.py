@@ -177,7 +177,7 @@ def cmd_spt_synthetic(a) -> int:
     out = pr.evaluate(KNOWN)
     u, F = np.array(out["curve"]["displacement_m"]), np.array(out["curve"]["force_N"])
     x = np.arange(0.0, 4e-4 + 1e-12, 0.02e-3)
-    target = Curve(x, np.interp(x, u, pr.scored_force(u, F, out["curve"]["active_bonds"], out["curve"]["initial_bonds"])),
+    target = Curve(x, np.interp(x, *pr.scored_curve(u, F, out["curve"]["active_bonds"], out["curve"]["initial_bonds"])),
                    "synthetic LF")
     return compare_spt(a, spt_problem(a, 1, target), "spt-synthetic", KNOWN)
 

@@ -12,7 +12,7 @@ from dembpm.granules.presets import preset
 from dembpm.scenarios.spt import SPT
 
 SMALL = preset("LF", **{"structure.outer_diameter": 1.0e-3, "structure.packing": "free"})
-SPACE = ParameterSpace([Parameter("E_poraver", "core_youngs_modulus", 2e8, 2e9, "Pa", log=True),
+SPACE = ParameterSpace([Parameter("E_poraver", "core_youngs_modulus", 2e8, 1e10, "Pa", log=True),
                         Parameter("eb_poraver_poraver", "bond.core-core.breakage_strain", 1e-5, 1e-1, log=True)])
 X = np.linspace(0.0, 0.3e-3, 31)
 TARGET = Curve(X, np.where(X < 0.15e-3, 4.0 * X / 0.15e-3, 0.0), "synthetic")
@@ -44,6 +44,19 @@ def test_early_stop_saves_steps_on_a_granule_that_falls_apart():
     b = SPT(weak, seed=1, velocity=0.05, max_strain=0.35, outputs=100, snapshots=0, stop_at_crush=True).run()
     assert b.summary["stopped_at_crush"] and b.summary["steps"] < 0.3 * a.summary["steps"]
     assert b.summary["travel_m"] == pytest.approx(b.series["displacement_m"][-1])
+
+
+def test_a_granule_that_falls_apart_before_its_first_output_carries_nothing():
+    """Stiff, brittle bonds: every bond breaks before the first output, so the stopped run
+    holds a single point — scored as a granule that carries no load (J = Σ F_exp²), not as a
+    failed run (+inf), and as the full run is scored."""
+    dense = preset("LF", **{"structure.outer_diameter": 1.0e-3})         # 41 spheres, 221 bonds
+    point = {"E_poraver": 6e9, "eb_poraver_poraver": 1.8e-4}
+    early = SPTProblem(dense, SPACE, TARGET, **SETTINGS).evaluate(point)
+    full = SPTProblem(dense, SPACE, TARGET, stop_at_crush=False, **SETTINGS).evaluate(point)
+    assert len(early["curve"]["force_N"]) == 1 and early["curve"]["active_bonds"] == [0]
+    assert early["objective"] == pytest.approx(float(np.sum(TARGET.force_N ** 2)), rel=1e-12)
+    assert full["objective"] == pytest.approx(early["objective"], rel=1e-12)
 
 
 def test_ensemble_point_scores_the_same():

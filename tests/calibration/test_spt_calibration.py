@@ -39,7 +39,8 @@ def target():
     u, F = np.array(out["curve"]["displacement_m"]), np.array(out["curve"]["force_N"])
     x = np.arange(0.0, 0.3e-3 + 1e-12, 0.01e-3)
     assert out["summary"]["broken_bonds"] > 20                    # the granule is crushed inside the curve
-    return Curve(x, np.interp(x, u, F), "synthetic")
+    assert u[0] > 0                                               # outputs after step 0: F = 0 at u = 0
+    return Curve(x, np.interp(x, np.r_[0.0, u], np.r_[0.0, F]), "synthetic")
 
 
 def test_target_is_reproduced_exactly(target):
@@ -56,7 +57,7 @@ def test_post_crush_zero_scores_the_broken_granule_as_zero(target):
     assert out["summary"]["crushing_rule"] in ("force-drop", "bond-collapse")
     Fz = pr.scored_force(u, F, out["curve"]["active_bonds"], out["curve"]["initial_bonds"])
     assert np.all(Fz[u > uc] == 0) and np.array_equal(Fz[u <= uc], F[u <= uc]) and np.any(F[u > uc] > 0)
-    assert out["objective"] == pytest.approx(objective(target, u, Fz), rel=1e-14)
+    assert out["objective"] == pytest.approx(objective(target, np.r_[0.0, u], np.r_[0.0, Fz]), rel=1e-14)
     assert out["objective"] > 0                                     # the target is the raw curve
     assert pr.fingerprint() == SPTProblem(SMALL, SPACE, target, **SETTINGS).fingerprint()   # same simulation
     early = SPTProblem(SMALL, SPACE, target, **{**SETTINGS, "post_crush": "zero"})       # stops at the crush:

@@ -243,7 +243,7 @@ class SPTProblem:
         F = []
         for m, c in zip(self.members, record.curve["members"]):
             u = np.asarray(c["displacement_m"], float)
-            F.append(simulated_at(u, m.scored_force(u, c["force_N"], c.get("active_bonds"), c.get("initial_bonds")),
+            F.append(simulated_at(*m.scored_curve(u, c["force_N"], c.get("active_bonds"), c.get("initial_bonds")),
                                   self.curve.displacement_m))
         return float(np.sum(np.var(np.array(F), axis=0, ddof=1)))
 
@@ -254,8 +254,8 @@ class SPTProblem:
     def _objective(self, curve: dict) -> float:
         if self.curve is None or not curve:
             return math.nan
-        u = np.asarray(curve["displacement_m"], float)
-        F = self.scored_force(u, curve["force_N"], curve.get("active_bonds"), curve.get("initial_bonds"))
+        u, F = self.scored_curve(curve["displacement_m"], curve["force_N"], curve.get("active_bonds"),
+                                 curve.get("initial_bonds"))
         return objective(self.curve, u, F, self.objective_kind)
 
     def scenario(self, values: dict):
@@ -284,17 +284,35 @@ class SPTProblem:
         return {"objective": self._objective(curve), "summary": {k: r.summary[k] for k in keep}, "curve": curve}
 
     def scored_force(self, u, F, bonds=None, initial_bonds=None) -> np.ndarray:
-        """The simulated force as the objective sees it (``post_crush``): with ``"zero"``, 0
-        beyond the crushing point that :func:`~dembpm.scenarios.analysis.crushing_point` finds
-        in the stored curve, its active-bond series and the bonds at the start."""
+        """The simulated force as the objective sees it (``post_crush``) at the stored points
+        ``u``: with ``"zero"``, 0 beyond the crushing point that
+        :func:`~dembpm.scenarios.analysis.crushing_point` finds in the stored curve, its
+        active-bond series and the bonds at the start."""
+        return self._scored(u, F, bonds, initial_bonds)[0]
+
+    def scored_curve(self, u, F, bonds=None, initial_bonds=None) -> tuple[np.ndarray, np.ndarray]:
+        """The curve the objective interpolates (theory.md (50)): the scored force of
+        :meth:`scored_force`, from the origin (no load before the punch moves), and — when a
+        crush was decided — 0 beyond the simulated travel too (a run that stopped at its
+        crush, even at its first output, carries nothing further on)."""
+        u = np.asarray(u, float)
+        Fs, decided = self._scored(u, F, bonds, initial_bonds)
+        if len(u) and u[0] > 0.0:
+            u, Fs = np.concatenate(([0.0], u)), np.concatenate(([0.0], Fs))
+        if decided and len(u) and Fs[-1] != 0.0:
+            end = u[-1] + max(abs(u[-1]), 1e-9) * 1e-9
+            u, Fs = np.concatenate((u, [end])), np.concatenate((Fs, [0.0]))
+        return u, Fs
+
+    def _scored(self, u, F, bonds, initial_bonds):
         F = np.asarray(F, float)
-        if self.post_crush != "zero":
-            return F
+        if self.post_crush != "zero" or len(F) == 0:
+            return F, False
         from ..scenarios.analysis import crushing_point
         cp = crushing_point(u, F, bonds, initial_bonds=initial_bonds, **self.crush_rule())
         if cp.rule in ("force-drop", "bond-collapse"):
-            return np.where(np.asarray(u) > cp.displacement_m, 0.0, F)
-        return F
+            return np.where(np.asarray(u) > cp.displacement_m, 0.0, F), True
+        return F, False
 
 
 POST_CRUSH = ("zero", "raw")

@@ -74,7 +74,8 @@ def best_curve_plot(curve, record, path, label="best simulation", problem=None):
                 ax.plot(u * 1e3, Fs, "C1--", label="as scored (0 after the simulated crush)")
         if s.get("crushing_displacement_m") is not None and s.get("crushing_force_N") is not None:
             ax.plot([s["crushing_displacement_m"] * 1e3], [s["crushing_force_N"]], "C3o",
-                    label=f"simulated crushing point ({s.get('crushing_rule', '')})")
+                    label="simulated crushing point" + (f" ({s['crushing_rule']})" if s.get("crushing_rule") else
+                                                        " (mean of the granules')" if members else ""))
     ax.set_xlabel("displacement [mm]")
     ax.set_ylabel("punch force [N]")
     ax.grid(True, alpha=0.3)
