@@ -4,7 +4,7 @@ A checkpoint is the run state (scenario, engine simulation with all its arrays, 
 written atomically at output boundaries every ``checkpoint_every`` outputs, without pickle:
 arrays in an ``.npz`` plus a JSON document (:mod:`dembpm.io.checkpoint`) that records the format,
 the package version, the code digest and the run's settings.  Loading checks all of them before
-anything is rebuilt, and rebuilds only the classes in :data:`CHECKPOINT_CLASSES` — a crafted
+anything is rebuilt, and rebuilds only the classes :func:`_checkpoint_classes` names — a crafted
 file cannot run code.  Ctrl-C (SIGINT) or SIGTERM only sets a flag; the run stops at the next
 output, a consistent point, writes the checkpoint and raises :class:`Interrupted` so the caller
 can write what was computed.  ``resume(path)`` continues from a checkpoint; because the compiled
