@@ -24,23 +24,26 @@ import tempfile
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from convergence import mean_se  # noqa: E402  (mean, its SE, n; None and non-finite values left out)
+
 
 def parse_point(text: str) -> dict:
     out = {}
     for item in text.split(","):
         name, sep, value = item.partition("=")
         if not sep:
-            raise SystemExit(f"--point {text!r}: give NAME=VALUE pairs separated by commas (SI units)")
+            raise ValueError(f"--point {text!r}: give NAME=VALUE pairs separated by commas (SI units)")
         try:
             out[name.strip()] = float(value)
         except ValueError:
-            raise SystemExit(f"--point {text!r}: {value!r} is not a number") from None
+            raise ValueError(f"--point {text!r}: {value!r} is not a number") from None
     return out
 
 
-def mean_se(x) -> tuple[float, float]:
-    x = np.asarray(x, float)
-    return float(np.mean(x)), (float(np.std(x, ddof=1) / math.sqrt(len(x))) if len(x) > 1 else math.nan)
+def j_mean_se(J) -> tuple[float, float]:
+    """Mean ± SE of members' J; a failed member (J = inf) makes the point's J inf, as in a calibration."""
+    return mean_se(J)[:2] if np.all(np.isfinite(J)) else (math.inf, math.nan)
 
 
 def main(argv=None) -> int:
@@ -109,23 +112,21 @@ def main(argv=None) -> int:
         J = s.get("objective_members", [rec.objective])
         Fc = [m.get("crushing_force_N") for m in members]
         uc = [m.get("crushing_displacement_m") for m in members]
-        row = {"point": label, "values": p, "J_N2": mean_se(J), "J_members_N2": J,
-               "crushing_force_N": mean_se([x for x in Fc if x is not None]) if any(x is not None for x in Fc)
-               else None,
-               "crushing_displacement_mm": mean_se([1e3 * x for x in uc if x is not None])
-               if any(x is not None for x in uc) else None,
+        row = {"point": label, "values": p, "J_N2": j_mean_se(J), "J_members_N2": J,
+               "crushing_force_N": mean_se(Fc)[:2],
+               "crushing_displacement_mm": mean_se([None if x is None else 1e3 * x for x in uc])[:2],
                "wall_time_s": rec.wall_time_s}
         if J0 is None:
             J0 = np.asarray(J, float)
         else:
-            row["J_minus_study_N2"] = mean_se(np.asarray(J, float) - J0)
+            row["J_minus_study_N2"] = j_mean_se(np.asarray(J, float) - J0)
         rows.append(row)
         vals = ", ".join(f"{k} = {v:.4g}" for k, v in p.items())
         fc = row["crushing_force_N"]
         dc = row["crushing_displacement_mm"]
         print(f"{label:>8} ({vals}): J = {row['J_N2'][0]:.1f} ± {row['J_N2'][1]:.1f} N² "
               f"(members {', '.join(f'{x:.0f}' for x in J)})"
-              + (f"; crush {fc[0]:.2f} ± {fc[1]:.2f} N at {dc[0]:.4f} ± {dc[1]:.4f} mm" if fc and dc else "")
+              + (f"; crush {fc[0]:.2f} ± {fc[1]:.2f} N at {dc[0]:.4f} ± {dc[1]:.4f} mm" if math.isfinite(fc[0]) else "")
               + (f"; J − study's = {row['J_minus_study_N2'][0]:.1f} ± {row['J_minus_study_N2'][1]:.1f} N²"
                  if "J_minus_study_N2" in row else ""), flush=True)
     print(f"{ev.computed} runs computed, {ev.served} from the store")

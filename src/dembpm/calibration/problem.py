@@ -299,9 +299,8 @@ class SPTProblem:
         Fs, decided = self._scored(u, F, bonds, initial_bonds)
         if len(u) and u[0] > 0.0:
             u, Fs = np.concatenate(([0.0], u)), np.concatenate(([0.0], Fs))
-        if decided and len(u) and Fs[-1] != 0.0:
-            end = u[-1] + max(abs(u[-1]), 1e-9) * 1e-9
-            u, Fs = np.concatenate((u, [end])), np.concatenate((Fs, [0.0]))
+        if decided and len(u) and Fs[-1] != 0.0:            # 0 from just after the last output on
+            u, Fs = np.concatenate((u, [np.nextafter(u[-1], math.inf)])), np.concatenate((Fs, [0.0]))
         return u, Fs
 
     def _scored(self, u, F, bonds, initial_bonds):

@@ -123,22 +123,20 @@ def crushing_point(u, force, bonds=None, drop: float = 0.3, min_peak: float = 0.
     drop, min_peak, min_collapse, margin = _crush_arguments(drop, min_peak, min_collapse, margin)
     if len(np.asarray(force)) == 0:
         return CrushingPoint(-1, 0.0, 0.0, "none")
-    u0, F0 = np.asarray(u, float), np.asarray(force, float)
-    u, F, b, shift = _with_start(u, force, bonds, initial_bonds)
-    if b is not None and len(b) == len(F) and b[0] > 0:
-        for k in range(1, len(F)):
-            cp = _decide(u[:k + 1], F[:k + 1], b[:k + 1], drop, min_peak, min_collapse, margin)
+    u, F = np.asarray(u, float), np.asarray(force, float)
+    us, Fs, b, shift = _with_start(u, F, bonds, initial_bonds)        # the bond rule reads from the start
+    if b is not None and len(b) == len(Fs) and b[0] > 0:
+        for k in range(1, len(Fs)):
+            cp = _decide(us[:k + 1], Fs[:k + 1], b[:k + 1], drop, min_peak, min_collapse, margin)
             if cp is not None:
-                return _real(cp, u, F, shift)
+                return _real(cp, us, Fs, shift)
         loss = b[:-1] - b[1:]
-        du = np.diff(u)
+        du = np.diff(us)
         rate = np.where((du > 0) & (loss > 0), loss / np.where(du > 0, du, 1.0), 0.0)
-        c = _steepest_loaded_loss(F, loss, rate, min_peak, min_collapse * b[0])
+        c = _steepest_loaded_loss(Fs, loss, rate, min_peak, min_collapse * b[0])
         if c is not None:
-            return _real(CrushingPoint(c, float(F[c]), float(u[c]), "bond-collapse"), u, F, shift)
-        u, F = u0, F0
+            return _real(CrushingPoint(c, float(Fs[c]), float(us[c]), "bond-collapse"), us, Fs, shift)
     else:
-        u, F = u0, F0
         floor = min_peak * float(np.max(F))
         peak = 0
         for k in range(1, len(F)):
