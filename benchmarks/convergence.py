@@ -116,7 +116,7 @@ def problems(presets, first_seed):
 
 
 def cmd_run(a) -> int:
-    from dembpm.calibration.evaluator import run_one
+    from dembpm.calibration.runs import run_one
     from dembpm.calibration.executors import executor
     from dembpm.calibration.store import Store, evaluation_key
     os.makedirs(os.path.dirname(os.path.abspath(a.store)), exist_ok=True)

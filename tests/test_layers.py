@@ -98,3 +98,76 @@ def test_no_upward_imports(path):
         return
     up = [(line, t) for line, t in imports_of(path) if (lt := layer_of(t)) is not None and lt > own]
     assert not up, f"{path.relative_to(PKG)} imports from a higher layer: {up}"
+
+
+def module_name(path: pathlib.Path, root: pathlib.Path) -> str:
+    parts = list(path.relative_to(root.parent).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def import_graph(root: pathlib.Path) -> dict:
+    """Module -> the package's modules it imports anywhere in its source (imports inside
+    functions included: they hide a loop, they do not remove it)."""
+    mods = {module_name(p, root): p for p in root.rglob("*.py")}
+    graph = {}
+    for mod, p in mods.items():
+        pkg = mod if p.name == "__init__.py" else mod.rsplit(".", 1)[0]
+        out = set()
+        for node in ast.walk(ast.parse(p.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom):
+                base = pkg.split(".")[:len(pkg.split(".")) - (node.level - 1)] if node.level else []
+                target = ".".join(base + ([node.module] if node.module else []))
+                for a in node.names:
+                    t = f"{target}.{a.name}"
+                    out.add(t if t in mods else target)
+            elif isinstance(node, ast.Import):
+                out.update(a.name for a in node.names)
+        graph[mod] = sorted(t for t in out if t in mods and t != mod)
+    return graph
+
+
+def import_loops(graph: dict) -> list:
+    """The strongly connected groups of more than one module (Tarjan)."""
+    index, low, stack, on, loops = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            group = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                group.append(w)
+                if w == v:
+                    break
+            if len(group) > 1:
+                loops.append(sorted(group))
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return loops
+
+
+def test_no_import_loops():
+    """No two modules of the package import each other, directly or round a loop (what both
+    sides need lives in a module both import)."""
+    assert import_loops(import_graph(PKG)) == []
+
+
+def test_the_loop_finder_sees_a_loop_hidden_in_a_function(tmp_path):
+    pkg = tmp_path / "probe"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("from .b import g\n\ndef f():\n    return g()\n")
+    (pkg / "b.py").write_text("def g():\n    from .a import f\n    return f\n")
+    (pkg / "c.py").write_text("from . import a\n")
+    assert import_loops(import_graph(pkg)) == [["probe.a", "probe.b"]]

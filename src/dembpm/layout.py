@@ -118,6 +118,11 @@ STAGE_BONDS = 2
 STAGE_INTEGRATE = 4
 ALL_STAGES = STAGE_CONTACTS | STAGE_BONDS | STAGE_INTEGRATE
 
+# what a particle's integration found (engine.bodies.integrate_particle; each backend reports it its own way)
+MOVED_OK = 0
+MOVED_NONFINITE = 1        # NaN or Inf in its position or velocity
+MOVED_OUTSIDE = 2          # it left the domain
+
 # ---------------------------------------------------------------- status vector (N_STATUS,) int64
 S_CODE = 0                 # status code (below)
 S_STEP = 1                 # step at which the code was set
@@ -146,7 +151,7 @@ ERR_NAMES = {ERR_NAN: "NaN or Inf in position or velocity", ERR_DOMAIN: "particl
              ERR_OVERLAP: "overlap beyond the guard fraction of the radius"}
 NO_PARTNER = -(2 ** 40)    # partner of a NaN or domain error
 
-# per-block error record chunk_err (blocks, N_ERR)
+# per-block error record blk_err (blocks, N_ERR)
 E_CODE = 0
 E_I = 1
 E_J = 2
@@ -173,15 +178,15 @@ D_LZ = 14
 N_DIAG = 15
 
 # ---------------------------------------------------------------- CUDA backend control vector ctl (N_CTL,) int64
-G_DONE = 0                 # steps completed in this call
-G_ERRKEY = 1               # smallest error key of this step (atomic min; NO_ERROR_KEY: none)
-G_LEAVING = 2              # 1: a particle left the domain in this step
-G_BROKE = 3                # 1: a bond broke in this step
-G_REBUILD = 4              # copy of ip[IP_REBUILD] for the host (read once per step)
-G_CODE = 5                 # copy of status[S_CODE] for the host
-G_HALT = 6                 # 1: the step's kernels do nothing (a rebuild is due, or the run became
-                           # unstable) until the host has acted: steps are launched in chunks
-                           # without waiting, and the host reads ctl once per chunk
+CTL_DONE = 0               # steps completed in this call
+CTL_ERRKEY = 1             # smallest error key of this step (atomic min; NO_ERROR_KEY: none)
+CTL_LEAVING = 2            # 1: a particle left the domain in this step
+CTL_BROKE = 3              # 1: a bond broke in this step
+CTL_REBUILD = 4            # copy of ip[IP_REBUILD] for the host (read once per step)
+CTL_CODE = 5               # copy of status[S_CODE] for the host
+CTL_HALT = 6               # 1: the step's kernels do nothing (a rebuild is due, or the run became
+                           # unstable) until the host has acted: steps are launched in bursts
+                           # without waiting, and the host reads ctl once per burst
 N_CTL = 7
 NO_ERROR_KEY = 2 ** 62
 ERRKEY_SHIFT = 2 ** 40     # error key = (block · 2 + rank) · ERRKEY_SHIFT + index (rank 0: NaN/domain

@@ -32,50 +32,16 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import logging
-import math
 import os
-import socket
 import time
 
-from ..errors import Interrupted, ParameterError
-from .store import Record, Store, evaluation_key
+from ..errors import Interrupted
+from .executors import SerialExecutor
+from .runs import run_one
+from .store import Store, evaluation_key
 
 __all__ = ["Evaluator", "Interrupted", "run_one"]
 log = logging.getLogger(__name__)
-
-
-#: what a failed evaluation raises (recorded as failed, the study goes on)
-EVALUATION_ERRORS = (ParameterError, FloatingPointError)
-
-
-def run_one(problem, values: dict, key: str, fingerprint: str, store: Store | None) -> Record:
-    """Evaluate one point (in a worker) and return its record (committed if ``store``)."""
-    from ..engine.simulation import SimulationError
-    t0 = time.perf_counter()
-    try:
-        out, err = problem.evaluate(values), None
-    except (SimulationError, *EVALUATION_ERRORS) as e:
-        out, err = None, e
-    return make_record(problem, values, key, fingerprint, store, out, err, time.perf_counter() - t0)
-
-
-def make_record(problem, values, key, fingerprint, store, out, err, wall_time_s) -> Record:
-    """The record of one evaluation: its outcome ``out`` (a dict with ``objective``, ``summary``,
-    ``curve``) or the error ``err`` it raised; committed if ``store``."""
-    if err is None:
-        status, error = "ok", ""
-        J = float(out["objective"])
-        summary, curve = out.get("summary", {}), out.get("curve", {})
-    else:
-        status, error, J, summary, curve = "failed", f"{type(err).__name__}: {err}", math.inf, {}, {}
-    rec = Record(key=key, problem=fingerprint, params=dict(values), seed=int(problem.seed),
-                 objective=J if status == "ok" else math.inf,
-                 status=status, error=error, summary=summary, curve=curve,
-                 wall_time_s=wall_time_s, worker=f"{socket.gethostname()}:{os.getpid()}",
-                 finished_at=time.time())
-    if store is not None:
-        store.put(rec)
-    return rec
 
 
 class Evaluator:
@@ -86,7 +52,6 @@ class Evaluator:
 
     def __init__(self, problem, executor=None, store=None, *, workers_write: bool = True,
                  stop_after: int | None = None, progress=None):
-        from .executors import SerialExecutor
         self.problem = problem
         self.executor = executor if executor is not None else SerialExecutor()
         self.store = Store(store) if isinstance(store, (str, os.PathLike)) else store

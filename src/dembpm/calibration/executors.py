@@ -17,6 +17,7 @@ import multiprocessing
 import os
 
 from .._validate import ParameterError
+from .runs import EVALUATION_ERRORS, make_record, run_one
 
 
 class SerialExecutor(cf.Executor):
@@ -132,7 +133,6 @@ class BatchExecutor(cf.Executor):
         self._queue = []
 
     def submit(self, fn, /, *args, **kwargs):
-        from .evaluator import run_one
         if fn is run_one and not kwargs and hasattr(args[0], "scenario") and hasattr(args[0], "outcome"):
             f = cf.Future()
             self._queue.append((f, args))
@@ -145,7 +145,6 @@ class BatchExecutor(cf.Executor):
 
         from ..engine.simulation import SimulationError
         from ..scenarios.batch import run_spts
-        from .evaluator import EVALUATION_ERRORS, make_record
         queue, self._queue = self._queue, []
         if not queue:
             return

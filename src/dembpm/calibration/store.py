@@ -158,9 +158,9 @@ class Store:
         out = {}
         con = self._connection()
         for k0 in range(0, len(keys), 500):
-            chunk = keys[k0:k0 + 500]
-            q = f"SELECT * FROM evaluations WHERE key IN ({','.join('?' * len(chunk))})"
-            for r in con.execute(q, chunk):
+            some = keys[k0:k0 + 500]                   # (SQLite's limit on bound parameters)
+            q = f"SELECT * FROM evaluations WHERE key IN ({','.join('?' * len(some))})"
+            for r in con.execute(q, some):
                 out[r[0]] = self._record(r)
         return out
 

@@ -5,10 +5,10 @@ exactly as the CPU loop would: state, neighbour list with histories, bond state,
 parameters, status and the broken-bond log.
 
 Between two outputs the state stays on the device.  The host launches the steps' kernels in
-chunks, back to back without waiting for the device (numba-cuda launches kernels from Python),
-and reads the control vector (a few bytes) once per chunk: a step that finds a rebuild due or
+bursts, back to back without waiting for the device (numba-cuda launches kernels from Python),
+and reads the control vector (a few bytes) once per burst: a step that finds a rebuild due or
 an error halts the steps launched after it (they do nothing), and the host rebuilds the list
-(reading its size: the one transfer inside a chunk) and goes on from there.  At the output the
+(reading its size: the one transfer inside a burst) and goes on from there.  At the output the
 state comes back, so diagnostics, results, checkpoints and resume are those of the CPU path.
 
 One step on the device (launch order)::
@@ -25,8 +25,8 @@ One step on the device (launch order)::
                kick, drift, NaN/domain/displacement checks; wall terms -> pwf[i]
     wall sums  one thread per (particle block, wall), slot order
     finish     one thread: wall reactions (block order), walls move, removals, first error,
-               next step's wall velocities; flags -> ctl (read by the host once per chunk);
-               a rebuild due or an error: halt the later steps of the chunk
+               next step's wall velocities; flags -> ctl (read by the host once per burst);
+               a rebuild due or an error: halt the later steps of the burst
 
 Buffer overflow (neighbour entries) is found on the host right after the count, before the
 list is touched: the buffers grow and the rebuild goes on — never silently.
@@ -38,10 +38,10 @@ import numpy as np
 from .. import layout as L
 
 
-#: steps launched before the host reads the control vector: from CHUNK_MIN, doubled after a chunk
-#: that ran through (to CHUNK_MAX), halved after one that a rebuild or an error halted
-CHUNK_MIN = 4
-CHUNK_MAX = 256
+#: steps launched before the host reads the control vector: from BURST_MIN, doubled after a burst
+#: that ran through (to BURST_MAX), halved after one that a rebuild or an error halted
+BURST_MIN = 4
+BURST_MAX = 256
 
 
 def unavailable_reason() -> str | None:
@@ -214,9 +214,9 @@ class _Device:
         self.rcnt = cuda.device_array(n, np.int32)
         self._entry_buffers(cap)
         ctl = np.zeros(L.N_CTL, dtype=np.int64)
-        ctl[L.G_ERRKEY] = L.NO_ERROR_KEY
+        ctl[L.CTL_ERRKEY] = L.NO_ERROR_KEY
         self.rebuild_first = any(s._ip[L.IP_REBUILD] != 0 for s in sims)
-        ctl[L.G_REBUILD] = int(self.rebuild_first)
+        ctl[L.CTL_REBUILD] = int(self.rebuild_first)
         self.ctl = to(ctl)
         if self.total:
             G.k_owner[G.grid(n)](self.off, self.ni)
@@ -245,12 +245,12 @@ class _Device:
         """out[0] = 0, out[k+1] = src[0] + … + src[k] on the device."""
         G = self.G
         nparts = min(1024, max(n, 1))
-        chunk = (n + nparts - 1) // nparts if n else 1
-        nparts = max(1, (n + chunk - 1) // chunk)
+        seg = (n + nparts - 1) // nparts if n else 1
+        nparts = max(1, (n + seg - 1) // seg)
         part = self.cuda.device_array(nparts, np.int64)
-        G.k_scan_parts[G.grid(nparts)](src, n, chunk, part)
+        G.k_scan_parts[G.grid(nparts)](src, n, seg, part)
         G.k_scan_top[1, 1](part)
-        G.k_scan_out[G.grid(nparts)](src, n, chunk, part, out)
+        G.k_scan_out[G.grid(nparts)](src, n, seg, part, out)
 
     def _partners(self):
         """For each particle, the entries it is the partner j of, ascending."""
@@ -280,7 +280,9 @@ class _Device:
         self._scan(self.cnt, n, noff)
         total = int(noff[n:n + 1].copy_to_host()[0])
         noff, nj, nh, ni = self._spare(total)                 # grown if short: never written past
-        G.k_fill_list[G.grid(n)](*common, noff, nj, nh, ni, self.xref)
+        G.k_fill_list[G.grid(n)](*common, noff, nj, nh, self.xref)
+        if total:
+            G.k_owner[G.grid(n)](noff, ni)
         self.spare = (self.off, self.nj, self.nh, self.ni)
         self.off, self.nj, self.nh, self.ni = noff, nj, nh, ni
         self.total = total
@@ -290,8 +292,8 @@ class _Device:
 
     # ---------------------------------------------------------------- steps
     def run(self, nsteps, step0):
-        """Advance ``nsteps`` steps from ``step0``: chunks of steps launched back to back; the
-        host reads the control vector once per chunk (and the list size at a rebuild)."""
+        """Advance ``nsteps`` steps from ``step0``: bursts of steps launched back to back; the
+        host reads the control vector once per burst (and the list size at a rebuild)."""
         G = self.G
         a = self.sims[0]
         stages = int(a._ip[L.IP_STAGES])
@@ -300,23 +302,23 @@ class _Device:
         rebuild = self.rebuild_first
         if rebuild:
             G.k_fill[1, 1](self.ip[L.IP_REBUILD:L.IP_REBUILD + 1], 1)
-        halt = self.ctl[L.G_HALT:L.G_HALT + 1]
-        done, chunk = 0, CHUNK_MIN
+        halt = self.ctl[L.CTL_HALT:L.CTL_HALT + 1]
+        done, burst = 0, BURST_MIN
         while done < nsteps:
             if rebuild:
                 self.rebuild()
                 G.k_fill[1, 1](halt, 0)
-            k = min(chunk, nsteps - done)
+            k = min(burst, nsteps - done)
             for q in range(k):                  # launched without waiting; a halted step does nothing
                 self._step(step0 + done + q, stages, dt)
-            ctl = self.ctl.copy_to_host()       # the chunk's one transfer
-            ran = int(ctl[L.G_DONE]) - done
+            ctl = self.ctl.copy_to_host()       # the burst's one transfer
+            ran = int(ctl[L.CTL_DONE]) - done
             done += ran
-            if ctl[L.G_CODE] != L.ST_OK:
+            if ctl[L.CTL_CODE] != L.ST_OK:
                 break
-            rebuild = ctl[L.G_REBUILD] != 0
-            # launches past a halt are wasted: shorter chunks after one, longer without
-            chunk = max(CHUNK_MIN, chunk // 2) if ran < k else min(CHUNK_MAX, 2 * chunk)
+            rebuild = ctl[L.CTL_REBUILD] != 0
+            # launches past a halt are wasted: shorter bursts after one, longer without
+            burst = max(BURST_MIN, burst // 2) if ran < k else min(BURST_MAX, 2 * burst)
         return done
 
     def _step(self, step, stages, dt):

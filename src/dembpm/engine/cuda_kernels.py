@@ -5,7 +5,11 @@ very functions the CPU kernels inline: each ``@body`` entry point of :mod:`dembp
 (``contact_force``, ``bond_step``, ``limited_spin``, ``wall_gap``, ``schedule_velocity``) is
 compiled here once more as a CUDA device function from its Python source (``fn.py_func``),
 with the ``@helper`` sub-models it calls compiled the same way (:func:`device_version`).  So no
-law is written twice.
+law is written twice.  Nor is the loop code around the laws: each stage's work on one element
+(a particle's neighbour scan, loads, leapfrog step and checks, removal; a wall's motion and
+reaction sum; the table rows) is a function of :mod:`dembpm.engine.bodies` that the CPU loop
+inlines and these kernels call as its device version.  What is written here is only the
+mapping of elements to threads and the reporting through integer atomics.
 
 Deterministic accumulation without float atomics, in two passes:
 
@@ -14,7 +18,7 @@ Deterministic accumulation without float atomics, in two passes:
 * one thread per particle then gathers, in a fixed order, what its elements give it: the
   entries it is the partner of (``rev``, ascending entry index), the entries it owns (in entry
   order, summed from zero and added at once), its bonds (``badj``, ascending bond slot) — and
-  integrates.  The gather is the CPU kernels' own :func:`dembpm.engine.kernels.gather_loads`
+  integrates.  The gather is the CPU kernels' own :func:`dembpm.engine.bodies.gather_loads`
   compiled for the device, and the CPU's sweep computes the same elements into the same
   slots: the two sum identically whatever the block and thread counts.
 
@@ -28,20 +32,16 @@ import types
 from numba import cuda
 
 from ..layout import (CAUSE_LEFT_DOMAIN, CAUSE_NONE, ERRKEY_SHIFT, ERR_DOMAIN, ERR_NAN, ERR_OVERLAP, FP_DT, FP_GX,
-                      FP_GY, FP_GZ, G_BROKE, G_CODE, G_DONE, G_ERRKEY, G_HALT, G_LEAVING, G_REBUILD, IP_BONDED_CONTACTS,
-                      IP_FIRST, IP_NREBUILD, IP_REBUILD, IP_REMOVE_ESCAPED, IP_ROLLING_LIMIT, MF_CELL, MF_GUARD,
-                      MF_HI, MF_LO, MF_REMOVED_KE, MF_REMOVED_P, MF_SKIN, MI_BLOCK0, MI_CELL0, MI_NBLOCK, MI_NCELL,
-                      MI_NREMOVED, MI_NWALL, MI_P0, MI_PBLOCK, MI_SEED, MI_WALL0, MOTION_FREE, MOTION_LEAVING,
-                      MOTION_REMOVED, NO_ERROR_KEY, NO_PARTNER, P_BETA, P_ESTAR, P_GSTAR, P_KN, P_KT, P_MODEL,
-                      P_MU_R, P_MU_S, STAGE_CONTACTS, STAGE_INTEGRATE, ST_OK, ST_UNSTABLE, S_CAUSE, S_CODE, S_I, S_J, S_NREMOVED, S_STEP, TQ_ROLL, T_E,
-                      T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX, T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W)
+                      FP_GY, FP_GZ, CTL_BROKE, CTL_CODE, CTL_DONE, CTL_ERRKEY, CTL_HALT, CTL_LEAVING, CTL_REBUILD,
+                      IP_BONDED_CONTACTS, IP_FIRST, IP_NREBUILD, IP_REBUILD, IP_REMOVE_ESCAPED, IP_ROLLING_LIMIT,
+                      MF_CELL, MF_GUARD, MF_HI, MF_LO, MF_REMOVED_KE, MF_REMOVED_P, MF_SKIN, MI_BLOCK0, MI_CELL0,
+                      MI_NBLOCK, MI_NCELL, MI_NREMOVED, MI_NWALL, MI_P0, MI_PBLOCK, MI_SEED, MI_WALL0,
+                      MOTION_LEAVING, MOTION_REMOVED, MOVED_NONFINITE, MOVED_OUTSIDE, NO_ERROR_KEY, NO_PARTNER,
+                      RC_F, STAGE_CONTACTS, ST_OK, ST_UNSTABLE, S_CAUSE, S_CODE, S_I, S_J, S_NREMOVED, S_STEP)
 from ..physics.bond import bond_step
-from ..physics.contact import contact_force, limited_spin
-from ..physics.walls import schedule_velocity, wall_gap
-from ..layout import RC_F  # noqa: E402 (the force slot, for the wall reactions)
-from .kernels import break_record, gather_loads, put_bond, put_bond_loads, put_contact
-from .neighbor import bonded_active, cell_index
-
+from ..physics.contact import contact_force
+from ..physics.walls import wall_gap
+from . import bodies
 
 
 def device_version(fn, _made={}):
@@ -53,26 +53,40 @@ def device_version(fn, _made={}):
         env = dict(py.__globals__)
         for name in py.__code__.co_names:
             obj = env.get(name)
-            if getattr(obj, "dembpm_helper", False):
+            if getattr(obj, "dembpm_helper", False) or _is_ours(obj):
                 env[name] = device_version(obj)
         _made[py] = cuda.jit(device=True)(types.FunctionType(py.__code__, env, py.__name__, py.__defaults__,
                                                              py.__closure__))
     return _made[py]
 
 
-# the shared physics (and the neighbour-search and load-gathering helpers of the CPU kernels), compiled for the device from their Python source
+def _is_ours(obj) -> bool:
+    """A compiled CPU function of dembpm (an ``@body``, ``inline_kernel`` or ``kernel``): a body
+    calling it gets its device version instead."""
+    py = getattr(obj, "py_func", None)
+    return py is not None and getattr(py, "__module__", "").startswith("dembpm.")
+
+
+# the shared physics and the shared loop bodies (engine.bodies), compiled for the device from their Python source
 d_contact_force = device_version(contact_force)
 d_bond_step = device_version(bond_step)
-d_limited_spin = device_version(limited_spin)
 d_wall_gap = device_version(wall_gap)
-d_schedule_velocity = device_version(schedule_velocity)
-d_cell_index = device_version(cell_index)
-d_bonded_active = device_version(bonded_active)
-d_gather_loads = device_version(gather_loads)
-d_break_record = device_version(break_record)
-d_put_contact = device_version(put_contact)
-d_put_bond = device_version(put_bond)
-d_put_bond_loads = device_version(put_bond_loads)
+d_pair_row = device_version(bodies.pair_row)
+d_type_row = device_version(bodies.type_row)
+d_cell_index = device_version(bodies.cell_index)
+d_scan_particle = device_version(bodies.scan_particle)
+d_own_load = device_version(bodies.own_load)
+d_gather_loads = device_version(bodies.gather_loads)
+d_put_loads = device_version(bodies.put_loads)
+d_integrate_particle = device_version(bodies.integrate_particle)
+d_remove_particle = device_version(bodies.remove_particle)
+d_break_record = device_version(bodies.break_record)
+d_put_contact = device_version(bodies.put_contact)
+d_put_bond = device_version(bodies.put_bond)
+d_put_bond_loads = device_version(bodies.put_bond_loads)
+d_set_wall_velocity = device_version(bodies.set_wall_velocity)
+d_move_wall = device_version(bodies.move_wall)
+d_sum_wall_blocks = device_version(bodies.sum_wall_blocks)
 
 
 THREADS = 128      # threads per block of every element-parallel launch
@@ -94,12 +108,12 @@ def k_fill(a, val):
 
 
 @cuda.jit
-def k_scan_parts(src, n, chunk, part):
-    """Part sums of consecutive chunks (exclusive scan, pass 1)."""
+def k_scan_parts(src, n, seg, part):
+    """Part sums of consecutive segments of ``seg`` values (exclusive scan, pass 1)."""
     g = cuda.grid(1)
     if g < part.shape[0]:
         s = 0
-        for k in range(g * chunk, min(n, (g + 1) * chunk)):
+        for k in range(g * seg, min(n, (g + 1) * seg)):
             s += src[k]
         part[g] = s
 
@@ -116,14 +130,14 @@ def k_scan_top(part):
 
 
 @cuda.jit
-def k_scan_out(src, n, chunk, part, out):
+def k_scan_out(src, n, seg, part, out):
     """out[0] = 0, out[k + 1] = src[0] + … + src[k] (pass 3)."""
     g = cuda.grid(1)
     if g < part.shape[0]:
         s = part[g]
         if g == 0:
             out[0] = 0
-        for k in range(g * chunk, min(n, (g + 1) * chunk)):
+        for k in range(g * seg, min(n, (g + 1) * seg)):
             s += src[k]
             out[k + 1] = s
 
@@ -182,81 +196,17 @@ def k_cell_sort(cell_start, order):
 
 
 @cuda.jit(device=True)
-def scan_particle(i, fill, start, x, rad, fixed, psys, mfp, mip, cell_start, order, ip, adj_off, adj_b, bL, bR,
-                  bstate, wkind, wp, wa, wr, old_off, old_j, old_h, nj, nh, ni):
-    """Count (fill False) or write from ``start`` the half-list entries of particle i: partners
-    j > i within the skin in the 27 cells around it (cells ascending in z, y, x, particles
-    ascending in each), then its member's walls within the skin — the CPU's order.  A written
-    entry takes the tangential history of the same pair in the old list.  Members never meet:
-    each has its own cells."""
-    if fixed[i] == MOTION_REMOVED:
-        return 0
+def scan_member_particle(i, fill, start, x, rad, fixed, psys, mfp, mip, cell_start, order, ip, adj_off, adj_b, bL,
+                         bR, bstate, wkind, wp, wa, wr, old_off, old_j, old_h, nj, nh):
+    """The shared :func:`~dembpm.engine.bodies.scan_particle` of particle i in its member's cell
+    grid and with its member's walls (members never meet: each has its own cells), the
+    histories taken from the old list."""
     m = psys[i]
-    skin = mfp[m, MF_SKIN]
-    nc = mip[m, MI_NCELL:MI_NCELL + 3]
-    c0 = mip[m, MI_CELL0]
-    exclude_bonded = ip[IP_BONDED_CONTACTS] == 0
-    xi = x[i, 0]
-    yi = x[i, 1]
-    zi = x[i, 2]
-    ri = rad[i]
-    cx, cy, cz = d_cell_index(xi, yi, zi, mfp[m, MF_LO:MF_LO + 3], mfp[m, MF_CELL:MF_CELL + 3], nc)
-    k = start
-    for dz in range(-1, 2):
-        qz = cz + dz
-        if qz < 0 or qz >= nc[2]:
-            continue
-        for dy in range(-1, 2):
-            qy = cy + dy
-            if qy < 0 or qy >= nc[1]:
-                continue
-            for dx in range(-1, 2):
-                qx = cx + dx
-                if qx < 0 or qx >= nc[0]:
-                    continue
-                c = c0 + (qz * nc[1] + qy) * nc[0] + qx
-                for q in range(cell_start[c], cell_start[c + 1]):
-                    j = order[q]
-                    if j <= i or fixed[j] == MOTION_REMOVED:
-                        continue
-                    ex = x[j, 0] - xi
-                    ey = x[j, 1] - yi
-                    ez = x[j, 2] - zi
-                    cut = ri + rad[j] + skin
-                    if ex * ex + ey * ey + ez * ez >= cut * cut:
-                        continue
-                    if exclude_bonded and d_bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
-                        continue
-                    if fill:
-                        put_entry(k, i, j, old_off, old_j, old_h, nj, nh, ni)
-                    k += 1
-    w0 = mip[m, MI_WALL0]
-    for w in range(w0, w0 + mip[m, MI_NWALL]):
-        gap, nx, ny, nz = d_wall_gap(wkind[w], wp[w, 0], wp[w, 1], wp[w, 2], wa[w, 0], wa[w, 1], wa[w, 2],
-                                     wr[w], xi, yi, zi, ri)
-        if gap < skin:
-            if fill:
-                put_entry(k, i, -1 - w, old_off, old_j, old_h, nj, nh, ni)
-            k += 1
-    return k - start
-
-
-@cuda.jit(device=True)
-def put_entry(k, i, j, old_off, old_j, old_h, nj, nh, ni):
-    nj[k] = j
-    ni[k] = i
-    h0 = 0.0
-    h1 = 0.0
-    h2 = 0.0
-    for q in range(old_off[i], old_off[i + 1]):
-        if old_j[q] == j:
-            h0 = old_h[q, 0]
-            h1 = old_h[q, 1]
-            h2 = old_h[q, 2]
-            break
-    nh[k, 0] = h0
-    nh[k, 1] = h1
-    nh[k, 2] = h2
+    return d_scan_particle(i, fill, start, x, rad, cell_start, order, mfp[m, MF_LO:MF_LO + 3],
+                           mfp[m, MF_CELL:MF_CELL + 3], mip[m, MI_NCELL:MI_NCELL + 3], mip[m, MI_CELL0],
+                           mfp[m, MF_SKIN], ip[IP_BONDED_CONTACTS] == 0, adj_off, adj_b, bL, bR, bstate, fixed,
+                           wkind, wp, wa, wr, mip[m, MI_WALL0], mip[m, MI_WALL0] + mip[m, MI_NWALL], nj, nh,
+                           old_off, old_j, old_h)
 
 
 @cuda.jit
@@ -264,17 +214,18 @@ def k_count(x, rad, fixed, psys, mfp, mip, cell_start, order, ip, adj_off, adj_b
             old_off, old_j, old_h, cnt):
     i = cuda.grid(1)
     if i < x.shape[0]:
-        cnt[i] = scan_particle(i, False, 0, x, rad, fixed, psys, mfp, mip, cell_start, order, ip, adj_off, adj_b,
-                               bL, bR, bstate, wkind, wp, wa, wr, old_off, old_j, old_h, old_j, old_h, old_j)
+        cnt[i] = scan_member_particle(i, False, 0, x, rad, fixed, psys, mfp, mip, cell_start, order, ip, adj_off,
+                                      adj_b, bL, bR, bstate, wkind, wp, wa, wr, old_off, old_j, old_h, old_j, old_h)
 
 
 @cuda.jit
 def k_fill_list(x, rad, fixed, psys, mfp, mip, cell_start, order, ip, adj_off, adj_b, bL, bR, bstate, wkind, wp,
-                wa, wr, old_off, old_j, old_h, noff, nj, nh, ni, xref):
+                wa, wr, old_off, old_j, old_h, noff, nj, nh, xref):
+    """The new list's entries (then :func:`k_owner` writes each entry's owner)."""
     i = cuda.grid(1)
     if i < x.shape[0]:
-        scan_particle(i, True, noff[i], x, rad, fixed, psys, mfp, mip, cell_start, order, ip, adj_off, adj_b, bL,
-                      bR, bstate, wkind, wp, wa, wr, old_off, old_j, old_h, nj, nh, ni)
+        scan_member_particle(i, True, noff[i], x, rad, fixed, psys, mfp, mip, cell_start, order, ip, adj_off,
+                             adj_b, bL, bR, bstate, wkind, wp, wa, wr, old_off, old_j, old_h, nj, nh)
         xref[i, 0] = x[i, 0]
         xref[i, 1] = x[i, 1]
         xref[i, 2] = x[i, 2]
@@ -293,7 +244,7 @@ def k_rebuilt(ip, wp, wref):
 
 @cuda.jit
 def k_owner(noff, ni):
-    """Owner of each entry (for a list that came from the host)."""
+    """Owner of each entry (of a list just built, or one that came from the host)."""
     i = cuda.grid(1)
     if i < noff.shape[0] - 1:
         for e in range(noff[i], noff[i + 1]):
@@ -333,10 +284,7 @@ def k_wall_velocity(step, dt, st, sv, sn, wv):
         time = step * dt
         tw = max(time - 0.5 * dt, 0.0)
         for k in range(wv.shape[0]):
-            vx, vy, vz = d_schedule_velocity(st[k], sv[k], sn[k], tw)
-            wv[k, 0] = vx
-            wv[k, 1] = vy
-            wv[k, 2] = vz
+            d_set_wall_velocity(k, wv, st, sv, sn, tw)
 
 
 @cuda.jit
@@ -346,7 +294,7 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, psys, mfp, mip, ptab,
     :func:`~dembpm.physics.contact.contact_force`, its loads to the entry's slots, its history
     in place (an entry apart: history reset)."""
     e = cuda.grid(1)
-    if e >= total or ctl[G_HALT] != 0:
+    if e >= total or ctl[CTL_HALT] != 0:
         return
     dt = fp[FP_DT]
     i = ni[e]
@@ -379,10 +327,9 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, psys, mfp, mip, ptab,
             v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
             v[j, 0], v[j, 1], v[j, 2], w[j, 0], w[j, 1], w[j, 2],
             nh[e, 0], nh[e, 1], nh[e, 2],
-            (ptab[a, b, P_MODEL], ptab[a, b, P_ESTAR], ptab[a, b, P_GSTAR], ptab[a, b, P_BETA],
-             ptab[a, b, P_MU_S], ptab[a, b, P_MU_R], ptab[a, b, P_KN], ptab[a, b, P_KT]), dt)
+            d_pair_row(ptab, a, b), dt)
         if ov > guard * min(ri, rj):
-            cuda.atomic.min(ctl, G_ERRKEY, (block_of(int(i), m, mip) * 2 + 1) * ERRKEY_SHIFT + e)
+            cuda.atomic.min(ctl, CTL_ERRKEY, (block_of(int(i), m, mip) * 2 + 1) * ERRKEY_SHIFT + e)
     else:
         q = -1 - j
         gap, nx, ny, nz = d_wall_gap(wkind[q], wp[q, 0], wp[q, 1], wp[q, 2], wa[q, 0], wa[q, 1], wa[q, 2], wr[q],
@@ -400,10 +347,9 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, psys, mfp, mip, ptab,
             v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
             wv[q, 0], wv[q, 1], wv[q, 2], 0.0, 0.0, 0.0,
             nh[e, 0], nh[e, 1], nh[e, 2],
-            (ptab[a, b, P_MODEL], ptab[a, b, P_ESTAR], ptab[a, b, P_GSTAR], ptab[a, b, P_BETA],
-             ptab[a, b, P_MU_S], ptab[a, b, P_MU_R], ptab[a, b, P_KN], ptab[a, b, P_KT]), dt)
+            d_pair_row(ptab, a, b), dt)
         if -gap > guard * ri:
-            cuda.atomic.min(ctl, G_ERRKEY, (block_of(int(i), m, mip) * 2 + 1) * ERRKEY_SHIFT + e)
+            cuda.atomic.min(ctl, CTL_ERRKEY, (block_of(int(i), m, mip) * 2 + 1) * ERRKEY_SHIFT + e)
     d_put_contact(e, res, nh, touch, Fx, Fy, Fz, Cx, Cy, Cz, mr, hx, hy, hz)
 
 
@@ -414,7 +360,7 @@ def k_bonds(step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bs
     :func:`~dembpm.physics.bond.bond_step`; loads to the bond's slots; a break recorded with the
     midpoint and strain the CPU's log takes."""
     b = cuda.grid(1)
-    if b >= bL.shape[0] or bstate[b] != CAUSE_NONE or ctl[G_HALT] != 0:
+    if b >= bL.shape[0] or bstate[b] != CAUSE_NONE or ctl[CTL_HALT] != 0:
         return
     L = bL[b]
     R = bR[b]
@@ -422,7 +368,7 @@ def k_bonds(step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bs
         bstate[b] = CAUSE_LEFT_DOMAIN
         bbreak[b] = step
         d_break_record(b, L, R, x, bL0, bres)
-        ctl[G_BROKE] = 1
+        ctl[CTL_BROKE] = 1
         return
     ty = btype[b]
     (cause, eps, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz,
@@ -431,9 +377,7 @@ def k_bonds(step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bs
         v[L, 0], v[L, 1], v[L, 2], v[R, 0], v[R, 1], v[R, 2],
         w[L, 0], w[L, 1], w[L, 2], w[R, 0], w[R, 1], w[R, 2],
         dt, bd[b], bL0[b],
-        (btab[ty, T_LAW], btab[ty, T_E], btab[ty, T_G], btab[ty, T_SIG_Y], btab[ty, T_SIG_YC],
-         btab[ty, T_EPS_B], btab[ty, T_EPS_BC], btab[ty, T_SIG_MAX], btab[ty, T_TAU_MAX], btab[ty, T_W],
-         btab[ty, T_SHEAR]),
+        d_type_row(btab, ty),
         (bxi[b, 0], bxi[b, 1], bxi[b, 2], bMn[b], bMt[b, 0], bMt[b, 1], bMt[b, 2],
          bep[b], float(bevents[b])), mip[bsys[b], MI_SEED], bid[b], True)
     d_put_bond(b, bxi, bMn, bMt, bep, bevents, xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events)
@@ -441,7 +385,7 @@ def k_bonds(step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bs
         bstate[b] = int(cause)
         bbreak[b] = step
         d_break_record(b, L, R, x, bL0, bres)
-        ctl[G_BROKE] = 1
+        ctl[CTL_BROKE] = 1
         return
     d_put_bond_loads(b, bres, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz)
 
@@ -456,18 +400,11 @@ def k_particles(stages, x, v, w, f, t, rad, mass, inertia, fixed, fext, nbr_off,
     ``pwf[i, k]`` (k: the wall's index among its member's) for the per-block sums."""
     i = cuda.grid(1)
     n = x.shape[0]
-    if i >= n or ctl[G_HALT] != 0:
+    if i >= n or ctl[CTL_HALT] != 0:
         return
     m = psys[i]
     w0 = mip[m, MI_WALL0]
-    mi = mass[i]
-    fx = mi * fp[FP_GX]
-    fy = mi * fp[FP_GY]
-    fz = mi * fp[FP_GZ]
-    if fext.shape[0] == n:
-        fx += fext[i, 0]
-        fy += fext[i, 1]
-        fz += fext[i, 2]
+    fx, fy, fz = d_own_load(i, n, mass, fext, fp[FP_GX], fp[FP_GY], fp[FP_GZ])
     for k in range(pwf.shape[1]):
         pwf[i, k, 0] = 0.0
         pwf[i, k, 1] = 0.0
@@ -481,48 +418,22 @@ def k_particles(stages, x, v, w, f, t, rad, mass, inertia, fixed, fext, nbr_off,
                 pwf[i, -1 - j - w0, 2] = -res[e, RC_F + 2]
     fx, fy, fz, tx, ty, tz, troll = d_gather_loads(i, fx, fy, fz, stages, nbr_off, nj, res, touch, roff, rev,
                                                    badj_off, badj, bL, bstate, bres, rad, w)
-    f[i, 0] = fx
-    f[i, 1] = fy
-    f[i, 2] = fz
-    t[i, 0] = tx
-    t[i, 1] = ty
-    t[i, 2] = tz
-    t[i, TQ_ROLL] = troll
-    if (stages & STAGE_INTEGRATE) == 0 or fixed[i] == MOTION_REMOVED:
-        return
+    d_put_loads(i, f, t, fx, fy, fz, tx, ty, tz, troll)
     dt = fp[FP_DT]
     h = 0.5 * dt if ip[IP_FIRST] != 0 else dt
-    if fixed[i] == MOTION_FREE:
-        km = h / mi
-        ki = h / inertia[i]
-        v[i, 0] += km * fx
-        v[i, 1] += km * fy
-        v[i, 2] += km * fz
-        if ip[IP_ROLLING_LIMIT] != 0:
-            w[i, 0], w[i, 1], w[i, 2] = d_limited_spin(w[i, 0], w[i, 1], w[i, 2], ki * tx, ki * ty, ki * tz,
-                                                       ki * troll)
-        else:
-            w[i, 0] += ki * tx
-            w[i, 1] += ki * ty
-            w[i, 2] += ki * tz
-    x[i, 0] += dt * v[i, 0]
-    x[i, 1] += dt * v[i, 1]
-    x[i, 2] += dt * v[i, 2]
-    q = x[i, 0] + x[i, 1] + x[i, 2] + v[i, 0] + v[i, 1] + v[i, 2] + w[i, 0] + w[i, 1] + w[i, 2]
-    if not math.isfinite(q):
-        cuda.atomic.min(ctl, G_ERRKEY, (block_of(i, m, mip) * 2) * ERRKEY_SHIFT + i)
-    elif (x[i, 0] < mfp[m, MF_LO] or x[i, 0] > mfp[m, MF_HI] or x[i, 1] < mfp[m, MF_LO + 1]
-          or x[i, 1] > mfp[m, MF_HI + 1] or x[i, 2] < mfp[m, MF_LO + 2] or x[i, 2] > mfp[m, MF_HI + 2]):
+    check, d2 = d_integrate_particle(i, stages, h, dt, fx, fy, fz, tx, ty, tz, troll, x, v, w, mass, inertia, fixed,
+                                     ip[IP_ROLLING_LIMIT] != 0, mfp[m, MF_LO], mfp[m, MF_LO + 1], mfp[m, MF_LO + 2],
+                                     mfp[m, MF_HI], mfp[m, MF_HI + 1], mfp[m, MF_HI + 2], xref)
+    if check == MOVED_NONFINITE:
+        cuda.atomic.min(ctl, CTL_ERRKEY, (block_of(i, m, mip) * 2) * ERRKEY_SHIFT + i)
+    elif check == MOVED_OUTSIDE:
         if ip[IP_REMOVE_ESCAPED] != 0:
             fixed[i] = MOTION_LEAVING
-            ctl[G_LEAVING] = 1
+            ctl[CTL_LEAVING] = 1
         else:
-            cuda.atomic.min(ctl, G_ERRKEY, (block_of(i, m, mip) * 2) * ERRKEY_SHIFT + i)
-    ddx = x[i, 0] - xref[i, 0]
-    ddy = x[i, 1] - xref[i, 1]
-    ddz = x[i, 2] - xref[i, 2]
+            cuda.atomic.min(ctl, CTL_ERRKEY, (block_of(i, m, mip) * 2) * ERRKEY_SHIFT + i)
     skin = mfp[m, MF_SKIN]
-    if ddx * ddx + ddy * ddy + ddz * ddz > 0.25 * skin * skin:
+    if d2 > 0.25 * skin * skin:
         ip[IP_REBUILD] = 1
 
 
@@ -532,7 +443,7 @@ def k_wall_blocks(pwf, blk_start, blk_member, mip, wblk, ctl):
     terms in slot order."""
     g = cuda.grid(1)
     nw = pwf.shape[1]
-    if g >= wblk.shape[0] * nw or ctl[G_HALT] != 0:
+    if g >= wblk.shape[0] * nw or ctl[CTL_HALT] != 0:
         return
     c = g // nw
     k = g - c * nw
@@ -556,62 +467,37 @@ def k_finish(step, x, v, w, f, t, mass, inertia, fixed, psys, mfp, mip, ni, nj, 
     """The serial end of a step (one thread): wall reactions summed over blocks in block order,
     walls moved, particles that left the domain removed (slot order), rebuild flag, the first
     error decoded into the status; then the next step's wall velocities and the flags reset; a
-    rebuild due or an error halts the steps launched after this one (``G_HALT``)."""
-    if cuda.grid(1) != 0 or ctl[G_HALT] != 0:
+    rebuild due or an error halts the steps launched after this one (``CTL_HALT``)."""
+    if cuda.grid(1) != 0 or ctl[CTL_HALT] != 0:
         return
     dt = fp[FP_DT]
     time = step * dt
     nw = wp.shape[0]
     for k in range(nw):
         m = wsys[k]
-        kl = k - mip[m, MI_WALL0]
-        sx = 0.0
-        sy = 0.0
-        sz = 0.0
-        for c in range(mip[m, MI_BLOCK0], mip[m, MI_BLOCK0] + mip[m, MI_NBLOCK]):
-            sx += wblk[c, kl, 0]
-            sy += wblk[c, kl, 1]
-            sz += wblk[c, kl, 2]
-        wf_last[k, 0] = sx
-        wf_last[k, 1] = sy
-        wf_last[k, 2] = sz
-        wf_sum[k, 0] += sx
-        wf_sum[k, 1] += sy
-        wf_sum[k, 2] += sz
-    if ctl[G_BROKE] != 0 and ip[IP_BONDED_CONTACTS] == 0:
+        d_sum_wall_blocks(k, k - mip[m, MI_WALL0], mip[m, MI_BLOCK0], mip[m, MI_BLOCK0] + mip[m, MI_NBLOCK], wblk,
+                          wf_last, wf_sum)
+    if ctl[CTL_BROKE] != 0 and ip[IP_BONDED_CONTACTS] == 0:
         ip[IP_REBUILD] = 1                      # the freed pair must enter the contact list
     ip[IP_FIRST] = 0
     for k in range(nw):
         skin = mfp[wsys[k], MF_SKIN]
-        half2 = 0.25 * skin * skin
-        vx, vy, vz = d_schedule_velocity(st[k], sv[k], sn[k], time + 0.5 * dt)
-        wp[k, 0] += dt * vx
-        wp[k, 1] += dt * vy
-        wp[k, 2] += dt * vz
-        ddx = wp[k, 0] - wref[k, 0]
-        ddy = wp[k, 1] - wref[k, 1]
-        ddz = wp[k, 2] - wref[k, 2]
-        if ddx * ddx + ddy * ddy + ddz * ddz > half2:
+        if d_move_wall(k, wp, wref, st, sv, sn, time + 0.5 * dt, dt, 0.25 * skin * skin):
             ip[IP_REBUILD] = 1
-    if ctl[G_LEAVING] != 0:
+    if ctl[CTL_LEAVING] != 0:
         for i in range(x.shape[0]):
             if fixed[i] != MOTION_LEAVING:
                 continue
-            mi = mass[i]
             m = psys[i]
-            mfp[m, MF_REMOVED_KE] += 0.5 * mi * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2]) \
-                + 0.5 * inertia[i] * (w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2])
-            for q in range(3):
-                mfp[m, MF_REMOVED_P + q] += mi * v[i, q]
-                v[i, q] = 0.0
-                w[i, q] = 0.0
-                f[i, q] = 0.0
-                t[i, q] = 0.0
-            fixed[i] = MOTION_REMOVED
+            ke, px, py, pz = d_remove_particle(i, v, w, f, t, mass, inertia, fixed)
+            mfp[m, MF_REMOVED_KE] += ke
+            mfp[m, MF_REMOVED_P] += px
+            mfp[m, MF_REMOVED_P + 1] += py
+            mfp[m, MF_REMOVED_P + 2] += pz
             mip[m, MI_NREMOVED] += 1
             status[S_NREMOVED] += 1
         ip[IP_REBUILD] = 1
-    key = ctl[G_ERRKEY]
+    key = ctl[CTL_ERRKEY]
     if key != NO_ERROR_KEY:
         idx = key % ERRKEY_SHIFT
         if (key // ERRKEY_SHIFT) % 2 == 1:
@@ -626,17 +512,14 @@ def k_finish(step, x, v, w, f, t, mass, inertia, fixed, psys, mfp, mip, ni, nj, 
             status[S_J] = NO_PARTNER
         status[S_CODE] = ST_UNSTABLE
         status[S_STEP] = step
-    ctl[G_DONE] += 1
+    ctl[CTL_DONE] += 1
     tw = max((step + 1) * dt - 0.5 * dt, 0.0)
     for k in range(nw):
-        vx, vy, vz = d_schedule_velocity(st[k], sv[k], sn[k], tw)
-        wv[k, 0] = vx
-        wv[k, 1] = vy
-        wv[k, 2] = vz
-    ctl[G_ERRKEY] = NO_ERROR_KEY
-    ctl[G_LEAVING] = 0
-    ctl[G_BROKE] = 0
-    ctl[G_REBUILD] = ip[IP_REBUILD]
-    ctl[G_CODE] = status[S_CODE]
+        d_set_wall_velocity(k, wv, st, sv, sn, tw)
+    ctl[CTL_ERRKEY] = NO_ERROR_KEY
+    ctl[CTL_LEAVING] = 0
+    ctl[CTL_BROKE] = 0
+    ctl[CTL_REBUILD] = ip[IP_REBUILD]
+    ctl[CTL_CODE] = status[S_CODE]
     if ip[IP_REBUILD] != 0 or status[S_CODE] != ST_OK:
-        ctl[G_HALT] = 1                         # the host acts before the next step
+        ctl[CTL_HALT] = 1                         # the host acts before the next step

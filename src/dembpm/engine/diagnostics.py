@@ -9,7 +9,7 @@ from ..layout import (CAUSE_NONE, D_E_BOND, D_E_CONTACT, D_KE_ROT, D_KE_TRANS, D
 from ..physics.bond import bond_energy
 from ..physics.contact import contact_energy
 from ..physics.walls import wall_gap
-from .kernels import pair_row
+from .bodies import pair_row
 
 
 @kernel
@@ -18,8 +18,8 @@ def diagnostics(P, NB, B, W, T, out):
     (nbr_off, nbr_j, nbr_h, live_off, live_j, live_h, cnt, cell_of, order, cell_start, xref,
      adj_off, adj_b, rev_off, rev, res, touch) = NB      # half list: each pair once
     (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
-     chunk_start, chunk_flag, bres) = B
-    wkind, wp, wa, wr, wmat, st, sv, sn, wref, wv, wf_last, wf_sum, wf_chunk = W
+     blk_bond_off, blk_broke, bres) = B
+    wkind, wp, wa, wr, wmat, st, sv, sn, wref, wv, wf_last, wf_sum, wf_blk = W
     btab, ptab = T
     for k in range(out.shape[0]):
         out[k] = 0.0

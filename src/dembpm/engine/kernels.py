@@ -14,7 +14,7 @@ same order, :mod:`dembpm.engine.cuda_kernels`):
   −1 − wall) to ``res[e, RC_*]`` (:func:`contact_block`, through the model dispatch
   :func:`dembpm.physics.contact.contact_force`), a bond to ``bres[b, RB_*]``
   (:func:`bond_block`).  No element writes a particle's loads;
-* each particle gathers its loads in one fixed order (:func:`gather_loads`: the entries it is
+* each particle gathers its loads in one fixed order (:func:`~dembpm.engine.bodies.gather_loads`: the entries it is
   the partner of, ascending; those it owns, summed and added at once; its bonds, ascending
   slot), then integrates;
 * the sweep: particles are cut into blocks; an element belongs to the block of i (of L).  No
@@ -40,27 +40,32 @@ same order, :mod:`dembpm.engine.cuda_kernels`):
 
 No sum depends on the thread count, the ranges or which thread ran what: 1 and 2 threads give
 bitwise identical results, and so does the CUDA backend under Numba's simulator.
-"""
-import math
 
+The work on one element of each stage — a particle's loads, leapfrog step and checks, its
+removal; a wall's motion and reaction sum; the table rows — is written once in
+:mod:`dembpm.engine.bodies` and shared with the CUDA kernels; this module holds the CPU's own
+part: the block sweep, the vectorised contact and bond blocks, the per-block error reports.
+"""
 import numpy as np
 from numba import prange
 
 from .._jit import inline_kernel, kernel, parallel_kernel
-from ..layout import (ALL_STAGES, MICRO_CRACKING, N_TYPE_COLUMNS, CAUSE_DRAW_DUE, CAUSE_LEFT_DOMAIN, CAUSE_NONE, E_CODE, E_I, E_J, E_LEFT,  # noqa: F401
-                      ERR_DOMAIN, ERR_NAN, ERR_NONE, FP_REMOVED_KE, FP_REMOVED_P, IP_REMOVE_ESCAPED,
-                      MOTION_FREE, MOTION_LEAVING, MOTION_REMOVED, S_NREMOVED,
-                      ERR_OVERLAP, FP_DT, FP_GUARD, FP_GX, FP_GY, FP_GZ, FP_HI, FP_LO, FP_SKIN,
-                      IP_BONDED_CONTACTS, IP_FIRST, IP_NREBUILD, IP_THREADS, IP_PBLOCK, IP_REBUILD,
-                      IP_RESUME_MID, IP_ROLLING_LIMIT, IP_ONE_MATERIAL, IP_SEED, IP_STAGES, NO_PARTNER, P_BETA, P_ESTAR, P_GSTAR, P_KN, P_KT,
-                      P_MODEL, P_MU_R, P_MU_S, S_CAUSE, S_CODE, S_I, S_J, S_LOGN, S_NEED, S_RESUME, S_STEP,
-                      STAGE_BONDS, STAGE_CONTACTS, STAGE_INTEGRATE, ST_LOG_FULL, ST_OK, ST_UNSTABLE,
-                      T_E, T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX, T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W,
-                      TQ_ROLL, RC_F, RC_C, RC_MR, RB_BREAK_POS, RB_BREAK_STRAIN, RB_FL, RB_TL, RB_TR,
-                      E_ENTRY)
+from ..layout import (CAUSE_DRAW_DUE, CAUSE_LEFT_DOMAIN, CAUSE_NONE, E_CODE, E_ENTRY, E_I, E_J, E_LEFT, ERR_DOMAIN,
+                      ERR_NAN, ERR_NONE, ERR_OVERLAP, FP_DT, FP_GUARD, FP_GX, FP_GY, FP_GZ, FP_HI, FP_LO,
+                      FP_REMOVED_KE, FP_REMOVED_P, FP_SKIN, IP_BONDED_CONTACTS, IP_FIRST, IP_NREBUILD,
+                      IP_ONE_MATERIAL, IP_PBLOCK, IP_REBUILD, IP_REMOVE_ESCAPED, IP_RESUME_MID, IP_ROLLING_LIMIT,
+                      IP_SEED, IP_STAGES, IP_THREADS, MICRO_CRACKING, MOTION_LEAVING, MOTION_REMOVED, MOVED_NONFINITE,
+                      MOVED_OUTSIDE, N_PAIR_COLUMNS, N_TYPE_COLUMNS, NO_PARTNER, P_BETA, P_ESTAR, P_GSTAR, P_KN,
+                      P_KT, P_MODEL, P_MU_R, P_MU_S, RB_BREAK_POS, RB_BREAK_STRAIN, S_CAUSE, S_CODE, S_I, S_J,
+                      S_LOGN, S_NEED, S_NREMOVED, S_RESUME, S_STEP, STAGE_BONDS, STAGE_CONTACTS, STAGE_INTEGRATE,
+                      ST_LOG_FULL, ST_OK, ST_UNSTABLE, T_E, T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX,
+                      T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W)
 from ..physics.bond import bond_step
-from ..physics.contact import body_torque, contact_force, limited_spin, root
-from ..physics.walls import schedule_velocity, wall_gap
+from ..physics.contact import contact_force, root
+from ..physics.walls import wall_gap
+from .bodies import (break_record, gather_loads, integrate_particle, move_wall, own_load, pair_row, put_bond,
+                     put_bond_loads, put_contact, put_loads, remove_particle, set_wall_velocity, sum_wall_blocks,
+                     type_row)
 from .neighbor import rebuild
 
 
@@ -75,37 +80,21 @@ def block_size(n_particles: int) -> int:
     return max(1, -(-n_particles // nblocks))          # blocks of nearly equal size
 
 
-@inline_kernel
-def pair_row(ptab, a, b):
-    """The pair-table row of materials a and b as a tuple in column order (indexable by the
-    ``P_*`` names of :mod:`dembpm.layout`)."""
-    return (ptab[a, b, P_MODEL], ptab[a, b, P_ESTAR], ptab[a, b, P_GSTAR], ptab[a, b, P_BETA],
-            ptab[a, b, P_MU_S], ptab[a, b, P_MU_R], ptab[a, b, P_KN], ptab[a, b, P_KT])
-
-
-@inline_kernel
-def type_row(btab, ty):
-    """The bond-type row of type ``ty`` in the order :func:`dembpm.physics.bond.bond_step` takes."""
-    return (btab[ty, T_LAW], btab[ty, T_E], btab[ty, T_G], btab[ty, T_SIG_Y], btab[ty, T_SIG_YC],
-            btab[ty, T_EPS_B], btab[ty, T_EPS_BC], btab[ty, T_SIG_MAX], btab[ty, T_TAU_MAX], btab[ty, T_W],
-            btab[ty, T_SHEAR])
-
-
 @kernel
 def collect_breaks(step, start, pid, B, LOG, status):
     """Append the bonds broken at ``step`` (flagged per particle block) to the log, in bond
     order, from bond index ``start``, with the break records their result slots hold
     (``RB_BREAK_*``).  Returns -1 when done, else the bond index where the log became full."""
     (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
-     chunk_start, chunk_flag, bres) = B
+     blk_bond_off, blk_broke, bres) = B
     lstep, lbond, lL, lR, lpos, lcause, lstrain = LOG
     cap = lstep.shape[0]
-    nch = chunk_start.shape[0] - 1
+    nch = blk_bond_off.shape[0] - 1
     nlog = status[S_LOGN]
     for ch in range(nch):
-        if chunk_flag[ch] == 0 or chunk_start[ch + 1] <= start:
+        if blk_broke[ch] == 0 or blk_bond_off[ch + 1] <= start:
             continue
-        for b in range(max(start, chunk_start[ch]), chunk_start[ch + 1]):
+        for b in range(max(start, blk_bond_off[ch]), blk_bond_off[ch + 1]):
             if bstate[b] == CAUSE_NONE or bbreak[b] != step:
                 continue
             if nlog >= cap:
@@ -121,70 +110,9 @@ def collect_breaks(step, start, pid, B, LOG, status):
             lcause[nlog] = bstate[b]
             lstrain[nlog] = bres[b, RB_BREAK_STRAIN]
             nlog += 1
-        chunk_flag[ch] = 0
+        blk_broke[ch] = 0
     status[S_LOGN] = nlog
     return -1
-
-
-@inline_kernel
-def put_contact(e, res, nh, touch, Fx, Fy, Fz, Cx, Cy, Cz, mr, hx, hy, hz):
-    """A touching entry's loads to its result slots ``res[e, RC_*]`` (force, n × F_t, μ_r |F_n,el|),
-    its new history, touch = 1 (CPU and CUDA kernels alike)."""
-    res[e, RC_F] = Fx
-    res[e, RC_F + 1] = Fy
-    res[e, RC_F + 2] = Fz
-    res[e, RC_C] = Cx
-    res[e, RC_C + 1] = Cy
-    res[e, RC_C + 2] = Cz
-    res[e, RC_MR] = mr
-    nh[e, 0] = hx
-    nh[e, 1] = hy
-    nh[e, 2] = hz
-    touch[e] = 1
-
-
-@inline_kernel
-def put_bond(b, bxi, bMn, bMt, bep, bevents, xix, xiy, xiz, Mn, Mtx, Mty, Mtz, eps_p, events):
-    """A bond's new stored state (CPU and CUDA kernels alike)."""
-    bxi[b, 0] = xix
-    bxi[b, 1] = xiy
-    bxi[b, 2] = xiz
-    bMn[b] = Mn
-    bMt[b, 0] = Mtx
-    bMt[b, 1] = Mty
-    bMt[b, 2] = Mtz
-    bep[b] = eps_p
-    bevents[b] = int(events)
-
-
-@kernel
-def put_bond_loads(b, bres, FLx, FLy, FLz, TLx, TLy, TLz, TRx, TRy, TRz):
-    """An active bond's loads on L and R to its result slots ``bres[b, RB_*]``.  (A plain
-    compiled function that LLVM inlines, not an IR-inlined one: :func:`bond_block` passes
-    ``bres`` to it and to :func:`break_record` on two paths that join, and the IR-inlined
-    versions left an atomic incref/decref of ``bres`` in the loop, once per bond.)"""
-    bres[b, RB_FL] = FLx
-    bres[b, RB_FL + 1] = FLy
-    bres[b, RB_FL + 2] = FLz
-    bres[b, RB_TL] = TLx
-    bres[b, RB_TL + 1] = TLy
-    bres[b, RB_TL + 2] = TLz
-    bres[b, RB_TR] = TRx
-    bres[b, RB_TR + 1] = TRy
-    bres[b, RB_TR + 2] = TRz
-
-
-@kernel
-def break_record(b, L, R, x, bL0, bres):
-    """A bond broken now: its midpoint and strain (start-of-step positions) to its slots."""
-    ex = x[L, 0] - x[R, 0]
-    ey = x[L, 1] - x[R, 1]
-    ez = x[L, 2] - x[R, 2]
-    l = math.sqrt(ex * ex + ey * ey + ez * ez)
-    bres[b, RB_BREAK_POS] = 0.5 * (x[L, 0] + x[R, 0])
-    bres[b, RB_BREAK_POS + 1] = 0.5 * (x[L, 1] + x[R, 1])
-    bres[b, RB_BREAK_POS + 2] = 0.5 * (x[L, 2] + x[R, 2])
-    bres[b, RB_BREAK_STRAIN] = (l - bL0[b]) / bL0[b]
 
 
 #: bonds per vector sub-block of :func:`bond_block` (a power of two: NONNEG, below)
@@ -315,7 +243,7 @@ def bond_block(b0, b1, rlo, rhi, step, x, v, w, fixed, bL, bR, btype, bd, bL0, b
             rix[mk] = R
             m += 1
         # (the inputs in loops over the picked bonds, one group of arrays each: fewer arrays live
-        #  per loop than in one loop over all of them — harness: gather −1.7 ns per bond)
+        #  per loop than in one loop over all of them; docs/performance.md)
         for k in range(m):
             kk = k & (SIMD_BONDS - 1)
             L = lix[kk]
@@ -349,7 +277,7 @@ def bond_block(b0, b1, rlo, rhi, step, x, v, w, fixed, bL, bR, btype, bd, bL0, b
         # 2. the physics, across the gathered bonds, each with its bond-type row in the scratch
         #    (one type: its row filled in; mixed types: each bond's gathered).  When every bond
         #    of the sub-block cracks (the study's law), the law id is a constant in the loop:
-        #    LLVM drops the other laws' code from it (agg1: bond stage -14 %)
+        #    LLVM drops the other laws' code from it
         if m > 0:
             if not mixed:
                 for r in range(N_TYPE_ROW):                         # (type_row's order = column order)
@@ -404,11 +332,10 @@ assert SIMD_PAIRS & (SIMD_PAIRS - 1) == 0
 # non-negative.  The hot loops say what is always true so that it can: a scratch counter
 # below SIMD_PAIRS is masked with ``& (SIMD_PAIRS - 1)`` (a power of two: the mask changes
 # nothing), a loop starts from ``max(start, 0)``, an index read from an array is tested
-# ``< 0`` with its other range checks.  In contact_block this took 65 -> 53 ns per touching
-# entry (agg1, Zen 3); results bit for bit the same.
+# ``< 0`` with its other range checks (what it was worth: docs/performance.md).
 # scratch rows of a contact sub-block (the pair's inputs: the geometry that contact_force takes
 # — unit normal, overlap, R*, m* — is computed in the vector loop, with its square root and
-# three divisions, not one pair at a time in the gather: contact stage -9 %)
+# three divisions, not one pair at a time in the gather)
 C_E = 0            # 3 rows: x_j − x_i
 C_RI = 3           # radii and masses of i and j
 C_RJ = 4
@@ -420,7 +347,9 @@ C_VJ = 13
 C_WJ = 16
 C_H = 19           # 3 rows: stored tangential displacement
 C_ROW = 22         # N_PAIR_ROW rows: the pair-table row, in pair_row's order
-N_PAIR_ROW = 8
+N_PAIR_ROW = N_PAIR_COLUMNS
+assert (P_MODEL, P_ESTAR, P_GSTAR, P_BETA, P_MU_S, P_MU_R, P_KN, P_KT) == tuple(
+    range(N_PAIR_ROW))                 # pair_row's order is the table's column order
 C_NROWS = C_ROW + N_PAIR_ROW
 # scratch rows of the results (contact_force's return tuple, in its order, less |F_n,el|; then the overlap)
 R_F = 0            # 3 rows: force on i
@@ -432,15 +361,22 @@ R_NROWS = 11
 
 
 @inline_kernel
-def overlap_error(c, e, i, j, chunk_err):
+def lane_pair_row(g, S, k):
+    """The pair-table row of pair k of a sub-block (scratch rows ``C_ROW`` …), in pair_row's order."""
+    return (g[C_ROW * S + k], g[(C_ROW + 1) * S + k], g[(C_ROW + 2) * S + k], g[(C_ROW + 3) * S + k],
+            g[(C_ROW + 4) * S + k], g[(C_ROW + 5) * S + k], g[(C_ROW + 6) * S + k], g[(C_ROW + 7) * S + k])
+
+
+@inline_kernel
+def overlap_error(c, e, i, j, blk_err):
     """An overlap beyond the guard at entry e of block c: kept if it is the block's first error
     or an overlap at a smaller entry."""
-    code = chunk_err[c, E_CODE]
-    if code == ERR_NONE or (code == ERR_OVERLAP and e < chunk_err[c, E_ENTRY]):
-        chunk_err[c, E_CODE] = ERR_OVERLAP
-        chunk_err[c, E_I] = i
-        chunk_err[c, E_J] = j
-        chunk_err[c, E_ENTRY] = e
+    code = blk_err[c, E_CODE]
+    if code == ERR_NONE or (code == ERR_OVERLAP and e < blk_err[c, E_ENTRY]):
+        blk_err[c, E_CODE] = ERR_OVERLAP
+        blk_err[c, E_I] = i
+        blk_err[c, E_J] = j
+        blk_err[c, E_ENTRY] = e
 
 
 @inline_kernel
@@ -482,7 +418,7 @@ def pair_contacts(g, o, S, k, row, dt):
 
 @kernel
 def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, nbr_j, nbr_h, res, touch,
-                  wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab, one_mat, dt, guard):
+                  wkind, wp, wa, wr, wmat, wv, wf_blk, blk_err, ptab, one_mat, dt, guard):
     """The contacts owned by particles i0 … i1-1 (block ``c``) with a partner j in [jlo, jhi)
     and, if ``walls``, their wall contacts; their neighbour entries taken in sub-blocks of
     ``SIMD_PAIRS`` entries: (1) gather the touching particle pairs' inputs into
@@ -563,18 +499,10 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
             for k in range(m):
                 a = mpair[k] // nmat
                 b = mpair[k] % nmat
-                g[C_ROW * S + k] = ptab[a, b, P_MODEL]              # pair_row's order
-                g[(C_ROW + 1) * S + k] = ptab[a, b, P_ESTAR]
-                g[(C_ROW + 2) * S + k] = ptab[a, b, P_GSTAR]
-                g[(C_ROW + 3) * S + k] = ptab[a, b, P_BETA]
-                g[(C_ROW + 4) * S + k] = ptab[a, b, P_MU_S]
-                g[(C_ROW + 5) * S + k] = ptab[a, b, P_MU_R]
-                g[(C_ROW + 6) * S + k] = ptab[a, b, P_KN]
-                g[(C_ROW + 7) * S + k] = ptab[a, b, P_KT]
+                for r in range(N_PAIR_ROW):                     # (pair_row's order = column order)
+                    g[(C_ROW + r) * S + k] = ptab[a, b, r]
             for k in range(m):
-                pair_contacts(g, o, S, k, (g[C_ROW * S + k], g[(C_ROW + 1) * S + k], g[(C_ROW + 2) * S + k],
-                                           g[(C_ROW + 3) * S + k], g[(C_ROW + 4) * S + k], g[(C_ROW + 5) * S + k],
-                                           g[(C_ROW + 6) * S + k], g[(C_ROW + 7) * S + k]), dt)
+                pair_contacts(g, o, S, k, lane_pair_row(g, S, k), dt)
         # 3. results in entry order (walls computed here, one at a time)
         k = 0
         for e in range(e0, e1):
@@ -593,7 +521,7 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
                             o[R_C * S + kk], o[(R_C + 1) * S + kk], o[(R_C + 2) * S + kk], o[R_MR * S + kk],
                             o[R_H * S + kk], o[(R_H + 1) * S + kk], o[(R_H + 2) * S + kk])
                 if o[R_OV * S + kk] > guard * min(rad[i], rad[j]):
-                    overlap_error(c, e, i, j, chunk_err)
+                    overlap_error(c, e, i, j, blk_err)
                 k += 1
             elif walls:
                 q = -1 - j
@@ -613,83 +541,11 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
                     wv[q, 0], wv[q, 1], wv[q, 2], 0.0, 0.0, 0.0,
                     nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2], pair_row(ptab, mat[i], wmat[q]), dt)
                 put_contact(e, res, nbr_h, touch, Fx, Fy, Fz, Cx, Cy, Cz, mr, hx, hy, hz)
-                wf_chunk[c, q, 0] -= Fx
-                wf_chunk[c, q, 1] -= Fy
-                wf_chunk[c, q, 2] -= Fz
+                wf_blk[c, q, 0] -= Fx
+                wf_blk[c, q, 1] -= Fy
+                wf_blk[c, q, 2] -= Fz
                 if -gap > guard * ri:
-                    overlap_error(c, e, i, j, chunk_err)
-
-
-@inline_kernel
-def gather_loads(i, fx, fy, fz, stages, nbr_off, nbr_j, res, touch, rev_off, rev, adj_off, adj_b, bL, bstate, bres,
-                 rad, w):
-    """Particle i's loads from its elements' result slots, added to its own load (fx, fy, fz)
-    in one fixed order: the contacts it is the partner of (ascending entry), the contacts it
-    owns (summed from zero, then added), its bonds (ascending slot; broken ones skipped).  Of
-    the contacts it sums n × F_t and μ_r |F_n,el|; its contact torque then follows from its
-    radius and spin, :func:`~dembpm.physics.contact.body_torque` (theory.md (22), (23)).
-    ``stages``: the stage mask (contacts, bonds).  Returns (fx, fy, fz, tx, ty, tz, troll).
-    The CPU kernels and the CUDA backend (a device version of this very function) both call it,
-    so the two sum identically whatever the blocks and threads."""
-    tx = 0.0
-    ty = 0.0
-    tz = 0.0
-    troll = 0.0
-    if (stages & STAGE_CONTACTS) != 0:
-        cx = 0.0
-        cy = 0.0
-        cz = 0.0
-        mr = 0.0
-        for q in range(max(rev_off[i], 0), rev_off[i + 1]):     # contacts of lower owners
-            e = rev[q]
-            if e >= 0 and touch[e] != 0:                      # (e >= 0 always: NONNEG)
-                fx -= res[e, RC_F]
-                fy -= res[e, RC_F + 1]
-                fz -= res[e, RC_F + 2]
-                cx += res[e, RC_C]
-                cy += res[e, RC_C + 1]
-                cz += res[e, RC_C + 2]
-                mr += res[e, RC_MR]
-        ox = 0.0
-        oy = 0.0
-        oz = 0.0
-        ocx = 0.0
-        ocy = 0.0
-        ocz = 0.0
-        omr = 0.0
-        for e in range(max(nbr_off[i], 0), nbr_off[i + 1]):     # own contacts, summed, then added
-            if touch[e] != 0:
-                ox += res[e, RC_F]
-                oy += res[e, RC_F + 1]
-                oz += res[e, RC_F + 2]
-                ocx += res[e, RC_C]
-                ocy += res[e, RC_C + 1]
-                ocz += res[e, RC_C + 2]
-                omr += res[e, RC_MR]
-        fx += ox
-        fy += oy
-        fz += oz
-        tx, ty, tz, troll = body_torque(rad[i], cx + ocx, cy + ocy, cz + ocz, mr + omr, w[i, 0], w[i, 1], w[i, 2])
-    if (stages & STAGE_BONDS) != 0:
-        for q in range(max(adj_off[i], 0), adj_off[i + 1]):     # bonds, ascending slot
-            b = adj_b[q]
-            if b < 0 or bstate[b] != CAUSE_NONE:               # (b >= 0 always: NONNEG)
-                continue
-            if bL[b] == i:
-                fx += bres[b, RB_FL]
-                fy += bres[b, RB_FL + 1]
-                fz += bres[b, RB_FL + 2]
-                tx += bres[b, RB_TL]
-                ty += bres[b, RB_TL + 1]
-                tz += bres[b, RB_TL + 2]
-            else:
-                fx -= bres[b, RB_FL]
-                fy -= bres[b, RB_FL + 1]
-                fz -= bres[b, RB_FL + 2]
-                tx += bres[b, RB_TR]
-                ty += bres[b, RB_TR + 1]
-                tz += bres[b, RB_TR + 2]
-    return fx, fy, fz, tx, ty, tz, troll
+                    overlap_error(c, e, i, j, blk_err)
 
 
 @parallel_kernel
@@ -699,15 +555,15 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
     (nbr_off, nbr_j, nbr_h, live_off, live_j, live_h, cnt, cell_of, order, cell_start, xref,
      adj_off, adj_b, rev_off, rev, res, touch) = NB
     (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
-     chunk_start, chunk_flag, bres) = B
-    wkind, wp, wa, wr, wmat, st, sv, sn, wref, wv, wf_last, wf_sum, wf_chunk = W
+     blk_bond_off, blk_broke, bres) = B
+    wkind, wp, wa, wr, wmat, st, sv, sn, wref, wv, wf_last, wf_sum, wf_blk = W
     btab, ptab = T
-    chunk_err, chunk_disp = S
+    blk_err, blk_disp = S
 
     n = x.shape[0]
     nw = wkind.shape[0]
     pb = ip[IP_PBLOCK]
-    npch = (n + pb - 1) // pb
+    nblk = (n + pb - 1) // pb
     dt = fp[FP_DT]
     gx = fp[FP_GX]
     gy = fp[FP_GY]
@@ -717,7 +573,6 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
     lox, loy, loz = fp[FP_LO], fp[FP_LO + 1], fp[FP_LO + 2]
     hix, hiy, hiz = fp[FP_HI], fp[FP_HI + 1], fp[FP_HI + 2]
     seed = ip[IP_SEED]
-    has_fext = fext.shape[0] == n
     bonded_contacts = ip[IP_BONDED_CONTACTS] != 0
     remove_escaped = ip[IP_REMOVE_ESCAPED] != 0
     rolling_limit = ip[IP_ROLLING_LIMIT] != 0
@@ -751,10 +606,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
             # wall velocities consistent with the half-step particle velocities
             tw = max(time - 0.5 * dt, 0.0)
             for k in range(nw):
-                vx, vy, vz = schedule_velocity(st[k], sv[k], sn[k], tw)
-                wv[k, 0] = vx
-                wv[k, 1] = vy
-                wv[k, 2] = vz
+                set_wall_velocity(k, wv, st, sv, sn, tw)
 
             # 2. the sweep.  Particle blocks are split into one contiguous range per thread.  An
             #    element (contact (i, j > i), bond (L, R > L)) belongs to the block of i (of L);
@@ -765,114 +617,80 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
             #    integrated only after every element that reads it; each element writes only its
             #    own result slots, and each particle sums them in one fixed order
             #    (gather_loads): no result depends on the ranges or the thread count.
-            for c in range(npch):
+            for c in range(nblk):
                 for k in range(nw):
-                    wf_chunk[c, k, 0] = 0.0
-                    wf_chunk[c, k, 1] = 0.0
-                    wf_chunk[c, k, 2] = 0.0
-                chunk_err[c, E_CODE] = ERR_NONE
-                chunk_flag[c] = 0
-            nt = max(1, min(ip[IP_THREADS], npch))
-            nlead = ((nt - 1) * npch) // nt              # blocks of the ranges before the last
+                    wf_blk[c, k, 0] = 0.0
+                    wf_blk[c, k, 1] = 0.0
+                    wf_blk[c, k, 2] = 0.0
+                blk_err[c, E_CODE] = ERR_NONE
+                blk_broke[c] = 0
+            nt = max(1, min(ip[IP_THREADS], nblk))
+            nlead = ((nt - 1) * nblk) // nt              # blocks of the ranges before the last
             # (the arguments of contact_block and bond_block are typed alike at both call sites:
             #  the prange index converted, no literal 0 / True / False — each distinct argument
             #  type would compile another copy of them, ~20–40 s of cold compile each)
             for cq in prange(nlead):
                 c = np.int64(cq)
-                rg = (c * nt) // npch                    # the block's range
-                while ((rg + 1) * npch) // nt <= c:
+                rg = (c * nt) // nblk                    # the block's range
+                while ((rg + 1) * nblk) // nt <= c:
                     rg += 1
-                hi = min(n, (((rg + 1) * npch) // nt) * pb)   # first particle of the next range
+                hi = min(n, (((rg + 1) * nblk) // nt) * pb)   # first particle of the next range
                 if do_contacts:
                     contact_block(c, c * pb, min(n, (c + 1) * pb), hi, n, no_walls, x, v, w, rad, mass, mat, nbr_off,
-                                  nbr_j, nbr_h, res, touch, wkind, wp, wa, wr, wmat, wv, wf_chunk, chunk_err, ptab,
+                                  nbr_j, nbr_h, res, touch, wkind, wp, wa, wr, wmat, wv, wf_blk, blk_err, ptab,
                                   one_mat, dt, guard)
                 if do_bonds:
-                    if bond_block(chunk_start[c], chunk_start[c + 1], hi, n, step, x, v, w, fixed, bL, bR, btype,
+                    if bond_block(blk_bond_off[c], blk_bond_off[c + 1], hi, n, step, x, v, w, fixed, bL, bR, btype,
                                   bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid, bres, btab, dt,
                                   seed) != 0:
-                        chunk_flag[c] = 1
+                        blk_broke[c] = 1
             for rg in prange(nt):
-                hi = min(n, (((rg + 1) * npch) // nt) * pb)
-                for c in range((rg * npch) // nt, ((rg + 1) * npch) // nt):
+                hi = min(n, (((rg + 1) * nblk) // nt) * pb)
+                for c in range((rg * nblk) // nt, ((rg + 1) * nblk) // nt):
                     if do_contacts:
                         contact_block(c, c * pb, min(n, (c + 1) * pb), zero, hi, with_walls, x, v, w, rad, mass, mat,
-                                      nbr_off, nbr_j, nbr_h, res, touch, wkind, wp, wa, wr, wmat, wv, wf_chunk,
-                                      chunk_err, ptab, one_mat, dt, guard)
+                                      nbr_off, nbr_j, nbr_h, res, touch, wkind, wp, wa, wr, wmat, wv, wf_blk,
+                                      blk_err, ptab, one_mat, dt, guard)
                     if do_bonds:
-                        if bond_block(chunk_start[c], chunk_start[c + 1], zero, hi, step, x, v, w, fixed, bL, bR,
+                        if bond_block(blk_bond_off[c], blk_bond_off[c + 1], zero, hi, step, x, v, w, fixed, bL, bR,
                                       btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid, bres, btab,
                                       dt, seed) != 0:
-                            chunk_flag[c] = 1
+                            blk_broke[c] = 1
                     # the block's particles: gravity (÷ mass scaling), external load and the
                     # gathered loads; leapfrog (half kick on the very first step); stability
                     # and displacement checks
                     dmax = 0.0
-                    chunk_err[c, E_LEFT] = 0
+                    blk_err[c, E_LEFT] = 0
                     for i in range(c * pb, min(n, (c + 1) * pb)):
-                        mi = mass[i]
-                        fx = mi * gx
-                        fy = mi * gy
-                        fz = mi * gz
-                        if has_fext:
-                            fx += fext[i, 0]
-                            fy += fext[i, 1]
-                            fz += fext[i, 2]
+                        fx, fy, fz = own_load(i, n, mass, fext, gx, gy, gz)
                         fx, fy, fz, tx, ty, tz, troll = gather_loads(i, fx, fy, fz, stages, nbr_off, nbr_j, res, touch,
                                                                      rev_off, rev, adj_off, adj_b, bL, bstate, bres,
                                                                      rad, w)
-                        f[i, 0] = fx
-                        f[i, 1] = fy
-                        f[i, 2] = fz
-                        t[i, 0] = tx
-                        t[i, 1] = ty
-                        t[i, 2] = tz
-                        t[i, TQ_ROLL] = troll
-                        if not do_integrate or fixed[i] == MOTION_REMOVED:
-                            continue
-                        if fixed[i] == MOTION_FREE:
-                            km = h / mi
-                            ki = h / inertia[i]
-                            v[i, 0] += km * fx
-                            v[i, 1] += km * fy
-                            v[i, 2] += km * fz
-                            if rolling_limit:
-                                w[i, 0], w[i, 1], w[i, 2] = limited_spin(w[i, 0], w[i, 1], w[i, 2], ki * tx, ki * ty,
-                                                                         ki * tz, ki * troll)
-                            else:
-                                w[i, 0] += ki * tx
-                                w[i, 1] += ki * ty
-                                w[i, 2] += ki * tz
-                        x[i, 0] += dt * v[i, 0]
-                        x[i, 1] += dt * v[i, 1]
-                        x[i, 2] += dt * v[i, 2]
-                        q = x[i, 0] + x[i, 1] + x[i, 2] + v[i, 0] + v[i, 1] + v[i, 2] + w[i, 0] + w[i, 1] + w[i, 2]
-                        if not math.isfinite(q):
-                            if chunk_err[c, E_CODE] == ERR_NONE or chunk_err[c, E_CODE] == ERR_OVERLAP:
-                                chunk_err[c, E_CODE] = ERR_NAN
-                                chunk_err[c, E_I] = i
-                                chunk_err[c, E_J] = NO_PARTNER
-                        elif (x[i, 0] < lox or x[i, 0] > hix or x[i, 1] < loy or x[i, 1] > hiy
-                              or x[i, 2] < loz or x[i, 2] > hiz):
+                        put_loads(i, f, t, fx, fy, fz, tx, ty, tz, troll)
+                        check, d2 = integrate_particle(i, stages, h, dt, fx, fy, fz, tx, ty, tz, troll, x, v, w,
+                                                       mass, inertia, fixed, rolling_limit, lox, loy, loz, hix, hiy,
+                                                       hiz, xref)
+                        if check == MOVED_NONFINITE:
+                            if blk_err[c, E_CODE] == ERR_NONE or blk_err[c, E_CODE] == ERR_OVERLAP:
+                                blk_err[c, E_CODE] = ERR_NAN
+                                blk_err[c, E_I] = i
+                                blk_err[c, E_J] = NO_PARTNER
+                        elif check == MOVED_OUTSIDE:
                             if remove_escaped:                      # removed at the end of this step
                                 fixed[i] = MOTION_LEAVING
-                                chunk_err[c, E_LEFT] += 1
-                            elif chunk_err[c, E_CODE] == ERR_NONE or chunk_err[c, E_CODE] == ERR_OVERLAP:
-                                chunk_err[c, E_CODE] = ERR_DOMAIN
-                                chunk_err[c, E_I] = i
-                                chunk_err[c, E_J] = NO_PARTNER
-                        ddx = x[i, 0] - xref[i, 0]
-                        ddy = x[i, 1] - xref[i, 1]
-                        ddz = x[i, 2] - xref[i, 2]
-                        d2 = ddx * ddx + ddy * ddy + ddz * ddz
+                                blk_err[c, E_LEFT] += 1
+                            elif blk_err[c, E_CODE] == ERR_NONE or blk_err[c, E_CODE] == ERR_OVERLAP:
+                                blk_err[c, E_CODE] = ERR_DOMAIN
+                                blk_err[c, E_I] = i
+                                blk_err[c, E_J] = NO_PARTNER
                         if d2 > dmax:
                             dmax = d2
-                    chunk_disp[c] = dmax
+                    blk_disp[c] = dmax
 
             # 4. broken-bond log (serial, in bond order)
             any_broke = False
-            for ch in range(chunk_flag.shape[0]):
-                if chunk_flag[ch] != 0:
+            for ch in range(blk_broke.shape[0]):
+                if blk_broke[ch] != 0:
                     any_broke = True
                     break
             if any_broke:
@@ -887,66 +705,42 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
 
         # 5. wall reactions (last value and running sum), serial over blocks
         for k in range(nw):
-            sx = 0.0
-            sy = 0.0
-            sz = 0.0
-            for c in range(npch):
-                sx += wf_chunk[c, k, 0]
-                sy += wf_chunk[c, k, 1]
-                sz += wf_chunk[c, k, 2]
-            wf_last[k, 0] = sx
-            wf_last[k, 1] = sy
-            wf_last[k, 2] = sz
-            wf_sum[k, 0] += sx
-            wf_sum[k, 1] += sy
-            wf_sum[k, 2] += sz
+            sum_wall_blocks(k, k, 0, nblk, wf_blk, wf_last, wf_sum)
 
         ip[IP_FIRST] = 0
 
         # 7. walls move with their schedule (midpoint velocity of the step)
         half2 = 0.25 * skin * skin
         for k in range(nw):
-            vx, vy, vz = schedule_velocity(st[k], sv[k], sn[k], time + 0.5 * dt)
-            wp[k, 0] += dt * vx
-            wp[k, 1] += dt * vy
-            wp[k, 2] += dt * vz
-            ddx = wp[k, 0] - wref[k, 0]
-            ddy = wp[k, 1] - wref[k, 1]
-            ddz = wp[k, 2] - wref[k, 2]
-            if ddx * ddx + ddy * ddy + ddz * ddz > half2:
+            if move_wall(k, wp, wref, st, sv, sn, time + 0.5 * dt, dt, half2):
                 ip[IP_REBUILD] = 1
 
         # 8. particles that left the domain: removed (serial, block order); their bonds break
         #    with cause "left domain" in the next bond stage
         if remove_escaped:
-            for c in range(npch if do_integrate else 0):
-                if chunk_err[c, E_LEFT] == 0:
+            for c in range(nblk if do_integrate else 0):
+                if blk_err[c, E_LEFT] == 0:
                     continue
                 for i in range(c * pb, min(n, (c + 1) * pb)):
                     if fixed[i] != MOTION_LEAVING:
                         continue
-                    mi = mass[i]
-                    fp[FP_REMOVED_KE] += 0.5 * mi * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2]) \
-                        + 0.5 * inertia[i] * (w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2])
-                    for q in range(3):
-                        fp[FP_REMOVED_P + q] += mi * v[i, q]
-                        v[i, q] = 0.0
-                        w[i, q] = 0.0
-                        f[i, q] = 0.0
-                        t[i, q] = 0.0
-                    fixed[i] = MOTION_REMOVED
+                    ke, px, py, pz = remove_particle(i, v, w, f, t, mass, inertia, fixed)
+                    fp[FP_REMOVED_KE] += ke
+                    fp[FP_REMOVED_P] += px
+                    fp[FP_REMOVED_P + 1] += py
+                    fp[FP_REMOVED_P + 2] += pz
                     status[S_NREMOVED] += 1
                 ip[IP_REBUILD] = 1
 
         # 9. rebuild flag, instability
         err = ERR_NONE
-        for c in range(npch):
-            if chunk_disp[c] > half2:
+        for c in range(nblk):
+            if blk_disp[c] > half2:
                 ip[IP_REBUILD] = 1
-            if err == ERR_NONE and chunk_err[c, E_CODE] != ERR_NONE:
-                err = chunk_err[c, E_CODE]
-                status[S_I] = chunk_err[c, E_I]
-                status[S_J] = chunk_err[c, E_J]
+            if err == ERR_NONE and blk_err[c, E_CODE] != ERR_NONE:
+                err = blk_err[c, E_CODE]
+                status[S_I] = blk_err[c, E_I]
+                status[S_J] = blk_err[c, E_J]
         if err != ERR_NONE:
             status[S_CODE] = ST_UNSTABLE
             status[S_CAUSE] = err

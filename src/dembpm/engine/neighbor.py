@@ -5,7 +5,8 @@ each with its tangential history; walls are entries too, encoded as j = −1 −
 is computed once, its loads written to the entry's own result slots; each particle then
 gathers the entries it owns (``nbr_off``) and those it is the partner of (the partner index
 ``rev_off``/``rev``, built here: entry indices ascending) — race-free and in a fixed order
-(:func:`dembpm.engine.kernels.gather_loads`).
+(:func:`dembpm.engine.bodies.gather_loads`; the scan of one particle:
+:func:`dembpm.engine.bodies.scan_particle`, shared with the CUDA backend).
 
 Buffers are sized in Python.  :func:`rebuild` never writes past a buffer: it returns a
 non-zero code and the size it needs, leaving the current list intact, and Python enlarges the
@@ -13,103 +14,11 @@ buffer and repeats (JAX MD's allocate/update split).  Tangential history survive
 the non-zero histories are first copied to a compact "live" list, then looked up by pair
 identity when the new list is filled.
 """
-import math
-
 from numba import prange
 
-from .._jit import inline_kernel, kernel, parallel_kernel
-from ..layout import (CAUSE_NONE, MOTION_REMOVED, FP_CELL, FP_LO, FP_SKIN, IP_BONDED_CONTACTS, IP_NCELL,
-                      ST_LIVE_OVERFLOW, ST_NBR_OVERFLOW, ST_OK)
-from ..physics.walls import wall_gap
-
-
-@inline_kernel
-def cell_index(x, y, z, lo, cell, nc):
-    cx = int(math.floor((x - lo[0]) / cell[0]))
-    cy = int(math.floor((y - lo[1]) / cell[1]))
-    cz = int(math.floor((z - lo[2]) / cell[2]))
-    cx = min(max(cx, 0), nc[0] - 1)
-    cy = min(max(cy, 0), nc[1] - 1)
-    cz = min(max(cz, 0), nc[2] - 1)
-    return cx, cy, cz
-
-
-@inline_kernel
-def bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
-    for q in range(adj_off[i], adj_off[i + 1]):
-        b = adj_b[q]
-        if bstate[b] == CAUSE_NONE and (bL[b] == j or bR[b] == j):
-            return True
-    return False
-
-
-@inline_kernel
-def _scan(i, fill, start, x, rad, cell_start, order, lo, cell, nc, skin, exclude_bonded,
-          adj_off, adj_b, bL, bR, bstate, fixed, wkind, wp, wa, wr,
-          nbr_j, nbr_h, live_off, live_j, live_h):
-    """Count (fill = False) or write (fill = True, from index start) the entries of particle i
-    (none for a removed particle, and none with one)."""
-    if fixed[i] == MOTION_REMOVED:
-        return 0
-    xi = x[i, 0]
-    yi = x[i, 1]
-    zi = x[i, 2]
-    ri = rad[i]
-    cx, cy, cz = cell_index(xi, yi, zi, lo, cell, nc)
-    k = start
-    for dz in range(-1, 2):
-        qz = cz + dz
-        if qz < 0 or qz >= nc[2]:
-            continue
-        for dy in range(-1, 2):
-            qy = cy + dy
-            if qy < 0 or qy >= nc[1]:
-                continue
-            for dx in range(-1, 2):
-                qx = cx + dx
-                if qx < 0 or qx >= nc[0]:
-                    continue
-                c = (qz * nc[1] + qy) * nc[0] + qx
-                for q in range(cell_start[c], cell_start[c + 1]):
-                    j = order[q]
-                    if j <= i or fixed[j] == MOTION_REMOVED:
-                        continue
-                    ex = x[j, 0] - xi
-                    ey = x[j, 1] - yi
-                    ez = x[j, 2] - zi
-                    cut = ri + rad[j] + skin
-                    if ex * ex + ey * ey + ez * ez >= cut * cut:
-                        continue
-                    if exclude_bonded and bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
-                        continue
-                    if fill:
-                        _put(k, i, j, nbr_j, nbr_h, live_off, live_j, live_h)
-                    k += 1
-    for w in range(wkind.shape[0]):
-        gap, nx, ny, nz = wall_gap(wkind[w], wp[w, 0], wp[w, 1], wp[w, 2], wa[w, 0], wa[w, 1], wa[w, 2],
-                                   wr[w], xi, yi, zi, ri)
-        if gap < skin:
-            if fill:
-                _put(k, i, -1 - w, nbr_j, nbr_h, live_off, live_j, live_h)
-            k += 1
-    return k - start
-
-
-@inline_kernel
-def _put(k, i, j, nbr_j, nbr_h, live_off, live_j, live_h):
-    nbr_j[k] = j
-    h0 = 0.0
-    h1 = 0.0
-    h2 = 0.0
-    for q in range(live_off[i], live_off[i + 1]):
-        if live_j[q] == j:
-            h0 = live_h[q, 0]
-            h1 = live_h[q, 1]
-            h2 = live_h[q, 2]
-            break
-    nbr_h[k, 0] = h0
-    nbr_h[k, 1] = h1
-    nbr_h[k, 2] = h2
+from .._jit import kernel, parallel_kernel
+from ..layout import FP_CELL, FP_LO, FP_SKIN, IP_BONDED_CONTACTS, IP_NCELL, ST_LIVE_OVERFLOW, ST_NBR_OVERFLOW, ST_OK
+from .bodies import cell_index, scan_particle
 
 
 @parallel_kernel
@@ -120,6 +29,7 @@ def rebuild(x, rad, NB, bonds, walls, fp, ip):
     bL, bR, bstate, fixed = bonds
     wkind, wp, wa, wr, wref = walls
     n = x.shape[0]
+    nw = wkind.shape[0]
     skin = fp[FP_SKIN]
     lo = fp[FP_LO:FP_LO + 3]
     cell = fp[FP_CELL:FP_CELL + 3]
@@ -169,9 +79,9 @@ def rebuild(x, rad, NB, bonds, walls, fp, ip):
 
     # 3. count entries; check capacity before touching the current list
     for i in prange(n):
-        cnt[i] = _scan(i, False, 0, x, rad, cell_start, order, lo, cell, nc, skin, exclude_bonded,
-                       adj_off, adj_b, bL, bR, bstate, fixed, wkind, wp, wa, wr,
-                       nbr_j, nbr_h, live_off, live_j, live_h)
+        cnt[i] = scan_particle(i, False, 0, x, rad, cell_start, order, lo, cell, nc, 0, skin, exclude_bonded,
+                               adj_off, adj_b, bL, bR, bstate, fixed, wkind, wp, wa, wr, 0, nw,
+                               nbr_j, nbr_h, live_off, live_j, live_h)
     total = 0
     for i in range(n):
         total += cnt[i]
@@ -183,9 +93,9 @@ def rebuild(x, rad, NB, bonds, walls, fp, ip):
 
     # 4. fill, carrying history by pair identity
     for i in prange(n):
-        _scan(i, True, nbr_off[i], x, rad, cell_start, order, lo, cell, nc, skin, exclude_bonded,
-              adj_off, adj_b, bL, bR, bstate, fixed, wkind, wp, wa, wr,
-              nbr_j, nbr_h, live_off, live_j, live_h)
+        scan_particle(i, True, nbr_off[i], x, rad, cell_start, order, lo, cell, nc, 0, skin, exclude_bonded,
+                      adj_off, adj_b, bL, bR, bstate, fixed, wkind, wp, wa, wr, 0, nw,
+                      nbr_j, nbr_h, live_off, live_j, live_h)
         xref[i, 0] = x[i, 0]
         xref[i, 1] = x[i, 1]
         xref[i, 2] = x[i, 2]

@@ -349,10 +349,10 @@ class Simulation:
         self._bd = d[o]
         self._bL0 = L0[o]
         self._bid = ids[o].astype(np.int32)
-        # the bonds of particle block c (those whose L lies in it): chunk_start[c] … chunk_start[c+1]-1
-        npch = self._n_particle_blocks()
-        self._chunk_start = np.searchsorted(self._bL, np.arange(npch + 1) * self._pblock).astype(np.int64)
-        self._chunk_flag = np.zeros(npch, dtype=np.int8)     # 1: a bond of the block broke this step
+        # the bonds of particle block c (those whose L lies in it): blk_bond_off[c] … blk_bond_off[c+1]-1
+        nblk = self._n_particle_blocks()
+        self._blk_bond_off = np.searchsorted(self._bL, np.arange(nblk + 1) * self._pblock).astype(np.int64)
+        self._blk_broke = np.zeros(nblk, dtype=np.int8)     # 1: a bond of the block broke this step
         self._bond_slot = np.empty(nb, dtype=np.int64)
         self._bond_slot[self._bid] = np.arange(nb)     # user bond id -> slot
         self._bxi = np.zeros((nb, 3))
@@ -390,10 +390,10 @@ class Simulation:
         self._wv = np.zeros((nw, 3))
         self._wf_last = np.zeros((nw, 3))
         self._wf_sum = np.zeros((nw, 3))
-        npch = self._n_particle_blocks()
-        self._wf_chunk = np.zeros((npch, nw, 3))
-        self._chunk_err = np.zeros((npch, L.N_ERR), dtype=np.int64)
-        self._chunk_disp = np.zeros(npch)
+        nblk = self._n_particle_blocks()
+        self._wf_blk = np.zeros((nblk, nw, 3))
+        self._blk_err = np.zeros((nblk, L.N_ERR), dtype=np.int64)
+        self._blk_disp = np.zeros(nblk)
 
     def _init_tables(self):
         """The bond-type table (columns ``T_*``) and the pair table (columns ``P_*``)."""
@@ -429,7 +429,7 @@ class Simulation:
         """Neighbour-list (entries, their result slots, the partner index), cell and break-log
         buffers (enlarged on overflow)."""
         n = len(self._x)
-        npch = self._n_particle_blocks()
+        nblk = self._n_particle_blocks()
         self._nbr_off = np.zeros(n + 1, dtype=np.int64)
         self._nbr_j = np.zeros(0, dtype=np.int32)
         self._nbr_h = np.zeros((0, 3))
@@ -524,11 +524,11 @@ class Simulation:
               self._cell_of, self._order, self._cell_start, self._xref, self._adj_off, self._adj_b, self._rev_off,
               self._rev, self._res, self._touch)
         B = (self._bL, self._bR, self._btype, self._bd, self._bL0, self._bxi, self._bMn, self._bMt, self._bep,
-             self._bstate, self._bbreak, self._bevents, self._bid, self._chunk_start, self._chunk_flag, self._bres)
+             self._bstate, self._bbreak, self._bevents, self._bid, self._blk_bond_off, self._blk_broke, self._bres)
         W = (self._wkind, self._wp, self._wa, self._wr, self._wmat, self._st, self._sv, self._sn, self._wref,
-             self._wv, self._wf_last, self._wf_sum, self._wf_chunk)
+             self._wv, self._wf_last, self._wf_sum, self._wf_blk)
         T = (self._btab, self._ptab)
-        S = (self._chunk_err, self._chunk_disp)
+        S = (self._blk_err, self._blk_disp)
         return P, NB, B, W, T, S
 
     def _grow(self, name_j, name_h, need):
@@ -916,13 +916,13 @@ class Simulation:
         part = sum(a.nbytes for a in (self._x, self._v, self._w, self._f, self._t, self._r, self._m, self._I,
                                       self._mat, self._fixed, self._fext, self._pid, self._xref, self._cnt,
                                       self._cell_of, self._order, self._nbr_off, self._live_off,
-                                      self._chunk_err, self._chunk_disp, self._wf_chunk, self._adj_off,
+                                      self._blk_err, self._blk_disp, self._wf_blk, self._adj_off,
                                       self._perm, self._inv, self._rev_off))
         contacts = sum(a.nbytes for a in (self._nbr_j, self._nbr_h, self._live_j, self._live_h, self._cell_start,
                                           self._res, self._touch, self._rev))
         bonds = sum(a.nbytes for a in (self._bL, self._bR, self._btype, self._bd, self._bL0, self._bxi, self._bMn,
                                        self._bMt, self._bep, self._bstate, self._bbreak, self._bevents, self._bid,
-                                       self._chunk_start, self._chunk_flag, self._adj_b, self._bond_slot, self._bres))
+                                       self._blk_bond_off, self._blk_broke, self._adj_b, self._bond_slot, self._bres))
         log_ = sum(a.nbytes for a in self._log)
         return dict(particles=part, contacts=contacts, bonds=bonds, log=log_,
                     total=part + contacts + bonds + log_)

@@ -15,7 +15,7 @@ from ..granules.presets import Preset, preset as get_preset
 from ..granules.specimen import BASE_WALL as BASE, PUNCH_WALL as PUNCH, build_specimen, deepest_interpenetration
 from .analysis import energy_absorbed, overlap_warning, threshold_normalise, value_at
 from .result import Result
-from .runner import execute
+from .runner import checkpointable, execute
 from .series import quasi_static_ratio, series_of
 from .pour import MIN_DROP_DIAMETERS, POUR_MODES, pour_proxies, settle
 from .release import at_rest
@@ -24,6 +24,7 @@ from .setup import simulation
 log = logging.getLogger(__name__)
 
 
+@checkpointable
 class MPT:
     """A specimen of granules in a rigid cylinder (inner diameter [m], height [m]) on a base
     plate; a punch starting on the bed moves down at ``velocity`` [m/s] (study: 0.1) for

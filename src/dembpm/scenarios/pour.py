@@ -60,10 +60,10 @@ def settle(sim: Simulation, group: np.ndarray, n_groups: int, *, fraction: float
     z0 = sim.position[:, 2].copy()
     weight = sim.mass * abs(float(sim.gravity[2])) / sim.mass_scaling        # true weights [N]
     floor = float(np.sum(weight)) * min_drop
-    chunk = max(int(round(1e-3 / sim.dt)), 1)
+    between = max(int(round(1e-3 / sim.dt)), 1)          # steps between two checks (1 ms)
     last = t0
     while True:
-        sim.run(chunk, output_interval=chunk)
+        sim.run(between, output_interval=between)
         released = float(np.sum(weight * (z0 - sim.position[:, 2])))
         ke = centre_of_mass_kinetic_energy(sim.mass, sim.velocity, group, n_groups)
         if ke < fraction * max(released, floor) and max(released, floor) > 0:

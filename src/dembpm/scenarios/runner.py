@@ -4,7 +4,9 @@ A checkpoint is the run state (scenario, engine simulation with all its arrays, 
 written atomically at output boundaries every ``checkpoint_every`` outputs, without pickle:
 arrays in an ``.npz`` plus a JSON document (:mod:`dembpm.io.checkpoint`) that records the format,
 the package version, the code digest and the run's settings.  Loading checks all of them before
-anything is rebuilt, and rebuilds only the classes :func:`_checkpoint_classes` names — a crafted
+anything is rebuilt, and rebuilds only the classes :func:`_checkpoint_classes` names (the
+engine's and the granules' state classes, and the scenarios registered with
+:func:`checkpointable`) — a crafted
 file cannot run code.  Ctrl-C (SIGINT) or SIGTERM only sets a flag; the run stops at the next
 output, a consistent point, writes the checkpoint and raises :class:`Interrupted` so the caller
 can write what was computed.  ``resume(path)`` continues from a checkpoint; because the compiled
@@ -17,26 +19,36 @@ import logging
 import signal
 import time
 
+from ..engine import materials, simulation, timestep, walls
 from ..errors import Interrupted, ParameterError
-from ..io.atomic import atomic_write
+from ..granules import agglomerate, presets
 from ..io.vtk import snapshot
 from . import defaults as D
 from .progress import Progress
 
 FORMAT = "dembpm-checkpoint-2"
 log = logging.getLogger(__name__)
-__all__ = ["Interrupted", "execute", "load_checkpoint", "resume", "save_checkpoint"]
+__all__ = ["Interrupted", "checkpointable", "execute", "load_checkpoint", "resume", "save_checkpoint"]
+
+
+#: the scenario classes whose run states a checkpoint may hold (each registers itself with
+#: :func:`checkpointable`; the runner never imports a scenario module)
+_SCENARIOS: list = []
+
+
+def checkpointable(cls):
+    """Class decorator: a scenario whose run state :func:`save_checkpoint` may write and
+    :func:`load_checkpoint` may rebuild."""
+    if cls not in _SCENARIOS:
+        _SCENARIOS.append(cls)
+    return cls
 
 
 def _checkpoint_classes():
     """The classes a run state is made of: the only ones a checkpoint may rebuild."""
-    from ..engine import simulation, walls, materials, timestep
-    from ..granules import agglomerate, presets
-    from .mpt import MPT
-    from .spt import SPT
-    return (SPT, MPT, agglomerate.Agglomerate, presets.Preset, presets.Structure, materials.Material, materials.PairProperties,
-            materials.BondModel, materials.MaterialTable, simulation.Simulation, simulation.Output,
-            walls.PlaneWall, walls.CylinderWall, walls.VelocitySchedule, timestep.TimeStepAdvice)
+    return (*_SCENARIOS, agglomerate.Agglomerate, presets.Preset, presets.Structure, materials.Material,
+            materials.PairProperties, materials.BondModel, materials.MaterialTable, simulation.Simulation,
+            simulation.Output, walls.PlaneWall, walls.CylinderWall, walls.VelocitySchedule, timestep.TimeStepAdvice)
 
 
 def _meta(settings) -> dict:

@@ -13,7 +13,7 @@ from ..engine import PlaneWall
 from ..engine.simulation import check_backend
 from .analysis import crush_decision, crushing_point, energy_absorbed, initial_stiffness
 from .result import Result
-from .runner import execute
+from .runner import checkpointable, execute
 from .series import punch_curve, quasi_static_ratio, series_of
 from .setup import simulation
 
@@ -22,6 +22,7 @@ LATERAL = 10.0      # half-width of the SPT domain in granule diameters
 BASE, PUNCH = 0, 1  # wall indices
 
 
+@checkpointable
 class SPT:
     """One granule between a steel base plate and a punch that starts touching its top and
     moves down at ``velocity`` [m/s] (study: 10 mm/s) to ``max_strain`` (punch travel / granule
