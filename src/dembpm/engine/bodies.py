@@ -21,7 +21,7 @@ from ..layout import (CAUSE_NONE, MOTION_FREE, MOTION_REMOVED, MOVED_NONFINITE, 
                       P_ESTAR, P_GSTAR, P_KN, P_KT, P_MODEL, P_MU_R, P_MU_S, RB_BREAK_POS, RB_BREAK_STRAIN, RB_FL,
                       RB_TL, RB_TR, RC_C, RC_F, RC_MR, STAGE_BONDS, STAGE_CONTACTS, STAGE_INTEGRATE, TQ_ROLL, TQ_X,
                       T_E, T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX, T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W)
-from ..physics.contact import body_torque, limited_spin
+from ..physics.contact import body_torque, contact_force, limited_spin, root
 from ..physics.walls import schedule_velocity, wall_gap
 
 
@@ -142,6 +142,64 @@ def put_entry(k, i, j, nbr_j, nbr_h, hist_off, hist_j, hist_h):
     nbr_h[k, 0] = h0
     nbr_h[k, 1] = h1
     nbr_h[k, 2] = h2
+
+
+# ---------------------------------------------------------------- contacts
+@inline_kernel
+def separation(i, j, x, rad):
+    """Pair (i, j): e = x_j − x_i, the radii, and whether the spheres are apart
+    (|e|² ≥ (r_i + r_j)²)."""
+    ex = x[j, 0] - x[i, 0]
+    ey = x[j, 1] - x[i, 1]
+    ez = x[j, 2] - x[i, 2]
+    ri = rad[i]
+    rj = rad[j]
+    rs = ri + rj
+    return ex, ey, ez, ri, rj, ex * ex + ey * ey + ez * ez >= rs * rs
+
+
+@inline_kernel
+def forget_history(e, nh):
+    """Entry e's stored tangential displacement reset (its bodies are apart)."""
+    nh[e, 0] = 0.0
+    nh[e, 1] = 0.0
+    nh[e, 2] = 0.0
+
+
+@inline_kernel
+def sphere_contact(ex, ey, ez, ri, rj, mi, mj, vix, viy, viz, wix, wiy, wiz, vjx, vjy, vjz, wjx, wjy, wjz,
+                   hx, hy, hz, row, dt):
+    """Two touching spheres, e = x_j − x_i: the pair's geometry — n = e/|e|, overlap
+    r_i + r_j − |e|, R* = r_i r_j/(r_i + r_j), m* = m_i m_j/(m_i + m_j) — and
+    :func:`~dembpm.physics.contact.contact_force` with the pair-table ``row``.  Returns the
+    overlap, then contact_force's results less |F_n,el| (nothing reads it): (overlap, Fx, Fy, Fz,
+    Cx, Cy, Cz, hx, hy, hz, m_r)."""
+    rs = ri + rj
+    dd = root(ex * ex + ey * ey + ez * ez)
+    inv = 1.0 / dd
+    ov = rs - dd
+    (Fx, Fy, Fz, Cx, Cy, Cz, nhx, nhy, nhz, fel, mr) = contact_force(
+        ex * inv, ey * inv, ez * inv, ov, ri, rj, ri * rj / rs, mi * mj / (mi + mj),
+        vix, viy, viz, wix, wiy, wiz, vjx, vjy, vjz, wjx, wjy, wjz, hx, hy, hz, row, dt)
+    return ov, Fx, Fy, Fz, Cx, Cy, Cz, nhx, nhy, nhz, mr
+
+
+@inline_kernel
+def particle_wall_gap(i, q, x, rad, wkind, wp, wa, wr):
+    """Particle i and wall q: (gap, unit normal from the particle towards the wall)."""
+    return wall_gap(wkind[q], wp[q, 0], wp[q, 1], wp[q, 2], wa[q, 0], wa[q, 1], wa[q, 2], wr[q],
+                    x[i, 0], x[i, 1], x[i, 2], rad[i])
+
+
+@inline_kernel
+def wall_contact(i, q, nx, ny, nz, gap, v, w, rad, mass, mat, wmat, wv, hx, hy, hz, ptab, dt):
+    """Particle i touching wall q (gap < 0, normal n): contact_force with the wall as body 2 — no
+    radius, no spin, its velocity, R* = r_i, m* = m_i — and the pair row of their materials."""
+    ri = rad[i]
+    return contact_force(nx, ny, nz, -gap, ri, 0.0, ri, mass[i],
+                         v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
+                         wv[q, 0], wv[q, 1], wv[q, 2], 0.0, 0.0, 0.0,
+                         hx, hy, hz, pair_row(ptab, mat[i], wmat[q]), dt)
 
 
 # ---------------------------------------------------------------- element results

@@ -39,8 +39,6 @@ from ..layout import (CAUSE_LEFT_DOMAIN, CAUSE_NONE, ERRKEY_SHIFT, ERR_DOMAIN, E
                       MOTION_LEAVING, MOTION_REMOVED, MOVED_NONFINITE, MOVED_OUTSIDE, NO_ERROR_KEY, NO_PARTNER,
                       RC_F, STAGE_CONTACTS, ST_OK, ST_UNSTABLE, S_CAUSE, S_CODE, S_I, S_J, S_NREMOVED, S_STEP)
 from ..physics.bond import bond_step
-from ..physics.contact import contact_force
-from ..physics.walls import wall_gap
 from . import bodies
 
 
@@ -68,12 +66,15 @@ def _is_ours(obj) -> bool:
 
 
 # the shared physics and the shared loop bodies (engine.bodies), compiled for the device from their Python source
-d_contact_force = device_version(contact_force)
 d_bond_step = device_version(bond_step)
-d_wall_gap = device_version(wall_gap)
 d_pair_row = device_version(bodies.pair_row)
 d_type_row = device_version(bodies.type_row)
 d_cell_index = device_version(bodies.cell_index)
+d_separation = device_version(bodies.separation)
+d_forget_history = device_version(bodies.forget_history)
+d_sphere_contact = device_version(bodies.sphere_contact)
+d_particle_wall_gap = device_version(bodies.particle_wall_gap)
+d_wall_contact = device_version(bodies.wall_contact)
 d_scan_particle = device_version(bodies.scan_particle)
 d_own_load = device_version(bodies.own_load)
 d_gather_loads = device_version(bodies.gather_loads)
@@ -301,54 +302,28 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, psys, mfp, mip, ptab,
     j = nj[e]
     m = psys[i]
     guard = mfp[m, MF_GUARD]
-    ri = rad[i]
     if j >= 0:
-        ex = x[j, 0] - x[i, 0]
-        ey = x[j, 1] - x[i, 1]
-        ez = x[j, 2] - x[i, 2]
-        rj = rad[j]
-        rs = ri + rj
-        d2 = ex * ex + ey * ey + ez * ez
-        if d2 >= rs * rs:
-            nh[e, 0] = 0.0
-            nh[e, 1] = 0.0
-            nh[e, 2] = 0.0
+        ex, ey, ez, ri, rj, apart = d_separation(i, j, x, rad)
+        if apart:
+            d_forget_history(e, nh)
             touch[e] = 0
             return
-        dd = math.sqrt(d2)
-        inv = 1.0 / dd
-        mi = mass[i]
-        mj = mass[j]
-        a = mat[i]
-        b = mat[j]
-        ov = rs - dd
-        (Fx, Fy, Fz, Cx, Cy, Cz, hx, hy, hz, fel, mr) = d_contact_force(
-            ex * inv, ey * inv, ez * inv, ov, ri, rj, ri * rj / rs, mi * mj / (mi + mj),
-            v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
-            v[j, 0], v[j, 1], v[j, 2], w[j, 0], w[j, 1], w[j, 2],
-            nh[e, 0], nh[e, 1], nh[e, 2],
-            d_pair_row(ptab, a, b), dt)
+        (ov, Fx, Fy, Fz, Cx, Cy, Cz, hx, hy, hz, mr) = d_sphere_contact(
+            ex, ey, ez, ri, rj, mass[i], mass[j], v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
+            v[j, 0], v[j, 1], v[j, 2], w[j, 0], w[j, 1], w[j, 2], nh[e, 0], nh[e, 1], nh[e, 2],
+            d_pair_row(ptab, mat[i], mat[j]), dt)
         if ov > guard * min(ri, rj):
             cuda.atomic.min(ctl, CTL_ERRKEY, (block_of(int(i), m, mip) * 2 + 1) * ERRKEY_SHIFT + e)
     else:
         q = -1 - j
-        gap, nx, ny, nz = d_wall_gap(wkind[q], wp[q, 0], wp[q, 1], wp[q, 2], wa[q, 0], wa[q, 1], wa[q, 2], wr[q],
-                                     x[i, 0], x[i, 1], x[i, 2], ri)
+        gap, nx, ny, nz = d_particle_wall_gap(i, q, x, rad, wkind, wp, wa, wr)
         if gap >= 0.0:
-            nh[e, 0] = 0.0
-            nh[e, 1] = 0.0
-            nh[e, 2] = 0.0
+            d_forget_history(e, nh)
             touch[e] = 0
             return
-        a = mat[i]
-        b = wmat[q]
-        (Fx, Fy, Fz, Cx, Cy, Cz, hx, hy, hz, fel, mr) = d_contact_force(
-            nx, ny, nz, -gap, ri, 0.0, ri, mass[i],
-            v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
-            wv[q, 0], wv[q, 1], wv[q, 2], 0.0, 0.0, 0.0,
-            nh[e, 0], nh[e, 1], nh[e, 2],
-            d_pair_row(ptab, a, b), dt)
-        if -gap > guard * ri:
+        (Fx, Fy, Fz, Cx, Cy, Cz, hx, hy, hz, fel, mr) = d_wall_contact(
+            i, q, nx, ny, nz, gap, v, w, rad, mass, mat, wmat, wv, nh[e, 0], nh[e, 1], nh[e, 2], ptab, dt)
+        if -gap > guard * rad[i]:
             cuda.atomic.min(ctl, CTL_ERRKEY, (block_of(int(i), m, mip) * 2 + 1) * ERRKEY_SHIFT + e)
     d_put_contact(e, res, nh, touch, Fx, Fy, Fz, Cx, Cy, Cz, mr, hx, hy, hz)
 

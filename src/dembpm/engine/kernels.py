@@ -61,11 +61,9 @@ from ..layout import (CAUSE_DRAW_DUE, CAUSE_LEFT_DOMAIN, CAUSE_NONE, E_CODE, E_E
                       ST_LOG_FULL, ST_OK, ST_UNSTABLE, T_E, T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX,
                       T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W)
 from ..physics.bond import bond_step
-from ..physics.contact import contact_force, root
-from ..physics.walls import wall_gap
-from .bodies import (break_record, gather_loads, integrate_particle, move_wall, own_load, pair_row, put_bond,
-                     put_bond_loads, put_contact, put_loads, remove_particle, set_wall_velocity, sum_wall_blocks,
-                     type_row)
+from .bodies import (break_record, forget_history, gather_loads, integrate_particle, move_wall, own_load, pair_row,
+                     particle_wall_gap, put_bond, put_bond_loads, put_contact, put_loads, remove_particle, separation,
+                     set_wall_velocity, sphere_contact, sum_wall_blocks, type_row, wall_contact)
 from .neighbor import rebuild
 
 
@@ -385,19 +383,9 @@ def pair_contacts(g, o, S, k, row, dt):
     geometry — n = e/|e|, overlap r_i + r_j − |e|, R* = r_i r_j/(r_i + r_j), m* = m_i m_j/(m_i +
     m_j) — and :func:`~dembpm.physics.contact.contact_force` with the pair-table ``row``; its
     results and overlap to the rows ``R_*`` of ``o``.  Called in loops over k that LLVM vectorises."""
-    ex = g[C_E * S + k]
-    ey = g[(C_E + 1) * S + k]
-    ez = g[(C_E + 2) * S + k]
-    ri = g[C_RI * S + k]
-    rj = g[C_RJ * S + k]
-    mi = g[C_MI * S + k]
-    mj = g[C_MJ * S + k]
-    rs = ri + rj
-    dd = root(ex * ex + ey * ey + ez * ez)
-    inv = 1.0 / dd
-    ov = rs - dd
-    (Fx, Fy, Fz, Cx, Cy, Cz, hx, hy, hz, fel, mr) = contact_force(
-        ex * inv, ey * inv, ez * inv, ov, ri, rj, ri * rj / rs, mi * mj / (mi + mj),
+    (ov, Fx, Fy, Fz, Cx, Cy, Cz, hx, hy, hz, mr) = sphere_contact(
+        g[C_E * S + k], g[(C_E + 1) * S + k], g[(C_E + 2) * S + k], g[C_RI * S + k], g[C_RJ * S + k],
+        g[C_MI * S + k], g[C_MJ * S + k],
         g[C_VI * S + k], g[(C_VI + 1) * S + k], g[(C_VI + 2) * S + k],
         g[C_WI * S + k], g[(C_WI + 1) * S + k], g[(C_WI + 2) * S + k],
         g[C_VJ * S + k], g[(C_VJ + 1) * S + k], g[(C_VJ + 2) * S + k],
@@ -455,17 +443,9 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
             if j < 0 or j < jlo or j >= jhi:         # a wall, or a partner another call takes
                 continue
             i = gi
-            ex = x[j, 0] - x[i, 0]
-            ey = x[j, 1] - x[i, 1]
-            ez = x[j, 2] - x[i, 2]
-            ri = rad[i]
-            rj = rad[j]
-            rs = ri + rj
-            d2 = ex * ex + ey * ey + ez * ez
-            if d2 >= rs * rs:
-                nbr_h[e, 0] = 0.0
-                nbr_h[e, 1] = 0.0
-                nbr_h[e, 2] = 0.0
+            ex, ey, ez, ri, rj, apart = separation(i, j, x, rad)
+            if apart:
+                forget_history(e, nbr_h)
                 continue
             mk = m & (SIMD_PAIRS - 1)                # = m (< SIMD_PAIRS); see NONNEG below
             ent[mk] = e
@@ -525,26 +505,20 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
                 k += 1
             elif walls:
                 q = -1 - j
-                ri = rad[i]
-                gap, nx, ny, nz = wall_gap(wkind[q], wp[q, 0], wp[q, 1], wp[q, 2],
-                                           wa[q, 0], wa[q, 1], wa[q, 2], wr[q], x[i, 0], x[i, 1], x[i, 2], ri)
+                gap, nx, ny, nz = particle_wall_gap(i, q, x, rad, wkind, wp, wa, wr)
                 if gap >= 0.0:
                     touch[e] = 0
                     if nbr_h[e, 0] != 0.0 or nbr_h[e, 1] != 0.0 or nbr_h[e, 2] != 0.0:
-                        nbr_h[e, 0] = 0.0
-                        nbr_h[e, 1] = 0.0
-                        nbr_h[e, 2] = 0.0
+                        forget_history(e, nbr_h)
                     continue
-                (Fx, Fy, Fz, Cx, Cy, Cz, hx, hy, hz, fel, mr) = contact_force(
-                    nx, ny, nz, -gap, ri, 0.0, ri, mass[i],
-                    v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
-                    wv[q, 0], wv[q, 1], wv[q, 2], 0.0, 0.0, 0.0,
-                    nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2], pair_row(ptab, mat[i], wmat[q]), dt)
+                (Fx, Fy, Fz, Cx, Cy, Cz, hx, hy, hz, fel, mr) = wall_contact(
+                    i, q, nx, ny, nz, gap, v, w, rad, mass, mat, wmat, wv, nbr_h[e, 0], nbr_h[e, 1], nbr_h[e, 2],
+                    ptab, dt)
                 put_contact(e, res, nbr_h, touch, Fx, Fy, Fz, Cx, Cy, Cz, mr, hx, hy, hz)
                 wf_blk[c, q, 0] -= Fx
                 wf_blk[c, q, 1] -= Fy
                 wf_blk[c, q, 2] -= Fz
-                if -gap > guard * ri:
+                if -gap > guard * rad[i]:
                     overlap_error(c, e, i, j, blk_err)
 
 
