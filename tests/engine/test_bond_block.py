@@ -56,8 +56,9 @@ def _granule(types):
 
 def _reference(sim, B, x, v, w, fixed, step):
     """bond_step (plain Python) bond by bond on copies: new state, loads, causes, records."""
-    (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid, _, _, bres) = [
-        a.copy() for a in B]
+    C = type(B)(*(a.copy() for a in B))
+    bL, bR, btype, bd, bL0, bxi, bMn, bMt = C.bL, C.bR, C.btype, C.bd, C.bL0, C.bxi, C.bMn, C.bMt
+    bep, bstate, bbreak, bevents, bid, bres = C.bep, C.bstate, C.bbreak, C.bevents, C.bid, C.bres
     btab = sim._btab
     dt = sim.dt
     seed = int(sim._ip[Lo.IP_SEED])
@@ -92,8 +93,8 @@ def _reference(sim, B, x, v, w, fixed, step):
 def test_bond_stage_is_bond_step_bond_by_bond_bit_for_bit(mix):
     types = MIXES[mix]
     sim = _granule(types)
-    P, NB, B, W, T, S = sim._tuples()
-    x, v, w, fixed = P[0], P[1], P[2], P[9].copy()
+    P, NB, B, W, T, S = sim._bundles()
+    x, v, w, fixed = P.x, P.v, P.w, P.fixed.copy()
     fixed[sim._bL[np.flatnonzero(sim._bstate == Lo.CAUSE_NONE)[0]]] = Lo.MOTION_REMOVED   # a removed end
     bstate = sim._bstate
     active = bstate == Lo.CAUSE_NONE
@@ -108,7 +109,8 @@ def test_bond_stage_is_bond_step_bond_by_bond_bit_for_bit(mix):
     events_before = sim._bevents.copy()
     with np.errstate(over="ignore"):                   # uint64 wrap-around of the draws, on purpose
         ref = _reference(sim, B, x, v, w, fixed, step)
-    (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid, _, _, bres) = B
+    bL, bR, btype, bd, bL0, bxi, bMn, bMt = B.bL, B.bR, B.btype, B.bd, B.bL0, B.bxi, B.bMn, B.bMt
+    bep, bstate, bbreak, bevents, bid, bres = B.bep, B.bstate, B.bbreak, B.bevents, B.bid, B.bres
     broke = K.bond_block(0, nb, 0, len(x), step, x, v, w, fixed, bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep,
                          bstate, bbreak, bevents, bid, bres, sim._btab, sim.dt, int(sim._ip[Lo.IP_SEED]))
     assert broke == 1

@@ -14,13 +14,15 @@ from .bodies import pair_row
 
 @kernel
 def diagnostics(P, NB, B, W, T, out):
-    x, v, w, f, t, rad, mass, inertia, mat, fixed, fext, pid = P
-    (nbr_off, nbr_j, nbr_h, live_off, live_j, live_h, cnt, cell_of, order, cell_start, xref,
-     adj_off, adj_b, rev_off, rev, res, touch) = NB      # half list: each pair once
-    (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
-     blk_bond_off, blk_broke, bres) = B
-    wkind, wp, wa, wr, wmat, st, sv, sn, wref, wv, wf_last, wf_sum, wf_blk = W
-    btab, ptab = T
+    """The diagnostics of the state (bundles of :mod:`dembpm.engine.state`; the neighbour list is
+    a half list: each pair once) into ``out`` (slots ``D_*``)."""
+    x, v, w, rad, mass, inertia = P.x, P.v, P.w, P.rad, P.mass, P.inertia
+    mat = P.mat
+    nbr_off, nbr_j = NB.nbr_off, NB.nbr_j
+    bL, bR, btype, bd, bL0, bxi = B.bL, B.bR, B.btype, B.bd, B.bL0, B.bxi
+    bMn, bMt, bep, bstate = B.bMn, B.bMt, B.bep, B.bstate
+    wkind, wp, wa, wr, wmat = W.wkind, W.wp, W.wa, W.wr, W.wmat
+    btab, ptab = T.btab, T.ptab
     for k in range(out.shape[0]):
         out[k] = 0.0
     n = x.shape[0]

@@ -83,9 +83,10 @@ def collect_breaks(step, start, pid, B, LOG, status):
     """Append the bonds broken at ``step`` (flagged per particle block) to the log, in bond
     order, from bond index ``start``, with the break records their result slots hold
     (``RB_BREAK_*``).  Returns -1 when done, else the bond index where the log became full."""
-    (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
-     blk_bond_off, blk_broke, bres) = B
-    lstep, lbond, lL, lR, lpos, lcause, lstrain = LOG
+    bL, bR, bstate, bbreak, bid, blk_bond_off = B.bL, B.bR, B.bstate, B.bbreak, B.bid, B.blk_bond_off
+    blk_broke, bres = B.blk_broke, B.bres
+    lstep, lbond, lL, lR, lpos, lcause = LOG.lstep, LOG.lbond, LOG.lL, LOG.lR, LOG.lpos, LOG.lcause
+    lstrain = LOG.lstrain
     cap = lstep.shape[0]
     nch = blk_bond_off.shape[0] - 1
     nlog = status[S_LOGN]
@@ -524,15 +525,20 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
 
 @parallel_kernel
 def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
-    """Advance up to ``nsteps`` steps from global step ``step0``; return the steps completed."""
-    x, v, w, f, t, rad, mass, inertia, mat, fixed, fext, pid = P
-    (nbr_off, nbr_j, nbr_h, live_off, live_j, live_h, cnt, cell_of, order, cell_start, xref,
-     adj_off, adj_b, rev_off, rev, res, touch) = NB
-    (bL, bR, btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid,
-     blk_bond_off, blk_broke, bres) = B
-    wkind, wp, wa, wr, wmat, st, sv, sn, wref, wv, wf_last, wf_sum, wf_blk = W
-    btab, ptab = T
-    blk_err, blk_disp = S
+    """Advance up to ``nsteps`` steps from global step ``step0``; return the steps completed.
+    The arrays come in the named bundles of :mod:`dembpm.engine.state`."""
+    x, v, w, f, t, rad = P.x, P.v, P.w, P.f, P.t, P.rad
+    mass, inertia, mat, fixed, fext, pid = P.mass, P.inertia, P.mat, P.fixed, P.fext, P.pid
+    nbr_off, nbr_j, nbr_h, xref, adj_off = NB.nbr_off, NB.nbr_j, NB.nbr_h, NB.xref, NB.adj_off
+    adj_b, rev_off, rev, res, touch = NB.adj_b, NB.rev_off, NB.rev, NB.res, NB.touch
+    bL, bR, btype, bd, bL0, bxi = B.bL, B.bR, B.btype, B.bd, B.bL0, B.bxi
+    bMn, bMt, bep, bstate, bbreak, bevents = B.bMn, B.bMt, B.bep, B.bstate, B.bbreak, B.bevents
+    bid, blk_bond_off, blk_broke, bres = B.bid, B.blk_bond_off, B.blk_broke, B.bres
+    wkind, wp, wa, wr, wmat, st = W.wkind, W.wp, W.wa, W.wr, W.wmat, W.st
+    sv, sn, wref, wv, wf_last, wf_sum = W.sv, W.sn, W.wref, W.wv, W.wf_last, W.wf_sum
+    wf_blk = W.wf_blk
+    btab, ptab = T.btab, T.ptab
+    blk_err, blk_disp = S.blk_err, S.blk_disp
 
     n = x.shape[0]
     nw = wkind.shape[0]
@@ -568,7 +574,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
         if not resume_mid:
             # 1. neighbour list
             if ip[IP_REBUILD] != 0:
-                code, need = rebuild(x, rad, NB, (bL, bR, bstate, fixed), (wkind, wp, wa, wr, wref), fp, ip)
+                code, need = rebuild(P, NB, B, W, fp, ip)
                 if code != ST_OK:
                     status[S_CODE] = code
                     status[S_STEP] = step

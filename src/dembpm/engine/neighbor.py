@@ -22,12 +22,15 @@ from .bodies import cell_index, scan_particle
 
 
 @parallel_kernel
-def rebuild(x, rad, NB, bonds, walls, fp, ip):
-    """Rebuild the half Verlet list and its partner index. Returns (status code, needed size)."""
-    (nbr_off, nbr_j, nbr_h, live_off, live_j, live_h, cnt, cell_of, order, cell_start, xref,
-     adj_off, adj_b, rev_off, rev, res, touch) = NB
-    bL, bR, bstate, fixed = bonds
-    wkind, wp, wa, wr, wref = walls
+def rebuild(P, NB, B, W, fp, ip):
+    """Rebuild the half Verlet list and its partner index (bundles of :mod:`dembpm.engine.state`).
+    Returns (status code, needed size)."""
+    x, w, rad, fixed = P.x, P.w, P.rad, P.fixed
+    nbr_off, nbr_j, nbr_h, live_off, live_j, live_h = NB.nbr_off, NB.nbr_j, NB.nbr_h, NB.live_off, NB.live_j, NB.live_h
+    cnt, cell_of, order, cell_start, xref, adj_off = NB.cnt, NB.cell_of, NB.order, NB.cell_start, NB.xref, NB.adj_off
+    adj_b, rev_off, rev = NB.adj_b, NB.rev_off, NB.rev
+    bL, bR, bstate = B.bL, B.bR, B.bstate
+    wkind, wp, wa, wr, wref = W.wkind, W.wp, W.wa, W.wr, W.wref
     n = x.shape[0]
     nw = wkind.shape[0]
     skin = fp[FP_SKIN]

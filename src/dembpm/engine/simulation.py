@@ -20,6 +20,7 @@ from . import kernels as K
 from .diagnostics import diagnostics
 from .materials import BondModel, MaterialTable
 from .neighbor import partners, particle_bonds
+from .state import BlockResults, BondArrays, BreakLog, ContactArrays, ParticleArrays, Tables, WallArrays
 from .timestep import TimeStepWarning, advise
 from .walls import CylinderWall, PlaneWall
 
@@ -516,19 +517,21 @@ class Simulation:
         out += [(p, q, True) for p in count for q in sorted(set(self._wall_material_ids))]
         return out
 
-    # ------------------------------------------------------------------ compiled-call tuples
-    def _tuples(self):
-        P = (self._x, self._v, self._w, self._f, self._t, self._r, self._m, self._I, self._mat, self._fixed,
-             self._fext, self._pid)
-        NB = (self._nbr_off, self._nbr_j, self._nbr_h, self._live_off, self._live_j, self._live_h, self._cnt,
-              self._cell_of, self._order, self._cell_start, self._xref, self._adj_off, self._adj_b, self._rev_off,
-              self._rev, self._res, self._touch)
-        B = (self._bL, self._bR, self._btype, self._bd, self._bL0, self._bxi, self._bMn, self._bMt, self._bep,
-             self._bstate, self._bbreak, self._bevents, self._bid, self._blk_bond_off, self._blk_broke, self._bres)
-        W = (self._wkind, self._wp, self._wa, self._wr, self._wmat, self._st, self._sv, self._sn, self._wref,
-             self._wv, self._wf_last, self._wf_sum, self._wf_blk)
-        T = (self._btab, self._ptab)
-        S = (self._blk_err, self._blk_disp)
+    # ------------------------------------------------------------------ compiled-call bundles
+    def _bundles(self):
+        """The state arrays in the named bundles the compiled code takes (:mod:`dembpm.engine.state`)."""
+        P = ParticleArrays(self._x, self._v, self._w, self._f, self._t, self._r, self._m, self._I, self._mat,
+                           self._fixed, self._fext, self._pid)
+        NB = ContactArrays(self._nbr_off, self._nbr_j, self._nbr_h, self._live_off, self._live_j, self._live_h,
+                           self._cnt, self._cell_of, self._order, self._cell_start, self._xref, self._adj_off,
+                           self._adj_b, self._rev_off, self._rev, self._res, self._touch)
+        B = BondArrays(self._bL, self._bR, self._btype, self._bd, self._bL0, self._bxi, self._bMn, self._bMt,
+                       self._bep, self._bstate, self._bbreak, self._bevents, self._bid, self._blk_bond_off,
+                       self._blk_broke, self._bres)
+        W = WallArrays(self._wkind, self._wp, self._wa, self._wr, self._wmat, self._st, self._sv, self._sn,
+                       self._wref, self._wv, self._wf_last, self._wf_sum, self._wf_blk)
+        T = Tables(self._btab, self._ptab)
+        S = BlockResults(self._blk_err, self._blk_disp)
         return P, NB, B, W, T, S
 
     def _grow(self, name_j, name_h, need):
@@ -616,8 +619,9 @@ class Simulation:
                 from . import cuda_backend
                 done = cuda_backend.run_steps(self, nrun)
             else:
-                P, NB, B, W, T, S = self._tuples()
-                done = K.run_steps(nrun, self.step, P, NB, B, W, T, S, self._log, self._fp, self._ip, self._status)
+                P, NB, B, W, T, S = self._bundles()
+                done = K.run_steps(nrun, self.step, P, NB, B, W, T, S, BreakLog(*self._log), self._fp, self._ip,
+                                   self._status)
             self.step += done
             self._interval_steps += done
             code = self._status[L.S_CODE]
@@ -633,8 +637,8 @@ class Simulation:
                 while at >= 0:
                     n = self._status[L.S_LOGN]
                     self._log_alloc(2 * self._log[0].shape[0], keep=n)
-                    P, NB, B, W, T, S = self._tuples()
-                    at = K.collect_breaks(self.step, at, self._pid, B, self._log, self._status)
+                    P, NB, B, W, T, S = self._bundles()
+                    at = K.collect_breaks(self.step, at, self._pid, B, BreakLog(*self._log), self._status)
                 self._ip[L.IP_RESUME_MID] = 1
                 continue
             if code == L.ST_UNSTABLE:
@@ -666,7 +670,7 @@ class Simulation:
         raise SimulationError(msg, step, parts, cause, list(self.outputs))
 
     def _diagnostics(self) -> Output:
-        P, NB, B, W, T, S = self._tuples()
+        P, NB, B, W, T, S = self._bundles()
         d = np.zeros(L.N_DIAG)
         diagnostics(P, NB, B, W, T, d)
         nc = d[L.D_N_PP] + d[L.D_N_PW]
