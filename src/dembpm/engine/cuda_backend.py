@@ -33,9 +33,12 @@ list is touched: the buffers grow and the rebuild goes on — never silently.
 """
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 
 from .. import layout as L
+from .state import BondArrays
 
 
 #: steps launched before the host reads the control vector: from BURST_MIN, doubled after a burst
@@ -58,6 +61,10 @@ def unavailable_reason() -> str | None:
         return ("backend 'cuda': no CUDA GPU or driver found; use backend 'cpu' (or NUMBA_ENABLE_CUDASIM=1 "
                 "to run the CUDA kernels in Numba's simulator)")
     return None
+
+
+#: the bond arrays on the device: a bond bundle's (engine.state.BondArrays) first 13, the merged members'
+DeviceBonds = namedtuple("DeviceBonds", BondArrays._fields[:13])
 
 
 def _cat(arrays, dtype=None):
@@ -104,9 +111,10 @@ class _Device:
         np_ = [s.n_particles for s in sims]
         nb_ = [s.n_bonds for s in sims]
         nw_ = [len(s.walls) for s in sims]
-        nm_ = [s._ptab.shape[0] for s in sims]
-        nt_ = [s._btab.shape[0] for s in sims]
-        nc_ = [s._cell_start.shape[0] - 1 for s in sims]
+        bund = [s._bundles() for s in sims]          # each member's arrays, by name (engine.state)
+        nm_ = [b.T.ptab.shape[0] for b in bund]
+        nt_ = [b.T.btab.shape[0] for b in bund]
+        nc_ = [b.NB.cell_start.shape[0] - 1 for b in bund]
         pblk_ = [(n + s._pblock - 1) // s._pblock for n, s in zip(np_, sims)]
         self.p0 = np.concatenate([[0], np.cumsum(np_)]).astype(np.int64)
         self.b0 = np.concatenate([[0], np.cumsum(nb_)]).astype(np.int64)
@@ -142,30 +150,34 @@ class _Device:
         self.mfp, self.mip = to(mfp), to(mip)
         self.psys = to(np.repeat(np.arange(M), np_).astype(np.int32))
         # state, properties, parameters (global ones from member 0: checked equal)
-        cat = lambda name, dtype=None: _cat([getattr(s, name) for s in sims], dtype)   # noqa: E731
-        self.x, self.v, self.w, self.f, self.t = (to(cat(k)) for k in ("_x", "_v", "_w", "_f", "_t"))
-        self.rad, self.mass, self.inertia = (to(cat(k)) for k in ("_r", "_m", "_I"))
-        self.mat = to(_cat([s._mat + m0[k] for k, s in enumerate(sims)], np.int32))
-        self.fixed, self.xref = to(cat("_fixed")), to(cat("_xref"))
-        if any(s._fext.shape[0] for s in sims):
-            self.fext = to(_cat([s._fext if s._fext.shape[0] else np.zeros((s.n_particles, 3)) for s in sims]))
+        def cat(group, field, dtype=None):
+            """A field of a bundle (``"P"``, ``"B"``, …), the members' arrays one after the other."""
+            return _cat([getattr(getattr(b, group), field) for b in bund], dtype)
+
+        self.x, self.v, self.w, self.f, self.t = (to(cat("P", k)) for k in ("x", "v", "w", "f", "t"))
+        self.rad, self.mass, self.inertia = (to(cat("P", k)) for k in ("rad", "mass", "inertia"))
+        self.mat = to(_cat([b.P.mat + m0[k] for k, b in enumerate(bund)], np.int32))
+        self.fixed, self.xref = to(cat("P", "fixed")), to(cat("NB", "xref"))
+        if any(b.P.fext.shape[0] for b in bund):
+            self.fext = to(_cat([b.P.fext if b.P.fext.shape[0] else np.zeros((s.n_particles, 3))
+                                 for b, s in zip(bund, sims)]))
         else:
             self.fext = to(np.zeros((0, 3)))
         self.fp, self.ip = to(a._fp), to(a._ip)
         self.status = to(a._status)
-        self.btab = to(_cat([s._btab for s in sims]))
+        self.btab = to(cat("T", "btab"))
         ptab = np.zeros((int(m0[-1]), int(m0[-1]), L.N_PAIR_COLUMNS))
-        for k, s in enumerate(sims):
-            ptab[m0[k]:m0[k + 1], m0[k]:m0[k + 1]] = s._ptab
+        for k, b in enumerate(bund):
+            ptab[m0[k]:m0[k + 1], m0[k]:m0[k + 1]] = b.T.ptab
         self.ptab = to(ptab)
         # walls
-        kmax = max(s._st.shape[1] for s in sims)
-        self.wkind, self.wp, self.wa, self.wr = (to(cat(k)) for k in ("_wkind", "_wp", "_wa", "_wr"))
-        self.wmat = to(_cat([s._wmat + m0[k] for k, s in enumerate(sims)], np.int32))
-        self.st = to(_cat([_pad_cols(s._st, kmax) for s in sims]))
-        self.sv = to(_cat([_pad_cols(s._sv, kmax) for s in sims]))
-        self.sn, self.wref, self.wv = (to(cat(k)) for k in ("_sn", "_wref", "_wv"))
-        self.wf_last, self.wf_sum = to(cat("_wf_last")), to(cat("_wf_sum"))
+        kmax = max(b.W.st.shape[1] for b in bund)
+        self.wkind, self.wp, self.wa, self.wr = (to(cat("W", k)) for k in ("wkind", "wp", "wa", "wr"))
+        self.wmat = to(_cat([b.W.wmat + m0[k] for k, b in enumerate(bund)], np.int32))
+        self.st = to(_cat([_pad_cols(b.W.st, kmax) for b in bund]))
+        self.sv = to(_cat([_pad_cols(b.W.sv, kmax) for b in bund]))
+        self.sn, self.wref, self.wv = (to(cat("W", k)) for k in ("sn", "wref", "wv"))
+        self.wf_last, self.wf_sum = to(cat("W", "wf_last")), to(cat("W", "wf_sum"))
         self.wsys = to(np.repeat(np.arange(M), nw_).astype(np.int32))
         self.pwf = cuda.device_array((n, max(nw_), 3))
         self.nblk = int(k0[-1])
@@ -175,16 +187,15 @@ class _Device:
         self.blk_start = to(bs)
         self.blk_member = to(np.repeat(np.arange(M), pblk_).astype(np.int32))
         # bonds
-        bL = _cat([s._bL + self.p0[k] for k, s in enumerate(sims)], np.int32)
-        bR = _cat([s._bR + self.p0[k] for k, s in enumerate(sims)], np.int32)
-        btype = _cat([s._btype + t0[k] for k, s in enumerate(sims)], np.int32)
-        self.bonds = (to(bL), to(bR), to(btype)) + tuple(
-            to(cat(k)) for k in ("_bd", "_bL0", "_bxi", "_bMn", "_bMt", "_bep", "_bstate", "_bbreak", "_bevents", "_bid"))
+        bL = _cat([b.B.bL + self.p0[k] for k, b in enumerate(bund)], np.int32)
+        bR = _cat([b.B.bR + self.p0[k] for k, b in enumerate(bund)], np.int32)
+        btype = _cat([b.B.btype + t0[k] for k, b in enumerate(bund)], np.int32)
+        self.bonds = DeviceBonds(to(bL), to(bR), to(btype), *(to(cat("B", k)) for k in DeviceBonds._fields[3:]))
         self.bsys = to(np.repeat(np.arange(M), nb_).astype(np.int32))
         # each particle's bonds, ascending slot (the gather order; also the exclusion list)
-        self.badj_off = to(np.concatenate([[0]] + [s._adj_off[1:] + 2 * self.b0[k] for k, s in enumerate(sims)])
+        self.badj_off = to(np.concatenate([[0]] + [b.NB.adj_off[1:] + 2 * self.b0[k] for k, b in enumerate(bund)])
                            .astype(np.int64))
-        self.badj = to(_cat([s._adj_b + self.b0[k] for k, s in enumerate(sims)], np.int32))
+        self.badj = to(_cat([b.NB.adj_b + self.b0[k] for k, b in enumerate(bund)], np.int32))
         self.adj_off, self.adj_b = self.badj_off, self.badj
         self.bres = cuda.device_array((max(self.nb, 1), L.N_RB))
         # cells
@@ -196,15 +207,15 @@ class _Device:
         self.cnt = cuda.device_array(n, np.int32)
         # neighbour list (current and spare) and its per-entry buffers
         offs, js, hs = [np.zeros(1, np.int64)], [], []
-        for k, s in enumerate(sims):
-            tot = int(s._nbr_off[-1])
-            offs.append(s._nbr_off[1:] + offs[-1][-1])
-            j = s._nbr_j[:tot].astype(np.int64)
+        for k, b in enumerate(bund):
+            tot = int(b.NB.nbr_off[-1])
+            offs.append(b.NB.nbr_off[1:] + offs[-1][-1])
+            j = b.NB.nbr_j[:tot].astype(np.int64)
             js.append(np.where(j >= 0, j + self.p0[k], j - self.w0[k]).astype(np.int32))
-            hs.append(s._nbr_h[:tot])
+            hs.append(b.NB.nbr_h[:tot])
         off = np.concatenate(offs).astype(np.int64)
         self.total = int(off[-1])
-        cap = max(self.total, sum(int(s._nbr_j.shape[0]) for s in sims), 1)
+        cap = max(self.total, sum(int(b.NB.nbr_j.shape[0]) for b in bund), 1)
         self.off = to(off)
         self.nj = to(_pad(np.concatenate(js) if js else np.zeros(0, np.int32), cap))
         self.nh = to(_pad(np.concatenate(hs) if hs else np.zeros((0, 3)), cap))
@@ -273,7 +284,7 @@ class _Device:
         G.k_cell_place[G.grid(n)](self.cell_of, self.cell_start, self.cell_cnt, self.order)
         G.k_cell_sort[G.grid(self.ncell)](self.cell_start, self.order)
         common = (self.x, self.rad, self.fixed, self.psys, self.mfp, self.mip, self.cell_start, self.order, self.ip,
-                  self.adj_off, self.adj_b, b[0], b[1], b[9], self.wkind, self.wp, self.wa, self.wr, self.off, self.nj,
+                  self.adj_off, self.adj_b, b.bL, b.bR, b.bstate, self.wkind, self.wp, self.wa, self.wr, self.off, self.nj,
                   self.nh)
         G.k_count[G.grid(n)](*common, self.cnt)
         noff = self._spare(0)[0]
@@ -334,7 +345,7 @@ class _Device:
                                        self.btab, dt, self.bres, self.ctl)
         G.k_particles[G.grid(n)](stages, self.x, self.v, self.w, self.f, self.t, self.rad, self.mass, self.inertia,
                                  self.fixed, self.fext, self.off, self.nj, self.res, self.touch, self.roff,
-                                 self.rev, self.badj_off, self.badj, b[0], b[9], self.bres, self.pwf,
+                                 self.rev, self.badj_off, self.badj, b.bL, b.bstate, self.bres, self.pwf,
                                  self.xref, self.psys, self.mfp, self.mip, self.fp, self.ip, self.ctl)
         if self.nw:
             G.k_wall_blocks[G.grid(self.nblk * self.pwf.shape[1])](self.pwf, self.blk_start, self.blk_member,
@@ -348,24 +359,26 @@ class _Device:
     def download(self, step0, done):
         """Each member's arrays back from the merged ones (shifts undone), its log extended."""
         b = self.bonds
-        get = {name: dev.copy_to_host() for name, dev in (
-            ("_x", self.x), ("_v", self.v), ("_w", self.w), ("_f", self.f), ("_t", self.t), ("_fixed", self.fixed),
-            ("_xref", self.xref), ("_wp", self.wp), ("_wv", self.wv), ("_wref", self.wref),
-            ("_wf_last", self.wf_last), ("_wf_sum", self.wf_sum), ("_bxi", b[5]), ("_bMn", b[6]), ("_bMt", b[7]),
-            ("_bep", b[8]), ("_bstate", b[9]), ("_bbreak", b[10]), ("_bevents", b[11]))}
+        # (bundle, field) of each member's arrays the steps changed, from the merged device array
+        get = {key: dev.copy_to_host() for key, dev in (
+            (("P", "x"), self.x), (("P", "v"), self.v), (("P", "w"), self.w), (("P", "f"), self.f),
+            (("P", "t"), self.t), (("P", "fixed"), self.fixed), (("NB", "xref"), self.xref), (("W", "wp"), self.wp),
+            (("W", "wv"), self.wv), (("W", "wref"), self.wref), (("W", "wf_last"), self.wf_last),
+            (("W", "wf_sum"), self.wf_sum), (("B", "bxi"), b.bxi), (("B", "bMn"), b.bMn), (("B", "bMt"), b.bMt),
+            (("B", "bep"), b.bep), (("B", "bstate"), b.bstate), (("B", "bbreak"), b.bbreak),
+            (("B", "bevents"), b.bevents))}
         fp, ip, status = self.fp.copy_to_host(), self.ip.copy_to_host(), self.status.copy_to_host()
         mfp, mip = self.mfp.copy_to_host(), self.mip.copy_to_host()
         off, nj, nh = self.off.copy_to_host(), self.nj.copy_to_host(), self.nh.copy_to_host()
         brec = self.bres.copy_to_host() if self.nb else None     # broken bonds: their records
-        ranges = {"_x": self.p0, "_v": self.p0, "_w": self.p0, "_f": self.p0, "_t": self.p0, "_fixed": self.p0,
-                  "_xref": self.p0, "_wp": self.w0, "_wv": self.w0, "_wref": self.w0, "_wf_last": self.w0,
-                  "_wf_sum": self.w0}
+        ranges = {"P": self.p0, "NB": self.p0, "W": self.w0, "B": self.b0}
         mem = self.memory()
         failed = self._member_of_error(status)
         for k, s in enumerate(self.sims):
-            for name, arr in get.items():
-                r = ranges.get(name, self.b0)
-                getattr(s, name)[:] = arr[r[k]:r[k + 1]]
+            bund = s._bundles()
+            for (group, field), arr in get.items():
+                r = ranges[group]
+                getattr(getattr(bund, group), field)[:] = arr[r[k]:r[k + 1]]     # in place: the member's own arrays
             for slot in (L.IP_FIRST, L.IP_REBUILD, L.IP_NREBUILD):
                 s._ip[slot] = ip[slot]
             s._fp[L.FP_REMOVED_KE] = mfp[k, L.MF_REMOVED_KE]
@@ -378,11 +391,9 @@ class _Device:
                 s._status[L.S_I] = i - self.p0[k]
                 s._status[L.S_J] = j - self.p0[k] if j >= 0 else (j + self.w0[k] if j != L.NO_PARTNER else j)
             e0, e1 = off[self.p0[k]], off[self.p0[k + 1]]
-            s._nbr_off[:] = off[self.p0[k]:self.p0[k + 1] + 1] - e0
             j = nj[e0:e1].astype(np.int64)
-            s._nbr_j = np.where(j >= 0, j - self.p0[k], j + self.w0[k]).astype(np.int32)
-            s._nbr_h = nh[e0:e1].copy()
-            s._list_replaced()
+            s._replace_list(off[self.p0[k]:self.p0[k + 1] + 1] - e0,
+                            np.where(j >= 0, j - self.p0[k], j + self.w0[k]).astype(np.int32), nh[e0:e1].copy())
             self._log_breaks(s, step0, done, brec[self.b0[k]:self.b0[k + 1]] if brec is not None else None)
             s._device_bytes = mem
 
@@ -393,8 +404,10 @@ class _Device:
 
     def _log_breaks(self, sim, step0, done, brec):
         """Append the bonds broken in these steps to the log, in (step, bond slot) order — the CPU's."""
-        bb = sim._bbreak
-        sel = np.nonzero((sim._bstate != L.CAUSE_NONE) & (bb >= step0) & (bb < step0 + done))[0]
+        bund = sim._bundles()
+        P, B = bund.P, bund.B
+        bb = B.bbreak
+        sel = np.nonzero((B.bstate != L.CAUSE_NONE) & (bb >= step0) & (bb < step0 + done))[0]
         if not len(sel):
             return
         sel = sel[np.lexsort((sel, bb[sel]))]
@@ -406,11 +419,11 @@ class _Device:
             sim._log_alloc(max(2 * sim._log[0].shape[0], need), keep=nlog)
         lstep, lbond, lL, lR, lpos, lcause, lstrain = sim._log
         lstep[nlog:need] = bb[sel]
-        lbond[nlog:need] = sim._bid[sel]
-        lL[nlog:need] = sim._pid[sim._bL[sel]]
-        lR[nlog:need] = sim._pid[sim._bR[sel]]
+        lbond[nlog:need] = B.bid[sel]
+        lL[nlog:need] = P.pid[B.bL[sel]]
+        lR[nlog:need] = P.pid[B.bR[sel]]
         lpos[nlog:need] = rec[:, L.RB_BREAK_POS:L.RB_BREAK_POS + 3]
-        lcause[nlog:need] = sim._bstate[sel]
+        lcause[nlog:need] = B.bstate[sel]
         lstrain[nlog:need] = rec[:, L.RB_BREAK_STRAIN]
         sim._status[L.S_LOGN] = need
 

@@ -20,7 +20,8 @@ from . import kernels as K
 from .diagnostics import diagnostics
 from .materials import BondModel, MaterialTable
 from .neighbor import partners, particle_bonds
-from .state import BlockResults, BondArrays, BreakLog, ContactArrays, ParticleArrays, Tables, WallArrays
+from .state import (BlockResults, BondArrays, BreakLog, Bundles, ContactArrays, ParticleArrays, Tables,
+                    WallArrays)
 from .timestep import TimeStepWarning, advise
 from .walls import CylinderWall, PlaneWall
 
@@ -532,7 +533,7 @@ class Simulation:
                        self._wref, self._wv, self._wf_last, self._wf_sum, self._wf_blk)
         T = Tables(self._btab, self._ptab)
         S = BlockResults(self._blk_err, self._blk_disp)
-        return P, NB, B, W, T, S
+        return Bundles(P, NB, B, W, T, S)
 
     def _grow(self, name_j, name_h, need):
         cap = int(need * 1.1) + 64
@@ -554,9 +555,13 @@ class Simulation:
         self._touch = np.zeros(cap, dtype=np.int8)
         self._rev = np.zeros(cap, dtype=np.int32)
 
-    def _list_replaced(self):
-        """The neighbour list was replaced from outside the compiled loop (the CUDA backend's
-        download): the per-entry buffers sized for it and its partner index rebuilt."""
+    def _replace_list(self, off, j, h):
+        """The neighbour list replaced from outside the compiled loop (the CUDA backend's
+        download: offsets ``off``, partners ``j``, histories ``h``): the per-entry buffers sized
+        for it and its partner index rebuilt."""
+        self._nbr_off[:] = off
+        self._nbr_j = j
+        self._nbr_h = h
         if self._res.shape[0] < self._nbr_j.shape[0]:
             self._entry_buffers(self._nbr_j.shape[0])
         partners(self._nbr_off, self._nbr_j, self._rev_off, self._rev)

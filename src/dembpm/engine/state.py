@@ -20,3 +20,6 @@ Tables = namedtuple("Tables", "btab ptab")
 BlockResults = namedtuple("BlockResults", "blk_err blk_disp")
 #: the broken-bond log: step, bond id, ends (user ids), midpoint, cause, strain
 BreakLog = namedtuple("BreakLog", "lstep lbond lL lR lpos lcause lstrain")
+#: all of a simulation's bundles (``Simulation._bundles()``: the one way the CUDA backend reads a
+#: member's arrays)
+Bundles = namedtuple("Bundles", "P NB B W T S")
