@@ -1,8 +1,12 @@
 """Evaluation store and evaluator: round trip, repeated points served, concurrent writers,
 resume without recomputation, process pool and Dask executors give the serial results."""
+import concurrent.futures as cf
 import math
 import multiprocessing
+import os
+import signal
 import sqlite3
+import time
 
 import numpy as np
 import pytest
@@ -159,3 +163,47 @@ def test_sqlite_file_is_a_plain_database(tmp_path):
     con = sqlite3.connect(tmp_path / "p.sqlite")
     (n,) = con.execute("SELECT COUNT(*) FROM evaluations WHERE status='ok'").fetchone()
     assert n == 1
+
+
+STARTED = []        # the points _slow_sphere began on (list.append is atomic across threads)
+
+
+def _slow_sphere(values):
+    STARTED.append(values)
+    time.sleep(0.2)
+    return tf.sphere(values)
+
+
+@pytest.mark.parametrize("second", [False, True])
+def test_a_ctrl_c_while_a_batch_runs_stops_cleanly_and_keeps_what_finished(tmp_path, second):
+    """Ctrl-C (here sent by the progress callback as the first record arrives: a known moment)
+    only counts while a batch runs: the pending tasks are cancelled, the running ones are
+    waited for and stored (with a second Ctrl-C: not waited for), and Interrupted is raised.
+    No KeyboardInterrupt is raised inside the executor's bookkeeping (that could leave a
+    future's lock held and hang the wait), and the previous SIGINT handler is back afterwards."""
+    pr = FunctionProblem(_slow_sphere, tf.space("sphere", 2))
+    points = [{"x0": 0.1 * k, "x1": -0.1 * k} for k in range(1, 13)]
+
+    returned = []
+
+    def progress(rec, ev):
+        if ev.computed == 1 or (second and ev.computed == 2):    # (signals sent at once would merge)
+            os.kill(os.getpid(), signal.SIGINT)
+            returned.append(ev.computed)       # the signal did not raise here, in the middle of things
+
+    before = signal.getsignal(signal.SIGINT)
+    STARTED.clear()
+    with cf.ThreadPoolExecutor(2) as ex:
+        ev = Evaluator(pr, ex, tmp_path / "s.sqlite", workers_write=False, progress=progress)
+        t0 = time.perf_counter()
+        with pytest.raises(Interrupted, match="Ctrl-C"):
+            ev.evaluate(points)
+        assert time.perf_counter() - t0 < 5.0
+    assert returned == ([1, 2] if second else [1])
+    kept = Store(tmp_path / "s.sqlite").count()
+    assert kept == ev.computed and 2 <= kept < len(points)      # the pending ones were cancelled
+    if second:
+        assert kept < len(STARTED)          # a task still running was not waited for
+    else:
+        assert kept == len(STARTED)         # every task that had started was waited for and stored
+    assert signal.getsignal(signal.SIGINT) is before

@@ -11,9 +11,10 @@ returns one :class:`~dembpm.calibration.store.Record` per point, in order:
    the store is a shared file — commits the record itself; the caller commits it too
    (``INSERT OR IGNORE``: idempotent) as each future finishes, so a record is durable as soon
    as it exists;
-3. ``stop_after`` (for tests and batch schedulers) or Ctrl-C (the CLI maps SIGTERM onto it):
-   pending tasks are cancelled, running ones finish and are stored, then :class:`Interrupted`
-   is raised; a rerun with the same settings replays the same points and computes only what
+3. ``stop_after`` (for tests and batch schedulers), Ctrl-C or SIGTERM (while a batch runs they
+   only count, :class:`StopSignals`, and are acted on between the evaluator's steps): pending
+   tasks are cancelled, running ones finish and are stored (a second Ctrl-C: not waited for),
+   then :class:`Interrupted` is raised; a rerun with the same settings replays the same points and computes only what
    is missing.
 
 Ensemble problems (a problem with ``members``, e.g. an SPT problem scored over K granules):
@@ -33,6 +34,8 @@ from __future__ import annotations
 import concurrent.futures as cf
 import logging
 import os
+import signal
+import threading
 import time
 
 from ..errors import Interrupted
@@ -42,6 +45,37 @@ from .store import Store, evaluation_key
 
 __all__ = ["Evaluator", "Interrupted", "run_one"]
 log = logging.getLogger(__name__)
+
+#: seconds between two looks at the stop signals while waiting for evaluations
+POLL_S = 0.2
+
+
+class StopSignals:
+    """While active (in the main thread): SIGINT (Ctrl-C) and SIGTERM only count (``count``), and
+    the evaluator looks at the count between its steps.  A KeyboardInterrupt raised at an
+    arbitrary point could land inside ``concurrent.futures``' bookkeeping (between acquiring a
+    future's lock and the block that releases it), and waiting for the running tasks then hung
+    for ever.  A signal that was ignored when it began (a job started in the background) stays
+    ignored; the previous handlers are restored at the end."""
+
+    def __init__(self):
+        self.count = 0
+        self._old = {}
+
+    def _count(self, signum, frame):
+        self.count += 1
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                if signal.getsignal(sig) is not signal.SIG_IGN:
+                    self._old[sig] = signal.signal(sig, self._count)
+        return self
+
+    def __exit__(self, *exc):
+        for sig, handler in self._old.items():
+            signal.signal(sig, handler)
+        return False
 
 
 class Evaluator:
@@ -127,27 +161,35 @@ class Evaluator:
         wstore = self.store if self.workers_write else None
         futures = {}
         stop = False
-        for k, (unit, fp, p) in todo.items():
-            if budget is not None and len(futures) >= budget:
-                stop = True
-                break
-            futures[self.executor.submit(run_one, unit, p, k, fp, wstore)] = k
-        flush = getattr(self.executor, "flush", None)
-        if flush is not None:                     # a batching executor: these runs form one batch
-            flush()
-        try:
-            for f in cf.as_completed(futures):
-                self._collect(f.result(), futures[f], out)
-        except KeyboardInterrupt:
-            for g in futures:
-                g.cancel()
-            for g, k in futures.items():          # store what the running tasks still deliver
-                if k not in out and not g.cancelled():
-                    try:
-                        self._collect(g.result(), k, out)
-                    except (Exception, KeyboardInterrupt):      # noqa: BLE001  (a second Ctrl-C: give up)
-                        continue
-            raise Interrupted("interrupted (Ctrl-C); finished evaluations are in the store") from None
+        with StopSignals() as sig:
+            for k, (unit, fp, p) in todo.items():
+                if sig.count:
+                    break
+                if budget is not None and len(futures) >= budget:
+                    stop = True
+                    break
+                futures[self.executor.submit(run_one, unit, p, k, fp, wstore)] = k
+            flush = getattr(self.executor, "flush", None)
+            if flush is not None and not sig.count:   # a batching executor: these runs form one batch
+                flush()
+            pending = set(futures)
+            while pending and not sig.count:
+                done, pending = cf.wait(pending, timeout=POLL_S, return_when=cf.FIRST_COMPLETED)
+                for f in [g for g in futures if g in done]:             # submission order
+                    self._collect(f.result(), futures[f], out)
+            if sig.count:
+                for g in pending:
+                    g.cancel()
+                running = [g for g in pending if not g.cancelled()]
+                while running and sig.count < 2:      # store what the running tasks still deliver;
+                    done, rest = cf.wait(running, timeout=POLL_S, return_when=cf.FIRST_COMPLETED)
+                    for g in [g for g in futures if g in done]:        # a second Ctrl-C: give up
+                        try:
+                            self._collect(g.result(), futures[g], out)
+                        except Exception:               # noqa: BLE001  (a failed task: not stored)
+                            continue
+                    running = list(rest)
+                raise Interrupted("interrupted (Ctrl-C); finished evaluations are in the store")
         if stop:
             raise Interrupted(f"stopped after {self.computed} computed evaluations")
 

@@ -17,7 +17,8 @@ One step on the device (launch order)::
         cell of each particle, counts       (integer atomics)
         exclusive scan -> cell starts; place; sort each cell ascending
         count entries per particle; scan -> offsets; total -> host (grow the buffers if short)
-        fill entries (the CPU's order), carrying histories from the old list; swap old/new
+        fill entries (the CPU's order), carrying histories from the old list; each entry's
+        owner; swap old/new
         partner lists: count, scan, place, sort each ascending by entry
     contacts   one thread per entry  -> res[e], history in place, overlap error key
     bonds      one thread per bond   -> bres[b], state, break record
