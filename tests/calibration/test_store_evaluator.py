@@ -191,14 +191,20 @@ def test_a_ctrl_c_while_a_batch_runs_stops_cleanly_and_keeps_what_finished(tmp_p
             os.kill(os.getpid(), signal.SIGINT)
             returned.append(ev.computed)       # the signal did not raise here, in the middle of things
 
-    before = signal.getsignal(signal.SIGINT)
-    STARTED.clear()
-    with cf.ThreadPoolExecutor(2) as ex:
-        ev = Evaluator(pr, ex, tmp_path / "s.sqlite", workers_write=False, progress=progress)
-        t0 = time.perf_counter()
-        with pytest.raises(Interrupted, match="Ctrl-C"):
-            ev.evaluate(points)
-        assert time.perf_counter() - t0 < 5.0
+    # Ctrl-C as in a terminal: Python's handler (a pytest-xdist worker starts with SIGINT ignored,
+    # and an ignored signal stays ignored)
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        STARTED.clear()
+        with cf.ThreadPoolExecutor(2) as ex:
+            ev = Evaluator(pr, ex, tmp_path / "s.sqlite", workers_write=False, progress=progress)
+            t0 = time.perf_counter()
+            with pytest.raises(Interrupted, match="Ctrl-C"):
+                ev.evaluate(points)
+            assert time.perf_counter() - t0 < 5.0
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler     # restored
+    finally:
+        signal.signal(signal.SIGINT, before)
     assert returned == ([1, 2] if second else [1])
     kept = Store(tmp_path / "s.sqlite").count()
     assert kept == ev.computed and 2 <= kept < len(points)      # the pending ones were cancelled
@@ -206,4 +212,3 @@ def test_a_ctrl_c_while_a_batch_runs_stops_cleanly_and_keeps_what_finished(tmp_p
         assert kept < len(STARTED)          # a task still running was not waited for
     else:
         assert kept == len(STARTED)         # every task that had started was waited for and stored
-    assert signal.getsignal(signal.SIGINT) is before
