@@ -25,7 +25,7 @@ from .bodies import cell_index, scan_particle
 def rebuild(P, NB, B, W, fp, ip):
     """Rebuild the half Verlet list and its partner index (bundles of :mod:`dembpm.engine.state`).
     Returns (status code, needed size)."""
-    x, w, rad, fixed = P.x, P.w, P.rad, P.fixed
+    x, rad, fixed = P.x, P.rad, P.fixed
     nbr_off, nbr_j, nbr_h, live_off, live_j, live_h = NB.nbr_off, NB.nbr_j, NB.nbr_h, NB.live_off, NB.live_j, NB.live_h
     cnt, cell_of, order, cell_start, xref, adj_off = NB.cnt, NB.cell_of, NB.order, NB.cell_start, NB.xref, NB.adj_off
     adj_b, rev_off, rev = NB.adj_b, NB.rev_off, NB.rev
