@@ -52,15 +52,11 @@ def test_statistics_and_band_against_direct_computation():
     assert np.all(np.isnan(b["sd_force_N"][~both]))
 
 
-def _default_sigint():
-    # a test run started in the background by a shell inherits SIGINT ignored, and Python then
-    # raises no KeyboardInterrupt: give the CLI the disposition a terminal's Ctrl-C meets
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 def _cli(*args, **kw):
+    # (started as it is, SIGINT ignored included where the test run was started in the background:
+    # the evaluator's stop handler takes SIGINT whatever it inherited)
     return subprocess.Popen([sys.executable, "-m", "dembpm.cli", "spt", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint, **kw)
+                            stderr=subprocess.PIPE, text=True, **kw)
 
 
 def _stored(path) -> int:

@@ -191,8 +191,8 @@ def test_a_ctrl_c_while_a_batch_runs_stops_cleanly_and_keeps_what_finished(tmp_p
             os.kill(os.getpid(), signal.SIGINT)
             returned.append(ev.computed)       # the signal did not raise here, in the middle of things
 
-    # Ctrl-C as in a terminal: Python's handler (a pytest-xdist worker starts with SIGINT ignored,
-    # and an ignored signal stays ignored)
+    # a known handler before (a pytest-xdist worker starts with SIGINT ignored), to check that it
+    # is put back
     before = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         STARTED.clear()

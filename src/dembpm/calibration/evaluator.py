@@ -12,7 +12,7 @@ returns one :class:`~dembpm.calibration.store.Record` per point, in order:
    (``INSERT OR IGNORE``: idempotent) as each future finishes, so a record is durable as soon
    as it exists;
 3. ``stop_after`` (for tests and batch schedulers), Ctrl-C or SIGTERM (while a batch runs they
-   only count, :class:`StopSignals`, and are acted on between the evaluator's steps): pending
+   only count, :class:`dembpm._signals.StopSignals`, and are acted on between the evaluator's steps): pending
    tasks are cancelled, running ones finish and are stored (a second Ctrl-C: not waited for),
    then :class:`Interrupted` is raised; a rerun with the same settings replays the same points and computes only what
    is missing.
@@ -34,10 +34,9 @@ from __future__ import annotations
 import concurrent.futures as cf
 import logging
 import os
-import signal
-import threading
 import time
 
+from .._signals import StopSignals
 from ..errors import Interrupted
 from .executors import SerialExecutor
 from .runs import run_one
@@ -48,34 +47,6 @@ log = logging.getLogger(__name__)
 
 #: seconds between two looks at the stop signals while waiting for evaluations
 POLL_S = 0.2
-
-
-class StopSignals:
-    """While active (in the main thread): SIGINT (Ctrl-C) and SIGTERM only count (``count``), and
-    the evaluator looks at the count between its steps.  A KeyboardInterrupt raised at an
-    arbitrary point could land inside ``concurrent.futures``' bookkeeping (between acquiring a
-    future's lock and the block that releases it), and waiting for the running tasks then hung
-    for ever.  A signal that was ignored when it began (a job started in the background) stays
-    ignored; the previous handlers are restored at the end."""
-
-    def __init__(self):
-        self.count = 0
-        self._old = {}
-
-    def _count(self, signum, frame):
-        self.count += 1
-
-    def __enter__(self):
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                if signal.getsignal(sig) is not signal.SIG_IGN:
-                    self._old[sig] = signal.signal(sig, self._count)
-        return self
-
-    def __exit__(self, *exc):
-        for sig, handler in self._old.items():
-            signal.signal(sig, handler)
-        return False
 
 
 class Evaluator:

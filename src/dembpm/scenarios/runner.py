@@ -16,9 +16,9 @@ run is bitwise the uninterrupted one (tested).
 from __future__ import annotations
 
 import logging
-import signal
 import time
 
+from .._signals import StopSignals
 from ..engine import materials, simulation, timestep, walls
 from ..errors import Interrupted, ParameterError
 from ..granules import agglomerate, presets
@@ -118,11 +118,6 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
     sim, steps, every = state["sim"], state["steps"], state["every"]
     if stop_after is not None:                 # stop on an output boundary: nothing extra recorded
         stop_after = -(-int(stop_after) // every) * every
-    stop = {"flag": False}
-
-    def on_sigint(signum, frame):
-        stop["flag"] = True
-
     bar = Progress(steps, sim.dt, label=f"{state['scenario'].__class__.__name__} ") if progress else None
 
     snaps = state.setdefault("snapshots", [])
@@ -138,12 +133,7 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
         if callback is not None:
             callback(s, o)
 
-    old = {}
-    try:
-        for sig in (signal.SIGINT, signal.SIGTERM):      # SIGTERM (kill, a batch scheduler) stops like Ctrl-C
-            old[sig] = signal.signal(sig, on_sigint)
-    except ValueError:           # not in the main thread: no handler, Ctrl-C behaves as usual
-        pass
+    signals = StopSignals().start()                    # Ctrl-C and SIGTERM stop at the next chunk end
     t0 = time.perf_counter()
     name = state["scenario"].__class__.__name__
     log.info("%s from step %d to %d (dt %.4e s, output every %d steps): %d particles, %d bonds, %d walls",
@@ -176,7 +166,7 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
                 log.info("checkpoint %s", checkpoint)
             if after_chunk is not None:
                 after_chunk()
-            if stop["flag"] or (stop_after is not None and sim.step >= stop_after and sim.step < steps):
+            if signals.count or (stop_after is not None and sim.step >= stop_after and sim.step < steps):
                 log.warning("stopped at step %d of %d", sim.step, steps)
                 raise Interrupted(f"stopped at step {sim.step} of {steps}", state)
         if snap_every and snaps[-1]["step"] != sim.step:
@@ -185,8 +175,7 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
         log.info("%s finished: %d steps in %.1f s (%.1f us/step)", name, sim.step, wall,
                  1e6 * wall / max(sim.step, 1))
     finally:
-        for sig, handler in old.items():
-            signal.signal(sig, handler)
+        signals.end()
     return state
 
 
