@@ -273,8 +273,13 @@ def _resume_args(sp):
 def _cmd_spt(a) -> int:
     from .scenarios import SPT
     if a.ensemble is not None:
-        from .calibration.cli import cmd_spt_ensemble
-        return cmd_spt_ensemble(a)
+        from .calibration.cli import EnsembleSettings, cmd_spt_ensemble, settings_from
+        if a.granule:
+            raise ParameterError("--ensemble draws its own granules (seeds): it cannot take --granule")
+        if a.stop_at_crush:
+            raise ParameterError("--stop-at-crush with --ensemble: an ensemble runs each member to --max-strain "
+                                 "(its band and statistics need the whole curves)")
+        return cmd_spt_ensemble(settings_from(EnsembleSettings, a))
     for flag, v in (("--diameter-range", a.diameter_range), ("--workers", a.workers), ("--scheduler", a.scheduler),
                     ("--store", a.store), ("--stop-after", a.stop_after)):
         if v is not None:
@@ -415,9 +420,11 @@ def _cmd_timestep(a) -> int:
     sim = simulation(generate(p, seed=a.seed), p)
     adv = sim.advice
     if a.json:
-        print(json.dumps({"rayleigh_s": adv.rayleigh_s, "bond_s": adv.bond_s, "advised_s": adv.advised_s}))
+        print(json.dumps({"rayleigh_s": adv.rayleigh_s, "bond_s": adv.bond_s, "advised_s": adv.advised_s,
+                          "contact_s": dict(adv.contact_s)}))
     else:
-        print(f"{a.preset}: Rayleigh {adv.rayleigh_s:.4e} s, bond {adv.bond_s:.4e} s -> advised dt "
+        contacts = ", ".join(f"{name} contacts {t:.4e} s" for name, t in adv.contact_s)
+        print(f"{a.preset}: {contacts}, bond {adv.bond_s:.4e} s -> advised dt "
               f"{adv.advised_s:.4e} s (0.1 x min; mass scaling {p.mass_scaling:g})")
     return 0
 

@@ -8,20 +8,21 @@ constants, so naming them costs nothing in the kernels.
 """
 
 # ---------------------------------------------------------------- contact models (per material pair)
+# ids of the built-in models; the registry of every model (names, laws, parameters, time-step
+# rules) is physics.contact.CONTACT_MODELS
 HERTZ_MINDLIN = 0          # theory.md (14)-(19), (21)-(23)
 HOOKE = 1                  # linear spring-dashpot, theory.md (20)-(23)
-CONTACT_MODEL_NAMES = {HERTZ_MINDLIN: "hertz-mindlin", HOOKE: "hooke"}
 
 # ---------------------------------------------------------------- pair table: (M, M, N_PAIR_COLUMNS) float64
+# the columns every model reads, then N_MODEL_COEFFS slots that the pair's model owns (their
+# meaning is the model's: ContactModel.coefficients in physics.contact)
 P_MODEL = 0                # contact model id (above), stored as a float
-P_ESTAR = 1                # E* [Pa], theory.md (10)
-P_GSTAR = 2                # G* [Pa], theory.md (10)
-P_BETA = 3                 # damping ratio β [-] from the restitution, theory.md (13)
-P_MU_S = 4                 # sliding friction μ_s [-]
-P_MU_R = 5                 # rolling friction μ_r [-]
-P_KN = 6                   # Hooke normal stiffness k_n [N/m] (0 for Hertz–Mindlin)
-P_KT = 7                   # Hooke tangential stiffness k_t [N/m] (0 for Hertz–Mindlin)
-N_PAIR_COLUMNS = 8
+P_BETA = 1                 # damping ratio β [-] from the restitution, theory.md (13)
+P_MU_S = 2                 # sliding friction μ_s [-]
+P_MU_R = 3                 # rolling friction μ_r [-]
+P_COEF = 4                 # first of the model's coefficient slots (Hertz–Mindlin: E*, G* [Pa]; Hooke: k_n, k_t [N/m])
+N_MODEL_COEFFS = 4         # coefficient slots per pair (the most a model may own)
+N_PAIR_COLUMNS = P_COEF + N_MODEL_COEFFS
 
 # ---------------------------------------------------------------- wall kinds, theory.md (24), (25)
 PLANE = 0                  # infinite plane through p, normal a towards the particles

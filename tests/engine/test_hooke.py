@@ -14,7 +14,7 @@ import pytest
 
 from dembpm.engine import MaterialTable, PairProperties, Particles, Simulation
 from dembpm.errors import ParameterError
-from dembpm.layout import HOOKE, P_KN, P_KT, P_MODEL
+from dembpm.layout import HOOKE, P_COEF, P_MODEL
 from dembpm.physics.contact import damping_beta
 from factories import GRAIN, STEEL, hooke_materials, sphere_on_wall, two_spheres
 
@@ -101,7 +101,7 @@ def test_selectable_per_pair_in_presets_and_configs():
     from dembpm.scenarios.config import resolve
     p = preset("LF", **{"pair.poraver-steel.model": "hooke", "pair.poraver-steel.normal_stiffness": 5e4})
     tab = p.material_table().pair_table()
-    assert tab[0, 1, P_MODEL] == HOOKE and tab[0, 1, P_KN] == 5e4 and tab[0, 1, P_KT] == pytest.approx(5e4 * 2 / 7)
+    assert tab[0, 1, P_MODEL] == HOOKE and tab[0, 1, P_COEF] == 5e4 and tab[0, 1, P_COEF + 1] == pytest.approx(5e4 * 2 / 7)
     assert tab[0, 0, P_MODEL] != HOOKE                           # poraver–poraver untouched
     cfg = resolve({"scenario": {"kind": "spt"}, "preset": {"name": "LF", "overrides": {
         "pair.poraver-steel.model": "hooke", "pair.poraver-steel.normal_stiffness": 5e4}}})

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from dembpm.layout import HERTZ_MINDLIN, HOOKE, N_PAIR_COLUMNS, P_KN, P_KT, P_MODEL
+from dembpm.layout import HERTZ_MINDLIN, HOOKE, N_PAIR_COLUMNS, P_COEF, P_MODEL
 from dembpm.physics.contact import (CF_C, CF_F, CF_FEL, CF_H, contact_energy, contact_force, damping_beta, hertz_energy, hertz_mindlin,
                                     hertz_row, hooke, hooke_row)
 
@@ -86,4 +86,4 @@ def test_dispatch_follows_the_model_id():
     assert contact_energy(ov, RS, hertz_row(*pair5)) == hertz_energy(ov, RS, 7e7)
     assert len(hertz_row(*pair5)) == N_PAIR_COLUMNS == len(hooke_row(KN, KT, 0.0, 0.0, 0.0))
     assert hertz_row(*pair5)[P_MODEL] == HERTZ_MINDLIN and hooke_row(KN, KT, 0, 0, 0)[P_MODEL] == HOOKE
-    assert hooke_row(KN, KT, 0, 0, 0)[P_KN] == KN and hooke_row(KN, KT, 0, 0, 0)[P_KT] == KT
+    assert hooke_row(KN, KT, 0, 0, 0)[P_COEF] == KN and hooke_row(KN, KT, 0, 0, 0)[P_COEF + 1] == KT   # its own slots

@@ -1,14 +1,80 @@
-"""``dembpm sensitivity CONFIG`` and ``dembpm calibrate CONFIG`` (see calibration/config.py)."""
+"""``dembpm sensitivity CONFIG``, ``dembpm calibrate CONFIG`` (see calibration/config.py) and
+``dembpm spt --ensemble N``.  The command line's flags reach these commands as typed, frozen
+settings (:class:`StudySettings`, :class:`EnsembleSettings`), built from the parsed arguments at
+the edge (:func:`settings_from`) and checked there, before any work."""
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import json
 import logging
 import os
-import contextlib
 import signal
 import sys
+from dataclasses import dataclass
 
 from .. import _validate as V
+
+
+def _check_parallel(workers, scheduler) -> None:
+    if workers is not None and scheduler is not None:
+        raise V.ParameterError("give --workers (local processes) or --scheduler (Dask), not both")
+    if workers is not None and workers < 0:
+        raise V.ParameterError(f"--workers {workers} must be ≥ 0 (processes; 0: in this process)")
+
+
+@dataclass(frozen=True)
+class StudySettings:
+    """The flags of ``calibrate`` and ``sensitivity``: the TOML ``config`` path, the results
+    folder ``out`` (None: the config's), ``workers`` (local processes; 0: serial) or
+    ``scheduler`` (a Dask address), ``stop_after`` computed evaluations, ``json`` output."""
+    config: str
+    out: str | None = None
+    workers: int | None = None
+    scheduler: str | None = None
+    stop_after: int | None = None
+    json: bool = False
+
+    def __post_init__(self):
+        _check_parallel(self.workers, self.scheduler)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EnsembleSettings:
+    """The flags of ``spt --ensemble N``: N granules of ``preset`` (seeds ``seed`` …, outer
+    diameters uniform in ``diameter_range`` [m] if given), each an SPT at ``velocity`` [m/s] to
+    ``max_strain`` [-] (``dt`` [s], None: the advisor's; ``outputs``, ``threads``,
+    ``overlap_guard`` [-]), through ``workers`` local processes or a Dask ``scheduler``
+    (None: one process per core), on ``backend``, into ``out`` with the evaluation ``store``
+    (None: inside ``out``), stopping after ``stop_after`` computed members if given.  The values
+    the flags leave out are the command line's defaults (scenarios/defaults.py), so every field
+    is given."""
+    ensemble: int
+    preset: str
+    seed: int
+    velocity: float
+    max_strain: float
+    outputs: int
+    threads: int
+    overlap_guard: float
+    backend: str
+    diameter_range: tuple | None
+    dt: float | None
+    out: str | None
+    store: str | None
+    workers: int | None
+    scheduler: str | None
+    stop_after: int | None
+    json: bool
+
+    def __post_init__(self):
+        _check_parallel(self.workers, self.scheduler)
+
+
+def settings_from(cls, args):
+    """The ``cls`` settings of the parsed arguments ``args`` (an argparse namespace): each field
+    from the flag of its name, nothing else of the namespace."""
+    return cls(**{f.name: getattr(args, f.name) for f in dataclasses.fields(cls) if hasattr(args, f.name)})
 
 
 class Progress:
@@ -57,7 +123,7 @@ def _sigterm_stops():
         signal.signal(signal.SIGTERM, old)
 
 
-def _setup(a):
+def _setup(a: StudySettings):
     from .config import build, load
     cfg = load(a.config)                         # everything validated before any work
     if a.workers is not None:
@@ -89,8 +155,11 @@ def _executor(cfg):
 
 
 def _logged(fn):
-    """Run a command with an ExitStack on which it opens the results folder's run log."""
+    """Run a command with an ExitStack on which it opens the results folder's run log; from the
+    command line (an argparse namespace), with its :class:`StudySettings`."""
     def run(a) -> int:
+        if not isinstance(a, StudySettings):
+            a = settings_from(StudySettings, a)
         with contextlib.ExitStack() as stack:
             return fn(a, stack)
     run.__name__ = run.__qualname__ = fn.__name__.lstrip("_")
@@ -114,7 +183,7 @@ def _parallelism(ex) -> int:
 
 
 @_logged
-def cmd_calibrate(a, stack) -> int:
+def cmd_calibrate(a: StudySettings, stack) -> int:
     from .calibrate import calibrate
     from .config import optimizer_options
     from ..errors import Interrupted
@@ -193,7 +262,7 @@ def cmd_calibrate(a, stack) -> int:
 
 
 @_logged
-def cmd_sensitivity(a, stack) -> int:
+def cmd_sensitivity(a: StudySettings, stack) -> int:
     from ..errors import Interrupted
     from .evaluator import Evaluator
     from .report import sensitivity_report, write_json
@@ -251,22 +320,13 @@ def cmd_sensitivity(a, stack) -> int:
     return 0
 
 
-def cmd_spt_ensemble(a) -> int:
+def cmd_spt_ensemble(a: EnsembleSettings) -> int:
     """``dembpm spt --ensemble N``: N granules' SPTs through the executors and the store."""
     from ..errors import Interrupted
     from ..granules.presets import preset as get_preset
     from ..io.runlog import RunLog
     from .ensemble import SPTMemberProblem, check_buildable, check_diameter_range, member_folder, run_ensemble
     from .executors import executor
-    if a.granule:
-        raise V.ParameterError("--ensemble draws its own granules (seeds): it cannot take --granule")
-    if a.stop_at_crush:
-        raise V.ParameterError("--stop-at-crush with --ensemble: an ensemble runs each member to --max-strain "
-                               "(its band and statistics need the whole curves)")
-    if a.workers is not None and a.scheduler is not None:
-        raise V.ParameterError("give --workers (local processes) or --scheduler (Dask), not both")
-    if a.workers is not None and a.workers < 0:
-        raise V.ParameterError(f"--workers {a.workers} must be ≥ 0 (processes; 0: in this process)")
     n = a.ensemble
     rng = check_diameter_range(a.diameter_range)
     out = a.out or f"results/spt_ensemble_{a.preset}_seed{a.seed}_n{n}"

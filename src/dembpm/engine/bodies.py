@@ -17,8 +17,8 @@ entry points of :mod:`dembpm.physics`.
 import math
 
 from .._jit import inline_kernel, kernel
-from ..layout import (CAUSE_NONE, MOTION_FREE, MOTION_REMOVED, MOVED_NONFINITE, MOVED_OK, MOVED_OUTSIDE, P_BETA,
-                      P_ESTAR, P_GSTAR, P_KN, P_KT, P_MODEL, P_MU_R, P_MU_S, RB_BREAK_POS, RB_BREAK_STRAIN, RB_FL,
+from ..layout import (CAUSE_NONE, MOTION_FREE, MOTION_REMOVED, MOVED_NONFINITE, MOVED_OK, MOVED_OUTSIDE, N_MODEL_COEFFS,
+                      N_PAIR_COLUMNS, P_BETA, P_COEF, P_MODEL, P_MU_R, P_MU_S, RB_BREAK_POS, RB_BREAK_STRAIN, RB_FL,
                       RB_TL, RB_TR, RC_C, RC_F, RC_MR, STAGE_BONDS, STAGE_CONTACTS, STAGE_INTEGRATE, TQ_ROLL, TQ_X,
                       T_E, T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX, T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W)
 from ..physics.contact import body_torque, contact_force, limited_spin, root
@@ -31,8 +31,13 @@ def pair_row(ptab, a, b):
     """The pair-table row of materials a and b as a tuple in column order (indexable by the
     ``P_*`` names of :mod:`dembpm.layout`): what :func:`~dembpm.physics.contact.contact_force`
     takes."""
-    return (ptab[a, b, P_MODEL], ptab[a, b, P_ESTAR], ptab[a, b, P_GSTAR], ptab[a, b, P_BETA],
-            ptab[a, b, P_MU_S], ptab[a, b, P_MU_R], ptab[a, b, P_KN], ptab[a, b, P_KT])
+    return (ptab[a, b, P_MODEL], ptab[a, b, P_BETA], ptab[a, b, P_MU_S], ptab[a, b, P_MU_R],
+            ptab[a, b, P_COEF], ptab[a, b, P_COEF + 1], ptab[a, b, P_COEF + 2], ptab[a, b, P_COEF + 3])
+
+
+#: pair_row's order is the table's column order: the shared columns, then the model's slots
+PAIR_ROW_COLUMNS = (P_MODEL, P_BETA, P_MU_S, P_MU_R) + tuple(P_COEF + k for k in range(N_MODEL_COEFFS))
+assert PAIR_ROW_COLUMNS == tuple(range(N_PAIR_COLUMNS))
 
 
 @inline_kernel

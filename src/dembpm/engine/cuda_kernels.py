@@ -31,6 +31,7 @@ import types
 
 from numba import cuda
 
+from .. import _jit
 from ..layout import (CAUSE_LEFT_DOMAIN, CAUSE_NONE, ERRKEY_SHIFT, ERR_DOMAIN, ERR_NAN, ERR_OVERLAP, FP_DT, FP_GX,
                       FP_GY, FP_GZ, CTL_BROKE, CTL_CODE, CTL_DONE, CTL_ERRKEY, CTL_HALT, CTL_LEAVING, CTL_REBUILD,
                       IP_BONDED_CONTACTS, IP_FIRST, IP_NREBUILD, IP_REBUILD, IP_REMOVE_ESCAPED, IP_ROLLING_LIMIT,
@@ -48,6 +49,7 @@ def device_version(fn, _made={}):
     ``register_jitable`` inlining, which numba-cuda cannot compile for a real GPU."""
     py = getattr(fn, "py_func", fn)
     if py not in _made:
+        _jit.mark_device_built()             # the contact-model registry is fixed from now on
         env = dict(py.__globals__)
         for name in py.__code__.co_names:
             obj = env.get(name)

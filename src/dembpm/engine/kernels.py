@@ -55,13 +55,13 @@ from ..layout import (CAUSE_DRAW_DUE, CAUSE_LEFT_DOMAIN, CAUSE_NONE, E_CODE, E_E
                       FP_REMOVED_KE, FP_REMOVED_P, FP_SKIN, IP_BONDED_CONTACTS, IP_FIRST, IP_NREBUILD,
                       IP_ONE_MATERIAL, IP_PBLOCK, IP_REBUILD, IP_REMOVE_ESCAPED, IP_RESUME_MID, IP_ROLLING_LIMIT,
                       IP_SEED, IP_STAGES, IP_THREADS, MICRO_CRACKING, MOTION_LEAVING, MOTION_REMOVED, MOVED_NONFINITE,
-                      MOVED_OUTSIDE, N_PAIR_COLUMNS, N_TYPE_COLUMNS, NO_PARTNER, P_BETA, P_ESTAR, P_GSTAR, P_KN,
-                      P_KT, P_MODEL, P_MU_R, P_MU_S, RB_BREAK_POS, RB_BREAK_STRAIN, S_CAUSE, S_CODE, S_I, S_J,
+                      MOVED_OUTSIDE, N_PAIR_COLUMNS, N_TYPE_COLUMNS, NO_PARTNER, RB_BREAK_POS,
+                      RB_BREAK_STRAIN, S_CAUSE, S_CODE, S_I, S_J,
                       S_LOGN, S_NEED, S_NREMOVED, S_RESUME, S_STEP, STAGE_BONDS, STAGE_CONTACTS, STAGE_INTEGRATE,
                       ST_LOG_FULL, ST_OK, ST_UNSTABLE, T_E, T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX,
                       T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W)
 from ..physics.bond import bond_step
-from .bodies import (break_record, forget_history, gather_loads, integrate_particle, move_wall, own_load, pair_row,
+from .bodies import (PAIR_ROW_COLUMNS, break_record, forget_history, gather_loads, integrate_particle, move_wall, own_load, pair_row,
                      particle_wall_gap, put_bond, put_bond_loads, put_contact, put_loads, remove_particle, separation,
                      set_wall_velocity, sphere_contact, sum_wall_blocks, type_row, wall_contact)
 from .neighbor import rebuild
@@ -347,8 +347,7 @@ C_WJ = 16
 C_H = 19           # 3 rows: stored tangential displacement
 C_ROW = 22         # N_PAIR_ROW rows: the pair-table row, in pair_row's order
 N_PAIR_ROW = N_PAIR_COLUMNS
-assert (P_MODEL, P_ESTAR, P_GSTAR, P_BETA, P_MU_S, P_MU_R, P_KN, P_KT) == tuple(
-    range(N_PAIR_ROW))                 # pair_row's order is the table's column order
+assert PAIR_ROW_COLUMNS == tuple(range(N_PAIR_ROW))      # pair_row's order is the table's column order
 C_NROWS = C_ROW + N_PAIR_ROW
 # scratch rows of the results (contact_force's return tuple, in its order, less |F_n,el|; then the overlap)
 R_F = 0            # 3 rows: force on i

@@ -6,7 +6,7 @@
 * :class:`BondModel`: a bond type — its law (elastic, elasto-plastic, micro-cracking) and
   parameters; ``G_b = E_b / (2 (1 + ν))``.
 * :class:`MaterialTable`: materials by id plus pair properties; builds the per-pair table of
-  model id, E*, G*, β, μ_s, μ_r, k_n, k_t used by the contact kernel (columns ``P_*``).
+  model id, β, μ_s, μ_r and the model's coefficients used by the contact kernel (columns ``P_*``).
 
 Every field is validated on construction; compiled code never sees invalid input.
 """
@@ -20,13 +20,13 @@ import numpy as np
 
 from .. import _validate as V
 from .. import layout as L
-from ..physics.contact import damping_beta, effective_moduli
+from ..physics.contact import CONTACT_MODELS, DEFAULT_CONTACT_MODEL, HOOKE_TANGENTIAL_RATIO, damping_beta, effective_moduli  # noqa: F401
 
 #: bond laws by name -> id (theory.md, section 5)
 LAWS = {name: law for law, name in L.LAW_NAMES.items()}
-#: contact models by name -> id (theory.md, section 2)
-CONTACT_MODELS = {name: model for model, name in L.CONTACT_MODEL_NAMES.items()}
-HOOKE_TANGENTIAL_RATIO = 2.0 / 7.0     # default k_t / k_n of the linear model (LAMMPS's default)
+#: the model-parameter fields of PairProperties: (unit, range open at 0); each contact model
+#: names those it reads (ContactModel.parameters), and a pair refuses the others
+MODEL_FIELDS = {"normal_stiffness": ("N/m", True), "tangential_stiffness": ("N/m", False)}
 
 
 @dataclass(frozen=True)
@@ -65,11 +65,13 @@ class PairProperties:
     friction coefficients [-] ≥ 0, and the contact ``model``: ``"hertz-mindlin"`` (default,
     stiffness from the materials' E and ν, theory.md (14)–(19)) or ``"hooke"`` (linear
     spring–dashpot, theory.md (20)) with ``normal_stiffness`` k_n [N/m] and
-    ``tangential_stiffness`` k_t [N/m] (default 2/7 · k_n)."""
+    ``tangential_stiffness`` k_t [N/m] (default 2/7 · k_n), or any model registered with
+    :func:`dembpm.physics.contact.register_contact_model` (the fields of ``MODEL_FIELDS`` that it
+    reads)."""
     restitution: float = 0.5
     sliding_friction: float = 0.5
     rolling_friction: float = 0.0
-    model: str = "hertz-mindlin"
+    model: str = DEFAULT_CONTACT_MODEL
     normal_stiffness: float | None = None
     tangential_stiffness: float | None = None
 
@@ -82,29 +84,28 @@ class PairProperties:
             "PairProperties.rolling_friction", self.rolling_friction, "-", 0.0, math.inf, hi_open=True))
         if self.model not in CONTACT_MODELS:
             raise V.ParameterError(f"PairProperties.model must be one of {sorted(CONTACT_MODELS)}, got {self.model!r}")
-        if CONTACT_MODELS[self.model] == L.HOOKE:
-            if self.normal_stiffness is None:
-                raise V.ParameterError("PairProperties.normal_stiffness (N/m) is required by the hooke model: "
-                                       "a number in (0, inf)")
-            kn = V.number("PairProperties.normal_stiffness", self.normal_stiffness, "N/m", 0.0, math.inf,
-                          lo_open=True, hi_open=True)
-            object.__setattr__(self, "normal_stiffness", kn)
-            if self.tangential_stiffness is not None:          # None: 2/7 of k_n (effective_tangential_stiffness)
-                object.__setattr__(self, "tangential_stiffness", V.number(
-                    "PairProperties.tangential_stiffness", self.tangential_stiffness, "N/m", 0.0, math.inf,
-                    hi_open=True))
-        else:
-            for f in ("normal_stiffness", "tangential_stiffness"):
-                if getattr(self, f) is not None:
-                    raise V.ParameterError(f"PairProperties.{f} (N/m) applies to the hooke model only, not to "
-                                           f"{self.model!r}")
+        model = CONTACT_MODELS[self.model]
+        for f, (unit, lo_open) in MODEL_FIELDS.items():
+            value = getattr(self, f)
+            if f not in model.parameters:
+                if value is not None:
+                    users = sorted(n for n, m in CONTACT_MODELS.items() if f in m.parameters)
+                    raise V.ParameterError(f"PairProperties.{f} ({unit}) applies to the {' and '.join(users)} "
+                                           f"model{'s' if len(users) > 1 else ''} only, not to {self.model!r}")
+            elif value is None:
+                if f in model.required:
+                    raise V.ParameterError(f"PairProperties.{f} ({unit}) is required by the {self.model} model: "
+                                           f"a number in {'(0' if lo_open else '[0'}, inf)")
+            else:
+                object.__setattr__(self, f, V.number(f"PairProperties.{f}", value, unit, 0.0, math.inf,
+                                                     lo_open=lo_open, hi_open=True))
 
     #: units of the fields that have one (the others are dimensionless or names)
     UNITS = {"normal_stiffness": "N_per_m", "tangential_stiffness": "N_per_m"}
 
     @property
     def model_id(self) -> int:
-        return CONTACT_MODELS[self.model]
+        return CONTACT_MODELS[self.model].id
 
     @property
     def effective_tangential_stiffness(self) -> float | None:
@@ -125,9 +126,11 @@ class PairProperties:
         return out
 
     def replace(self, **changes) -> "PairProperties":
-        if "model" in changes and changes["model"] != "hooke":        # stiffnesses belong to the linear model
-            changes.setdefault("normal_stiffness", None)
-            changes.setdefault("tangential_stiffness", None)
+        new = CONTACT_MODELS.get(changes.get("model"))
+        if new is not None:                  # the fields the new model does not read are dropped
+            for f in MODEL_FIELDS:
+                if f not in new.parameters:
+                    changes.setdefault(f, None)
         return dataclasses.replace(self, **changes)
 
 
@@ -252,8 +255,9 @@ class MaterialTable:
         return self.pairs.get((min(a, b), max(a, b)), self.default_pair)
 
     def pair_table(self) -> np.ndarray:
-        """(M, M, N_PAIR_COLUMNS) table, columns ``P_*`` of :mod:`dembpm.layout`: model id, E*, G*,
-        β, μ_s, μ_r, k_n, k_t; symmetric bit for bit."""
+        """(M, M, N_PAIR_COLUMNS) table, columns ``P_*`` of :mod:`dembpm.layout`: model id, β, μ_s,
+        μ_r and the model's coefficients (``ContactModel.coefficients``: E*, G* for Hertz–Mindlin,
+        k_n, k_t for Hooke); symmetric bit for bit."""
         m = len(self.materials)
         tab = np.zeros((m, m, L.N_PAIR_COLUMNS))
         for a in range(m):
@@ -262,16 +266,14 @@ class MaterialTable:
                 Es, Gs = effective_moduli(ma.youngs_modulus, ma.poisson_ratio, mb.youngs_modulus,
                                           mb.poisson_ratio)
                 p = self.pair(a, b)
+                model = CONTACT_MODELS[p.model]
+                ks = model.coefficients(p, Es, Gs)
                 row = np.zeros(L.N_PAIR_COLUMNS)
-                row[L.P_MODEL] = p.model_id
-                row[L.P_ESTAR] = Es
-                row[L.P_GSTAR] = Gs
+                row[L.P_MODEL] = model.id
                 row[L.P_BETA] = damping_beta(p.restitution)
                 row[L.P_MU_S] = p.sliding_friction
                 row[L.P_MU_R] = p.rolling_friction
-                if p.model_id == L.HOOKE:
-                    row[L.P_KN] = p.normal_stiffness
-                    row[L.P_KT] = p.effective_tangential_stiffness
+                row[L.P_COEF:L.P_COEF + len(ks)] = ks
                 tab[a, b] = row
                 tab[b, a] = row
         return tab

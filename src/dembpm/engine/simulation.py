@@ -18,11 +18,11 @@ from .. import layout as L
 from .._jit import set_threads
 from . import kernels as K
 from .diagnostics import diagnostics
-from .materials import BondModel, MaterialTable
+from .materials import CONTACT_MODELS, BondModel, MaterialTable
 from .neighbor import partners, particle_bonds
 from .state import (BlockResults, BondArrays, BreakLog, Bundles, ContactArrays, ParticleArrays, Tables,
                     WallArrays)
-from .timestep import TimeStepWarning, advise
+from .timestep import PARTICLES, TimeStepWarning, advise, rayleigh_time
 from .walls import CylinderWall, PlaneWall
 
 log = logging.getLogger(__name__)
@@ -114,7 +114,7 @@ class Output:
     kinetic_energy: float            # translational + rotational [J]
     kinetic_energy_rotational: float
     bond_energy: float               # elastic energy in active bonds [J]
-    contact_energy: float            # Hertz normal elastic energy [J]
+    contact_energy: float            # normal elastic energy stored in the contacts (each its model's law) [J]
     active_bonds: int
     contacts: int                    # particle–particle contacts (overlapping pairs)
     wall_contacts: int
@@ -431,7 +431,6 @@ class Simulation:
         """Neighbour-list (entries, their result slots, the partner index), cell and break-log
         buffers (enlarged on overflow)."""
         n = len(self._x)
-        nblk = self._n_particle_blocks()
         self._nbr_off = np.zeros(n + 1, dtype=np.int64)
         self._nbr_j = np.zeros(0, dtype=np.int32)
         self._nbr_h = np.zeros((0, 3))
@@ -486,17 +485,17 @@ class Simulation:
         rho = np.array([m.density for m in mats])[self._mat] * self.mass_scaling
         E = np.array([m.youngs_modulus for m in mats])[self._mat]
         nu = np.array([m.poisson_ratio for m in mats])[self._mat]
-        mmin = {k: float(self._m[self._mat == k].min()) for k in np.unique(self._mat).tolist()}
-        hertz = set()       # particle materials in Hertz–Mindlin contacts that can occur
-        hooke = []          # (reduced mass of the lightest particles, k_n) of each Hooke contact
+        present = np.unique(self._mat).tolist()
+        mmin = {k: float(self._m[self._mat == k].min()) for k in present}
+        t_r = {k: rayleigh_time(self._r[self._mat == k], rho[self._mat == k], E[self._mat == k], nu[self._mat == k])
+               for k in present}            # the Rayleigh time of each particle material's particles
+        contact = {}        # model name -> its smallest critical time over its contacts that can occur
         for p, q, wall in self._possible_contacts():
-            props = self.materials.pair(p, q)
-            if props.model_id == L.HERTZ_MINDLIN:
-                hertz.update((p,) if wall else (p, q))
-            elif props.model_id == L.HOOKE:
-                ms = mmin[p] if wall else mmin[p] * mmin[q] / (mmin[p] + mmin[q])
-                hooke.append((ms, props.normal_stiffness))
-        in_hertz = np.isin(self._mat, sorted(hertz))
+            model = CONTACT_MODELS[self.materials.pair(p, q).model]
+            ms = mmin[p] if wall else mmin[p] * mmin[q] / (mmin[p] + mmin[q])
+            tr = t_r[p] if wall else min(t_r[p], t_r[q])
+            ks = tuple(self._ptab[p, q, L.P_COEF:L.P_COEF + len(model.coefficient_names)].tolist())
+            contact[model.name] = min(contact.get(model.name, math.inf), model.critical_time(ks, ms, tr))
         bonds = {}
         if len(self._bL):
             area = math.pi * self._bd ** 2 / 4
@@ -504,10 +503,9 @@ class Simulation:
                          bond_E=np.array([bm.youngs_modulus for bm in self.bond_models])[self._btype],
                          bond_G=np.array([bm.shear_modulus for bm in self.bond_models])[self._btype],
                          bond_area=area, bond_L0=self._bL0)
-        if not in_hertz.any() and not hooke and not bonds:
-            in_hertz[:] = True               # nothing can touch: the particles' own Rayleigh time
-        return advise(self._r[in_hertz], rho[in_hertz], E[in_hertz], nu[in_hertz], **bonds,
-                      hooke_m_star=[h[0] for h in hooke], hooke_kn=[h[1] for h in hooke], factor=factor)
+        if not contact and not bonds:        # nothing can touch: the particles' own Rayleigh time
+            contact[PARTICLES] = rayleigh_time(self._r, rho, E, nu)
+        return advise(contact, **bonds, factor=factor)
 
     def _possible_contacts(self) -> list:
         """(p, q, wall) for every material pair whose contact can occur: two particles of materials

@@ -1,10 +1,16 @@
-"""Time-step advisor, theory.md (5)–(8): dt = f · min(T_Rayleigh, T_bond, T_Hooke), f = 0.1."""
+"""Time-step advisor, theory.md (5)–(8): dt = f · min(contact times, bond time), f = 0.1, each
+contact model contributing its own rule (``ContactModel.critical_time``: the Rayleigh time (5)
+of its particles for Hertz–Mindlin, the spring limit (7) for Hooke) over its contacts that can
+occur."""
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 
 import numpy as np
+
+#: the label of the particles' own Rayleigh time, advised when nothing can touch and nothing is bonded
+PARTICLES = "particles (Rayleigh)"
 
 
 class TimeStepWarning(UserWarning):
@@ -13,16 +19,32 @@ class TimeStepWarning(UserWarning):
 
 @dataclass(frozen=True)
 class TimeStepAdvice:
-    rayleigh_s: float
+    """``contact_s``: ((contact model, its smallest critical time [s] over the contacts of that
+    model that can occur), …); ``bond_s``: the bond time [s] (inf without bonds); ``advised_s``
+    = ``factor`` × the smallest of them all."""
+    contact_s: tuple
     bond_s: float
     advised_s: float
     factor: float = 0.1
-    hooke_s: float = math.inf
+
+    def contact(self, model: str) -> float:
+        """The critical time [s] of the contacts of ``model`` (inf if none can occur)."""
+        return dict(self.contact_s).get(model, math.inf)
+
+    @property
+    def rayleigh_s(self) -> float:
+        """The Rayleigh time [s] of the particles in Hertz–Mindlin contacts (or of all particles
+        when nothing can touch); inf if there are none."""
+        return min(self.contact("hertz-mindlin"), self.contact(PARTICLES))
+
+    @property
+    def hooke_s(self) -> float:
+        """The spring time [s] of the Hooke contacts (inf if none can occur)."""
+        return self.contact("hooke")
 
     def __str__(self):
-        hooke = f", Hooke contact {self.hooke_s:.3e} s" if math.isfinite(self.hooke_s) else ""
-        return (f"advised dt = {self.advised_s:.3e} s = {self.factor:g} x min(Rayleigh {self.rayleigh_s:.3e} s, "
-                f"bond {self.bond_s:.3e} s{hooke})")
+        parts = [f"{name} {t:.3e} s" for name, t in self.contact_s] + [f"bond {self.bond_s:.3e} s"]
+        return f"advised dt = {self.advised_s:.3e} s = {self.factor:g} x min({', '.join(parts)})"
 
 
 def rayleigh_time(radius, density, youngs_modulus, poisson_ratio) -> float:
@@ -46,20 +68,11 @@ def bond_time(m_min, E, G, area, L0) -> float:
     return float(np.min(2.0 * np.sqrt(np.asarray(m_min) / K)))
 
 
-def hooke_time(m_star, kn) -> float:
-    """theory.md (7): min over linear contact pairs of 2 √(m*/k_n) [s], the leapfrog stability
-    limit of the contact spring (the same form as the bond time (6))."""
-    if np.size(m_star) == 0:
-        return math.inf
-    return float(np.min(2.0 * np.sqrt(np.asarray(m_star, float) / np.asarray(kn, float))))
-
-
-def advise(radius, density, youngs_modulus, poisson_ratio, bond_m_min=(), bond_E=(), bond_G=(),
-           bond_area=(), bond_L0=(), hooke_m_star=(), hooke_kn=(), factor=0.1) -> TimeStepAdvice:
-    """theory.md (8).  Particles: those in Hertz–Mindlin pairs; bonds; Hooke pairs (reduced mass of
-    their lightest particles [kg], normal stiffness [N/m])."""
-    tr = rayleigh_time(radius, density, youngs_modulus, poisson_ratio)
+def advise(contact_s: dict, bond_m_min=(), bond_E=(), bond_G=(), bond_area=(), bond_L0=(),
+           factor=0.1) -> TimeStepAdvice:
+    """theory.md (8) from each contact model's critical time [s] and the bonds (mass of their
+    lighter particle [kg], E_b, G_b [Pa], area [m²], L0 [m])."""
     tb = bond_time(np.asarray(bond_m_min, float), np.asarray(bond_E, float), np.asarray(bond_G, float),
                    np.asarray(bond_area, float), np.asarray(bond_L0, float))
-    th = hooke_time(hooke_m_star, hooke_kn)
-    return TimeStepAdvice(tr, tb, factor * min(tr, tb, th), factor, th)
+    times = tuple(sorted((str(k), float(v)) for k, v in contact_s.items()))
+    return TimeStepAdvice(times, tb, factor * min([tb] + [t for _, t in times]), factor)

@@ -200,9 +200,9 @@ class Preset:
 
     @staticmethod
     def fields() -> str:
+        pair = "|".join(f.name for f in dataclasses.fields(PairProperties))
         return ("structure.<field>, core.<field>, coating.<field>, wall.<field>, bond.<core-core|core-coating|"
-                "coating-coating>.<field>, pair.<a>-<b>.<model|restitution|sliding_friction|rolling_friction|normal_stiffness|"
-                "tangential_stiffness>, "
+                f"coating-coating>.<field>, pair.<a>-<b>.<{pair}>, "
                 "mass_scaling, core_youngs_modulus, coating_youngs_modulus")
 
 

@@ -10,10 +10,15 @@ torque follows from its sums of those over its contacts, its radius and its spin
 (:func:`body_torque`), when the engine gathers its loads: the rolling torque's square root and
 division once per body instead of twice per contact, 7 result slots per contact instead of 11.
 
-Registry: a contact model has an id (:mod:`dembpm.layout`, ``HERTZ_MINDLIN``, ``HOOKE``) stored
-per material pair in the pair table (column ``P_MODEL``); :func:`contact_force` and
-:func:`contact_energy` dispatch on it, and the kernels and diagnostics call only those two (and
-:func:`body_torque`, which is the same for every model).
+Registry: a contact model is a :class:`ContactModel` — its normal sub-model and energy
+(``@helper`` functions of its coefficients), how its coefficients follow from a pair's
+properties, its time-step rule and the pair-property fields it reads — added by
+:func:`register_contact_model` (the built-in ones at the end of this module; a model of one's
+own from its own module, before the first simulation).  A pair-table row holds the pair's model
+id (column ``P_MODEL``), the shared columns and the model's own coefficient slots (``P_COEF`` …);
+:func:`normal_law` and :func:`energy_law` are generated from the registry, a branch per model,
+and :func:`contact_force` and :func:`contact_energy` call them: the kernels and diagnostics call
+only those two (and :func:`body_torque`, which is the same for every model).
 See ARCHITECTURE.md "How to add a contact model".
 
 ==================  ====  ===========================================================  ==========
@@ -28,11 +33,13 @@ its damping (18), the Coulomb limit (21), rolling friction (22) and the torques 
 (:func:`tangential_loads`; the torques on each body from its radius and spin:
 :func:`body_torque`).
 """
+import inspect
 import math
+from dataclasses import dataclass
+from pathlib import Path
 
 from .._jit import body, helper
-from ..layout import (HERTZ_MINDLIN, HOOKE, P_BETA, P_ESTAR, P_GSTAR, P_KN, P_KT,  # noqa: F401
-                      P_MODEL, P_MU_R, P_MU_S)
+from ..layout import HERTZ_MINDLIN, HOOKE, N_MODEL_COEFFS, N_PAIR_COLUMNS, P_BETA, P_COEF, P_MODEL, P_MU_R, P_MU_S
 
 #: positions in :func:`contact_force`'s result tuple (tests and callers that index it; the
 #: kernels unpack it by name)
@@ -243,17 +250,172 @@ def limited_spin(wx, wy, wz, dx, dy, dz, droll):
     return ax, ay, az
 
 
+# ---------------------------------------------------------------- the models and their registry
 @helper
-def normal_law(row, overlap, Rstar, mstar, vn):
-    """The normal sub-model of the pair's model (registry dispatch on ``row[P_MODEL]``): returns
-    (F_n on 1 along n, |F_n,el|, tangential stiffness S_t, dashpot prefactor).
-    Hertz–Mindlin: (14)–(16); Hooke: (20)."""
-    if row[P_MODEL] == HOOKE:
-        kn = row[P_KN]
-        fel = kn * overlap
-        return -fel + dashpot(HOOKE_DAMPING, row[P_BETA], kn, mstar) * vn, fel, row[P_KT], HOOKE_DAMPING
-    fel, Sn, a = hertz_normal(overlap, Rstar, row[P_ESTAR])
-    return -fel + dashpot(HERTZ_DAMPING, row[P_BETA], Sn, mstar) * vn, fel, 8.0 * row[P_GSTAR] * a, HERTZ_DAMPING
+def hertz_mindlin_normal(k0, k1, k2, k3, beta, overlap, Rstar, mstar, vn):
+    """Hertz–Mindlin's normal sub-model, theory.md (14)–(16), with its coefficients k0 = E*,
+    k1 = G* [Pa]: returns (F_n on 1 along n, |F_n,el|, S_t = 8 G* a, dashpot prefactor)."""
+    fel, Sn, a = hertz_normal(overlap, Rstar, k0)
+    return -fel + dashpot(HERTZ_DAMPING, beta, Sn, mstar) * vn, fel, 8.0 * k1 * a, HERTZ_DAMPING
+
+
+@helper
+def hertz_mindlin_energy(k0, k1, k2, k3, overlap, Rstar):
+    """Hertz–Mindlin's stored elastic energy [J], theory.md (19) (k0 = E*)."""
+    return hertz_energy(overlap, Rstar, k0)
+
+
+@helper
+def hooke_normal(k0, k1, k2, k3, beta, overlap, Rstar, mstar, vn):
+    """Hooke's normal sub-model, theory.md (20), with its coefficients k0 = k_n, k1 = k_t [N/m]."""
+    fel = k0 * overlap
+    return -fel + dashpot(HOOKE_DAMPING, beta, k0, mstar) * vn, fel, k1, HOOKE_DAMPING
+
+
+@helper
+def hooke_energy(k0, k1, k2, k3, overlap, Rstar):
+    """Hooke's stored elastic energy [J], theory.md (20) (k0 = k_n)."""
+    return linear_energy(overlap, k0)
+
+
+def spring_time(m_star, stiffness) -> float:
+    """theory.md (7): 2 √(m*/k) [s], the leapfrog stability limit of a linear contact spring of
+    stiffness k [N/m] between bodies of reduced mass m* [kg] (the form of the bond time (6))."""
+    return 2.0 * math.sqrt(m_star / stiffness)
+
+
+@dataclass(frozen=True)
+class ContactModel:
+    """One contact model of the registry: everything about it that the engine, the parameter
+    objects and the time-step advisor use, so that a model is one module (see ARCHITECTURE.md,
+    "How to add a contact model").
+
+    * ``normal(k0, k1, k2, k3, β, ξ, R*, m*, v_n)``: its normal sub-model, a ``@helper`` (compiled
+      for the CPU kernels and as a CUDA device function alike) returning (F_n on body 1 along n,
+      |F_n,el|, tangential stiffness S_t, dashpot prefactor); the tangential, Coulomb and rolling
+      sub-models are shared (:func:`tangential_loads`);
+    * ``energy(k0, k1, k2, k3, ξ, R*)``: its stored elastic energy [J], a ``@helper``;
+    * ``coefficients(pair, E*, G*)``: its N_MODEL_COEFFS-at-most coefficient slots of the pair
+      table (k0, k1, … in ``coefficient_names``' order) from a pair's properties and the pair's
+      effective moduli [Pa];
+    * ``critical_time(coefficients, m*, t_R)``: its time-step rule [s] for a contact of reduced
+      mass m* [kg] (the lightest bodies of the pair) whose particles' Rayleigh time is t_R [s];
+    * ``parameters``: the pair-property fields it reads (``required``: those that must be set);
+      any other model-parameter field set on a pair of this model is refused.
+    """
+    name: str
+    id: int
+    normal: object
+    energy: object
+    coefficients: object
+    critical_time: object
+    coefficient_names: tuple = ()
+    parameters: tuple = ()
+    required: tuple = ()
+    theory: str = ""
+
+
+#: the contact models by name (:func:`register_contact_model`)
+CONTACT_MODELS: dict = {}
+#: the model every pair-table row of an unregistered id would fall to (the dispatch's last branch)
+DEFAULT_CONTACT_MODEL = "hertz-mindlin"
+
+
+def contact_model(key) -> ContactModel:
+    """A registered model by name or id (KeyError if there is none)."""
+    for m in CONTACT_MODELS.values():
+        if key == m.name or (not isinstance(key, str) and key == m.id):
+            return m
+    raise KeyError(key)
+
+
+def _dispatch_source(kind: str) -> str:
+    """Source of ``normal_law`` or ``energy_law``: a branch per registered model on
+    ``row[P_MODEL]``, each returning (Numba's inliner needs every branch to return), the
+    default model last."""
+    ks = ", ".join(f"row[P_COEF + {i}]" for i in range(N_MODEL_COEFFS))
+    if kind == "normal":
+        head, call = "normal_law(row, overlap, Rstar, mstar, vn)", f"({ks}, row[P_BETA], overlap, Rstar, mstar, vn)"
+    else:
+        head, call = "energy_law(row, overlap, Rstar)", f"({ks}, overlap, Rstar)"
+    lines = [f"def {head}:"]
+    for m in sorted(CONTACT_MODELS.values(), key=lambda m: m.id):
+        if m.name != DEFAULT_CONTACT_MODEL:
+            lines.append(f"    if row[P_MODEL] == {m.id}:")
+            lines.append(f"        return _{kind}_{m.id}{call}")
+    lines.append(f"    return _{kind}_{contact_model(DEFAULT_CONTACT_MODEL).id}{call}")
+    return "\n".join(lines) + "\n"
+
+
+def _build_dispatch() -> None:
+    """(Re)generate :func:`normal_law` and :func:`energy_law` from the registry: plain
+    ``@helper`` functions that :func:`contact_force` and :func:`contact_energy` call, so both
+    targets compile them like any other sub-model."""
+    for kind in ("normal", "energy"):
+        env = {"P_MODEL": P_MODEL, "P_BETA": P_BETA, "P_COEF": P_COEF}
+        env.update({f"_{kind}_{m.id}": getattr(m, kind) for m in CONTACT_MODELS.values()})
+        exec(compile(_dispatch_source(kind), f"<dembpm: {kind} law of the registered contact models>", "exec"), env)
+        fn = env[f"{kind}_law"]
+        fn.__module__ = __name__
+        fn.__doc__ = (f"The {kind} sub-model of the pair's model: a branch per registered model on row[P_MODEL] "
+                      f"(generated by _build_dispatch; models: {', '.join(sorted(CONTACT_MODELS))}).")
+        globals()[f"{kind}_law"] = helper(fn)
+
+
+def register_contact_model(model: ContactModel) -> ContactModel:
+    """Add a contact model: pairs select it by ``model=<name>`` in their properties, and the CPU
+    kernels, the CUDA kernels, the energies and the time-step advisor use it with no other
+    change.  Only before the first compiled call of the process (the kernels inline the model
+    laws): a registered module's source then also keys the kernel cache."""
+    from .. import _jit
+    what = f"contact model {getattr(model, 'name', model)!r}"
+    if not isinstance(model, ContactModel):
+        raise ValueError(f"{what}: register a ContactModel, got {type(model).__name__}")
+    if not isinstance(model.name, str) or not model.name or model.name in CONTACT_MODELS:
+        raise ValueError(f"{what}: the name must be a new non-empty string; registered: {sorted(CONTACT_MODELS)}")
+    if not isinstance(model.id, int) or isinstance(model.id, bool) or model.id < 0 or \
+            model.id in {m.id for m in CONTACT_MODELS.values()}:
+        raise ValueError(f"{what}: the id must be a new integer >= 0; taken: "
+                         f"{sorted(m.id for m in CONTACT_MODELS.values())}")
+    for fld in ("normal", "energy"):
+        if not getattr(getattr(model, fld), "dembpm_helper", False):
+            raise ValueError(f"{what}: {fld} must be a dembpm._jit.helper function (it compiles for CPU and CUDA)")
+    if len(model.coefficient_names) > N_MODEL_COEFFS:
+        raise ValueError(f"{what}: at most {N_MODEL_COEFFS} coefficients (pair-table slots), got "
+                         f"{len(model.coefficient_names)}")
+    done = _jit.compiled()
+    if done:
+        raise ValueError(f"{what}: register contact models before the first compiled call of the process "
+                         f"(already compiled: {', '.join(done[:3])}{' …' if len(done) > 3 else ''})")
+    CONTACT_MODELS[model.name] = model
+    _build_dispatch()
+    src = inspect.getsourcefile(model.normal)
+    if src and not Path(src).resolve().is_relative_to(Path(__file__).resolve().parents[1]):
+        _jit.add_sources({src, inspect.getsourcefile(model.energy) or src})
+    return model
+
+
+def _hertz_coefficients(pair, Estar, Gstar) -> tuple:
+    return (Estar, Gstar)
+
+
+def _hooke_coefficients(pair, Estar, Gstar) -> tuple:
+    kn = pair.normal_stiffness
+    kt = pair.tangential_stiffness
+    return (kn, HOOKE_TANGENTIAL_RATIO * kn if kt is None else kt)
+
+
+def _hertz_time(coefficients, m_star, rayleigh) -> float:
+    return rayleigh
+
+
+def _hooke_time(coefficients, m_star, rayleigh) -> float:
+    return spring_time(m_star, coefficients[0])
+
+
+HOOKE_TANGENTIAL_RATIO = 2.0 / 7.0     # default k_t / k_n of the linear model (LAMMPS's default)
+
+normal_law = energy_law = None          # the registry's dispatch: generated by _build_dispatch
 
 
 @body
@@ -278,14 +440,35 @@ def contact_force(nx, ny, nz, overlap, R1, R2, Rstar, mstar,
                             vtx, vty, vtz, hx, hy, hz, dt)
 
 
+
+
+@body
+def contact_energy(overlap, Rstar, row):
+    """Elastic energy [J] stored in a contact with the model of its pair-table ``row``."""
+    return energy_law(row, overlap, Rstar)
+
+
+def model_row(model, beta, mu_s, mu_r, coefficients) -> tuple:
+    """A pair-table row (column order, :mod:`dembpm.layout`) of a pair of ``model`` (name or id)
+    with these coefficients (unused slots 0)."""
+    m = contact_model(model)
+    ks = tuple(float(k) for k in coefficients)
+    if len(ks) > N_MODEL_COEFFS:
+        raise ValueError(f"model_row: at most {N_MODEL_COEFFS} coefficients, got {len(ks)}")
+    row = [0.0] * N_PAIR_COLUMNS
+    row[P_MODEL], row[P_BETA], row[P_MU_S], row[P_MU_R] = float(m.id), float(beta), float(mu_s), float(mu_r)
+    row[P_COEF:P_COEF + len(ks)] = ks
+    return tuple(row)
+
+
 def hertz_row(Estar, Gstar, beta, mu_s, mu_r) -> tuple:
     """A pair-table row (column order) of a Hertz–Mindlin pair."""
-    return (float(HERTZ_MINDLIN), Estar, Gstar, beta, mu_s, mu_r, 0.0, 0.0)
+    return model_row(HERTZ_MINDLIN, beta, mu_s, mu_r, (Estar, Gstar))
 
 
 def hooke_row(kn, kt, beta, mu_s, mu_r) -> tuple:
     """A pair-table row (column order) of a linear (Hooke) pair."""
-    return (float(HOOKE), 0.0, 0.0, beta, mu_s, mu_r, kn, kt)
+    return model_row(HOOKE, beta, mu_s, mu_r, (kn, kt))
 
 
 def hertz_mindlin(nx, ny, nz, overlap, R1, R2, Rstar, mstar, v1x, v1y, v1z, w1x, w1y, w1z,
@@ -302,9 +485,10 @@ def hooke(nx, ny, nz, overlap, R1, R2, Rstar, mstar, v1x, v1y, v1z, w1x, w1y, w1
                          v2x, v2y, v2z, w2x, w2y, w2z, hx, hy, hz, hooke_row(*pair), dt)
 
 
-@body
-def contact_energy(overlap, Rstar, row):
-    """Elastic energy [J] stored in a contact with the model of its pair-table ``row``."""
-    if row[P_MODEL] == HOOKE:
-        return linear_energy(overlap, row[P_KN])
-    return hertz_energy(overlap, Rstar, row[P_ESTAR])
+register_contact_model(ContactModel(
+    "hertz-mindlin", HERTZ_MINDLIN, hertz_mindlin_normal, hertz_mindlin_energy, _hertz_coefficients, _hertz_time,
+    coefficient_names=("E* [Pa]", "G* [Pa]"), theory="(14)-(19)"))
+register_contact_model(ContactModel(
+    "hooke", HOOKE, hooke_normal, hooke_energy, _hooke_coefficients, _hooke_time,
+    coefficient_names=("k_n [N/m]", "k_t [N/m]"), parameters=("normal_stiffness", "tangential_stiffness"),
+    required=("normal_stiffness",), theory="(20)"))
