@@ -97,7 +97,7 @@ N_IP = 15
 
 # ---------------------------------------------------------------- per-element result slots
 # Each contact and each bond writes its loads to its own slots; each particle then gathers
-# them in a fixed order (engine/kernels.py, gather_loads) — on the CPU and on the GPU alike.
+# them in a fixed order (engine/bodies.py, gather_loads) — on the CPU and on the GPU alike.
 # a neighbour entry's results res (entries, N_RC): contact_force's loads, in its order
 RC_F = 0                   # 3: force on the owner i [N] (the partner receives −F)
 RC_C = 3                   # 3: n × F_t [N]: the torque on each body is its radius times this

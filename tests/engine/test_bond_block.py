@@ -1,4 +1,4 @@
-"""The vectorised bond stage (kernels.bond_block) against bond_step applied bond by bond.
+"""The vectorised bond stage (engine/bond_block.py) against bond_step applied bond by bond.
 
 bond_block gathers sub-blocks of ``SIMD_BONDS`` bonds into scratch rows — each bond's bond-type
 row too (filled in when the sub-block's bonds share a type, else gathered) — and evaluates
@@ -16,7 +16,7 @@ import pytest
 
 from dembpm import layout as Lo
 from dembpm.engine import BondModel, Bonds, Material, MaterialTable, PairProperties, Particles, PlaneWall, Simulation
-from dembpm.engine import kernels as K
+from dembpm.engine import bond_block as K
 from dembpm.physics.bond import bond_step
 from factories import STEEL
 

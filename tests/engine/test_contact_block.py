@@ -1,4 +1,4 @@
-"""The vectorised contact stage (kernels.contact_block) against a plain pair-by-pair sum.
+"""The vectorised contact stage (engine/contact_block.py) against a plain pair-by-pair sum.
 
 A dense lattice of overlapping spheres of two sizes between two plates: particle blocks hold
 more than one sub-block of ``SIMD_PAIRS`` neighbour entries, so sub-blocks end inside a
@@ -14,6 +14,7 @@ import pytest
 
 from dembpm.engine import Material, MaterialTable, PairProperties, Particles, PlaneWall, Simulation
 from dembpm.engine import kernels as K
+from dembpm.engine.contact_block import SIMD_PAIRS
 from dembpm.layout import TQ_ROLL
 from dembpm.physics.contact import CF_C, CF_F, CF_MR, body_torque, contact_force
 
@@ -71,7 +72,7 @@ def test_contact_stage_equals_the_pair_by_pair_sum(kind):
     # the test exercises what it is named for: a particle block holds more than one sub-block of
     # entries on average, so sub-blocks end inside blocks (and inside a particle's entries)
     pb = K.block_size(len(x))
-    assert sim.neighbour_entries / -(-len(x) // pb) > 1.2 * K.SIMD_PAIRS
+    assert sim.neighbour_entries / -(-len(x) // pb) > 1.2 * SIMD_PAIRS
     dt = sim.dt
     F = np.zeros_like(x)
     T = np.zeros_like(x)

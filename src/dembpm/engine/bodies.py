@@ -305,7 +305,7 @@ def gather_loads(i, fx, fy, fz, stages, nbr_off, nbr_j, res, touch, rev_off, rev
         mr = 0.0
         for q in range(max(rev_off[i], 0), rev_off[i + 1]):     # contacts of lower owners
             e = rev[q]
-            if e >= 0 and touch[e] != 0:                      # (e >= 0 always: NONNEG, kernels.py)
+            if e >= 0 and touch[e] != 0:                      # (e >= 0 always: NONNEG, contact_block.py)
                 fx -= res[e, RC_F]
                 fy -= res[e, RC_F + 1]
                 fz -= res[e, RC_F + 2]

@@ -11,23 +11,25 @@ an error halts the steps launched after it (they do nothing), and the host rebui
 (reading its size: the one transfer inside a burst) and goes on from there.  At the output the
 state comes back, so diagnostics, results, checkpoints and resume are those of the CPU path.
 
-One step on the device (launch order)::
+One step on the device, in launch order (the numbers are the stages of the step as
+:meth:`~dembpm.engine.simulation.Simulation.run` describes it)::
 
-    if rebuild flag:                        # neighbour list, on the device
-        cell of each particle, counts       (integer atomics)
-        exclusive scan -> cell starts; place; sort each cell ascending
-        count entries per particle; scan -> offsets; total -> host (grow the buffers if short)
-        fill entries (the CPU's order), carrying histories from the old list; each entry's
-        owner; swap old/new
-        partner lists: count, scan, place, sort each ascending by entry
-    contacts   one thread per entry  -> res[e], history in place, overlap error key
-    bonds      one thread per bond   -> bres[b], state, break record
-    particles  one thread per particle: gather (partner entries, own entries, bonds),
-               kick, drift, NaN/domain/displacement checks; wall terms -> pwf[i]
-    wall sums  one thread per (particle block, wall), slot order
-    finish     one thread: wall reactions (block order), walls move, removals, first error,
-               next step's wall velocities; flags -> ctl (read by the host once per burst);
-               a rebuild due or an error: halt the later steps of the burst
+    1  if rebuild flag:                     # neighbour list, on the device
+         cell of each particle, counts      (integer atomics)
+         exclusive scan -> cell starts; place; sort each cell ascending
+         count entries per particle; scan -> offsets; total -> host (grow the buffers if short)
+         fill entries (the CPU's order), carrying histories from the old list; each entry's
+         owner; swap old/new
+         partner lists: count, scan, place, sort each ascending by entry
+    3  contacts   one thread per entry  -> res[e], history in place, overlap error key
+    3  bonds      one thread per bond   -> bres[b], state, break record
+    3  particles  one thread per particle: gather (partner entries, own entries, bonds),
+                  kick, drift, NaN/domain/displacement checks; wall terms -> pwf[i]
+    5  wall sums  one thread per (particle block, wall), slot order
+    5-8, 2  finish  one thread: wall reactions (block order), walls move, removals, first
+                  error, next step's wall velocities; flags -> ctl (read by the host once
+                  per burst); a rebuild due or an error: halt the later steps of the burst
+    4  the broken-bond log: from the break records, on the host at the output (download)
 
 Buffer overflow (neighbour entries) is found on the host right after the count, before the
 list is touched: the buffers grow and the rebuild goes on — never silently.

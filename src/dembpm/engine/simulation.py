@@ -17,11 +17,11 @@ from .. import _validate as V
 from .. import layout as L
 from .._jit import set_threads
 from . import kernels as K
+from .buffers import Buffers
 from .diagnostics import diagnostics
 from .materials import CONTACT_MODELS, BondModel, MaterialTable
-from .neighbor import partners, particle_bonds
-from .state import (BlockResults, BondArrays, BreakLog, Bundles, ContactArrays, ParticleArrays, Tables,
-                    WallArrays)
+from .neighbor import particle_bonds
+from .state import BreakLog
 from .timestep import PARTICLES, TimeStepWarning, advise, rayleigh_time
 from .walls import CylinderWall, PlaneWall
 
@@ -171,7 +171,7 @@ def _as_walls(walls):
     return out
 
 
-class Simulation:
+class Simulation(Buffers):
     """A DEM-BPM system: particles, bonds, walls and materials, advanced by a compiled loop.
 
     Parameters (SI units): ``dt`` [s] (``None`` = the advisor's value), ``gravity`` [m/s²]
@@ -427,25 +427,6 @@ class Simulation:
         self._ip[L.IP_ONE_MATERIAL] = int(self._mat[0]) if one else -1
         self._status = np.zeros(L.N_STATUS, dtype=np.int64)
 
-    def _alloc_buffers(self, ncell):
-        """Neighbour-list (entries, their result slots, the partner index), cell and break-log
-        buffers (enlarged on overflow)."""
-        n = len(self._x)
-        self._nbr_off = np.zeros(n + 1, dtype=np.int64)
-        self._nbr_j = np.zeros(0, dtype=np.int32)
-        self._nbr_h = np.zeros((0, 3))
-        self._live_off = np.zeros(n + 1, dtype=np.int64)
-        self._live_j = np.zeros(0, dtype=np.int32)
-        self._live_h = np.zeros((0, 3))
-        self._cnt = np.zeros(n, dtype=np.int32)
-        self._cell_of = np.zeros(n, dtype=np.int32)
-        self._order = np.zeros(n, dtype=np.int32)
-        self._cell_start = np.zeros(int(np.prod(ncell)) + 1, dtype=np.int64)
-        self._xref = self._x.copy()
-        self._rev_off = np.zeros(n + 1, dtype=np.int64)
-        self._entry_buffers(0)
-        self._log_alloc(max(256, len(self._bL) // 64))
-
     def _choose_time_step(self, dt, advisor_factor):
         """The advisor's step (theory.md (8)) or the given one, with a warning if it is larger."""
         self.advice = self.time_step_advice(advisor_factor)
@@ -466,18 +447,6 @@ class Simulation:
         if self.dt > self.advice.advised_s:
             warnings.warn(f"dt = {self.dt:.3e} s exceeds the {self.advice}", TimeStepWarning, stacklevel=2)
         self._fp[L.FP_DT] = self.dt
-
-    def _n_particle_blocks(self) -> int:
-        return (len(self._x) + self._pblock - 1) // self._pblock
-
-    def _log_alloc(self, cap, keep=0):
-        old = getattr(self, "_log", None)
-        new = (np.zeros(cap, np.int64), np.zeros(cap, np.int32), np.zeros(cap, np.int32),
-               np.zeros(cap, np.int32), np.zeros((cap, 3)), np.zeros(cap, np.int8), np.zeros(cap))
-        if old is not None and keep:
-            for a, b in zip(new, old):
-                a[:keep] = b[:keep]
-        self._log = new
 
     def time_step_advice(self, factor=0.1):
         """The advisor of theory.md (5)–(8) for this system (uses mass-scaled densities)."""
@@ -516,93 +485,59 @@ class Simulation:
         out += [(p, q, True) for p in count for q in sorted(set(self._wall_material_ids))]
         return out
 
-    # ------------------------------------------------------------------ compiled-call bundles
-    def _bundles(self):
-        """The state arrays in the named bundles the compiled code takes (:mod:`dembpm.engine.state`)."""
-        P = ParticleArrays(self._x, self._v, self._w, self._f, self._t, self._r, self._m, self._I, self._mat,
-                           self._fixed, self._fext, self._pid)
-        NB = ContactArrays(self._nbr_off, self._nbr_j, self._nbr_h, self._live_off, self._live_j, self._live_h,
-                           self._cnt, self._cell_of, self._order, self._cell_start, self._xref, self._adj_off,
-                           self._adj_b, self._rev_off, self._rev, self._res, self._touch)
-        B = BondArrays(self._bL, self._bR, self._btype, self._bd, self._bL0, self._bxi, self._bMn, self._bMt,
-                       self._bep, self._bstate, self._bbreak, self._bevents, self._bid, self._blk_bond_off,
-                       self._blk_broke, self._bres)
-        W = WallArrays(self._wkind, self._wp, self._wa, self._wr, self._wmat, self._st, self._sv, self._sn,
-                       self._wref, self._wv, self._wf_last, self._wf_sum, self._wf_blk)
-        T = Tables(self._btab, self._ptab)
-        S = BlockResults(self._blk_err, self._blk_disp)
-        return Bundles(P, NB, B, W, T, S)
-
-    def _grow(self, name_j, name_h, need):
-        cap = int(need * 1.1) + 64
-        old_j, old_h = getattr(self, name_j), getattr(self, name_h)
-        new_j = np.zeros(cap, dtype=np.int32)
-        new_h = np.zeros((cap, 3))
-        new_j[:old_j.shape[0]] = old_j
-        new_h[:old_h.shape[0]] = old_h
-        setattr(self, name_j, new_j)
-        setattr(self, name_h, new_h)
-        if name_j == "_nbr_j":
-            self._entry_buffers(cap)
-        log.debug("%s enlarged to %d entries", name_j.strip("_"), cap)
-
-    def _entry_buffers(self, cap):
-        """Per-entry buffers of the neighbour list, ``cap`` entries: result slots (``RC_*``), the
-        in-contact flag, the partner index (contents valid after the next rebuild)."""
-        self._res = np.zeros((cap, L.N_RC))
-        self._touch = np.zeros(cap, dtype=np.int8)
-        self._rev = np.zeros(cap, dtype=np.int32)
-
-    def _replace_list(self, off, j, h):
-        """The neighbour list replaced from outside the compiled loop (the CUDA backend's
-        download: offsets ``off``, partners ``j``, histories ``h``): the per-entry buffers sized
-        for it and its partner index rebuilt."""
-        self._nbr_off[:] = off
-        self._nbr_j = j
-        self._nbr_h = h
-        if self._res.shape[0] < self._nbr_j.shape[0]:
-            self._entry_buffers(self._nbr_j.shape[0])
-        partners(self._nbr_off, self._nbr_j, self._rev_off, self._rev)
-
     # ------------------------------------------------------------------ running
     def run(self, steps: int, output_interval: int | None = None, callback=None) -> list[Output]:
         """Advance ``steps`` time steps, recording an :class:`Output` every ``output_interval``
         steps (and at the end); ``callback(sim, output)`` is called at each output.
 
-        One time step, as the compiled loop runs it::
+        One time step, as the compiled loop runs it (the stages are numbered as the helpers of
+        ``kernels.run_steps``; ARCHITECTURE.md shows this same text)::
 
-            if rebuild flag:                      # a particle or wall moved > skin/2, first step,
-                rebuild half Verlet list          # or a bond broke with bonded contacts off
-                (overflow -> return; Python enlarges the buffer and repeats the step)
-                partner index: for each j, the entries (i, j) ascending
-            wall velocities v_w(t - dt/2)
-            the sweep over particle blocks (an element — entry (i, j > i) or wall, bond (L, R > L) —
-            belongs to the block of i or L; the blocks are split into one range per thread):
-              (a) parallel: the "boundary" elements, whose j or R lies in a later range
-              (b) parallel over ranges, each range's blocks in order, for block c:
-                  its other entries, SIMD_PAIRS at a time (touching pairs gathered,
-                  contact_force vectorised across them):
-                    if overlap: contact_force once per pair, by the pair's model id (Hertz–Mindlin,
-                                Hooke) -> the entry's result slots res[e], history; wall
-                                reactions of the block (entry order)
-                    else: history = 0, touch[e] = 0      # forgotten on separation
-                  its other bonds, in sub-blocks of SIMD_BONDS: (an end removed? break "left
-                    domain") kinematics, law, breakage across the sub-block, vectorised, a
-                    bond whose random draw is due again with it -> the bond's slots bres[b]
-                    (a break: its record)
-                  each particle i of c: f_i = m_i g/s + f_ext,i ; gather_loads: − entries it is
-                    the partner of (ascending), + its own entries (summed, then added), ± its
-                    bonds (ascending slot)
-                    v += h f/m, x += dt v         # h = dt/2 on the first step
-                    ω += h T/I, the rolling part cut so that it does not reverse ω (22a)
-                    check NaN/Inf, domain; displacement since the last rebuild
-                  (no later block's element reads block c's particles: j > i, R > L)
-            log the bonds broken in this step     # (log full -> return; Python enlarges it)
-            wall reactions: last value, running sum (serial over blocks)
-            walls: p += dt v_w(t + dt/2)
-            particles that left the domain: removed (serial; energy and momentum booked, rebuild);
-                their bonds break with cause "left domain" in the next bond stage
-            set the rebuild flag; stop with an error on instability
+            1. neighbour list, if the rebuild flag is set (first step; a particle or wall moved
+               more than skin/2; a bond broke while bonded contacts are off): live histories ->
+               cells -> count (overflow? return: Python enlarges the buffer, the step is
+               repeated) -> fill with history by pair identity -> partner index (the entries
+               (i, j) of each j, ascending)
+            2. wall velocities v_w(t − dt/2); the blocks' partial results cleared
+            3. the sweep over particle blocks (an element — entry (i, j > i) or wall of i,
+               bond (L, R > L) — belongs to the block of i or L; the blocks are split into
+               one contiguous range per thread):
+               (a) parallel over the blocks of all ranges but the last: their "boundary"
+                   elements, whose j or R lies in a later range
+               (b) parallel over ranges, each range's blocks in order; for block c:
+                   its other entries, SIMD_PAIRS at a time (touching pairs gathered, their
+                   geometry and contact_force vectorised across them; one loop-invariant
+                   pair-table row when the pairs share one, else each pair's row gathered):
+                     if overlap: contact_force(the material pair's row: dispatch on its
+                                 model id) -> res[e] = (F, n × F_t, μ_r |F_n,el|),
+                                 touch[e] = 1, history updated
+                     else: history = 0, touch[e] = 0      # forgotten on separation
+                     wall entries alike; their reactions summed per block (entry order)
+                   its other bonds, SIMD_BONDS at a time: the active ones gathered (an end
+                     removed? break, "left domain"), bond_step (kinematics, law, breakage)
+                     vectorised across them without random draws (the law id a constant
+                     when all of them crack); in bond order: a draw due? bond_step again
+                     for this bond, with it; bres[b] = (F_L, T_L, T_R), or the break
+                     record (midpoint, strain)
+                   each particle i of c (integrate_block):
+                     F_i = m_i g / s + F_ext,i; gather_loads: − the entries it is the
+                       partner of (ascending), + the sum of its own entries, ± its active
+                       bonds (ascending slot); T_i = r_i ΣC − r_i Σm_r ω̂_i
+                       (body_torque: (22), (23))
+                     v += h F/m, x += dt v              # h = dt/2 on the first step
+                     ω ← limited_spin(ω, h T/I, h ΣM_r/I): rolling never reverses ω (22a)
+                     NaN/Inf and domain checks; displacement since the last rebuild
+                   (no later block's element reads block c's particles: j > i, R > L)
+            4. the bonds broken in this step into the log (serial, bond order; log full?
+               return: Python enlarges it and resumes after stage 3)
+            5. wall reactions: the blocks' partials summed in block order (last value,
+               running sum over the output interval)
+            6. walls: p += dt v_w(t + dt/2); rebuild flag if one moved > skin/2
+            7. particles that left the domain (remove_escaped, default): removed in block
+               order — v = ω = 0, kinetic energy and momentum booked, state
+               MOTION_REMOVED, rebuild; their bonds break ("left domain") in the next step
+            8. rebuild flag from the displacements; instability (NaN, domain if removal is
+               off, overlap guard)? return: Python records, calls back, raises
 
         Python is entered only at output intervals and on buffer overflow.  With
         ``backend="cuda"`` the same step runs as the kernels listed (in launch order) in
@@ -917,22 +852,6 @@ class Simulation:
                     a, b = int(self._pid[i]), int(self._pid[j])
                     pairs.add((min(a, b), max(a, b)))
         return pairs
-
-    def memory_bytes(self) -> dict:
-        """Bytes held by the engine's arrays: particles, contact lists, bonds, walls."""
-        part = sum(a.nbytes for a in (self._x, self._v, self._w, self._f, self._t, self._r, self._m, self._I,
-                                      self._mat, self._fixed, self._fext, self._pid, self._xref, self._cnt,
-                                      self._cell_of, self._order, self._nbr_off, self._live_off,
-                                      self._blk_err, self._blk_disp, self._wf_blk, self._adj_off,
-                                      self._perm, self._inv, self._rev_off))
-        contacts = sum(a.nbytes for a in (self._nbr_j, self._nbr_h, self._live_j, self._live_h, self._cell_start,
-                                          self._res, self._touch, self._rev))
-        bonds = sum(a.nbytes for a in (self._bL, self._bR, self._btype, self._bd, self._bL0, self._bxi, self._bMn,
-                                       self._bMt, self._bep, self._bstate, self._bbreak, self._bevents, self._bid,
-                                       self._blk_bond_off, self._blk_broke, self._adj_b, self._bond_slot, self._bres))
-        log_ = sum(a.nbytes for a in self._log)
-        return dict(particles=part, contacts=contacts, bonds=bonds, log=log_,
-                    total=part + contacts + bonds + log_)
 
     def device_memory_bytes(self) -> dict | None:
         """CUDA backend: bytes of the device arrays at the last run (particles, contacts, bonds,
