@@ -21,13 +21,15 @@ def sources(*roots):
 
 
 def engine_fields() -> set:
-    """The underscored attribute names of the engine's Simulation (class and instance)."""
+    """The underscored attribute names of the engine's Simulation (its class and bases, and an
+    instance)."""
     import numpy as np
 
     from dembpm.engine import Material, MaterialTable, Particles, Simulation
     sim = Simulation(Particles(np.zeros((1, 3)), [1e-3], [0]), MaterialTable((Material("m", 1e3, 1e7, 0.3),)),
                      dt=1e-7)
-    names = {a for a in vars(Simulation) if a.startswith("_")} | {a for a in vars(sim) if a.startswith("_")}
+    names = {a for cls in Simulation.__mro__ if cls is not object for a in vars(cls) if a.startswith("_")}
+    names |= {a for a in vars(sim) if a.startswith("_")}
     return {a for a in names if not a.startswith("__")}
 
 
@@ -55,10 +57,11 @@ def test_no_private_engine_state_read_outside_the_engine():
 
 
 def test_the_checker_sees_a_private_read(tmp_path):
-    """The rule above can fail: a file reading ``sim._x`` and ``obj._ptab`` is reported."""
+    """The rule above can fail: a file reading ``sim._x``, ``obj._ptab`` and ``obj._bundles`` (a
+    method of Simulation's base Buffers) is reported."""
     f = tmp_path / "probe.py"
-    f.write_text("def f(sim, obj):\n    return len(sim._x) + obj._ptab.shape[0]\n")
-    assert sorted(a for _, a in private_engine_reads(f)) == ["_ptab", "_x"]
+    f.write_text("def f(sim, obj):\n    return len(sim._x) + obj._ptab.shape[0] + len(obj._bundles())\n")
+    assert sorted(a for _, a in private_engine_reads(f)) == ["_bundles", "_ptab", "_x"]
 
 
 def layer_of(module: str):

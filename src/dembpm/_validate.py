@@ -185,7 +185,10 @@ def writable_file(path: str, what: str) -> None:
     that names a folder, before any work starts."""
     if os.path.isdir(path):
         raise ParameterError(f"{what} {path!r} is a folder: give a file name")
-    folder = os.path.dirname(os.path.abspath(path))
+    if os.path.exists(path) and not os.path.isfile(path):
+        raise ParameterError(f"{what} {path!r} is not a regular file (a device, pipe or socket): dembpm writes "
+                             "its output only into regular files; give a file path")
+    folder = os.path.dirname(os.path.realpath(path))
     if not os.path.isdir(folder):
         raise ParameterError(f"{what} {path!r}: the folder {folder!r} does not exist (create it first)")
     if not os.access(folder, os.W_OK | os.X_OK):

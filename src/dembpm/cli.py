@@ -179,6 +179,7 @@ def _execute(scen, out, a, extra_config=None) -> int:
     import os
     from .engine.simulation import SimulationError
     from .errors import Interrupted
+    from .io.lock import FolderLock
     from .io.runlog import RunLog
     from .scenarios.runner import execute, load_checkpoint
     V.writable_folder(out, "--out")
@@ -188,7 +189,7 @@ def _execute(scen, out, a, extra_config=None) -> int:
     if resuming:                                  # checked before anything is written
         state = load_checkpoint(ckpt, settings, check_settings=True)
         scen = state["scenario"]
-    with RunLog(out, keep_previous=resuming) as runlog:   # written once out exists
+    with FolderLock(out), RunLog(out, keep_previous=resuming) as runlog:   # one run per folder
         if not resuming:
             state = _start_showing_progress(scen, quiet=a.json)   # built before anything is written
         os.makedirs(out, exist_ok=True)

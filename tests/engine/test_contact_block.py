@@ -132,3 +132,20 @@ def test_one_row_per_sub_block_is_the_one_material_path_bit_for_bit():
     assert a._ip[K.IP_ONE_MATERIAL] == 0
     assert np.array_equal(a.force, b.force) and np.array_equal(a.torque, b.torque)
     assert np.abs(a.force).max() > 0.0
+
+
+def test_force_and_torque_are_the_loads_the_step_integrated():
+    """After a step, ``force`` and ``torque`` hold the loads that step's kick used: the velocity
+    and spin changed by dt F/m and dt T/I (two touching spheres sliding past each other; no
+    gravity, no rolling friction).  Guards the stores of the particle stage, which run inside
+    the sweep's parallel loop."""
+    from factories import two_spheres
+    sim = two_spheres(gap=-2e-6, speed=0.05, restitution=0.5)
+    sim.set_velocity(velocity=[[0.05, 0.01, 0.0], [-0.05, -0.01, 0.0]])
+    sim.run(3)
+    v0, w0 = sim.velocity.copy(), sim.angular_velocity.copy()
+    sim.run(1)
+    f, t = sim.force, sim.torque
+    assert np.all(np.abs(f[:, 0]) > 0) and np.all(np.abs(t[:, 2]) > 0)
+    np.testing.assert_allclose(sim.velocity - v0, sim.dt * f / sim.mass[:, None], rtol=1e-9, atol=0)
+    np.testing.assert_allclose(sim.angular_velocity - w0, sim.dt * t / sim.inertia[:, None], rtol=1e-9, atol=1e-30)

@@ -232,6 +232,9 @@ def test_cli_unstable_run_keeps_what_it_computed(tmp_path):
     (["agglomerate", "--preset", "LF", "--save", "NOCKPT/none/t.npz"], "does not exist (create it first)"),
     (["agglomerate", "--preset", "LF", "--png", "NOCKPT"], "is a folder: give a file name"),
     (["plot", "CORRUPT", "--out", "NOCKPT/none/p"], "is not a complete dembpm results folder"),
+    # refused once the granule is built and the time step known: the folder the run had locked goes again
+    (["spt", "--dt", "1e-30", "--max-strain", "0.01", "--out", "NOCKPT/new/run"], "accepted: give a larger --dt"),
+    (["spt", "--velocity", "1e4", "--max-strain", "0.01"], "more than its whole travel"),
 ])
 def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(args, needle, tmp_path, capsys, monkeypatch):
     from dembpm import cli

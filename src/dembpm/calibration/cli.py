@@ -168,8 +168,9 @@ def _logged(fn):
 
 
 def _open_out(out, stack):
+    from ..io.lock import FolderLock
     from ..io.runlog import RunLog
-    os.makedirs(out, exist_ok=True)
+    stack.enter_context(FolderLock(out))           # one study per folder at a time
     return stack.enter_context(RunLog(out))
 
 
@@ -324,6 +325,7 @@ def cmd_spt_ensemble(a: EnsembleSettings) -> int:
     """``dembpm spt --ensemble N``: N granules' SPTs through the executors and the store."""
     from ..errors import Interrupted
     from ..granules.presets import preset as get_preset
+    from ..io.lock import FolderLock
     from ..io.runlog import RunLog
     from .ensemble import SPTMemberProblem, check_buildable, check_diameter_range, member_folder, run_ensemble
     from .executors import executor
@@ -353,8 +355,8 @@ def cmd_spt_ensemble(a: EnsembleSettings) -> int:
         print(f"  member {done[0]:3d}/{n}: seed {seed}{f', D = {d * 1e3:.3f} mm' if d else ''}: {what} ({how})",
               flush=True)
     with _sigterm_stops(), executor(workers=a.workers, scheduler=a.scheduler, backend=a.backend) as ex:
-        os.makedirs(out, exist_ok=True)         # after the executor: an unreachable scheduler writes nothing
-        with RunLog(out, keep_previous=True) as runlog:
+        # after the executor: an unreachable scheduler writes nothing; one ensemble per folder at a time
+        with FolderLock(out), RunLog(out, keep_previous=True) as runlog:
             if not a.json:
                 where = (f"Dask {a.scheduler}" if a.scheduler else
                          "this process" if a.workers == 0 else f"{a.workers or os.cpu_count()} local processes")

@@ -1,21 +1,70 @@
 """Atomic file output: a crash leaves either the old file or the complete new one, never a
-half-written file."""
+half-written file.  Only regular files are written: a device node, a pipe or a folder at the
+target is refused (not replaced), a symbolic link is followed (its target file is replaced, the
+link stays), and a new file gets the permissions the umask gives (an existing one keeps its
+own)."""
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 from typing import Callable
 
+from .._validate import ParameterError
+
+_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISFIFO, "a named pipe"), (stat.S_ISSOCK, "a socket"))
+
+
+def not_a_regular_file(path: str) -> str | None:
+    """What ``path`` (a symbolic link followed) is if it exists and is not a regular file ("a
+    character device", …); None if it is a regular file or does not exist."""
+    try:
+        mode = os.stat(path).st_mode
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+    if stat.S_ISREG(mode):
+        return None
+    return next((what for test, what in _KINDS if test(mode)), "not a regular file")
+
+
+def target_of(path: str) -> str:
+    """The file that writing ``path`` replaces: ``path``, or the file a symbolic link there
+    points to.  ParameterError if that exists and is not a regular file."""
+    what = not_a_regular_file(path)
+    if what is not None:
+        raise ParameterError(f"{_short(path)} is {what}, not a file: dembpm writes its output only into "
+                             "regular files (give a file path)")
+    return os.path.realpath(path)
+
+
+def _short(path: str, most: int = 200) -> str:
+    """``path`` for an error line, cut in the middle beyond ``most`` characters."""
+    r = repr(path)
+    return r if len(r) <= most else f"{r[:most // 2]}…{r[-most // 2:]} ({len(path)} characters)"
+
+
+def _mode_for(target: str) -> int:
+    try:
+        return stat.S_IMODE(os.stat(target).st_mode)       # an existing file keeps its permissions
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
 
 def atomic_write(path: str, write: Callable[[str], object]) -> str:
-    """Call ``write(tmp_path)`` on a temporary file next to ``path``, then rename it to ``path``.
-    The temporary file keeps ``path``'s extension (some writers choose the format by it)."""
-    folder = os.path.dirname(os.path.abspath(path)) or "."
+    """Call ``write(tmp_path)`` on a temporary file next to the target (:func:`target_of`), then
+    rename it onto the target.  The temporary file keeps ``path``'s extension (some writers
+    choose the format by it).  Returns ``path``."""
+    target = target_of(path)
+    folder = os.path.dirname(target) or "."
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=os.path.splitext(path)[1])
     os.close(fd)
     try:
         write(tmp)
-        os.replace(tmp, path)
+        os.chmod(tmp, _mode_for(target))
+        os.replace(tmp, target)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)

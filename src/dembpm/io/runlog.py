@@ -18,6 +18,7 @@ import sys
 import time
 import warnings
 
+from .._validate import ParameterError
 from .atomic import write_text
 
 FORMAT = "%(asctime)s %(levelname)-7s %(name)s: %(message)s"
@@ -41,6 +42,7 @@ class RunLog(logging.Handler):
         self._logger = logging.getLogger("dembpm")
         self._old_level = logging.NOTSET
         self._old_showwarning = None
+        self.written = False                 # run.log written by this run yet
 
     def emit(self, record):
         self.lines.append(self.format(record))
@@ -57,6 +59,7 @@ class RunLog(logging.Handler):
 
     def write(self) -> str:
         """Rewrite run.log atomically with everything logged so far."""
+        self.written = True
         elapsed = time.perf_counter() - self.t0
         return write_text(self.path, self.previous + "\n".join(self.header() + self.lines
                                                                + ["", f"wall time so far: {elapsed:.1f} s", ""]))
@@ -79,6 +82,8 @@ class RunLog(logging.Handler):
         self._logger.removeHandler(self)
         self._logger.setLevel(self._old_level)
         warnings.showwarning = self._old_showwarning
+        if exc[0] is not None and issubclass(exc[0], ParameterError) and not self.written:
+            return False                     # refused before anything ran: no run.log
         if exc[0] is not None and not issubclass(exc[0], (SystemExit,)):
             self.lines.append(f"stopped by {exc[0].__name__}: {exc[1]}")
         if os.path.isdir(os.path.dirname(self.path) or "."):

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import base64
 import os
+import re
 
 import numpy as np
 
@@ -162,3 +163,26 @@ def snapshot(sim) -> dict:
             "radius": sim.radius, "material": sim.material.astype(np.int32), "bond_i": b["i"].astype(np.int64),
             "bond_j": b["j"].astype(np.int64), "bond_strain": (length - b["L0"]) / b["L0"] if len(length)
             else np.zeros(0), "bond_active": b["active"]}
+
+
+#: the files of a collection that :func:`write_snapshot` and :func:`write_collection` write
+COLLECTIONS = ("particles", "bonds", "walls")
+_FRAME = re.compile(r"^(particles|bonds|walls)_(\d{5})\.vtp$")
+
+
+def remove_stale(folder: str, frames: int) -> list:
+    """Remove the frames an earlier run left in ``folder`` beyond the first ``frames`` (and the
+    collections themselves when ``frames`` is 0; then the folder if it is empty), so that a
+    results folder holds only the new run's ParaView files.  Only dembpm's own file names are
+    touched.  Returns the removed paths."""
+    if not os.path.isdir(folder):
+        return []
+    gone = []
+    for name in sorted(os.listdir(folder)):
+        m = _FRAME.match(name)
+        if (m and int(m.group(2)) >= frames) or (frames == 0 and name in {f"{c}.pvd" for c in COLLECTIONS}):
+            os.unlink(os.path.join(folder, name))
+            gone.append(os.path.join(folder, name))
+    if frames == 0 and not os.listdir(folder):
+        os.rmdir(folder)
+    return gone

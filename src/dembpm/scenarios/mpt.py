@@ -19,7 +19,7 @@ from .runner import checkpointable, execute
 from .series import quasi_static_ratio, series_of
 from .pour import MIN_DROP_DIAMETERS, POUR_MODES, pour_proxies, settle
 from .release import at_rest
-from .setup import simulation
+from .setup import simulation, step_count
 
 log = logging.getLogger(__name__)
 
@@ -202,7 +202,7 @@ class MPT:
         if self.bed == "poured":
             report["poured"] = self.pour(sim, spec)
             report["bed_height_m"] = report["poured"]["bed_height_m"]
-        steps = sim.step + int(math.ceil(self.displacement / self.velocity / sim.dt))
+        steps = sim.step + step_count(self.displacement, self.velocity, sim.dt)
         return {"scenario": self, "sim": sim, "steps": steps, "every": max((steps - sim.step) // self.outputs, 1),
                 "specimen_report": report,
                 "snapshot_every": max(self.outputs // self.snapshots, 1) if self.snapshots else 0}

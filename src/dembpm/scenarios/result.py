@@ -53,8 +53,9 @@ class Result:
         from .. import __version__
         from ..io import hdf5, vtk
         paths["hdf5"] = hdf5.write_results(os.path.join(folder, "results.h5"), self, self.snapshots, __version__)
+        pv = os.path.join(folder, "paraview")
+        vtk.remove_stale(pv, len(self.snapshots))          # no frames of an earlier run beside these
         if self.snapshots:
-            pv = os.path.join(folder, "paraview")
             for k, snap in enumerate(self.snapshots):
                 vtk.write_snapshot(pv, k, snap)
             times = [s["time_s"] for s in self.snapshots]

@@ -3,8 +3,31 @@
 scaling) for every scenario (SPT, MPT, the release check)."""
 from __future__ import annotations
 
+import math
+
+from .._validate import ParameterError
 from ..engine import Simulation
 from ..granules.presets import Preset
+
+#: the most time steps a scenario may ask for (at 1 µs a step, about three hours; far beyond any
+#: study's runs): more is a mistyped --dt or --velocity, refused before the run
+MAX_STEPS = 10 ** 10
+
+
+def step_count(travel_m: float, velocity: float, dt: float) -> int:
+    """The steps [count] a punch at ``velocity`` [m/s] takes for ``travel_m`` [m] at time step
+    ``dt`` [s]; ParameterError (naming --velocity and --dt) if that is less than one step — the
+    first step alone would carry the punch past its travel — or more than MAX_STEPS."""
+    n = travel_m / velocity / dt
+    if not n >= 1.0:
+        raise ParameterError(f"--velocity {velocity:g} m/s with dt = {dt:.3g} s moves the punch {velocity * dt:.3g} m "
+                             f"in one step, more than its whole travel of {travel_m:.3g} m: give a lower --velocity "
+                             "(or a smaller --dt)")
+    if not n <= MAX_STEPS:
+        raise ParameterError(f"--dt {dt:.3g} s with --velocity {velocity:g} m/s makes {n:.3g} steps for a travel of "
+                             f"{travel_m:.3g} m, more than the {MAX_STEPS:.0e} accepted: give a larger --dt (or "
+                             "'advised') or a higher --velocity")
+    return int(math.ceil(n))
 
 
 def simulation(agg, preset: Preset, *, walls=(), dt=None, seed=None, threads=1, **kw) -> Simulation:

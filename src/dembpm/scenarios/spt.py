@@ -15,7 +15,7 @@ from .analysis import crush_decision, crushing_point, energy_absorbed, initial_s
 from .result import Result
 from .runner import checkpointable, execute
 from .series import punch_curve, quasi_static_ratio, series_of
-from .setup import simulation
+from .setup import simulation, step_count
 
 
 LATERAL = 10.0      # half-width of the SPT domain in granule diameters
@@ -99,7 +99,7 @@ class SPT:
 
     def _targets(self, state) -> dict:
         """The run's steps (to max_strain) and output interval at the simulation's time step."""
-        steps = int(math.ceil(self.max_strain * state["height"] / self.velocity / state["sim"].dt))
+        steps = step_count(self.max_strain * state["height"], self.velocity, state["sim"].dt)
         state.update(steps=steps, every=max(steps // self.outputs, 1))
         return state
 
