@@ -6,6 +6,7 @@ from dembpm import ParameterError
 from dembpm.granules.agglomerate import generate
 from dembpm.granules.presets import preset
 from dembpm.scenarios.setup import simulation
+from dembpm.granules import specimen
 from dembpm.granules.specimen import BASE_WALL, PUNCH_WALL, build_specimen, cylinder_walls
 
 
@@ -85,3 +86,21 @@ def test_specimen_runs_in_the_engine(lf):
     assert out.wall_contacts == sum(expect.values())
     assert out.wall_force[PUNCH_WALL, 2] > 0 and np.all(out.wall_force[BASE_WALL] == 0)    # pushed up, base free
     assert out.active_bonds == s.report["n_bonds"] and np.all(np.isfinite(sim.position))
+
+
+def test_a_specimen_too_large_is_refused_before_anything_is_built(lf, monkeypatch):
+    """A count whose granules' bounding spheres exceed the cylinder (packed), or whose memory
+    estimate exceeds what the machine has (any placement), is refused at once — one line with
+    the estimate and the flag to change — not after minutes of building or the OOM killer."""
+    p, agg = lf
+    with pytest.raises(ParameterError, match=r"cannot fit .* bounding spheres alone are .* times its volume; give "
+                                             r"fewer --agglomerates"):
+        build_specimen(agg, p, n_agglomerates=10 ** 9)
+    monkeypatch.setattr(specimen, "available_memory", lambda: 2 ** 30)         # a 1 GiB machine
+    need = 3000 * (len(agg.radius) * specimen.BYTES_PER_SPHERE + agg.n_bonds * specimen.BYTES_PER_BOND)
+    assert need > 2 ** 30
+    with pytest.raises(ParameterError, match=r"3000 granules make .* spheres and .* bonds: about .* GiB, more than "
+                                             r"the 1 GiB this machine has available"):
+        build_specimen(agg, p, n_agglomerates=3000, placement="poured")
+    spec = build_specimen(agg, p, n_agglomerates=3, cylinder_diameter=10e-3, height=10e-3)
+    assert spec.report["n_agglomerates"] == 3                                 # what fits is built as before

@@ -56,9 +56,10 @@ def test_a_crafted_checkpoint_cannot_run_code(tmp_path):
         runner.load_checkpoint(str(p))
     assert not marker.exists()
     # a well-formed file naming a class outside the allowed list: refused, nothing built
+    # (sealed with a matching digest, so that the class check is what refuses it)
     text = json.dumps({"meta": runner._meta(None), "state": {"o": "builtins:eval", "f": {}}}).encode()
     with open(p, "wb") as fh:
-        np.savez(fh, meta=np.frombuffer(text, np.uint8))
+        np.savez(fh, meta=np.frombuffer(text, np.uint8), digest=np.frombuffer(ck.digest(text, {}).encode(), np.uint8))
     with pytest.raises(ParameterError, match="not a checkpointable type"):
         runner.load_checkpoint(str(p))
     # an object array (which numpy could only unpickle) is refused too

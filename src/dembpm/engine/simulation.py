@@ -18,6 +18,7 @@ from .. import layout as L
 from .._jit import set_threads
 from . import kernels as K
 from .buffers import Buffers
+from .consistency import check_state
 from .diagnostics import diagnostics
 from .materials import CONTACT_MODELS, BondModel, MaterialTable
 from .neighbor import particle_bonds
@@ -852,6 +853,12 @@ class Simulation(Buffers):
                     a, b = int(self._pid[i]), int(self._pid[j])
                     pairs.add((min(a, b), max(a, b)))
         return pairs
+
+    def check_state(self) -> None:
+        """Raise :class:`~dembpm.engine.consistency.StateError` naming the first array that does
+        not fit the others (dtype, shape, index ranges, offsets, parameters, break log): the
+        check a simulation rebuilt from a file passes before any compiled code reads it."""
+        check_state(self)
 
     def device_memory_bytes(self) -> dict | None:
         """CUDA backend: bytes of the device arrays at the last run (particles, contacts, bonds,

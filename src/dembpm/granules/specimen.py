@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -131,6 +132,49 @@ def _loose_column(rng, K, Ra, r_allowed, gap, attempts=200) -> np.ndarray:
     return c
 
 
+#: bytes a specimen takes per sphere and per bond once it runs (the engine's arrays, its
+#: neighbour list at ~5 entries a sphere, and the building's own copies): a rough upper figure
+#: from Simulation.memory_bytes of packed LF specimens, used to refuse what cannot fit
+BYTES_PER_SPHERE = 1500
+BYTES_PER_BOND = 500
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to a new allocation now (Linux: MemAvailable), or None."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_size(K: int, template, Ra: float, Dc: float, H: float, placement: str) -> None:
+    """Refuse, before anything is built, a specimen whose granules' bounding spheres alone
+    exceed the cylinder's volume (packed), or whose estimated memory exceeds what the machine
+    has available."""
+    if placement == "packed":
+        fill = K * (4.0 / 3.0) * math.pi * Ra ** 3 / (math.pi * 0.25 * Dc * Dc * H)
+        if fill > 1.0:
+            raise V.ParameterError(
+                f"n_agglomerates = {K} granules (bounding diameter {2e3 * Ra:.3g} mm) cannot fit the "
+                f"{Dc * 1e3:.4g} mm x {H * 1e3:.4g} mm cylinder: their bounding spheres alone are {fill:.3g} times its "
+                "volume; give fewer --agglomerates (or a smaller --target-mass) or a larger cylinder")
+    spheres, bonds = K * len(template.radius), K * template.n_bonds
+    need = spheres * BYTES_PER_SPHERE + bonds * BYTES_PER_BOND
+    have = available_memory()
+    if have is not None and need > have:
+        raise V.ParameterError(
+            f"n_agglomerates = {K} granules make {spheres:.3g} spheres and {bonds:.3g} bonds: about "
+            f"{need / 2**30:.3g} GiB, more than the {have / 2**30:.3g} GiB this machine has available; give fewer "
+            "--agglomerates (or a smaller --target-mass, or --scale)")
+
+
 def build_specimen(template: Agglomerate, preset: Preset, *, n_agglomerates: int | None = None,
                    target_mass: float | None = None, cylinder_diameter: float = 50e-3, height: float = 14.3e-3,
                    seed: int = 0, max_iter: int = 2000, tol: float = 1e-3, placement: str = "packed",
@@ -166,6 +210,7 @@ def build_specimen(template: Agglomerate, preset: Preset, *, n_agglomerates: int
     r_allowed = 0.5 * Dc - Ra
     if r_allowed <= 0 or (H < 2 * Ra and placement == "packed"):
         raise V.ParameterError(f"cylinder {Dc:g} m x {H:g} m is too small for a granule of diameter {2 * Ra:g} m")
+    check_size(K, template, Ra, Dc, H, placement)
     rng = np.random.default_rng(seed)
     if placement == "given":
         c = centers.copy()

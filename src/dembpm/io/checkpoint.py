@@ -12,10 +12,16 @@ Tree nodes: JSON scalars as themselves; ``[...]`` a list; ``{"t": [...]}`` a tup
 ``{"d": [[key, value], ...]}`` a dict (keys of any allowed kind); ``{"a": k}`` the array
 ``a<k>``; ``{"s": k}`` the NumPy scalar ``a<k>[()]``; ``{"o": "module:Class", "f": {...}}`` an
 object of an allowed class with its attributes.
+
+The file also holds ``digest``: a SHA-256 of the document and of every array (name, dtype,
+shape, bytes).  A file changed after it was written — an array swapped in from another run, an
+offset or a step count edited — no longer matches it and is refused before anything is rebuilt.
 """
 from __future__ import annotations
 
+import hashlib
 import json
+import zipfile
 
 import numpy as np
 
@@ -93,6 +99,16 @@ def _decode(node, arrays, allowed: dict):
     raise CheckpointError("malformed tree node")
 
 
+def digest(text: bytes, arrays: dict) -> str:
+    """SHA-256 (hex) of the document ``text`` and the arrays ``a0``, ``a1``, … of ``arrays``."""
+    h = hashlib.sha256(text)
+    for k in range(len(arrays)):
+        a = np.ascontiguousarray(arrays[f"a{k}"])
+        h.update(f"a{k}:{a.dtype.str}:{a.shape};".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
 def save(path: str, meta: dict, state, allowed) -> str:
     """Write ``state`` (see the module docstring) and the JSON-able ``meta`` atomically to ``path``."""
     allowed = {class_name(c): c for c in allowed}
@@ -100,23 +116,33 @@ def save(path: str, meta: dict, state, allowed) -> str:
     doc = {"meta": meta, "state": _encode(state, arrays, allowed, {})}
     text = json.dumps(doc, allow_nan=True).encode("utf-8")
 
+    named = {f"a{k}": a for k, a in enumerate(arrays)}
+    sealed = np.frombuffer(digest(text, named).encode("ascii"), dtype=np.uint8)
+
     def write(tmp):
         with open(tmp, "wb") as fh:
-            np.savez(fh, meta=np.frombuffer(text, dtype=np.uint8), **{f"a{k}": a for k, a in enumerate(arrays)})
+            np.savez(fh, meta=np.frombuffer(text, dtype=np.uint8), digest=sealed, **named)
     return atomic_write(path, write)
 
 
 def read_meta(path: str) -> tuple[dict, object, dict]:
     """(meta, encoded state tree, arrays) of a checkpoint file, nothing rebuilt yet."""
     try:
-        with np.load(path, allow_pickle=False) as z:
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:   # (closed even when not a zip)
             arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError) as e:
-        raise CheckpointError(f"not a readable checkpoint ({e})") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+        raise CheckpointError(f"not a readable checkpoint ({type(e).__name__}: {e})") from None
     if "meta" not in arrays or arrays["meta"].dtype != np.uint8:
         raise CheckpointError("not a dembpm checkpoint (no metadata)")
+    sealed = arrays.pop("digest", None)
+    text = arrays.pop("meta").tobytes()
+    names = {f"a{k}" for k in range(len(arrays))}
+    if sealed is None or sealed.dtype != np.uint8 or set(arrays) != names or \
+            sealed.tobytes() != digest(text, arrays).encode("ascii"):
+        raise CheckpointError("its contents do not match the digest written with them: the file was changed "
+                              "(or assembled from other files) after dembpm wrote it")
     try:
-        doc = json.loads(arrays.pop("meta").tobytes().decode("utf-8"))
+        doc = json.loads(text.decode("utf-8"))
     except (UnicodeDecodeError, ValueError) as e:
         raise CheckpointError(f"corrupt metadata ({e})") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("meta"), dict) or "state" not in doc:

@@ -18,8 +18,11 @@ from __future__ import annotations
 import logging
 import time
 
+import numpy as np
+
 from .._signals import StopSignals
 from ..engine import materials, simulation, timestep, walls
+from ..engine.consistency import StateError
 from ..errors import Interrupted, ParameterError
 from ..granules import agglomerate, presets
 from ..io.vtk import snapshot
@@ -104,8 +107,19 @@ def load_checkpoint(path: str, settings=None, check_settings: bool = False) -> d
         state = ck.rebuild(tree, arrays, _checkpoint_classes())
     except (ck.CheckpointError, RecursionError) as e:
         raise ParameterError(f"{path}: cannot use this checkpoint: {e}") from None
-    if not isinstance(state, dict) or "sim" not in state or "scenario" not in state:
+    if not isinstance(state, dict) or not isinstance(state.get("sim"), simulation.Simulation) or "scenario" not in state:
         raise ParameterError(f"{path}: not a dembpm run checkpoint")
+    sim = state["sim"]
+    try:
+        sim.check_state()                       # before any compiled code reads the arrays
+    except StateError as e:
+        raise ParameterError(f"{path}: cannot use this checkpoint: {e}") from None
+    for key, lo in (("steps", sim.step), ("every", 1)):
+        if key not in state and state["scenario"] is None:
+            continue                            # a bare simulation's state (no scenario, no run targets)
+        v = state.get(key)
+        if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < lo:
+            raise ParameterError(f"{path}: cannot use this checkpoint: its {key} ({v!r}) is not an integer ≥ {lo}")
     return state
 
 
