@@ -133,26 +133,31 @@ def start_sweep(time, dt, nblk, W, blk_err, blk_broke):
 
 
 @inline_kernel
-def integrate_block(c, n, pb, stages, h, dt, g, box, remove_escaped, rolling_limit, P, NB, B, x, v, w, f, t, fixed,
-                    blk_err):
+def integrate_block(c, n, pb, kick, g, box, x, v, w, f, t, rad, mass, inertia, fixed, fext, nbr_off, nbr_j, res,
+                    touch, rev_off, rev, adj_off, adj_b, bL, bstate, bres, xref, blk_err):
     """Stage 3(b), the end of block c: each of its particles gathers its loads (gravity ÷ mass
     scaling, external load, its elements' result slots), takes its leapfrog step (half kick on
     the very first step) and its checks — NaN/Inf (an error), outside the domain (removed at
-    the end of the step, or an error).  ``g``: gravity (3), ``box``: the domain's low and high
-    corners (6).  Returns the block's largest squared displacement since the last rebuild.
-    It runs inside the sweep's parallel loop: the arrays it writes come as arguments (the
-    locals of run_steps), the ones it only reads through the bundles — Numba's parallel-loop
-    analysis drops stores into an array reached only through a bundle's field there."""
+    the end of the step, or an error).  ``kick`` = (stages, h, dt, remove_escaped,
+    rolling_limit), ``g``: gravity (3), ``box``: the domain's low and high corners (6).  Returns
+    the block's largest squared displacement since the last rebuild.
+
+    It runs inside the sweep's parallel loop, so it takes every array as an argument (the
+    locals of run_steps, unpacked once outside the loop), not through the bundles: a bundle's
+    field read there is a new reference on every access (reference-count traffic in the
+    particle loop: 2.5× its time, measured), and Numba's parallel-loop analysis drops stores
+    into an array reached only through a bundle's field.  (At most 30 arguments: beyond that
+    CPython passes them as a tuple, which Numba's inliner rejects.)"""
+    stages, h, dt, remove_escaped, rolling_limit = kick
     dmax = 0.0
     blk_err[c, E_LEFT] = 0
     for i in range(c * pb, min(n, (c + 1) * pb)):
-        fx, fy, fz = own_load(i, n, P.mass, P.fext, g[0], g[1], g[2])
-        fx, fy, fz, tx, ty, tz, troll = gather_loads(i, fx, fy, fz, stages, NB.nbr_off, NB.nbr_j, NB.res, NB.touch,
-                                                     NB.rev_off, NB.rev, NB.adj_off, NB.adj_b, B.bL, B.bstate,
-                                                     B.bres, P.rad, w)
+        fx, fy, fz = own_load(i, n, mass, fext, g[0], g[1], g[2])
+        fx, fy, fz, tx, ty, tz, troll = gather_loads(i, fx, fy, fz, stages, nbr_off, nbr_j, res, touch, rev_off, rev,
+                                                     adj_off, adj_b, bL, bstate, bres, rad, w)
         put_loads(i, f, t, fx, fy, fz, tx, ty, tz, troll)
-        check, d2 = integrate_particle(i, stages, h, dt, fx, fy, fz, tx, ty, tz, troll, x, v, w, P.mass, P.inertia,
-                                       fixed, rolling_limit, box[0], box[1], box[2], box[3], box[4], box[5], NB.xref)
+        check, d2 = integrate_particle(i, stages, h, dt, fx, fy, fz, tx, ty, tz, troll, x, v, w, mass, inertia,
+                                       fixed, rolling_limit, box[0], box[1], box[2], box[3], box[4], box[5], xref)
         if check == MOVED_NONFINITE:
             if blk_err[c, E_CODE] == ERR_NONE or blk_err[c, E_CODE] == ERR_OVERLAP:
                 blk_err[c, E_CODE] = ERR_NAN
@@ -253,11 +258,12 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
     1 ``rebuild``, 2 :func:`start_sweep`, 3 the sweep (here: :func:`contact_block`,
     :func:`bond_block`, :func:`integrate_block`), 4 :func:`log_breaks`, 5 :func:`sum_walls`,
     6 :func:`move_walls`, 7 :func:`remove_leaving`, 8 :func:`check_blocks`."""
-    # the arrays the sweep (stage 3) writes or hands to the element blocks, by name: unpacked
-    # here, outside its parallel loops (see integrate_block)
+    # the arrays the sweep (stage 3) takes, by name: unpacked here, outside its parallel loops
+    # (see integrate_block)
     x, v, w, f, t, rad = P.x, P.v, P.w, P.f, P.t, P.rad
-    mass, mat, fixed, pid = P.mass, P.mat, P.fixed, P.pid
-    nbr_off, nbr_j, nbr_h, res, touch = NB.nbr_off, NB.nbr_j, NB.nbr_h, NB.res, NB.touch
+    mass, inertia, mat, fixed, fext, pid = P.mass, P.inertia, P.mat, P.fixed, P.fext, P.pid
+    nbr_off, nbr_j, nbr_h, res, touch, xref = NB.nbr_off, NB.nbr_j, NB.nbr_h, NB.res, NB.touch, NB.xref
+    rev_off, rev, adj_off, adj_b = NB.rev_off, NB.rev, NB.adj_off, NB.adj_b
     bL, bR, btype, bd, bL0, bxi = B.bL, B.bR, B.btype, B.bd, B.bL0, B.bxi
     bMn, bMt, bep, bstate, bbreak, bevents = B.bMn, B.bMt, B.bep, B.bstate, B.bbreak, B.bevents
     bid, blk_bond_off, blk_broke, bres = B.bid, B.blk_bond_off, B.blk_broke, B.bres
@@ -290,6 +296,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
         step = step0 + s
         time = step * dt
         h = 0.5 * dt if ip[IP_FIRST] != 0 else dt
+        kick = (stages, h, dt, remove_escaped, rolling_limit)
         resume_mid = ip[IP_RESUME_MID] != 0
         ip[IP_RESUME_MID] = 0
         if not resume_mid:
@@ -348,8 +355,9 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                                       btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid, bres, btab,
                                       dt, seed) != 0:
                             blk_broke[c] = 1
-                    blk_disp[c] = integrate_block(c, n, pb, stages, h, dt, grav, box, remove_escaped, rolling_limit,
-                                                  P, NB, B, x, v, w, f, t, fixed, blk_err)
+                    blk_disp[c] = integrate_block(c, n, pb, kick, grav, box, x, v, w, f, t, rad, mass, inertia,
+                                                  fixed, fext, nbr_off, nbr_j, res, touch, rev_off, rev, adj_off,
+                                                  adj_b, bL, bstate, bres, xref, blk_err)
 
             # 4. broken-bond log
             at = log_breaks(step, bonded_contacts, pid, B, LOG, ip, status)
