@@ -586,6 +586,9 @@ def main(argv=None) -> int:
     from .calibration.cli import add_parsers
     add_parsers(sub)
     ap.add_argument("--debug", action="store_true", help="show the Python traceback of a failure")
+    for p in sub.choices.values():           # --debug before or after the subcommand alike
+        p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                       help="show the Python traceback of a failure")
     argv = _negative_numbers(sys.argv[1:] if argv is None else list(argv))
     a = ap.parse_args(argv)
     a._argv = argv

@@ -270,3 +270,13 @@ def test_cli_over_filled_cylinder_is_refused_before_any_work(tmp_path):
     assert r.returncode == 2 and "do not fit" in r.stderr and "fewer granules" in r.stderr, r.stderr
     lines = r.stderr.strip().splitlines()             # progress lines while building, then the error
     assert [l for l in lines if "error" in l] == lines[-1:] and "Traceback" not in r.stderr and not out.exists()
+
+
+def test_debug_works_before_and_after_the_subcommand(capsys):
+    """--debug shows the traceback of a failure wherever it stands on the command line."""
+    from dembpm import cli
+    from dembpm.errors import ParameterError
+    for argv in (["--debug", "spt", "--dt", "-1e-7"], ["spt", "--dt", "-1e-7", "--debug"]):
+        with pytest.raises(ParameterError, match="outside the accepted range"):
+            cli.main(argv)
+    assert cli.main(["spt", "--dt", "-1e-7"]) == 2 and "dembpm: error:" in capsys.readouterr().err
