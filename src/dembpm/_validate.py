@@ -163,11 +163,41 @@ def config_value(where: str, value, unit: str, lo, hi, typ: str):
     return float(value)
 
 
+def shown(path, most: int = 200) -> str:
+    """``repr(path)`` for an error line, cut in the middle beyond ``most`` characters (with the
+    length said), so that a mistyped multi-megabyte argument does not fill the terminal."""
+    r = repr(path)
+    if len(r) <= most:
+        return r
+    return f"{r[:most // 2]}…{r[-most // 2:]} ({len(str(path))} characters)"
+
+
+def _limit(name: str, default: int) -> int:
+    try:
+        return int(os.pathconf("/", name))
+    except (OSError, ValueError, AttributeError):
+        return default
+
+
+def path_limits(path: str, what: str) -> None:
+    """Refuse a path longer than the system accepts, or with a name longer than it accepts."""
+    full = os.fsencode(os.path.abspath(path))
+    path_max, name_max = _limit("PC_PATH_MAX", 4096), _limit("PC_NAME_MAX", 255)
+    if len(full) >= path_max:
+        raise ParameterError(f"{what} {shown(path)}: the path is {len(full)} bytes long, more than the {path_max - 1} "
+                             "this system accepts")
+    longest = max(full.split(os.fsencode(os.sep)), key=len)
+    if len(longest) > name_max:
+        raise ParameterError(f"{what} {shown(path)}: a name in it is {len(longest)} bytes long, more than the "
+                             f"{name_max} this system accepts")
+
+
 def writable_folder(path: str, what: str) -> None:
     """Refuse (ParameterError) an output folder that is a file or that cannot be created or
     written, before any work starts."""
+    path_limits(path, what)
     if os.path.exists(path) and not os.path.isdir(path):
-        raise ParameterError(f"{what} {path!r} is a file, not a folder: give a folder for the results")
+        raise ParameterError(f"{what} {shown(path)} is a file, not a folder: give a folder for the results")
     probe = path
     while not os.path.exists(probe):
         parent = os.path.dirname(os.path.abspath(probe))
@@ -175,21 +205,22 @@ def writable_folder(path: str, what: str) -> None:
             break
         probe = parent
     if not os.path.isdir(probe):
-        raise ParameterError(f"{what} {path!r}: {probe!r} is a file, so the folder cannot be created")
+        raise ParameterError(f"{what} {shown(path)}: {shown(probe)} is a file, so the folder cannot be created")
     if not os.access(probe, os.W_OK | os.X_OK):
-        raise ParameterError(f"{what} {path!r}: no permission to write in {probe!r} (choose a writable folder)")
+        raise ParameterError(f"{what} {shown(path)}: no permission to write in {shown(probe)} (choose a writable folder)")
 
 
 def writable_file(path: str, what: str) -> None:
     """Refuse (ParameterError) an output file whose folder does not exist or cannot be written, or
     that names a folder, before any work starts."""
+    path_limits(path, what)
     if os.path.isdir(path):
-        raise ParameterError(f"{what} {path!r} is a folder: give a file name")
+        raise ParameterError(f"{what} {shown(path)} is a folder: give a file name")
     if os.path.exists(path) and not os.path.isfile(path):
-        raise ParameterError(f"{what} {path!r} is not a regular file (a device, pipe or socket): dembpm writes "
+        raise ParameterError(f"{what} {shown(path)} is not a regular file (a device, pipe or socket): dembpm writes "
                              "its output only into regular files; give a file path")
     folder = os.path.dirname(os.path.realpath(path))
     if not os.path.isdir(folder):
-        raise ParameterError(f"{what} {path!r}: the folder {folder!r} does not exist (create it first)")
+        raise ParameterError(f"{what} {shown(path)}: the folder {shown(folder)} does not exist (create it first)")
     if not os.access(folder, os.W_OK | os.X_OK):
-        raise ParameterError(f"{what} {path!r}: no permission to write in {folder!r}")
+        raise ParameterError(f"{what} {shown(path)}: no permission to write in {shown(folder)}")

@@ -613,7 +613,7 @@ def main(argv=None) -> int:
         if isinstance(e, SimulationError):
             print(f"dembpm: error: {e} (while preparing the run; nothing was computed to keep)", file=sys.stderr)
         elif isinstance(e, OSError):
-            where = f" {e.filename!r}" if getattr(e, "filename", None) else ""
+            where = f" {V.shown(e.filename)}" if getattr(e, "filename", None) else ""
             print(f"dembpm: error: cannot write or read{where}: {e.strerror or e}", file=sys.stderr)
         else:
             print(f"dembpm: error: {type(e).__name__}: {e} (an internal error: please report it with the "

@@ -126,3 +126,17 @@ def test_no_paraview_frames_of_an_earlier_run_stay(tmp_path):
     (pv / "walls_00007.vtp").write_text("old")
     vtk.remove_stale(str(pv), 0)
     assert not pv.exists()
+
+
+@pytest.mark.parametrize("path, needle", [("a" * 5000, "the path is 5"), ("a/" * 3000, "the path is 6"),
+                                          ("b" * 300 + ".npz", "a name in it is 304 bytes long")])
+def test_an_absurd_output_path_gets_one_short_line(tmp_path, capsys, monkeypatch, path, needle):
+    """A path longer than the system takes (or with a name too long) is refused before any work,
+    in one line that shows the path cut short, not in full (and not as a crash)."""
+    monkeypatch.chdir(tmp_path)
+    flag = "--save" if path.endswith(".npz") else "--out"
+    args = ["agglomerate", "--preset", "LF", "--save", path] if flag == "--save" else ["spt", "--out", path]
+    rc = cli.main(args)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and needle in err[0] and "characters)" in err[0], err
+    assert len(err[0]) < 500 and os.listdir(tmp_path) == []

@@ -10,7 +10,7 @@ import stat
 import tempfile
 from typing import Callable
 
-from .._validate import ParameterError
+from .._validate import ParameterError, shown
 
 _KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
           (stat.S_ISFIFO, "a named pipe"), (stat.S_ISSOCK, "a socket"))
@@ -33,15 +33,9 @@ def target_of(path: str) -> str:
     points to.  ParameterError if that exists and is not a regular file."""
     what = not_a_regular_file(path)
     if what is not None:
-        raise ParameterError(f"{_short(path)} is {what}, not a file: dembpm writes its output only into "
+        raise ParameterError(f"{shown(path)} is {what}, not a file: dembpm writes its output only into "
                              "regular files (give a file path)")
     return os.path.realpath(path)
-
-
-def _short(path: str, most: int = 200) -> str:
-    """``path`` for an error line, cut in the middle beyond ``most`` characters."""
-    r = repr(path)
-    return r if len(r) <= most else f"{r[:most // 2]}…{r[-most // 2:]} ({len(path)} characters)"
 
 
 def _mode_for(target: str) -> int:
