@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import stat
 from typing import Any
 
 import numpy as np
@@ -192,6 +193,22 @@ def path_limits(path: str, what: str) -> None:
                              f"{name_max} this system accepts")
 
 
+_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISFIFO, "a named pipe"), (stat.S_ISSOCK, "a socket"))
+
+
+def not_a_regular_file(path: str) -> str | None:
+    """What ``path`` (a symbolic link followed) is if it exists and is not a regular file ("a
+    character device", …); None if it is a regular file or does not exist."""
+    try:
+        mode = os.stat(path).st_mode
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+    if stat.S_ISREG(mode):
+        return None
+    return next((what for test, what in _KINDS if test(mode)), "not a regular file")
+
+
 def writable_folder(path: str, what: str) -> None:
     """Refuse (ParameterError) an output folder that is a file or that cannot be created or
     written, before any work starts."""
@@ -216,9 +233,10 @@ def writable_file(path: str, what: str) -> None:
     path_limits(path, what)
     if os.path.isdir(path):
         raise ParameterError(f"{what} {shown(path)} is a folder: give a file name")
-    if os.path.exists(path) and not os.path.isfile(path):
-        raise ParameterError(f"{what} {shown(path)} is not a regular file (a device, pipe or socket): dembpm writes "
-                             "its output only into regular files; give a file path")
+    kind = not_a_regular_file(path)
+    if kind is not None:
+        raise ParameterError(f"{what} {shown(path)} is {kind}, not a regular file: dembpm writes its output only "
+                             "into regular files; give a file path")
     folder = os.path.dirname(os.path.realpath(path))
     if not os.path.isdir(folder):
         raise ParameterError(f"{what} {shown(path)}: the folder {shown(folder)} does not exist (create it first)")

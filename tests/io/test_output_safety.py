@@ -21,7 +21,7 @@ from dembpm.io.lock import NAME, FolderLock
 def test_a_pipe_at_the_output_path_is_refused_not_replaced(tmp_path):
     fifo = tmp_path / "pipe.txt"
     os.mkfifo(fifo)
-    with pytest.raises(ParameterError, match="is a named pipe, not a file"):
+    with pytest.raises(ParameterError, match="is a named pipe, not a regular file"):
         write_text(str(fifo), "x")
     assert stat.S_ISFIFO(os.stat(fifo).st_mode) and os.listdir(tmp_path) == ["pipe.txt"]   # no temporary left
 
@@ -35,7 +35,7 @@ def test_the_cli_refuses_a_pipe_before_any_work(tmp_path, capsys, args):
     _tiny_result().write(str(results))
     rc = cli.main([a.format(fifo=fifo, results=results) for a in args])
     err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and len(err) == 1 and "is not a regular file" in err[0] and str(fifo) in err[0], err
+    assert rc == 2 and len(err) == 1 and "is a named pipe, not a regular file" in err[0] and str(fifo) in err[0], err
     assert stat.S_ISFIFO(os.stat(fifo).st_mode)
 
 

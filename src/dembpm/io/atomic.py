@@ -10,30 +10,14 @@ import stat
 import tempfile
 from typing import Callable
 
-from .._validate import ParameterError, shown
-
-_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
-          (stat.S_ISFIFO, "a named pipe"), (stat.S_ISSOCK, "a socket"))
-
-
-def not_a_regular_file(path: str) -> str | None:
-    """What ``path`` (a symbolic link followed) is if it exists and is not a regular file ("a
-    character device", …); None if it is a regular file or does not exist."""
-    try:
-        mode = os.stat(path).st_mode
-    except (FileNotFoundError, NotADirectoryError):
-        return None
-    if stat.S_ISREG(mode):
-        return None
-    return next((what for test, what in _KINDS if test(mode)), "not a regular file")
-
+from .._validate import ParameterError, not_a_regular_file, shown
 
 def target_of(path: str) -> str:
     """The file that writing ``path`` replaces: ``path``, or the file a symbolic link there
     points to.  ParameterError if that exists and is not a regular file."""
     what = not_a_regular_file(path)
     if what is not None:
-        raise ParameterError(f"{shown(path)} is {what}, not a file: dembpm writes its output only into "
+        raise ParameterError(f"{shown(path)} is {what}, not a regular file: dembpm writes its output only into "
                              "regular files (give a file path)")
     return os.path.realpath(path)
 
