@@ -23,3 +23,31 @@ def pytest_sessionstart(session):
         return
     import factories
     factories.agglomerate_between_plates().run(5)
+
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def shared_granule(tmp_path_factory, worker_id):
+    """``shared_granule(name, seed=1, **generate_kw)``: ``generate(preset(name), seed, …)``, built
+    once per test session for all pytest-xdist workers (a template in the session's shared temporary
+    folder, written by the first worker to ask while the others wait on its lock, then loaded —
+    bit for bit the generated granule: tests/granules/test_agglomerate.py checks the round trip).
+    For tests that need *a* study granule; the tests of generation itself call ``generate``."""
+    import fcntl
+    from dembpm.granules.agglomerate import Agglomerate, generate
+    from dembpm.granules.presets import preset
+    base = tmp_path_factory.getbasetemp()
+    root = (base.parent if worker_id != "master" else base) / "shared_granules"
+    root.mkdir(exist_ok=True)
+
+    def get(name, seed=1, **kw):
+        key = "_".join([name, str(seed), *(f"{k}-{v}" for k, v in sorted(kw.items()))])
+        path = root / f"{key}.npz"
+        with open(root / f"{key}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if not path.exists():
+                generate(preset(name), seed=seed, **kw).save(str(path))
+            return Agglomerate.load(str(path))
+    return get

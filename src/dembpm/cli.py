@@ -592,6 +592,10 @@ def main(argv=None) -> int:
     argv = _negative_numbers(sys.argv[1:] if argv is None else list(argv))
     a = ap.parse_args(argv)
     a._argv = argv
+    import warnings
+    shown = warnings.showwarning
+    if not a.debug:                          # a warning is one line, as an error is (--debug: Python's form)
+        warnings.showwarning = _warning_line
     try:
         return a.func(a)
     except ParameterError as e:
@@ -619,6 +623,14 @@ def main(argv=None) -> int:
             print(f"dembpm: error: {type(e).__name__}: {e} (an internal error: please report it with the "
                   "output of --debug)", file=sys.stderr)
         return 1
+    finally:
+        warnings.showwarning = shown
+
+
+def _warning_line(message, category, filename, lineno, file=None, line=None) -> None:
+    """A Python warning as the CLI shows it: ``dembpm: warning: …`` on one line of stderr."""
+    text = " ".join(str(message).split())
+    print(f"dembpm: warning: {text}", file=file or sys.stderr)
 
 
 if __name__ == "__main__":

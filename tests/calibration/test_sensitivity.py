@@ -47,6 +47,9 @@ def test_one_at_a_time_bad_input(tmp_path):
         one_at_a_time(ev, BASE, factor=1.0)
     with pytest.raises(ParameterError, match="every parameter"):
         one_at_a_time(ev, {"E": 1e9})
+    for bad in (-5e8, 0.0):                      # ×/÷ a factor needs a positive value (was: math domain error)
+        with pytest.raises(ParameterError, match=r"base point: E = .* Pa must be > 0"):
+            one_at_a_time(ev, {**BASE, "E": bad})
 
 
 def test_morris_recovers_known_elementary_effects(tmp_path):

@@ -30,7 +30,7 @@ SMALL = preset("LF", **{"structure.outer_diameter": 1.0e-3, "structure.packing":
 SPACE = ParameterSpace([Parameter("E_poraver", "core_youngs_modulus", 2e8, 2e9, "Pa", log=True),
                         Parameter("eb_poraver_poraver", "bond.core-core.breakage_strain", 1e-3, 1e-2, log=True)])
 TRUTH = {"E_poraver": 5e8, "eb_poraver_poraver": 0.0033}
-SETTINGS = dict(seed=1, velocity=0.05, outputs=100, max_strain=0.35, post_crush="raw", max_dt=None)
+SETTINGS = dict(seed=1, velocity=0.1, outputs=100, max_strain=0.35, post_crush="raw", max_dt=None)
 
 
 @pytest.fixture(scope="module")
@@ -85,12 +85,14 @@ def test_stored_runs_are_rescored_for_a_new_target(target, tmp_path):
 def test_synthetic_recovery(target, tmp_path):
     """The PSO recovers the parameters of a synthetic target: E within 5 %; the breakage strain
     within 15 % and better than a 10 % error of it at the true E.  (This 41-sphere granule's
-    crushing point is chaotic at the level of rounding: a punch velocity one ulp higher or lower
-    moved its crushing force from 4.52 N to 4.16 N or 4.42 N, and taking each body's contact
-    torque from its summed contacts (rounding only) gives 3.76 N — so the objective along ε_b is rugged at the 0.1–0.5 N²
-    level within ±15 % of the truth (at the true E: J = 0, 0.78 and 0.49 at ∓1 %, 0.12 at −10 %,
-    1.57 at +10 %) and its ε_b is identifiable to ~15 %, not better; the swarm ends at 507 MPa,
-    0.00294 (−10.9 %), J = 0.050 N²; measured 2026-12-21.)"""
+    crushing point is chaotic at the level of rounding: at 0.05 m/s a punch velocity one ulp
+    higher or lower moved its crushing force from 4.52 N to 4.16 N or 4.42 N — so the objective
+    along ε_b is rugged at the 0.1–0.5 N² level within ±15 % of the truth and ε_b is identifiable
+    to ~15 %, not better.  At the 0.1 m/s of these tests (half the steps of 0.05 m/s; crushing
+    force 3.90 N at 0.166 mm), at the true E: J = 0.079 and 0.23 N² at ε_b ∓1 %, 0.34 at −10 %,
+    0.42 at +10 %; at the true ε_b: 0.40 at E −5 %, 1.15 at +5 %; the swarm (20 × 30 iterations)
+    ends at 500.9 MPa, 0.003221 (−2.4 %), J = 0.041 N² in 76 s on 2 workers; measured
+    2026-12-22.)"""
     pr = SPTProblem(SMALL, SPACE, target, **SETTINGS)
     with local_executor(2) as ex:
         res = calibrate(Evaluator(pr, ex, tmp_path / "e.sqlite"), PSOOptions(max_iterations=30), seed=3)

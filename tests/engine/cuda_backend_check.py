@@ -73,18 +73,24 @@ def _pulled_bond(backend):
     return s
 
 
+#: a breakage strain below the preset's, so that bonds break within the first hundred steps (the
+#: CUDA simulator runs each device thread as a Python thread: every step counts)
+EARLY = {"bond.core-core.breakage_strain": 0.0015}
+
+
 def case_granule():
-    return compare(*both(lambda be: small_granule_between_plates(punch_speed=8.0, backend=be), 200, 100))
+    return compare(*both(lambda be: small_granule_between_plates(punch_speed=8.0, overrides=EARLY, backend=be),
+                         100, 50))
 
 
 def case_blocks():
     """216 touching spheres in several particle blocks and bond blocks: both backends gather
     each particle's loads in the same order whatever the blocks (the same gather_loads)."""
     make = lambda be: F.bonded_cluster(n_side=6, seed=2, velocity_scale=0.05, backend=be)   # noqa: E731
-    a, b = both(make, 30, 15)
+    a, b = both(make, 12, 6)
     out = compare(a, b)
     c = make("cuda")
-    c.run(30, 15)
+    c.run(12, 6)
     out["repeat_bitwise"] = all(np.array_equal(getattr(b, k), getattr(c, k)) for k in STATE)
     out["blocks"] = a.block_count
     return out
@@ -153,17 +159,17 @@ def case_batch():
     """Three granules (other seeds, punch speeds, breakage strain) advanced together on the
     device, to different end steps, against each run alone on the CPU."""
     from dembpm.engine.batch import Batch
-    spec = [dict(seed=1, punch_speed=8.0), dict(seed=2, punch_speed=5.0),
-            dict(seed=3, punch_speed=8.0, overrides={"bond.core-core.breakage_strain": 0.005})]
-    targets = [120, 80, 100]
+    spec = [dict(seed=1, punch_speed=8.0, overrides=EARLY), dict(seed=2, punch_speed=5.0, overrides=EARLY),
+            dict(seed=3, punch_speed=8.0, overrides={"bond.core-core.breakage_strain": 0.0025})]
+    targets = [70, 40, 50]
     alone = []
     for kw, t in zip(spec, targets):
         s = small_granule_between_plates(**kw)
-        s.run(t, 40)
+        s.run(t, 20)
         alone.append(s)
     members = [small_granule_between_plates(**kw) for kw in spec]
     seen = []
-    Batch(members, backend="cuda").run_to(targets, 40, lambda k, sim, out: seen.append((k, out.step)))
+    Batch(members, backend="cuda").run_to(targets, 20, lambda k, sim, out: seen.append((k, out.step)))
     out = {"members": [compare(a, b) for a, b in zip(alone, members)], "steps": [m.step for m in members],
            "records": seen}
     return out

@@ -88,7 +88,7 @@ def test_bonded_granule_between_plates_bitwise(cases):
     neighbour rebuilds on the device with the buffers grown from nothing."""
     r = cases["granule"]
     assert_bitwise(r)
-    assert r["broken"][0] == r["broken"][1] >= 3
+    assert r["broken"][0] == r["broken"][1] >= 10
     assert r["rebuilds"][0] >= 5
     assert r["device_bytes"]["total"] > 0
 
@@ -113,7 +113,7 @@ def test_batch_of_three_equals_each_run_alone(cases):
     different end steps: each member ends as its run alone on the CPU (here bit for bit: one
     block each); outputs at the shared interval and at each member's own end."""
     r = cases["batch"]
-    assert r["steps"] == [120, 80, 100]
+    assert r["steps"] == [70, 40, 50]
     for m in r["members"]:
         for k in STATE:
             assert m[k][0], (k, m[k])
@@ -121,8 +121,9 @@ def test_batch_of_three_equals_each_run_alone(cases):
         assert m["outputs"][0] == m["outputs"][1]
     assert sum(m["broken"][0] for m in r["members"]) > 0
     rec = [tuple(x) for x in r["records"]]
-    assert rec.count((2, 100)) == 1 and (1, 80) in rec and (0, 120) in rec
-    assert [s for k, s in rec if k == 1] == [40, 80]
+    assert rec.count((2, 50)) == 1 and (1, 40) in rec and (0, 70) in rec
+    assert [s for k, s in rec if k == 1] == [20, 40]
+    assert [s for k, s in rec if k == 0] == [20, 40, 60, 70]          # the interval's, then its own end
 
 
 @pytest.mark.slow

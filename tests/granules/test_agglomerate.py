@@ -11,13 +11,13 @@ from dembpm.granules.presets import preset
 
 
 @pytest.fixture(scope="module")
-def lf():
-    return generate(preset("LF"), seed=1)
+def lf(shared_granule):
+    return shared_granule("LF")             # generate(preset("LF"), seed=1), once per session
 
 
 @pytest.fixture(scope="module")
-def hf():
-    return generate(preset("HF-A"), seed=1)
+def hf(shared_granule):
+    return shared_granule("HF-A")
 
 
 def test_table1_lf_counts(lf):

@@ -63,9 +63,9 @@ def test_cli_spt_on_the_musen_scene(tmp_path):
 
 
 @pytest.mark.parametrize("name", ["LF", "HF-A"])
-def test_a_granule_through_musen_text_and_back(name, tmp_path):
+def test_a_granule_through_musen_text_and_back(name, tmp_path, shared_granule):
     p = preset(name)
-    g = generate(p, seed=1)
+    g = shared_granule(name)                                       # generate(p, seed=1)
     f = str(tmp_path / "g.txt")
     from dembpm.granules.external import save_granule
     save_granule(f, g, p)

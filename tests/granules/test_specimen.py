@@ -3,7 +3,6 @@ import numpy as np
 import pytest
 
 from dembpm import ParameterError
-from dembpm.granules.agglomerate import generate
 from dembpm.granules.presets import preset
 from dembpm.scenarios.setup import simulation
 from dembpm.granules import specimen
@@ -11,9 +10,8 @@ from dembpm.granules.specimen import BASE_WALL, PUNCH_WALL, build_specimen, cyli
 
 
 @pytest.fixture(scope="module")
-def lf():
-    p = preset("LF")
-    return p, generate(p, seed=1)
+def lf(shared_granule):
+    return preset("LF"), shared_granule("LF")              # generate(preset("LF"), seed=1)
 
 
 def inside(spec):

@@ -119,3 +119,17 @@ def test_a_forged_checkpoint_with_a_valid_digest_fails_the_consistency_check(che
     p = str(tmp_path / "forged.npz")
     runner.save_checkpoint(state, p)                 # written by dembpm: its digest matches
     _refused(p, needle)
+
+
+def test_every_array_of_the_simulation_is_checked(checkpoints, tmp_path):
+    """Each array the simulation holds, turned into text (a kind no kernel takes), is refused on
+    loading: no array escapes the consistency check (a new one must be added to it)."""
+    state = runner.load_checkpoint(checkpoints[4])
+    names = [k for k, v in vars(state["sim"]).items() if isinstance(v, np.ndarray)]
+    assert len(names) > 60 and "_wp0" in names and "gravity" in names
+    for name in names:
+        again = runner.load_checkpoint(checkpoints[4])
+        setattr(again["sim"], name, getattr(again["sim"], name).astype("U3"))
+        p = str(tmp_path / f"forged{name}.npz")
+        runner.save_checkpoint(again, p)
+        _refused(p, name.lstrip("_"))

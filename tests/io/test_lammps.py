@@ -4,16 +4,14 @@ import numpy as np
 import pytest
 
 from dembpm.errors import ParameterError
-from dembpm.granules.agglomerate import generate
 from dembpm.granules.external import load_granule, save_granule, to_lammps
 from dembpm.granules.presets import preset
 from dembpm.io import lammps
 
 
 @pytest.fixture(scope="module")
-def hf():
-    p = preset("HF-A")
-    return p, generate(p, seed=1)
+def hf(shared_granule):
+    return preset("HF-A"), shared_granule("HF-A")          # generate(preset("HF-A"), seed=1)
 
 
 def test_a_granule_out_and_back_is_exact(hf, tmp_path):

@@ -62,6 +62,7 @@ def test_round_trip_is_exact(tmp_path):
 
 
 SPHERE = "0 {id} 1 1 5 0.000125 0.000125 23 P 24 0 1e+300 2 0 12 {x} 0 0 15 0 0 0"
+COMPOUNDS = "32 P Poraver 0 792.4\n32 B Bond"
 
 
 def _file(tmp_path, *lines):
@@ -73,7 +74,7 @@ def _file(tmp_path, *lines):
 def test_skipped_tags_are_named_and_kept_lines_written_back(tmp_path):
     p = _file(tmp_path, SPHERE.format(id=0, x=0.0) + " 18 2.5 20 1 2 3", SPHERE.format(id=1, x=3e-4),
               "0 2 1 9 5 0 1 0.00025 0.0003 23 B 24 0 1e+300 2 0 12 1 2 3 43 0",
-              "99 something new", "34 MIX Mix 0 P 0.00025 0.00025 1", "32 P Poraver 0 792.4 7 5e8")
+              "99 something new", "34 MIX Mix 0 P 0.00025 0.00025 1", "32 P Poraver 0 792.4 7 5e8", "32 B Bond")
     with pytest.warns(UserWarning) as rec:
         sc = musen.read(p)
     msg = str(rec[0].message)
@@ -99,10 +100,10 @@ def test_malformed_lines_are_refused_with_their_number(tmp_path, bad, needle):
 
 
 def test_inconsistent_scenes_are_refused(tmp_path):
-    two = [SPHERE.format(id=0, x=0.0), SPHERE.format(id=1, x=3e-4)]
+    two = [SPHERE.format(id=0, x=0.0), SPHERE.format(id=1, x=3e-4), COMPOUNDS]
     with pytest.raises(ParameterError, match="line 2: object id 0 is used twice"):
-        musen.read(_file(tmp_path, SPHERE.format(id=0, x=0.0), SPHERE.format(id=0, x=1e-3)), warn=False)
-    with pytest.raises(ParameterError, match="line 3: bond 2 joins particle 7"):
+        musen.read(_file(tmp_path, SPHERE.format(id=0, x=0.0), SPHERE.format(id=0, x=1e-3), COMPOUNDS), warn=False)
+    with pytest.raises(ParameterError, match="line 5: bond 2 joins particle 7"):
         musen.read(_file(tmp_path, *two, "0 2 1 9 5 0 7 0.00025 0.0003 23 B 24 0 1e+300 2 0"), warn=False)
     with pytest.raises(ParameterError, match="lists wall id"):
         musen.read(_file(tmp_path, *two, "25 Punch K 0 0 0 0 0", "26 0 0", "27 1 99"), warn=False)

@@ -235,6 +235,7 @@ def test_cli_unstable_run_keeps_what_it_computed(tmp_path):
     # refused once the granule is built and the time step known: the folder the run had locked goes again
     (["spt", "--dt", "1e-30", "--max-strain", "0.01", "--out", "NOCKPT/new/run"], "accepted: give a larger --dt"),
     (["spt", "--velocity", "1e4", "--max-strain", "0.01"], "more than its whole travel"),
+    (["spt", "--outputs", "1000000000000", "--max-strain", "0.01"], "is more than the run's"),
 ])
 def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(args, needle, tmp_path, capsys, monkeypatch):
     from dembpm import cli

@@ -12,9 +12,9 @@ from dembpm.granules.presets import preset
 from dembpm.scenarios.release import settle
 
 
-def _release_bounds(name, steps=20000):
+def _release_bounds(get, name, steps=20000):
     p = preset(name)
-    g = generate(p, seed=1)
+    g = get(name)                                                        # generate(p, seed=1)
     assert g.relax == "force-biased"
     r = settle(g, p, steps=steps, dt=5e-8)
     assert abs(r["diameter_m"] / r["nominal_diameter_m"] - 1) <= 0.02     # as generated
@@ -23,16 +23,16 @@ def _release_bounds(name, steps=20000):
     return r
 
 
-def test_study_lf_granule_survives_release():
-    r = _release_bounds("LF")
+def test_study_lf_granule_survives_release(shared_granule):
+    r = _release_bounds(shared_granule, "LF")
     assert r["broken_bonds"] == 0 and r["diameter_change_rel"] < 0.005     # measured 0 and 0.12 %
     assert r["overlap_mean_rel"] > 0.5 * r["overlap_mean_rel_start"]      # it stays pre-stressed
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["HF-A", "uncoated"])
-def test_study_granules_survive_release(name):
-    _release_bounds(name)
+def test_study_granules_survive_release(name, shared_granule):
+    _release_bounds(shared_granule, name)
 
 
 def test_free_relaxed_lf_granule_stays_intact():
@@ -56,7 +56,7 @@ def test_free_relaxed_hf_granule_stays_intact():
     assert r["broken_bonds"] == 0 and r["micro_crack_events"] == 0
 
 
-def test_template_at_rest_keeps_its_bonds_and_no_longer_swells():
+def test_template_at_rest_keeps_its_bonds_and_no_longer_swells(shared_granule):
     """(44d): the LF granule after 2 ms of release, taken at rest, keeps every bond and its L0 as
     generated, is centred, and left free again barely moves (the release's swelling and ringing
     are behind it)."""
@@ -64,7 +64,7 @@ def test_template_at_rest_keeps_its_bonds_and_no_longer_swells():
     from dembpm.scenarios.release import at_rest
     from dembpm.scenarios.setup import simulation
     p = preset("LF")
-    g = generate(p, seed=1)
+    g = shared_granule("LF")                                             # generate(p, seed=1)
     rest, rep = at_rest(g, p)
     assert rep["broken_bonds"] == 0 and rest.n_bonds == g.n_bonds
     assert np.array_equal(rest.bond_length, g.bond_length) and np.array_equal(rest.bond_i, g.bond_i)

@@ -45,15 +45,15 @@ def test_spt_files_read_back(spt_result):
 
 
 def test_small_mpt(tmp_path):
-    m = MPT("LF", n_agglomerates=20, cylinder_diameter=10e-3, height=5e-3, velocity=0.5, displacement=2e-3,
+    m = MPT("LF", n_agglomerates=8, cylinder_diameter=7e-3, height=4e-3, velocity=0.5, displacement=1.5e-3,
             threshold=5.0, seed=2, outputs=40)
     r = m.run()
     s = r.summary
-    assert s["n_agglomerates"] == 20 and s["n_particles"] == 20 * 485
+    assert s["n_agglomerates"] == 8 and s["n_particles"] == 8 * 485
     assert np.isfinite(s["threshold_displacement_m"]) and s["threshold_bed_height_m"] < s["initial_bed_height_m"]
     k = np.nonzero(np.isfinite(r.series["strain"]))[0][0]
     assert r.series["punch_force_N"][k] >= 5.0 and r.series["strain"][k] == 0.0
-    assert r.series["stress_Pa"][k] == pytest.approx(r.series["punch_force_N"][k] / (np.pi * 0.005 ** 2))
+    assert r.series["stress_Pa"][k] == pytest.approx(r.series["punch_force_N"][k] / (np.pi * 0.0035 ** 2))
     r.write(str(tmp_path))
     assert Result.read(str(tmp_path)).kind == "MPT"
 
@@ -204,3 +204,24 @@ def test_poured_bed_settles_before_the_punch_moves(pour):
     res = m.result(st)
     assert res.series["displacement_m"][-1] == pytest.approx(0.05e-3, rel=0.05)
     assert res.summary["specimen"]["poured"]["bed_height_m"] == top
+
+
+def test_suspect_runs_warn_in_the_summary():
+    """A granule without bonds, and a punch that moves more than 1 % of a sphere radius per step,
+    run (their results can be computed) but say so in summary.json's warnings; a sound run does not."""
+    import dataclasses
+    from dembpm.granules.agglomerate import generate
+    from dembpm.granules.presets import preset
+    small = preset("LF", **{"structure.outer_diameter": 1.0e-3, "structure.packing": "free"})
+    g = generate(small, seed=1)
+    none = np.zeros(0, np.int64)
+    loose = dataclasses.replace(g, bond_i=none, bond_j=none, bond_type=none, bond_diameter=np.zeros(0),
+                                bond_length=np.zeros(0))
+    sound = SPT(small, granule=g, velocity=0.5, max_strain=0.05, outputs=10).run().summary
+    assert not [w for w in sound["warnings"] if "no bonds" in w or "per time step" in w], sound["warnings"]
+    r = SPT(small, granule=loose, velocity=0.5, max_strain=0.05, outputs=10).run().summary
+    assert r["n_bonds"] == 0 and any("the granule has no bonds" in w for w in r["warnings"]), r["warnings"]
+    fast = SPT(small, granule=g, velocity=20.0, max_strain=0.05, outputs=2).run().summary
+    rel = 20.0 * fast["dt_s"] / float(g.radius.min())
+    assert rel > 0.01 and any(f"{100 * rel:.3g} % of the smallest sphere radius per time step" in w
+                              for w in fast["warnings"]), fast["warnings"]

@@ -59,6 +59,10 @@ def one_at_a_time(evaluator: Evaluator, base: dict, factor: float = 10.0, thresh
     if missing:
         raise ParameterError(f"base point must give every parameter: {space.names}; missing {missing}")
     base = {n: space[n].check(base[n], "base point: ") for n in space.names}
+    for n, v in base.items():
+        if not v > 0.0:
+            raise ParameterError(f"base point: {n} = {v!r} {space[n].unit} must be > 0: the one-at-a-time rule "
+                                 f"multiplies and divides each value by the factor ({factor:g})")
     points, labels = [dict(base)], [("base", "", 1.0)]
     for p in space:
         for direction, m in (("x", factor), ("/", 1.0 / factor)):

@@ -81,8 +81,14 @@ def check_state(sim) -> None:
     nw = wkind.shape[0]
     _within("wkind", wkind, 0, 2)
     _within("wmat", _array(sim, "_wmat", np.int32, (nw,)), 0, nmat)
-    for name in ("_wp", "_wa", "_wref", "_wv", "_wf_last", "_wf_sum"):
+    for name in ("_wp", "_wp0", "_wa", "_wref", "_wv", "_wf_last", "_wf_sum"):
         _array(sim, name, np.float64, (nw, 3))
+    _array(sim, "gravity", np.float64, (3,))
+    dom = getattr(sim, "domain", None)
+    if (not isinstance(dom, tuple) or len(dom) != 2
+            or not all(isinstance(c, np.ndarray) and c.shape == (3,) and c.dtype == np.float64 for c in dom)
+            or not np.all(np.isfinite(dom[0]) & np.isfinite(dom[1]) & (dom[0] < dom[1]))):
+        raise StateError("domain is not two finite corners (lo < hi) of 3 numbers")
     _array(sim, "_wr", np.float64, (nw,))
     sn = _array(sim, "_sn", np.int32, (nw,))
     st = _array(sim, "_st", np.float64, (nw, None))

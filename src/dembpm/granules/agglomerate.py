@@ -26,6 +26,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import zipfile
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +35,7 @@ from scipy.spatial import cKDTree
 from .. import _validate as V
 from ..engine.simulation import Bonds, Particles
 from ..io.atomic import atomic_write
+from . import checks
 from .bonds import gap_window_pairs
 from .force_biased import force_biased
 from .packing import pack_sphere, particle_count, relax
@@ -129,12 +131,33 @@ class Agglomerate:
 
     @classmethod
     def load(cls, path: str) -> "Agglomerate":
-        with np.load(path, allow_pickle=False) as z:
-            meta = json.loads(str(z["meta"]))
-            if meta.get("format") != FORMAT:
-                raise V.ParameterError(f"{path}: not a dembpm agglomerate template (format {meta.get('format')!r})")
-            return cls(z["position"], z["radius"], z["material"], z["bond_i"], z["bond_j"], z["bond_type"],
-                       z["bond_diameter"], z["bond_length"], meta["preset"], meta["seed"], meta["relax"])
+        """The template written by :meth:`save`, its arrays checked (kinds, shapes, ranges, bond ends:
+        :mod:`dembpm.granules.checks`); anything else is one :class:`ParameterError` naming the file."""
+        what = "not a readable dembpm agglomerate template (.npz)"
+        try:
+            with open(path, "rb") as fh:
+                z = np.load(fh, allow_pickle=False)
+                if not isinstance(z, np.lib.npyio.NpzFile):
+                    raise V.ParameterError(f"{path}: {what}: a single array, not an .npz archive")
+                with z:
+                    if "meta" not in z.files:
+                        raise V.ParameterError(f"{path}: {what}: no 'meta' entry")
+                    meta = json.loads(str(z["meta"]))
+                    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+                        raise V.ParameterError(f"{path}: not a dembpm agglomerate template (format "
+                                               f"{meta.get('format') if isinstance(meta, dict) else None!r})")
+                    a = checks.arrays(path, {n: z[n] for n, *_ in checks.ARRAYS if n in z.files})
+        except V.ParameterError:
+            raise
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
+            raise V.ParameterError(f"{path}: {what}: {type(e).__name__}: {e}"[:400]) from None
+        labels = {k: meta.get(k) for k in ("preset", "seed", "relax")}
+        if not (isinstance(labels["preset"], str) and isinstance(labels["relax"], str)
+                and isinstance(labels["seed"], int) and not isinstance(labels["seed"], bool)):
+            raise V.ParameterError(f"{path}: its 'meta' entry must give preset and relax as text and seed as an "
+                                   f"integer, got {labels}"[:400])
+        checks.check(path, **a)
+        return cls(**a, **labels)
 
 
 def make_bonds(position, radius, material, preset: Preset):

@@ -23,6 +23,7 @@ import numpy as np
 
 from .. import _validate as V
 from ..io import lammps, musen
+from . import checks
 from .agglomerate import Agglomerate
 from .presets import Preset
 
@@ -31,15 +32,13 @@ LAMMPS_SUFFIX = ".data"
 
 
 def load_granule(path: str, preset: Preset) -> Agglomerate:
-    """A granule template from ``path``: a dembpm ``.npz`` template, else a MUSEN text scene."""
+    """A granule template from ``path``: a dembpm ``.npz`` template, a LAMMPS ``.data`` file (either
+    suffix in any case), else a MUSEN text scene; its values checked (:func:`checked`)."""
     if not os.path.isfile(path):
         raise V.ParameterError(f"--granule {path!r}: no such file (a dembpm .npz template or a MUSEN text scene)")
-    if path.endswith(TEMPLATE_SUFFIX):
-        try:
-            return Agglomerate.load(path)
-        except (OSError, ValueError, KeyError) as e:
-            raise V.ParameterError(f"{path}: not a readable dembpm template: {e}") from None
-    if path.endswith(LAMMPS_SUFFIX):
+    if path.lower().endswith(TEMPLATE_SUFFIX):
+        return Agglomerate.load(path)
+    if path.lower().endswith(LAMMPS_SUFFIX):
         return from_lammps(lammps.read(path), preset, path)
     return from_musen(musen.read(path), preset, path)
 
@@ -75,7 +74,13 @@ def from_musen(scene: musen.Scene, preset: Preset, path: str = "scene") -> Agglo
     bi = np.array([index[int(i)] for i in scene.bond_left[live]], np.int64)
     bj = np.array([index[int(i)] for i in scene.bond_right[live]], np.int64)
     btype = (material[bi] + material[bj]).astype(np.int64)   # 0 core-core, 1 core-coating, 2 coating-coating
-    x = scene.position - scene.position.mean(axis=0)
+    with np.errstate(all="ignore"):                 # non-finite values are refused by the checks, by line
+        x = scene.position - scene.position.mean(axis=0)
+    lines, blines, bid = scene.sphere_line, scene.bond_line[live], scene.bond_id[live]
+    lined = len(lines) == len(x) and len(blines) == len(bi)
+    checks.check(path, scene.position, scene.radius, material, bi, bj, btype, scene.bond_diameter[live],
+                 scene.bond_length[live], (lambda k: f"line {lines[k]} (sphere {scene.sphere_id[k]})") if lined else None,
+                 (lambda k: f"line {blines[k]} (bond {bid[k]})") if lined else None, scene.sphere_id)
     return Agglomerate(x, scene.radius.copy(), material, bi, bj, btype, scene.bond_diameter[live].copy(),
                        scene.bond_length[live].copy(), preset=preset.name, seed=0, relax="musen")
 
@@ -184,17 +189,24 @@ def from_lammps(data: lammps.Data, preset: Preset, path: str = "data file") -> A
         raise V.ParameterError(f"{path}: bond types must be 1..{len(types)} ({', '.join(types)}) for preset "
                                f"{preset.name}")
     diam = np.array([preset.bonds[types[t]].diameter for t in bt], float)
-    x = data.position - data.position.mean(axis=0)
+    with np.errstate(all="ignore"):                 # non-finite values are refused by the checks, by element
+        x = data.position - data.position.mean(axis=0)
+        length = data.bond_lengths()
+    lined = len(data.atom_line) == len(data.atom_id) and len(data.bond_line) == len(data.bond_id)
+    checks.check(path, data.position, 0.5 * data.diameter, material, bi, bj, bt, diam, length,
+                 (lambda k: f"line {int(data.atom_line[k])} (atom {int(data.atom_id[k])})") if lined else None,
+                 (lambda k: f"line {int(data.bond_line[k])} (bond {int(data.bond_id[k])})") if lined else None,
+                 data.atom_id)
     return Agglomerate(x, 0.5 * data.diameter, material.astype(np.int64), bi, bj, bt.astype(np.int64), diam,
-                       data.bond_lengths(), preset=preset.name, seed=0, relax="lammps")
+                       length, preset=preset.name, seed=0, relax="lammps")
 
 
 def save_granule(path: str, granule: Agglomerate, preset: Preset) -> str:
     """Write a granule: ``.npz`` (dembpm template), ``.data`` (LAMMPS bpm/sphere) or anything else
     as a MUSEN text scene."""
-    if path.endswith(TEMPLATE_SUFFIX):
+    if path.lower().endswith(TEMPLATE_SUFFIX):
         return granule.save(path)
-    if path.endswith(LAMMPS_SUFFIX):
+    if path.lower().endswith(LAMMPS_SUFFIX):
         return lammps.write(path, to_lammps(granule, preset))
     return musen.write(path, to_musen(granule, preset))
 
@@ -370,7 +382,7 @@ def load_external(path: str, preset: Preset, *, plates: str = "preset", material
         if v not in SOURCES:
             raise V.ParameterError(f"{what} = {v!r} must be one of {SOURCES}")
     if "scene" in (plates, materials):
-        if path.endswith(TEMPLATE_SUFFIX) or path.endswith(LAMMPS_SUFFIX):
+        if path.lower().endswith((TEMPLATE_SUFFIX, LAMMPS_SUFFIX)):
             raise V.ParameterError(f"--scene-{'plates' if plates == 'scene' else 'materials'}: {path} is not a "
                                    "MUSEN text scene (a .npz template or a LAMMPS data file has neither plates nor "
                                    "compounds)")

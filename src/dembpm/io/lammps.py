@@ -46,6 +46,8 @@ class Data:
     n_bond_types: int = 1
     comment: str = ""
     skipped: list = field(default_factory=list)
+    atom_line: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))   # file line of each (read only)
+    bond_line: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     def bond_lengths(self) -> np.ndarray:
         """Centre distances of the bonded atoms at the file's positions [m] (LAMMPS's r0)."""
@@ -103,6 +105,8 @@ def read(path: str, warn: bool = True) -> Data:
                 out.append(kind(tok))
             except ValueError:
                 fail(k, f"{tok!r} is not {'an integer' if kind is int else 'a number'}")
+            if kind is int and abs(out[-1]) > 2 ** 62:
+                fail(k, f"{tok!r}: an id or count beyond 2^62")
         return out
 
     d = Data(comment=lines[0])
@@ -153,6 +157,7 @@ def read(path: str, warn: bool = True) -> Data:
     d.diameter = a[:, 3].astype(float)
     d.density = a[:, 4].astype(float)
     d.position = a[:, 5:8].astype(float)
+    d.atom_line = np.array([k + 1 for k, _ in rows["Atoms"]], np.int64)
     if len(set(d.atom_id.tolist())) != len(d.atom_id):
         raise ParameterError(f"{path}: atom ids are not unique")
     index = {int(i): j for j, i in enumerate(d.atom_id)}
@@ -170,6 +175,7 @@ def read(path: str, warn: bool = True) -> Data:
                              f"{len(bonds)}")
     b = np.array(bonds, np.int64).reshape(len(bonds), 4)
     d.bond_id, d.bond_type, d.bond_atoms = b[:, 0].copy(), b[:, 1].copy(), b[:, 2:4].copy()
+    d.bond_line = np.array([k + 1 for k, _ in rows["Bonds"]], np.int64)
     for (k, _), ends in zip(rows["Bonds"], d.bond_atoms):
         for e in ends:
             if int(e) not in index:

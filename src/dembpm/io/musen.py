@@ -77,13 +77,23 @@ class Geometry:
         m = self.motion
         if len(m) < 2 or m[0] == "0":
             return []
-        n = int(m[1])
-        vals = [float(x) for x in m[2:]]
-        if len(vals) != 11 * n:
-            raise ParameterError(f"geometry {self.name!r}: motion has {len(vals)} values, expected 11 per interval")
+        try:
+            n = int(m[1])
+            vals = [float(x) for x in m[2:]]
+        except ValueError:
+            raise ParameterError(f"geometry {self.name!r}: its motion (26) line is '26 1 N' and 11 numbers per "
+                                 f"interval, not {' '.join(m)[:80]!r}") from None
+        if n < 0 or len(vals) != 11 * n:
+            raise ParameterError(f"geometry {self.name!r}: motion has {len(vals)} values for {n} interval(s), "
+                                 "expected 11 per interval")
+        if not all(math.isfinite(v) or abs(v) == math.inf and k % 11 == 1 for k, v in enumerate(vals)):
+            raise ParameterError(f"geometry {self.name!r}: its motion has values that are not finite numbers")
         out = []
         for k in range(n):
             v = vals[11 * k:11 * (k + 1)]
+            if not v[0] <= v[1]:
+                raise ParameterError(f"geometry {self.name!r}: motion interval {k + 1} ends ({v[1]!r} s) before it "
+                                     f"begins ({v[0]!r} s)")
             out.append((v[0], v[1], tuple(v[2:5]), tuple(v[5:8]), tuple(v[8:11])))
         return out
 
@@ -119,6 +129,8 @@ class Scene:
     domain: tuple | None = None
     verbatim: list = field(default_factory=list)       # scene lines kept as read (tokens)
     skipped: list = field(default_factory=list)        # what the reader dropped, in words
+    sphere_line: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))   # file line of each (read only)
+    bond_line: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     @property
     def n_spheres(self) -> int:
@@ -164,6 +176,8 @@ class _Line:
                 out.append(kind(tok))
             except ValueError:
                 self.fail(f"{tok!r} is not {'an integer' if kind is int else 'a number'}")
+            if kind is int and abs(out[-1]) > 2 ** 62:
+                self.fail(f"{tok!r}: an id, tag or count beyond 2^62")
         self.k += n
         return out
 
@@ -195,7 +209,11 @@ def _pairs(line, start, what):
 def read(path: str, warn: bool = True) -> Scene:
     """The scene in a MUSEN text file (see the module docstring).  ``warn``: one warning listing
     what was skipped (also in ``Scene.skipped``)."""
-    lines = read_text(path, "a MUSEN text scene").splitlines()
+    raw = read_text(path, "a MUSEN text scene")
+    lines = raw.splitlines()
+    if lines and not raw.endswith(("\n", "\r")) and lines[-1].strip():
+        raise ParameterError(f"{path}: line {len(lines)}: the last line has no line break: the file seems cut short "
+                             "(MUSEN ends every line with one; add it if the line is complete)")
     sph, bnd, wal = [], [], []
     sc = Scene()
     dropped_tags, dropped_types, later_times, times = set(), set(), 0, set()
@@ -269,12 +287,17 @@ def read(path: str, warn: bool = True) -> Scene:
             if not sc.geometries:
                 line.fail("a motion line (26) before any geometry (25)")
             sc.geometries[-1].motion = tokens[1:]
-            sc.geometries[-1].velocity_intervals()
+            try:
+                sc.geometries[-1].velocity_intervals()
+            except ParameterError as e:
+                line.fail(str(e))
         elif tag == 27:
             if not sc.geometries:
                 line.fail("a wall list (27) before any geometry (25)")
             line.k = 1
             n = line.take(1, int)[0]
+            if n < 0:
+                line.fail(f"a wall list of {n} walls")
             sc.geometries[-1].walls = line.take(n, int)
         elif tag == 32:
             if len(tokens) < 3:
@@ -303,6 +326,11 @@ def read(path: str, warn: bool = True) -> Scene:
     if len(times) > 1:
         raise ParameterError(f"{path}: objects at different time points {sorted(times)[:3]}: a scene is one time point")
     sc.time = times.pop() if times else 0.0
+    for number, o in sph + bnd + wal:
+        if o["compound"] and o["compound"] not in sc.compounds:
+            raise ParameterError(f"{path}: line {number}: compound {o['compound']!r} is not defined: a scene has a "
+                                 "'32 KEY NAME …' line for each compound its objects use (MUSEN writes them after "
+                                 "the objects: is the file cut short?)")
     _fill(sc, sph, bnd, wal, path)
     kinds = {SPHERE: "spheres", SOLID_BOND: "bonds", TRIANGLE: "walls"}
     for typ in (SPHERE, SOLID_BOND, TRIANGLE):
@@ -325,6 +353,8 @@ def read(path: str, warn: bool = True) -> Scene:
 def _fill(sc, sph, bnd, wal, path):
     n = len(sph)
     sc.sphere_id = np.array([o["id"] for _, o in sph], np.int64)
+    sc.sphere_line = np.array([num for num, _ in sph], np.int64)
+    sc.bond_line = np.array([num for num, _ in bnd], np.int64)
     geo = np.array([o["geometry"] for _, o in sph], float).reshape(n, 2)
     sc.radius, sc.contact_radius = geo[:, 0].copy(), geo[:, 1].copy()
     sc.sphere_compound = [o["compound"] for _, o in sph]
@@ -347,8 +377,8 @@ def _fill(sc, sph, bnd, wal, path):
     sc.bond_id = np.array([o["id"] for _, o in bnd], np.int64)
     g = np.array([o["geometry"] for _, o in bnd], float).reshape(m, 4)
     for num, o in bnd:
-        if any(v != math.floor(v) for v in o["geometry"][:2]):
-            raise ParameterError(f"{path}: line {num}: bond ends {o['geometry'][:2]} are not particle ids")
+        if any(not math.isfinite(v) or v != math.floor(v) or abs(v) > 2.0 ** 62 for v in o["geometry"][:2]):
+            raise ParameterError(f"{path}: line {num}: bond ends {o['geometry'][:2]} are not particle ids (integers)")
     sc.bond_left, sc.bond_right = g[:, 0].astype(np.int64), g[:, 1].astype(np.int64)
     sc.bond_diameter, sc.bond_length = g[:, 2].copy(), g[:, 3].copy()
     sc.bond_compound = [o["compound"] for _, o in bnd]

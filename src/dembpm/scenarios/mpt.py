@@ -16,10 +16,10 @@ from ..granules.specimen import BASE_WALL as BASE, PUNCH_WALL as PUNCH, build_sp
 from .analysis import energy_absorbed, overlap_warning, threshold_normalise, value_at
 from .result import Result
 from .runner import checkpointable, execute
-from .series import quasi_static_ratio, series_of
+from .series import quasi_static_ratio, series_of, suspect_run
 from .pour import MIN_DROP_DIAMETERS, POUR_MODES, pour_proxies, settle
 from .release import at_rest
-from .setup import simulation, step_count
+from .setup import output_interval, simulation, step_count
 
 log = logging.getLogger(__name__)
 
@@ -203,7 +203,7 @@ class MPT:
             report["poured"] = self.pour(sim, spec)
             report["bed_height_m"] = report["poured"]["bed_height_m"]
         steps = sim.step + step_count(self.displacement, self.velocity, sim.dt)
-        return {"scenario": self, "sim": sim, "steps": steps, "every": max((steps - sim.step) // self.outputs, 1),
+        return {"scenario": self, "sim": sim, "steps": steps, "every": output_interval(steps - sim.step, self.outputs),
                 "specimen_report": report,
                 "snapshot_every": max(self.outputs // self.snapshots, 1) if self.snapshots else 0}
 
@@ -255,6 +255,7 @@ class MPT:
         w = overlap_warning(s["displacement_m"], s["overlap_mean_rel"])
         if w:
             found["warnings"].append(w)
+        found["warnings"] += suspect_run(sim, self.velocity)
         s["stress_Pa"] = nz.stress_Pa
         s["strain"] = nz.strain
         summary = {

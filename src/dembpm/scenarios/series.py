@@ -45,3 +45,26 @@ def quasi_static_ratio(s) -> float:
     if not np.any(sel):
         return float("nan")
     return float(np.median(s["kinetic_energy_J"][sel] / np.maximum(el[sel], 1e-300)))
+
+
+#: a punch that moves more than this fraction of the smallest sphere radius in one step is suspect
+#: (contact overlaps are ~1 % of a radius: the contacts cannot follow such a punch)
+PUNCH_STEP_WARN_REL = 0.01
+
+
+def suspect_run(sim, punch_speed: float) -> list[str]:
+    """Warnings for a run whose result can be computed but is suspect: no bonds at all (nothing to
+    break), or a punch that moves more than :data:`PUNCH_STEP_WARN_REL` of the smallest sphere
+    radius per time step."""
+    out = []
+    if sim.n_bonds == 0:
+        out.append("the granule has no bonds: its spheres are loose and nothing can break (a template or scene "
+                   "without bonds?); the curve is that of loose spheres")
+    r = sim.radius
+    if len(r):
+        rel = abs(punch_speed) * sim.dt / float(np.min(r))
+        if rel > PUNCH_STEP_WARN_REL:
+            out.append(f"the punch moves {100 * rel:.3g} % of the smallest sphere radius per time step (more than "
+                       f"{100 * PUNCH_STEP_WARN_REL:g} %): the contacts cannot follow it; lower the punch velocity "
+                       "(--velocity) or the time step (--dt)")
+    return out

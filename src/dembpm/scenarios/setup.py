@@ -30,6 +30,15 @@ def step_count(travel_m: float, velocity: float, dt: float) -> int:
     return int(math.ceil(n))
 
 
+def output_interval(steps: int, outputs: int) -> int:
+    """Steps between outputs for ``outputs`` output points over ``steps`` steps; ParameterError
+    (naming --outputs) if there are more outputs than steps: at most one output per step."""
+    if outputs > steps:
+        raise ParameterError(f"--outputs {outputs} is more than the run's {steps} steps: at most one output per step "
+                             f"(accepted: 2 … {steps}; or a smaller --dt)")
+    return max(steps // outputs, 1)
+
+
 def simulation(agg, preset: Preset, *, walls=(), dt=None, seed=None, threads=1, **kw) -> Simulation:
     """An engine simulation of a granule (:class:`~dembpm.granules.agglomerate.Agglomerate`) or a
     specimen with the preset's materials, bond models and mass scaling (material ids: 0 core,

@@ -14,8 +14,8 @@ from ..engine.simulation import check_backend
 from .analysis import crush_decision, crushing_point, energy_absorbed, initial_stiffness
 from .result import Result
 from .runner import checkpointable, execute
-from .series import punch_curve, quasi_static_ratio, series_of
-from .setup import simulation, step_count
+from .series import punch_curve, quasi_static_ratio, series_of, suspect_run
+from .setup import output_interval, simulation, step_count
 
 
 LATERAL = 10.0      # half-width of the SPT domain in granule diameters
@@ -100,7 +100,7 @@ class SPT:
     def _targets(self, state) -> dict:
         """The run's steps (to max_strain) and output interval at the simulation's time step."""
         steps = step_count(self.max_strain * state["height"], self.velocity, state["sim"].dt)
-        state.update(steps=steps, every=max(steps // self.outputs, 1))
+        state.update(steps=steps, every=output_interval(steps, self.outputs))
         return state
 
     def retime(self, state, dt) -> dict:
@@ -148,7 +148,7 @@ def spt_result(sim, height, scen: SPT, wall_time, stopped_at_crush: bool = False
     s["strain"] = s["displacement_m"] / height
     cp = crushing_point(s["displacement_m"], s["punch_force_N"], s["active_bonds"], initial_bonds=sim.n_bonds,
                         **scen.crush_rule(height))
-    warnings = []
+    warnings = suspect_run(sim, scen.velocity)
     touched = cp.rule != "none" and float(np.max(s["punch_force_N"], initial=0.0)) > 0.0
     if not touched:
         warnings.append("no crushing point: the punch force never rose above 0 N (the punch did not load the "
