@@ -26,12 +26,16 @@ def _cmd_presets(a) -> int:
 
 
 def _cmd_agglomerate(a) -> int:
-    from .granules.agglomerate import generate
+    from .granules.agglomerate import LARGE_GRANULE, checked_size, generate
     from .granules.presets import preset
     p = preset(a.preset)
     for flag, path in (("--save", a.save), ("--png", a.png)):
         if path:
             V.writable_file(path, flag)
+    spheres, bonds = checked_size(p, a.diameter, a.shell)
+    if spheres > LARGE_GRANULE and not a.json:
+        print(f"building a granule of about {spheres:.3g} spheres and {bonds:.3g} bonds: this takes minutes or more "
+              "(no progress is shown while the spheres are packed)", flush=True)
     agg = generate(p, seed=a.seed, relax_mode=a.relax, outer_diameter=a.diameter, shell_thickness=a.shell)
     s = agg.summary()
     if a.save:
@@ -592,7 +596,12 @@ def main(argv=None) -> int:
     argv = _negative_numbers(sys.argv[1:] if argv is None else list(argv))
     a = ap.parse_args(argv)
     a._argv = argv
+    import signal
     import warnings
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        # started with Ctrl-C ignored (in the background of a script): a SIGINT sent to it stops it
+        # anyway, as it does once a run's or evaluator's stop handler is in place (dembpm._signals)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     shown = warnings.showwarning
     if not a.debug:                          # a warning is one line, as an error is (--debug: Python's form)
         warnings.showwarning = _warning_line

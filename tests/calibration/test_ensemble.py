@@ -69,6 +69,43 @@ def _stored(path) -> int:
         return 0
 
 
+def _workers(pid) -> list:
+    """The pids of ``pid``'s pool workers (its children started by multiprocessing's spawn, not
+    its resource tracker; Linux /proc)."""
+    out = []
+    for task in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{task}/children") as fh:
+                for c in fh.read().split():
+                    with open(f"/proc/{c}/cmdline", "rb") as cl:
+                        if b"spawn_main" in cl.read():
+                            out.append(int(c))
+        except OSError:
+            pass
+    return out
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs Linux /proc to see the workers start")
+def test_ctrl_c_to_the_process_group_while_workers_start_is_one_clean_stop(tmp_path):
+    """A terminal's Ctrl-C goes to the whole process group.  Sent the moment the first worker
+    process exists — while it is still importing — it used to print multiprocessing's tracebacks
+    from the workers; the workers now leave Ctrl-C to the parent, which stops cleanly (exit 130,
+    one message, no traceback) with nothing half-written."""
+    out = tmp_path / "ens"
+    p = _cli(*FAST, "--ensemble", "4", "--workers", "2", "--out", str(out), start_new_session=True,
+             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    t0 = time.time()
+    while not _workers(p.pid) and p.poll() is None and time.time() - t0 < 120:
+        time.sleep(0.01)
+    assert p.poll() is None and _workers(p.pid), p.communicate()
+    os.killpg(p.pid, signal.SIGINT)                           # Ctrl-C: parent and workers alike
+    stdout, stderr = p.communicate(timeout=300)
+    assert p.returncode == 130, stderr
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
+    assert "Run the same command again" in stderr
+    assert not (out / "ensemble_summary.json").exists()
+
+
 def test_ensemble_of_10_runs_in_parallel_resumes_after_ctrl_c_and_summarises_its_members(tmp_path):
     out = tmp_path / "ens"
     store = out / "evaluations.sqlite"

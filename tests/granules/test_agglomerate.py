@@ -129,3 +129,20 @@ def test_cli_agglomerate_json(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "dembpm.cli", "agglomerate", "--preset", "nope"],
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "unknown preset" in bad.stderr
+
+
+def test_a_granule_too_large_for_the_machine_is_refused_before_building(monkeypatch, capsys):
+    """The size is estimated from the preset's counts (Table 2) before any sphere is packed: a
+    granule that needs more memory than is available is one line naming --diameter; the
+    estimate matches the generated counts."""
+    from dembpm.cli import main
+    from dembpm.granules import agglomerate as A, checks
+    n, m = A.size_estimate(preset("LF"))
+    g = generate(preset("LF", **{"structure.packing": "free"}), seed=1)
+    assert n == len(g) or abs(n - len(g)) <= 0.02 * n                # the free packing keeps the count
+    assert m >= g.n_bonds                                            # an upper estimate
+    monkeypatch.setattr(checks, "available_memory", lambda: 2 ** 30)   # a 1 GiB machine
+    rc = main(["agglomerate", "--preset", "LF", "--diameter", "0.02"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "outer_diameter = 0.02 m" in err and "give a smaller --diameter" in err, err
+    assert len(err.strip().splitlines()) == 1

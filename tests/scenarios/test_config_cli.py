@@ -281,3 +281,23 @@ def test_debug_works_before_and_after_the_subcommand(capsys):
         with pytest.raises(ParameterError, match="outside the accepted range"):
             cli.main(argv)
     assert cli.main(["spt", "--dt", "-1e-7"]) == 2 and "dembpm: error:" in capsys.readouterr().err
+
+
+def test_ctrl_c_stops_a_command_started_with_sigint_ignored(tmp_path):
+    """A command started in the background of a script inherits SIGINT ignored; a SIGINT sent to
+    it stops it all the same (exit 130, one line) — here while it builds a granule, before any
+    run's stop handler is in place.  Sent once a second until it ends: the first that arrives
+    after the imports stops it."""
+    import signal
+    import time
+    p = subprocess.Popen([sys.executable, "-m", "dembpm.cli", "agglomerate", "--preset", "LF", "--diameter", "5e-3",
+                          "--seed", "3", "--save", str(tmp_path / "g.npz")], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    t0 = time.time()
+    while p.poll() is None and time.time() - t0 < 60:
+        time.sleep(1.0)
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    stdout, stderr = p.communicate(timeout=300)
+    assert p.returncode == 130 and stderr.strip() == "dembpm: interrupted", (p.returncode, stderr[-2000:])
+    assert not (tmp_path / "g.npz").exists()

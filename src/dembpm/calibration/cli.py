@@ -140,7 +140,7 @@ def _setup(a: StudySettings):
 
 
 def _stopped(e, ev, store) -> int:
-    print(f"\nstopped: {e or 'interrupted'}; {ev.computed} evaluations computed in this session are in "
+    print(f"\nstopped: {str(e) or 'interrupted (Ctrl-C)'}; {ev.computed} evaluations computed in this session are in "
           f"{store}. Run the same command again to continue.", file=sys.stderr)
     return 130
 
@@ -367,7 +367,7 @@ def cmd_spt_ensemble(a: EnsembleSettings) -> int:
                 res = run_ensemble(problem, n, a.seed, rng, ex, store, workers_write=a.scheduler is None,
                                    stop_after=a.stop_after, progress=progress)
             except (Interrupted, KeyboardInterrupt) as e:
-                print(f"\nstopped: {e or 'interrupted'}; finished members are in {store} (and {runs}). Run the same "
+                print(f"\nstopped: {str(e) or 'interrupted (Ctrl-C)'}; finished members are in {store} (and {runs}). Run the same "
                       "command again to continue: they are not recomputed.", file=sys.stderr)
                 return 130
             paths = res.write(out)

@@ -51,13 +51,35 @@ def _watch_parent(parent_pid: int) -> None:
     threading.Thread(target=watch, name="dembpm-parent-watch", daemon=True).start()
 
 
+class _LocalPool(cf.ProcessPoolExecutor):
+    """A process pool whose workers never see Ctrl-C: a SIGINT to the whole process group (a
+    terminal's Ctrl-C) is this process's to act on (it stops the evaluator, which cancels what is
+    pending), not the workers' — one arriving while a worker starts would print multiprocessing's
+    tracebacks.  Workers are started inside :meth:`submit` (the spawn context starts them on
+    demand), with SIGINT blocked in this thread: a started worker inherits the blocked signal for
+    its lifetime, and a Ctrl-C meant for this process stays pending until the submit returns —
+    delayed by the start, never lost."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        import signal
+        import threading
+        if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+            return super().submit(fn, *args, **kwargs)
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            return super().submit(fn, *args, **kwargs)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def local_executor(workers: int | None = None) -> cf.ProcessPoolExecutor:
-    """A process pool whose workers die with this process (:func:`_watch_parent`)."""
+    """A process pool whose workers die with this process (:func:`_watch_parent`) and leave
+    Ctrl-C to it (:class:`_LocalPool`)."""
     n = (os.cpu_count() or 1) if workers is None else workers
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ParameterError(f"workers = {workers!r} must be an integer ≥ 1 (processes)")
-    return cf.ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
-                                  initializer=_watch_parent, initargs=(os.getpid(),))
+    return _LocalPool(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
+                      initializer=_watch_parent, initargs=(os.getpid(),))
 
 
 class DaskExecutor(cf.Executor):

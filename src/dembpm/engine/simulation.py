@@ -640,6 +640,19 @@ class Simulation(Buffers):
         self.outputs.append(out)
         return out
 
+    def compile(self) -> None:
+        """Compile the CPU step loop for this simulation's arrays now, or load it from the cache
+        (a no-op when this process has it): what the first :meth:`run` would do first.  The runner
+        calls it before its stop handler is in place, so that a Ctrl-C during a first compile
+        (about a minute on a fresh install) stops at once instead of at the end of the first chunk.
+        Nothing of the state changes.  The CUDA backend compiles at its first launch."""
+        if self.backend == "cuda":
+            return
+        import numba
+        P, NB, B, W, T, S = self._bundles()
+        args = (0, self.step, P, NB, B, W, T, S, BreakLog(*self._log), self._fp, self._ip, self._status)
+        K.run_steps.compile(tuple(numba.typeof(a) for a in args))
+
     def current_output(self) -> Output:
         """The diagnostics of the current state, without recording them (the running wall-force
         mean is that of the steps since the last output)."""

@@ -179,19 +179,55 @@ def make_bonds(position, radius, material, preset: Preset):
     return i, j, btype.astype(np.int64), d, L0
 
 
+#: bonds per sphere, an upper estimate for the study's granules (LF 6.5, HF-A 4.1) before building
+BONDS_PER_SPHERE = 7.5
+#: a granule of more spheres than this takes minutes to build: the CLI says so first
+LARGE_GRANULE = 20_000
+
+
+def _structure(preset: Preset, outer_diameter=None, shell_thickness=None):
+    if outer_diameter is None and shell_thickness is None:
+        return preset.structure
+    return preset.override(**{k: v for k, v in (("structure.outer_diameter", outer_diameter),
+                                                ("structure.shell_thickness", shell_thickness))
+                              if v is not None}).structure
+
+
+def size_estimate(preset: Preset, outer_diameter: float | None = None,
+                  shell_thickness: float | None = None) -> tuple[int, int]:
+    """(spheres, bonds) a granule of ``preset`` will have, from Table 2's counts (theory.md,
+    section 7) and :data:`BONDS_PER_SPHERE`, without building it."""
+    st = _structure(preset, outer_diameter, shell_thickness)
+    n = particle_count(st.core_diameter, st.core_particle_diameter, st.core_porosity)
+    if st.coated:
+        n += (particle_count(st.outer_diameter, st.coating_particle_diameter, st.coating_porosity)
+              - particle_count(st.core_diameter, st.coating_particle_diameter, st.coating_porosity))
+    return n, int(BONDS_PER_SPHERE * n)
+
+
+def checked_size(preset: Preset, outer_diameter: float | None = None,
+                 shell_thickness: float | None = None) -> tuple[int, int]:
+    """:func:`size_estimate`, refused (naming --diameter) if it needs more memory than the
+    machine has available now."""
+    st = _structure(preset, outer_diameter, shell_thickness)
+    spheres, bonds = size_estimate(preset, outer_diameter, shell_thickness)
+    checks.check_memory(spheres, bonds, f"outer_diameter = {st.outer_diameter:g} m: the granule would",
+                        "give a smaller --diameter (outer diameter [m])")
+    return spheres, bonds
+
+
 def generate(preset: Preset, seed: int = 0, relax_mode: str | None = None, outer_diameter: float | None = None,
              shell_thickness: float | None = None) -> Agglomerate:
-    """Build one granule of ``preset`` (diameter and shell thickness overridable) with ``seed``."""
+    """Build one granule of ``preset`` (diameter and shell thickness overridable) with ``seed``;
+    refused before anything is built if its estimated size (:func:`size_estimate`) needs more
+    memory than the machine has available."""
     if relax_mode is None:
         relax_mode = preset.structure.packing
     if relax_mode not in RELAX_MODES:
         raise V.ParameterError(f"relax must be one of {RELAX_MODES}, got {relax_mode!r}")
-    st = preset.structure
-    if outer_diameter is not None or shell_thickness is not None:
-        st = preset.override(**{k: v for k, v in (("structure.outer_diameter", outer_diameter),
-                                                  ("structure.shell_thickness", shell_thickness))
-                                if v is not None}).structure
+    st = _structure(preset, outer_diameter, shell_thickness)
     seed = V.integer("seed", seed, 0)
+    checked_size(preset, outer_diameter, shell_thickness)
     free = relax_mode == "free"
     fb = relax_mode == "force-biased"
     dc = st.core_particle_diameter

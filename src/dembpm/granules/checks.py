@@ -10,6 +10,8 @@ scenarios report it in their results' ``warnings`` (:func:`dembpm.scenarios.seri
 """
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from ..errors import ParameterError
@@ -126,3 +128,32 @@ def check(source: str, position, radius, material, bond_i, bond_j, bond_type, bo
             raise ParameterError(f"{source}: {bond_label(bad)}: {name} {float(v[bad])!r} {unit} is outside the "
                                  f"accepted range (0, {MAX_EXTENT_M:g}] {unit}")
 
+
+#: memory estimate of a simulation [bytes per sphere, per bond] (engine arrays, neighbour lists, histories)
+BYTES_PER_SPHERE = 1500
+BYTES_PER_BOND = 500
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to a new allocation now (Linux: MemAvailable), or None."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(spheres: int, bonds: int, what: str, remedy: str) -> None:
+    """Refuse (one line: ``what``, the estimate, ``remedy``) what needs more memory than this
+    machine has available now."""
+    need = spheres * BYTES_PER_SPHERE + bonds * BYTES_PER_BOND
+    have = available_memory()
+    if have is not None and need > have:
+        raise ParameterError(f"{what} make {spheres:.3g} spheres and {bonds:.3g} bonds: about {need / 2**30:.3g} GiB, "
+                             f"more than the {have / 2**30:.3g} GiB this machine has available; {remedy}")

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,6 +27,7 @@ from scipy.spatial.transform import Rotation
 from .. import _validate as V
 from ..engine.simulation import Bonds, Particles
 from ..engine.walls import CylinderWall, PlaneWall
+from .checks import BYTES_PER_BOND, BYTES_PER_SPHERE, available_memory
 from .agglomerate import Agglomerate
 from .presets import Preset
 
@@ -135,25 +135,6 @@ def _loose_column(rng, K, Ra, r_allowed, gap, attempts=200) -> np.ndarray:
 #: bytes a specimen takes per sphere and per bond once it runs (the engine's arrays, its
 #: neighbour list at ~5 entries a sphere, and the building's own copies): a rough upper figure
 #: from Simulation.memory_bytes of packed LF specimens, used to refuse what cannot fit
-BYTES_PER_SPHERE = 1500
-BYTES_PER_BOND = 500
-
-
-def available_memory() -> int | None:
-    """Bytes of memory available to a new allocation now (Linux: MemAvailable), or None."""
-    try:
-        with open("/proc/meminfo", encoding="ascii") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
-        return None
-
-
 def check_size(K: int, template, Ra: float, Dc: float, H: float, placement: str) -> None:
     """Refuse, before anything is built, a specimen whose granules' bounding spheres alone
     exceed the cylinder's volume (packed), or whose estimated memory exceeds what the machine

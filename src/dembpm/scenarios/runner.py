@@ -147,6 +147,7 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
         if callback is not None:
             callback(s, o)
 
+    sim.compile()                                      # a Ctrl-C while it compiles stops at once
     signals = StopSignals().start()                    # Ctrl-C and SIGTERM stop at the next chunk end
     t0 = time.perf_counter()
     name = state["scenario"].__class__.__name__
