@@ -199,3 +199,21 @@ def test_an_unreachable_scheduler_is_bad_input_and_writes_nothing(tmp_path):
                             "--out", str(out)], capture_output=True, text=True, timeout=300, cwd=tmp_path)
         assert r.returncode == 2 and "cannot reach the Dask scheduler" in r.stderr, r.stderr
         assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_an_ensemble_into_a_folder_of_another_ensemble_is_refused(tmp_path):
+    """runs/ holding members of another ensemble (here seeds 7 and 99) would mix with this one's:
+    refused before any work, one line naming them and the fix; the folder is left as it was.
+    The members of this very ensemble (resumed) and a larger one extending it pass the check."""
+    out = tmp_path / "ens"
+    for s in ("seed_0007", "seed_0099"):
+        (out / "runs" / s).mkdir(parents=True)
+    before = sorted(p.name for p in (out / "runs").iterdir())
+    p = _cli(*FAST, "--ensemble", "2", "--seed", "3", "--out", str(out))
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 2 and len(err.strip().splitlines()) == 1, err
+    assert "member folder(s) of another ensemble (seed_0007, seed_0099)" in err and "give a new --out" in err, err
+    assert sorted(p.name for p in (out / "runs").iterdir()) == before and sorted(os.listdir(out)) == ["runs"]
+    E.check_no_foreign_members(str(out / "runs"), 93, 7)          # seeds 7 … 99: both are members
+    with pytest.raises(ParameterError, match="seed_0099"):
+        E.check_no_foreign_members(str(out / "runs"), 5, 7)       # … but not seed_0099

@@ -327,7 +327,8 @@ def cmd_spt_ensemble(a: EnsembleSettings) -> int:
     from ..granules.presets import preset as get_preset
     from ..io.lock import FolderLock
     from ..io.runlog import RunLog
-    from .ensemble import SPTMemberProblem, check_buildable, check_diameter_range, member_folder, run_ensemble
+    from .ensemble import (SPTMemberProblem, check_buildable, check_diameter_range, check_no_foreign_members,
+                           member_folder, run_ensemble)
     from .executors import executor
     n = a.ensemble
     rng = check_diameter_range(a.diameter_range)
@@ -339,6 +340,7 @@ def cmd_spt_ensemble(a: EnsembleSettings) -> int:
                                outputs=a.outputs, threads=a.threads, overlap_guard=a.overlap_guard,
                                runs_folder=os.path.abspath(runs))
     check_buildable(problem, rng)
+    check_no_foreign_members(runs, n, a.seed)
     done = [0]
 
     def progress(rec, ev):

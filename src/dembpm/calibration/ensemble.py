@@ -50,6 +50,20 @@ def member_folder(seed: int) -> str:
     return f"seed_{int(seed):04d}"
 
 
+def check_no_foreign_members(runs_folder: str, n: int, seed: int) -> None:
+    """Refuse an ensemble whose ``runs/`` already holds member folders of another ensemble (seeds
+    outside ``seed … seed + n − 1``): they would sit beside this one's as if they belonged to it.
+    The same ensemble resumed, or a larger one extending it, passes."""
+    if not os.path.isdir(runs_folder):
+        return
+    ours = {member_folder(seed + k) for k in range(n)}
+    foreign = sorted(f for f in os.listdir(runs_folder) if f.startswith("seed_") and f not in ours)
+    if foreign:
+        raise V.ParameterError(f"--out: {runs_folder} holds {len(foreign)} member folder(s) of another ensemble "
+                             f"({', '.join(foreign[:3])}{' …' if len(foreign) > 3 else ''}), not members of this one "
+                             f"(seeds {seed} … {seed + n - 1}); give a new --out, or remove them")
+
+
 def draw_diameter(seed: int, diameter_range) -> float:
     """The outer diameter [m] of the member of ``seed``: uniform in ``diameter_range``."""
     lo, hi = diameter_range
