@@ -216,7 +216,7 @@ def _execute(scen, out, a, extra_config=None) -> int:
         except Interrupted:
             written().write(out)
             print(f"\nstopped at step {state['sim'].step} of {state['steps']}: results so far and checkpoint in "
-                  f"{os.path.abspath(out)}; continue with --resume {out}", file=sys.stderr)
+                  f"{os.path.abspath(out)}; continue with the same command and --resume (--out {out})", file=sys.stderr)
             return 130
         except SimulationError as e:
             r = written()
@@ -235,6 +235,13 @@ def _execute(scen, out, a, extra_config=None) -> int:
             _finish(r, out, a.json, runlog.path, quiet_warnings=True)
             print(f"dembpm: error: {e}{hint}; everything computed so far is in "
                   f"{os.path.abspath(out)}", file=sys.stderr)
+            return 1
+        except OSError as e:                 # a checkpoint that could not be written (a full disk)
+            where = V.shown(e.filename) if getattr(e, "filename", None) else os.path.abspath(out)
+            kept = (f"; the last checkpoint is kept: free some space, then run the same command with --resume "
+                    f"(--out {out})" if os.path.isfile(ckpt) else "; nothing was kept")
+            print(f"dembpm: error: cannot write {where}: {e.strerror or e} (at step {state['sim'].step} of "
+                  f"{state['steps']}){kept}", file=sys.stderr)
             return 1
         r = written()
         r.summary["status"] = "finished"

@@ -140,3 +140,31 @@ def test_an_absurd_output_path_gets_one_short_line(tmp_path, capsys, monkeypatch
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and needle in err[0] and "characters)" in err[0], err
     assert len(err[0]) < 500 and os.listdir(tmp_path) == []
+
+
+def test_a_full_disk_names_the_file_keeps_the_last_checkpoint_and_resume_finishes(tmp_path, capsys, monkeypatch):
+    """The second checkpoint cannot be written (ENOSPC, as on a full disk): one line naming the
+    file and the way on, exit 1; the first checkpoint is left whole and no temporary file; once
+    there is room, --resume finishes the run."""
+    import errno
+    from dembpm.io import atomic
+    out = tmp_path / "run"
+    args = ["spt", "--preset", "LF", "--max-strain", "0.03", "--velocity", "0.2", "--outputs", "20",
+            "--checkpoint-every", "5", "--snapshots", "0", "--out", str(out)]
+    real, calls = atomic.os.replace, []
+
+    def full_disk(src, dst):
+        if str(dst).endswith("checkpoint.npz"):
+            calls.append(dst)
+            if len(calls) == 2:
+                raise OSError(errno.ENOSPC, "No space left on device")
+        return real(src, dst)
+    monkeypatch.setattr(atomic.os, "replace", full_disk)
+    assert cli.main(args) == 1
+    err = [line for line in capsys.readouterr().err.strip().splitlines() if not line.startswith("SPT ")]  # progress
+    assert len(err) == 1 and f"cannot write '{out / 'checkpoint.npz'}': No space left on device" in err[0], err
+    assert "the last checkpoint is kept" in err[0] and "--resume" in err[0], err
+    assert sorted(os.listdir(out)) == ["checkpoint.npz", "run.log"]           # nothing half-written
+    monkeypatch.setattr(atomic.os, "replace", real)                          # room again
+    assert cli.main(args + ["--resume"]) == 0
+    assert json.loads((out / "summary.json").read_text())["summary"]["steps"] > 0

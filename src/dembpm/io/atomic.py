@@ -34,7 +34,8 @@ def _mode_for(target: str) -> int:
 def atomic_write(path: str, write: Callable[[str], object]) -> str:
     """Call ``write(tmp_path)`` on a temporary file next to the target (:func:`target_of`), then
     rename it onto the target.  The temporary file keeps ``path``'s extension (some writers
-    choose the format by it).  Returns ``path``."""
+    choose the format by it); an OSError while writing (a full disk) names ``path`` and leaves
+    the target as it was.  Returns ``path``."""
     target = target_of(path)
     folder = os.path.dirname(target) or "."
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=os.path.splitext(path)[1])
@@ -43,6 +44,10 @@ def atomic_write(path: str, write: Callable[[str], object]) -> str:
         write(tmp)
         os.chmod(tmp, _mode_for(target))
         os.replace(tmp, target)
+    except OSError as e:                  # (a full disk): the error names the target, not the temporary file
+        if e.filename in (None, tmp):
+            raise OSError(e.errno, e.strerror or str(e), path) from e
+        raise
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
