@@ -237,15 +237,23 @@ def _execute(scen, out, a, extra_config=None) -> int:
                   f"{os.path.abspath(out)}", file=sys.stderr)
             return 1
         except OSError as e:                 # a checkpoint that could not be written (a full disk)
-            where = V.shown(e.filename) if getattr(e, "filename", None) else os.path.abspath(out)
-            kept = (f"; the last checkpoint is kept: free some space, then run the same command with --resume "
-                    f"(--out {out})" if os.path.isfile(ckpt) else "; nothing was kept")
-            print(f"dembpm: error: cannot write {where}: {e.strerror or e} (at step {state['sim'].step} of "
-                  f"{state['steps']}){kept}", file=sys.stderr)
-            return 1
+            return _not_written(e, out, ckpt, f"at step {state['sim'].step} of {state['steps']}")
         r = written()
         r.summary["status"] = "finished"
-        return _finish(r, out, a.json, runlog.path)
+        try:
+            return _finish(r, out, a.json, runlog.path)
+        except OSError as e:                 # the results that could not be written (a full disk)
+            return _not_written(e, out, ckpt, "the run finished; its results were being written")
+
+
+def _not_written(e: OSError, out: str, ckpt: str, when: str) -> int:
+    """The one line for an output that could not be written (a full disk): the file, the reason,
+    when, and the way on (the last checkpoint, whole by the atomic writes, is kept)."""
+    where = V.shown(e.filename) if getattr(e, "filename", None) else os.path.abspath(out)
+    kept = (f"; the last checkpoint is kept: free some space, then run the same command with --resume "
+            f"(--out {out})" if os.path.isfile(ckpt) else "; nothing was kept")
+    print(f"dembpm: error: cannot write {where}: {e.strerror or e} ({when}){kept}", file=sys.stderr)
+    return 1
 
 
 def _dt(text):

@@ -168,3 +168,32 @@ def test_a_full_disk_names_the_file_keeps_the_last_checkpoint_and_resume_finishe
     monkeypatch.setattr(atomic.os, "replace", real)                          # room again
     assert cli.main(args + ["--resume"]) == 0
     assert json.loads((out / "summary.json").read_text())["summary"]["steps"] > 0
+
+
+def test_a_full_disk_while_the_results_are_written_keeps_the_final_checkpoint(tmp_path, capsys, monkeypatch):
+    """The run finished, then summary.json cannot be written (ENOSPC): one line naming it and the
+    way on; --resume from the final checkpoint writes the results without running a step more."""
+    import errno
+    from dembpm.io import atomic
+    out = tmp_path / "run"
+    args = ["spt", "--preset", "LF", "--max-strain", "0.03", "--velocity", "0.2", "--outputs", "20",
+            "--snapshots", "0", "--out", str(out)]
+    real = atomic.os.replace
+
+    def full_disk(src, dst):
+        if str(dst).endswith("summary.json"):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(src, dst)
+    monkeypatch.setattr(atomic.os, "replace", full_disk)
+    assert cli.main(args) == 1
+    err = [line for line in capsys.readouterr().err.strip().splitlines() if not line.startswith("SPT ")]
+    assert len(err) == 1 and f"cannot write '{out / 'summary.json'}': No space left on device (the run finished" \
+        in err[0] and "the last checkpoint is kept" in err[0], err
+    assert not [f for f in os.listdir(out) if f.startswith(".tmp-")]
+    from dembpm.scenarios.runner import load_checkpoint
+    final = load_checkpoint(str(out / "checkpoint.npz"))
+    assert final["sim"].step == final["steps"] > 0                          # the run's end is kept
+    monkeypatch.setattr(atomic.os, "replace", real)
+    assert cli.main(args + ["--resume"]) == 0
+    summary = json.loads((out / "summary.json").read_text())["summary"]
+    assert summary["steps"] == final["steps"] and summary["status"] == "finished"
