@@ -25,18 +25,42 @@ def _cmd_presets(a) -> int:
     return 0
 
 
+#: seconds between two progress lines of a long granule build
+PACKING_REPORT_S = 10.0
+
+
+def _packing_progress(every_s: float):
+    """A :func:`dembpm.granules.force_biased.reporting` callback printing a line every ``every_s``
+    seconds: the packing's iterations so far and its largest overlap."""
+    import time
+    last = [time.monotonic()]
+
+    def report(iterations, max_iter, overlap_m):
+        now = time.monotonic()
+        if now - last[0] >= every_s:
+            last[0] = now
+            print(f"  packing: iteration {iterations} of at most {max_iter}, largest overlap "
+                  f"{overlap_m * 1e6:.3g} µm", flush=True)
+    return report
+
+
 def _cmd_agglomerate(a) -> int:
+    import contextlib
     from .granules.agglomerate import LARGE_GRANULE, checked_size, generate
+    from .granules.force_biased import reporting
     from .granules.presets import preset
     p = preset(a.preset)
     for flag, path in (("--save", a.save), ("--png", a.png)):
         if path:
             V.writable_file(path, flag)
     spheres, bonds = checked_size(p, a.diameter, a.shell)
+    report = contextlib.nullcontext()
     if spheres > LARGE_GRANULE and not a.json:
-        print(f"building a granule of about {spheres:.3g} spheres and {bonds:.3g} bonds: this takes minutes or more "
-              "(no progress is shown while the spheres are packed)", flush=True)
-    agg = generate(p, seed=a.seed, relax_mode=a.relax, outer_diameter=a.diameter, shell_thickness=a.shell)
+        print(f"building a granule of about {spheres:.3g} spheres and {bonds:.3g} bonds: this takes minutes or more",
+              flush=True)
+        report = reporting(_packing_progress(PACKING_REPORT_S))
+    with report:
+        agg = generate(p, seed=a.seed, relax_mode=a.relax, outer_diameter=a.diameter, shell_thickness=a.shell)
     s = agg.summary()
     if a.save:
         from .granules.external import save_granule

@@ -58,3 +58,23 @@ def test_shell_around_fixed_core():
 def test_bad_region_is_rejected():
     with pytest.raises(Exception, match="r_in"):
         force_biased(np.zeros((1, 3)), [1e-4], 1e-3, r_in=2e-3)
+
+
+def test_progress_reports_change_nothing():
+    """reporting(): a callback at each return to Python (pair rebuild) with the iterations so far,
+    rising to the result's, and the very same packing as without it."""
+    from dembpm.granules.force_biased import reporting
+    rng = np.random.default_rng(4)
+    D, d = 1.6e-3, 0.25e-3
+    r = np.full(150, 0.5 * d)
+    x = random_in_ball(rng, 0.5 * D - r)
+    plain = force_biased(x, r, 0.5 * D, max_iter=3000)
+    seen = []
+    with reporting(lambda it, mx, ov: seen.append((it, mx, ov))):
+        reported = force_biased(x, r, 0.5 * D, max_iter=3000)
+    assert np.array_equal(plain.position, reported.position) and plain.iterations == reported.iterations
+    assert len(seen) >= 2 and [s[0] for s in seen] == sorted(s[0] for s in seen)
+    assert seen[-1][0] == reported.iterations and all(s[1] == 3000 and s[2] >= 0 for s in seen)
+    n = len(seen)
+    force_biased(x, r, 0.5 * D, max_iter=10)
+    assert len(seen) == n                                            # outside the block: no more calls

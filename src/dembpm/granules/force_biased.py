@@ -19,6 +19,7 @@ sorted) whenever a particle has moved more than half the skin since the last bui
 """
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -146,6 +147,21 @@ def _iterate(x, v, r, scale, mobile, pi, pj, r_in, r_out, state, max_iter, targe
     return it
 
 
+_REPORT: list = []                  # the active progress callbacks (reporting), innermost last
+
+
+@contextlib.contextmanager
+def reporting(callback):
+    """While active, :func:`force_biased` calls ``callback(iterations, max_iter, largest_overlap_m)``
+    each time its compiled iteration returns to Python (at every rebuild of the pairs): progress
+    of a long granule build, without changing a bit of it."""
+    _REPORT.append(callback)
+    try:
+        yield
+    finally:
+        _REPORT.pop()
+
+
 def force_biased(x, radius, r_out: float, r_in: float = 0.0, mobile=None, max_iter: int = 100_000,
                  target: float = 1e-7) -> ForceBiasedResult:
     """Relax the spheres (centres ``x`` [m], radii [m]) inside the sphere of radius ``r_out`` [m]
@@ -174,6 +190,8 @@ def force_biased(x, radius, r_out: float, r_in: float = 0.0, mobile=None, max_it
         xref = x.copy()
         _iterate(x, v, r, scale, mob, pi, pj, float(r_in), float(r_out), state, max_iter, float(target), xref,
                  0.25 * skin * skin, f)
+        if _REPORT:
+            _REPORT[-1](int(state[_ITER]), max_iter, float(state[_MAXOV]))
     return ForceBiasedResult(x, int(state[_ITER]), bool(state[_DONE]), float(state[_MAXOV]), float(state[_K]))
 
 
