@@ -5,7 +5,7 @@ import pytest
 from dembpm import ParameterError
 from dembpm.granules.presets import preset
 from dembpm.scenarios.setup import simulation
-from dembpm.granules import specimen
+from dembpm.granules import checks
 from dembpm.granules.specimen import BASE_WALL, PUNCH_WALL, build_specimen, cylinder_walls
 
 
@@ -94,8 +94,8 @@ def test_a_specimen_too_large_is_refused_before_anything_is_built(lf, monkeypatc
     with pytest.raises(ParameterError, match=r"cannot fit .* bounding spheres alone are .* times its volume; give "
                                              r"fewer --agglomerates"):
         build_specimen(agg, p, n_agglomerates=10 ** 9)
-    monkeypatch.setattr(specimen, "available_memory", lambda: 2 ** 30)         # a 1 GiB machine
-    need = 3000 * (len(agg.radius) * specimen.BYTES_PER_SPHERE + agg.n_bonds * specimen.BYTES_PER_BOND)
+    monkeypatch.setattr(checks, "available_memory", lambda: 2 ** 30)           # a 1 GiB machine
+    need = 3000 * (len(agg.radius) * checks.BYTES_PER_SPHERE + agg.n_bonds * checks.BYTES_PER_BOND)
     assert need > 2 ** 30
     with pytest.raises(ParameterError, match=r"3000 granules make .* spheres and .* bonds: about .* GiB, more than "
                                              r"the 1 GiB this machine has available"):

@@ -129,7 +129,9 @@ def check(source: str, position, radius, material, bond_i, bond_j, bond_type, bo
                                  f"accepted range (0, {MAX_EXTENT_M:g}] {unit}")
 
 
-#: memory estimate of a simulation [bytes per sphere, per bond] (engine arrays, neighbour lists, histories)
+#: bytes a simulation takes per sphere and per bond once it runs (the engine's arrays, its
+#: neighbour list at ~5 entries a sphere, and the building's own copies): a rough upper figure
+#: from Simulation.memory_bytes of packed LF specimens, used to refuse what cannot fit
 BYTES_PER_SPHERE = 1500
 BYTES_PER_BOND = 500
 

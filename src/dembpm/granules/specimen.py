@@ -27,7 +27,7 @@ from scipy.spatial.transform import Rotation
 from .. import _validate as V
 from ..engine.simulation import Bonds, Particles
 from ..engine.walls import CylinderWall, PlaneWall
-from .checks import BYTES_PER_BOND, BYTES_PER_SPHERE, available_memory
+from . import checks
 from .agglomerate import Agglomerate
 from .presets import Preset
 
@@ -132,9 +132,6 @@ def _loose_column(rng, K, Ra, r_allowed, gap, attempts=200) -> np.ndarray:
     return c
 
 
-#: bytes a specimen takes per sphere and per bond once it runs (the engine's arrays, its
-#: neighbour list at ~5 entries a sphere, and the building's own copies): a rough upper figure
-#: from Simulation.memory_bytes of packed LF specimens, used to refuse what cannot fit
 def check_size(K: int, template, Ra: float, Dc: float, H: float, placement: str) -> None:
     """Refuse, before anything is built, a specimen whose granules' bounding spheres alone
     exceed the cylinder's volume (packed), or whose estimated memory exceeds what the machine
@@ -146,14 +143,8 @@ def check_size(K: int, template, Ra: float, Dc: float, H: float, placement: str)
                 f"n_agglomerates = {K} granules (bounding diameter {2e3 * Ra:.3g} mm) cannot fit the "
                 f"{Dc * 1e3:.4g} mm x {H * 1e3:.4g} mm cylinder: their bounding spheres alone are {fill:.3g} times its "
                 "volume; give fewer --agglomerates (or a smaller --target-mass) or a larger cylinder")
-    spheres, bonds = K * len(template.radius), K * template.n_bonds
-    need = spheres * BYTES_PER_SPHERE + bonds * BYTES_PER_BOND
-    have = available_memory()
-    if have is not None and need > have:
-        raise V.ParameterError(
-            f"n_agglomerates = {K} granules make {spheres:.3g} spheres and {bonds:.3g} bonds: about "
-            f"{need / 2**30:.3g} GiB, more than the {have / 2**30:.3g} GiB this machine has available; give fewer "
-            "--agglomerates (or a smaller --target-mass, or --scale)")
+    checks.check_memory(K * len(template.radius), K * template.n_bonds, f"n_agglomerates = {K} granules",
+                        "give fewer --agglomerates (or a smaller --target-mass, or --scale)")
 
 
 def build_specimen(template: Agglomerate, preset: Preset, *, n_agglomerates: int | None = None,
