@@ -558,9 +558,7 @@ class Simulation(Buffers):
                 from . import cuda_backend
                 done = cuda_backend.run_steps(self, nrun)
             else:
-                P, NB, B, W, T, S = self._bundles()
-                done = K.run_steps(nrun, self.step, P, NB, B, W, T, S, BreakLog(*self._log), self._fp, self._ip,
-                                   self._status)
+                done = K.run_steps(*self._step_args(nrun))
             self.step += done
             self._interval_steps += done
             code = self._status[L.S_CODE]
@@ -649,9 +647,13 @@ class Simulation(Buffers):
         if self.backend == "cuda":
             return
         import numba
+        K.run_steps.compile(tuple(numba.typeof(a) for a in self._step_args(0)))
+
+    def _step_args(self, nsteps: int) -> tuple:
+        """The arguments of ``kernels.run_steps`` for ``nsteps`` steps from now (one place, so that
+        :meth:`compile` compiles the very signature :meth:`run` calls)."""
         P, NB, B, W, T, S = self._bundles()
-        args = (0, self.step, P, NB, B, W, T, S, BreakLog(*self._log), self._fp, self._ip, self._status)
-        K.run_steps.compile(tuple(numba.typeof(a) for a in args))
+        return (nsteps, self.step, P, NB, B, W, T, S, BreakLog(*self._log), self._fp, self._ip, self._status)
 
     def current_output(self) -> Output:
         """The diagnostics of the current state, without recording them (the running wall-force
