@@ -10,7 +10,9 @@ passes the range and consistency checks, or refused with one ParameterError line
 file — never another exception, a numpy warning, or a crash; a forged checkpoint that loads
 runs a few steps or stops with a SimulationError.
 
-A bounded number of examples in the default run; ``pytest -m slow`` runs many more.
+The default run draws a bounded number of examples, the same ones on every run
+(``derandomize``: CI stays reproducible); ``pytest -m slow`` draws many more at random and sweeps
+every single-array forgery of a checkpoint systematically.
 """
 import math
 import warnings
@@ -25,7 +27,7 @@ from dembpm.granules import checks
 from dembpm.granules.external import load_granule, save_granule
 from dembpm.granules.presets import preset
 
-FAST = settings(max_examples=40, deadline=None, database=None,
+FAST = settings(max_examples=40, deadline=None, database=None, derandomize=True,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 SLOW = settings(max_examples=600, deadline=None, database=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
@@ -121,13 +123,18 @@ def test_fuzzed_scene_files_many_examples(files, tmp_path, data):
     _text_property(files, tmp_path, data.draw(st.sampled_from([".txt", ".data"])), data)
 
 
-def _values(a):
+def _extremes(a) -> list:
+    """The values an element of ``a`` is forged to: small, boundary, huge and non-finite."""
     if a.dtype.kind in "iu":
         info = np.iinfo(a.dtype)
-        return st.sampled_from([int(v) for v in (-1, 0, 1, 2, 3, 10 ** 6, info.min, info.max) if info.min <= v <= info.max])
+        return [int(v) for v in (-1, 0, 1, 2, 3, 10 ** 6, info.min, info.max) if info.min <= v <= info.max]
     if a.dtype.kind == "f":
-        return st.sampled_from([math.nan, math.inf, -math.inf, 0.0, -1.0, 1e30, 1e-300])
-    return st.just(0)
+        return [math.nan, math.inf, -math.inf, 0.0, -1.0, 1e30, 1e-300]
+    return [0]
+
+
+def _values(a):
+    return st.sampled_from(_extremes(a))
 
 
 @st.composite
@@ -158,7 +165,8 @@ def broken(arrays: dict, plan) -> dict:
         out[name] = a[:k]
     elif kind == "kind":
         try:
-            out[name] = a.astype(value)
+            with np.errstate(invalid="ignore", over="ignore"):    # inf to int: whatever the cast gives
+                out[name] = a.astype(value)
         except (ValueError, TypeError, OverflowError):         # text that is no number: zeros of that kind
             out[name] = np.zeros(a.shape, value)
     elif kind == "shape":
@@ -213,10 +221,16 @@ def _sim_arrays(sim) -> dict:
 
 def _checkpoint_property(checkpoint, tmp_path, data):
     from dembpm.scenarios import runner
+    arrays = _sim_arrays(runner.load_checkpoint(checkpoint)["sim"])
+    _forged_checkpoint_is_refused_or_runs(checkpoint, tmp_path, data.draw(array_mutation(arrays)))
+
+
+def _forged_checkpoint_is_refused_or_runs(checkpoint, tmp_path, plan):
+    from dembpm.scenarios import runner
     state = runner.load_checkpoint(checkpoint)
     sim = state["sim"]
     arrays = _sim_arrays(sim)
-    forged = broken(arrays, data.draw(array_mutation(arrays)))
+    forged = broken(arrays, plan)
     for k in arrays:
         setattr(sim, k, forged.get(k, np.zeros(0)))   # "drop": an empty array in its place
     p = str(tmp_path / "forged.npz")
@@ -249,3 +263,34 @@ def test_forged_checkpoints_are_refused_or_run(checkpoint, tmp_path, data):
 @given(data=st.data())
 def test_forged_checkpoints_many_examples(checkpoint, tmp_path, data):
     _checkpoint_property(checkpoint, tmp_path, data)
+
+
+def _sweep(arrays: dict):
+    """Every plan of :func:`array_mutation` at the edges: each extreme value at the first, second,
+    middle and last elements (every element of a short array), each cut, kind, shape and drop."""
+    for name in sorted(arrays):
+        a = np.asarray(arrays[name])
+        at = range(a.size) if a.size <= 16 else sorted({0, 1, a.size // 2, a.size - 2, a.size - 1})
+        for k in at:
+            for v in _extremes(a):
+                yield name, "element", k, v
+        if a.ndim:
+            for k in sorted({0, 1, len(a) // 2, max(0, len(a) - 1)}):
+                yield name, "cut", k, None
+        for kind in ("float64", "int64", "int8", "bool", "float32", "U3"):
+            yield name, "kind", None, kind
+        yield name, "shape", None, None
+        yield name, "drop", None, None
+
+
+@pytest.mark.slow
+def test_every_forgery_of_the_sweep_is_refused_or_runs(checkpoint, tmp_path):
+    """The systematic counterpart of the random checkpoint examples (a crash here takes the
+    worker down: run it with ``-n 0`` and ``-s`` to see the last plan printed)."""
+    from dembpm.scenarios import runner
+    arrays = _sim_arrays(runner.load_checkpoint(checkpoint)["sim"])
+    plans = list(_sweep(arrays))
+    assert len(plans) > 20 * len(arrays)
+    for plan in plans:
+        print(plan, flush=True)
+        _forged_checkpoint_is_refused_or_runs(checkpoint, tmp_path, plan)

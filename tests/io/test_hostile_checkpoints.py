@@ -95,6 +95,10 @@ def _set(k, value):
 FORGED = [
     ("_adj_off", _set(5, 10 ** 9), "adj_off is not an offset array"),
     ("_nbr_off", _set(3, -1), "nbr_off is not an offset array"),
+    # an end of -2**63: its difference to the entry before wraps to a huge positive step (found
+    # by the fuzzer: it passed a check by np.diff and crashed the bond loop)
+    ("_adj_off", _set(-1, np.iinfo(np.int64).min), "adj_off is not an offset array"),
+    ("_live_off", _set(-1, np.iinfo(np.int64).min), "live_off is not an offset array"),
     ("_bL", _set(0, 10 ** 6), "bL has values in"),
     ("_btype", _set(1, 3), "btype has values in"),
     ("_mat", _set(0, 7), "mat has values in"),

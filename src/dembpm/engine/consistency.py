@@ -41,7 +41,9 @@ def _within(name, a, lo, hi):
 
 
 def _offsets(name, off, total):
-    if off[0] != 0 or np.any(np.diff(off) < 0) or off[-1] > total:
+    # compared element by element, not by np.diff: a difference of two int64 values can wrap
+    # (an end of -2**63 after 82 would pass as a huge positive step)
+    if off[0] != 0 or np.any(off[1:] < off[:-1]) or off[-1] > total:
         raise StateError(f"{name} is not an offset array: it must start at 0, never decrease and end within its "
                          f"{total} entries")
 
