@@ -1,6 +1,6 @@
 """What a calibration costs with the PSO (the study's method) and with "bayes", side by side.
 
-    python benchmarks/calibration_cost.py synthetic [--seeds 8]
+    python benchmarks/calibration_cost.py synthetic [--seeds 8] [--workers 2] [--bayes-initial N]
     python benchmarks/calibration_cost.py spt-synthetic [--workers 2] [--velocity 0.05] [--dt advised]
     python benchmarks/calibration_cost.py lf [--granules 4] [--workers 2] [--velocity 0.01] [--dt advised]
         [--pso-budget 400] [--bayes-budget 60] [--store FILE] [--json]
@@ -45,7 +45,7 @@ def reach(history_points, values_J, target) -> int | None:
     return None
 
 
-def run_method(method, ev, space, pso_budget, bayes_budget, q, seed, initial=None):
+def run_method(method, ev, space, pso_budget, bayes_budget, q, seed, initial=None, bayes_initial=None):
     from dembpm.calibration.bayes import BayesOptions
     from dembpm.calibration.calibrate import calibrate
     from dembpm.calibration.pso import PSOOptions
@@ -58,9 +58,15 @@ def run_method(method, ev, space, pso_budget, bayes_budget, q, seed, initial=Non
     if method == "pso":
         opts = PSOOptions(swarm_size=20, max_iterations=60, function_tolerance=1e-3, max_evaluations=pso_budget)
     else:
-        opts = BayesOptions(batch_size=q, max_evaluations=bayes_budget)
+        opts = BayesOptions(batch_size=q, max_evaluations=bayes_budget, initial_points=bayes_initial)
     res = calibrate(ev, opts, seed=seed, initial=initial, callback=cb)
     return res, seq
+
+
+def batch_size(workers: int, granules: int) -> int:
+    """The points per "bayes" round that fill the workers — what ``dembpm calibrate`` uses when
+    ``[optimizer] batch_size`` is not given (an ensemble point is K runs)."""
+    return max(1, -(-int(workers) // int(granules)))
 
 
 def first_within(seq, target):
@@ -83,14 +89,16 @@ def cmd_synthetic(a) -> int:
     from dembpm.calibration.evaluator import Evaluator
     from dembpm.calibration.problem import FunctionProblem
     space = tf.synthetic_lf_space()
+    q = batch_size(a.workers, tf.SYNTHETIC_GRANULES)
+    print(f"synthetic LF landscape, {tf.SYNTHETIC_GRANULES} granules per point, {a.workers} workers: bayes batches of "
+          f"{q} point(s), initial design {a.bayes_initial or 'the default'}", flush=True)
     rows = []
     for seed in range(a.seeds):
         out = {}
         for method in ("pso", "bayes"):
             ev = Evaluator(FunctionProblem(tf.synthetic_lf, space), None, None)
-            res, seq = run_method(method, ev, space, a.pso_budget, a.bayes_budget, 4, seed)
-            X = np.vstack([np.atleast_2d(space.search(r)) for r in []]) if False else None
-            out[method] = (res, seq)
+            out[method] = run_method(method, ev, space, a.pso_budget, a.bayes_budget, q, seed,
+                                     bayes_initial=a.bayes_initial)
         # the noise-free J of what each method reports, and the point count at which it got there
         true = {m: tf.synthetic_lf_true(**out[m][0].best) for m in out}
         target = 1.1 * true["pso"]
@@ -144,9 +152,10 @@ def compare_spt(a, problem, label, known=None) -> int:
     with executor(workers=a.workers) as ex:
         for method in ("pso", "bayes"):
             ev = Evaluator(problem, ex, store)
-            q = max(1, -(-a.workers // problem.granules))
+            q = batch_size(a.workers, problem.granules)
             t0 = time.perf_counter()
-            res, seq = run_method(method, ev, problem.space, a.pso_budget, a.bayes_budget, q, a.seed)
+            res, seq = run_method(method, ev, problem.space, a.pso_budget, a.bayes_budget, q, a.seed,
+                                  bayes_initial=a.bayes_initial)
             results[method] = (res, seq, time.perf_counter() - t0, ev)
             print(f"{method}: best J {res.objective:.4g} N² after {res.evaluations} points, {res.spts} SPTs "
                   f"({ev.computed} computed here) in {results[method][2]:.0f} s: {fmt_interval(res, problem.space)}",
@@ -198,6 +207,8 @@ def main(argv=None) -> int:
     ap.add_argument("--dt", default="1e-7", help="time step [s] or 'advised' (default: theory.md (55))")
     ap.add_argument("--pso-budget", type=int, default=1200, help="PSO evaluation budget [points]")
     ap.add_argument("--bayes-budget", type=int, default=60, help="bayes evaluation budget [points]")
+    ap.add_argument("--bayes-initial", type=int, default=None,
+                    help="bayes initial design [points] (default: the method's, [optimizer] initial_points)")
     ap.add_argument("--store", default=None)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
