@@ -132,6 +132,39 @@ def test_interval_checks_are_evaluated_and_judged(fitted):
     assert sum(c["agrees"] for c in iv.checks) >= 0.75 * len(iv.checks)
 
 
+def _diagonal_valley(x0, x1):
+    """A long, thin valley along the diagonal of the unit square (J = 1 at its bottom, 2 at its
+    rim where x0 + x1 − 1 = ±0.5 on the diagonal, but already where x0 − x1 = ±0.05 across it)."""
+    return 1.0 + 400.0 * (x0 - x1) ** 2 + 4.0 * (x0 + x1 - 1.0) ** 2
+
+
+def test_interval_checks_run_along_the_valley_to_the_regions_end_points():
+    """In a diagonal valley the region R = {J ≤ T} reaches the end of each interval off the
+    parameter's axis through the best point: the checks lie on the line from the best point to
+    that end point, so that the inside ones are inside R (half-way along the axis to the interval's
+    end, J would be ~7, far above T = 2) and the outside ones beyond the interval."""
+    from dembpm.calibration.trust import check_points, intervals
+    sp = ParameterSpace([Parameter("x0", "x0", 0.0, 1.0), Parameter("x1", "x1", 0.0, 1.0)], "valley")
+    g = np.linspace(0.0, 1.0, 21)
+    X = np.array([(a, b) for a in g for b in g] + [(0.5 + t, 0.5 + t) for t in np.linspace(-0.3, 0.3, 25)])
+    f = np.array([_diagonal_valley(*x) for x in X])
+    iv = intervals(sp, X, f, np.full(len(f), np.nan), best_se=1.0, seed=0)
+    assert iv.threshold == pytest.approx(2.0, abs=0.05)
+    for name in ("x0", "x1"):                                   # the valley's extent, not its width
+        assert iv.lo[name] == pytest.approx(0.25, abs=0.03) and iv.hi[name] == pytest.approx(0.75, abs=0.03)
+    pts = check_points(sp, iv)
+    assert len(pts) == 8
+    for c in pts:
+        x = np.array([c["values"]["x0"], c["values"]["x1"]])
+        J = _diagonal_valley(*x)
+        k = int(c["parameter"][1])
+        assert abs(x[1 - k] - 0.5) > 0.05                       # off the axis through the best point
+        if c["where"] == "inside":
+            assert J <= iv.threshold
+        else:
+            assert J > iv.threshold and not iv.lo[c["parameter"]] <= x[k] <= iv.hi[c["parameter"]]
+
+
 def test_bayes_options_and_design():
     assert BayesOptions().resolved(2) == (20, 60, 40)
     assert BayesOptions(batch_size=32).resolved(2)[0] == 32

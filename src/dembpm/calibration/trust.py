@@ -23,10 +23,14 @@ fitted to every evaluation; T = J*_model + SE, with J*_model the model's lowest 
 standard error of J at the best point (the granules' scatter / √K; with one granule, where
 no scatter is known, the RMS difference between J and the model at the 10 best points — how
 rugged J is about the optimum); the region R = {p : J_model(p) ≤ T}, read on a dense cloud of points;
-each parameter's interval is R's extent along it.  ``check_points`` lists, per parameter,
-points half-way from the best point to each end of its interval (inside) and half as far
-again beyond each end (outside), the other parameters at the best point: evaluated, the
-inside ones should score ≤ T + SE (their own noise allowed), the outside ones > T.
+each parameter's interval is R's extent along it, and the region's point where that extent is
+reached is the interval's *end point* (all parameters: in a diagonal valley — a softer granule
+with stronger bonds — it lies off the parameter's axis through the best point).
+``check_points`` lists, per parameter and end, the point half-way from the best point to the end
+point (inside) and half as far again beyond it on the same line (outside): evaluated, the inside
+ones should score ≤ T + SE (their own noise allowed), the outside ones > T.  Checked along the line
+to the end point, not along the axis, the checks probe the region where it reaches furthest: along
+a valley, where a model fitted to points near its own best closes the region too early.
 """
 from __future__ import annotations
 
@@ -119,12 +123,14 @@ class Intervals:
     region_points: int
     checks: list = field(default_factory=list)
     model: object = None
+    ends: dict = field(default_factory=dict)   # {name: {"lower": point, "upper": point}}: where R reaches lo, hi
 
     def to_dict(self, space) -> dict:
         return {"threshold": self.threshold, "model_best_objective": self.model_best, "se": self.se,
                 "se_source": self.se_source, "region_points": self.region_points,
                 "parameters": {p.name: {"unit": p.unit, "best": self.best[p.name], "lo": self.lo[p.name],
-                                        "hi": self.hi[p.name], "open_at": self.open_at[p.name]} for p in space},
+                                        "hi": self.hi[p.name], "open_at": self.open_at[p.name],
+                                        "end_points": self.ends.get(p.name, {})} for p in space},
                 "checks": self.checks}
 
 
@@ -162,28 +168,31 @@ def intervals(space, X, f, se=None, best_se=None, seed: int = 0) -> Intervals:
     inside = J <= T
     R = cloud[inside]
     best = space.values(cloud[ib])
-    lo, hi, open_at = {}, {}, {}
+    lo, hi, open_at, ends = {}, {}, {}, {}
     for k, p in enumerate(space):
-        a, b = float(np.min(R[:, k])), float(np.max(R[:, k]))
+        ia, ib_ = int(np.argmin(R[:, k])), int(np.argmax(R[:, k]))
+        a, b = float(R[ia, k]), float(R[ib_, k])
         lo[p.name], hi[p.name] = p.from_search(a), p.from_search(b)
+        ends[p.name] = {"lower": space.values(R[ia]), "upper": space.values(R[ib_])}
         tol = 1e-3 * (ub[k] - lb[k])
         open_at[p.name] = [s for s, hit in (("lower", a <= lb[k] + tol), ("upper", b >= ub[k] - tol)) if hit]
-    return Intervals(best, lo, hi, open_at, T, jstar, se_T, src, int(np.sum(inside)), [], model)
+    return Intervals(best, lo, hi, open_at, T, jstar, se_T, src, int(np.sum(inside)), [], model, ends)
 
 
 def check_points(space, iv: Intervals) -> list:
-    """The points that check the intervals: per parameter, half-way to each end (inside) and
-    half as far again beyond it (outside, skipped past a bound); the others at the model's best."""
+    """The points that check the intervals: per parameter and end, on the line from the model's
+    best point to the region's end point (:attr:`Intervals.ends`), half-way to it (inside) and
+    half as far again beyond it (outside; skipped where it leaves the domain or the interval
+    reaches the bound)."""
     lb, ub = space.search_bounds
     xb = space.search(iv.best)
     out = []
     for k, p in enumerate(space):
-        for side, end in (("lower", p.to_search(iv.lo[p.name])), ("upper", p.to_search(iv.hi[p.name]))):
-            for where, s in (("inside", xb[k] + 0.5 * (end - xb[k])), ("outside", end + 0.5 * (end - xb[k]))):
-                if where == "outside" and (s < lb[k] or s > ub[k] or side in iv.open_at[p.name]):
+        for side in ("lower", "upper"):
+            e = space.search(iv.ends[p.name][side])
+            for where, x in (("inside", xb + 0.5 * (e - xb)), ("outside", e + 0.5 * (e - xb))):
+                if where == "outside" and (np.any(x < lb) or np.any(x > ub) or side in iv.open_at[p.name]):
                     continue
-                x = xb.copy()
-                x[k] = s
                 out.append({"parameter": p.name, "side": side, "where": where, "values": space.values(x)})
     return out
 
