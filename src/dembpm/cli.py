@@ -303,9 +303,22 @@ def _common_sim(sp):
     sp.add_argument("--overlap-guard", type=float, default=D.OVERLAP_GUARD, metavar="F",
                     help="stop as unstable when a contact overlap exceeds F x the smaller radius, 0 < F <= 1 "
                          f"(default {D.OVERLAP_GUARD:g})")
+    sp.add_argument("--bonded-contacts", choices=("on", "off"), default=None,
+                    help="contacts between spheres joined by a bond (default: the preset's, on as in MUSEN and "
+                         "the study; off: a bonded pair interacts through its bond alone)")
     sp.add_argument("--out", default=None, help="results folder")
     sp.add_argument("--json", action="store_true", help="print the summary as JSON")
     _resume_args(sp)
+
+
+def preset_of(a):
+    """The preset named by ``--preset`` with the settings the command line changes in it
+    (``--bonded-contacts``)."""
+    from .granules.presets import preset
+    p = preset(a.preset)
+    if getattr(a, "bonded_contacts", None) is not None:
+        p = p.override(contacts_between_bonded=a.bonded_contacts == "on")
+    return p
 
 
 def _resume_args(sp):
@@ -328,14 +341,13 @@ def _cmd_spt(a) -> int:
                     ("--store", a.store), ("--stop-after", a.stop_after)):
         if v is not None:
             raise ParameterError(f"{flag} is an --ensemble option: give --ensemble N too")
-    granule, extra, plates, p, velocity = None, None, None, a.preset, a.velocity
+    granule, extra, plates, p, velocity = None, None, None, preset_of(a), a.velocity
     if (a.scene_plates or a.scene_materials) and not a.granule:
         raise ParameterError(f"--scene-{'plates' if a.scene_plates else 'materials'} needs --granule SCENE.txt "
                              "(a MUSEN text scene)")
     if a.granule:
         from .granules.external import load_external
-        from .granules.presets import preset
-        ext = load_external(a.granule, preset(a.preset), plates="scene" if a.scene_plates else "preset",
+        ext = load_external(a.granule, p, plates="scene" if a.scene_plates else "preset",
                             materials="scene" if a.scene_materials else "preset")
         granule, p = ext.granule, ext.preset
         extra = {"granule_file": os.path.abspath(a.granule), "granule_particles": len(granule),
@@ -372,7 +384,8 @@ _MPT_KEYS = {"preset": ("preset", "name"), "seed": ("simulation", "seed"), "dt":
              "height": ("mpt", "height_m"), "velocity": ("mpt", "velocity_m_per_s"),
              "displacement": ("mpt", "displacement_m"), "threshold": ("mpt", "threshold_N"),
              "threshold_stress": ("mpt", "threshold_stress_Pa"), "bed": ("mpt", "bed"),
-             "settled_fraction": ("mpt", "settled_fraction"), "pour": ("mpt", "pour"), "granule": ("granule", "file")}
+             "settled_fraction": ("mpt", "settled_fraction"), "pour": ("mpt", "pour"), "granule": ("granule", "file"),
+             "bonded_contacts": ("simulation", "contacts_between_bonded")}
 #: settings that replace one another: giving the first drops the others from a study's file
 _REPLACES = {"agglomerates": ("target_mass_kg",), "target_mass": ("n_agglomerates",),
              "threshold": ("threshold_stress_Pa",), "threshold_stress": ("threshold_N",)}
@@ -393,6 +406,12 @@ def _given_flags(a) -> set:
     return set(vars(ns))
 
 
+def _toml_value(a, dest):
+    """The value of flag ``dest`` as its configuration key takes it (--bonded-contacts on/off: true/false)."""
+    v = getattr(a, dest)
+    return (v == "on") if dest == "bonded_contacts" and v is not None else v
+
+
 def _study_config(a) -> dict:
     """A study variant's configuration with the flags the user typed applied on top, and --scale."""
     from .scenarios import study
@@ -403,8 +422,7 @@ def _study_config(a) -> dict:
             table = raw.setdefault(section, {})
             for other in _REPLACES.get(dest, ()):
                 table.pop(other, None)
-            v = getattr(a, dest)
-            table[key] = "advised" if (dest == "dt" and v is None) else v
+            table[key] = "advised" if (dest == "dt" and getattr(a, dest) is None) else _toml_value(a, dest)
     if a.scale is not None:
         raw.setdefault("study", {})["scale"] = a.scale
     return raw
@@ -425,9 +443,8 @@ def _cmd_mpt(a) -> int:
         else:                                   # --scale on the flags' own specimen
             raw = {"scenario": {"kind": "mpt"}, "study": {"scale": a.scale}}
             for dest, (section, key) in _MPT_KEYS.items():
-                v = getattr(a, dest)
-                if v is not None:
-                    raw.setdefault(section, {})[key] = v
+                if getattr(a, dest) is not None:
+                    raw.setdefault(section, {})[key] = _toml_value(a, dest)
         cfg = resolve(raw)
         scen = scenario_from(cfg)
         name = a.study or "flags"
@@ -435,12 +452,11 @@ def _cmd_mpt(a) -> int:
         if cfg.get("study", {}).get("scale") is not None and not a.out:
             out += f"_scale{cfg['study']['scale']:g}"
         return _execute(scen, out, a, {"resolved_config": cfg})
-    granule = None
+    granule, p = None, preset_of(a)
     if a.granule:
         from .granules.external import load_granule
-        from .granules.presets import preset
-        granule = load_granule(a.granule, preset(a.preset))
-    scen = MPT(a.preset, n_agglomerates=a.agglomerates, target_mass=a.target_mass,
+        granule = load_granule(a.granule, p)
+    scen = MPT(p, n_agglomerates=a.agglomerates, target_mass=a.target_mass,
                cylinder_diameter=a.cylinder_diameter, height=a.height, velocity=a.velocity,
                displacement=a.displacement, threshold=a.threshold, threshold_stress=a.threshold_stress, seed=a.seed,
                dt=a.dt, threads=a.threads, backend=a.backend, outputs=a.outputs, snapshots=a.snapshots, bed=a.bed, settled_fraction=a.settled_fraction, pour=a.pour,

@@ -40,6 +40,13 @@ def test_good_config_resolves(tmp_path):
     assert s.velocity == 0.2 and s.max_strain == 0.1 and s.preset.bonds["core-core"].breakage_strain == 0.004
 
 
+def test_contacts_between_bonded_spheres_are_a_simulation_setting(tmp_path):
+    cfg = load(write(tmp_path, GOOD.replace("seed = 3", "seed = 3\ncontacts_between_bonded = false")))
+    assert cfg["preset"]["values"]["contacts_between_bonded"] is False
+    assert scenario_from(cfg).preset.contacts_between_bonded is False
+    assert scenario_from(load(write(tmp_path, GOOD, "on.toml"))).preset.contacts_between_bonded is True
+
+
 @pytest.mark.parametrize("text,words", [
     (GOOD.replace("max_strain = 0.1", "max_strain = 0.1\nspeed = 3"), ["unknown key", "[spt] speed"]),
     (GOOD + "\n[physics]\nx = 1\n", ["unknown section", "[physics]"]),
@@ -51,6 +58,8 @@ def test_good_config_resolves(tmp_path):
     (GOOD.replace("0.004", "-1.0"), ["breakage_strain"]),
     (GOOD.replace('kind = "spt"', 'kind = "spt"') + "\n[mpt]\nheight_m = 0.01\n", ["[mpt] does not apply"]),
     ("[scenario\nkind=", ["not valid TOML"]),
+    (GOOD.replace("seed = 3", "seed = 3\ncontacts_between_bonded = 1"),
+     ["[simulation] contacts_between_bonded = 1", "true or false"]),
 ])
 def test_bad_configs_name_the_key(tmp_path, text, words):
     with pytest.raises(ParameterError) as ei:
@@ -88,9 +97,11 @@ def test_cli_run_writes_results_and_bad_config_writes_nothing(tmp_path):
 def test_cli_spt_and_plot(tmp_path):
     out = tmp_path / "spt"
     r = run_cli("spt", "--preset", "LF", "--velocity", "0.2", "--max-strain", "0.1", "--outputs", "20",
-                "--out", str(out))
+                "--bonded-contacts", "off", "--out", str(out))
     assert r.returncode == 0, r.stderr
     assert "advisor" in r.stdout and str(out) in r.stdout
+    config = json.loads((out / "config.json").read_text())
+    assert config["preset_values"]["contacts_between_bonded"] is False         # the flag reached the run
     png = tmp_path / "both.png"
     r = run_cli("plot", str(out), str(out), "--out", str(png))
     assert r.returncode == 0, r.stderr

@@ -225,3 +225,24 @@ def test_suspect_runs_warn_in_the_summary():
     rel = 20.0 * fast["dt_s"] / float(g.radius.min())
     assert rel > 0.01 and any(f"{100 * rel:.3g} % of the smallest sphere radius per time step" in w
                               for w in fast["warnings"]), fast["warnings"]
+
+
+def test_contacts_between_bonded_spheres_follow_the_preset_setting():
+    """The preset's ``contacts_between_bonded`` reaches the engine: off, a run is bitwise the run of
+    the engine's own switch off, and differs from the default (on) — the granule's bonded spheres
+    overlap, so their contacts push where they are on."""
+    from dembpm.granules.agglomerate import generate
+    from dembpm.granules.presets import preset
+    from dembpm.scenarios.setup import simulation
+    p = preset("LF", **{"structure.outer_diameter": 1.0e-3})
+    off = p.override(contacts_between_bonded=False)
+    assert p.contacts_between_bonded is True and off.to_dict()["contacts_between_bonded"] is False
+    g = generate(p, seed=1)
+    runs = {}
+    for name, sim in (("on", simulation(g, p)), ("off", simulation(g, off)),
+                      ("engine off", simulation(g, p, contacts_between_bonded=False))):
+        sim.run(20)
+        runs[name] = (sim.contacts_between_bonded, np.array(sim.position), np.array(sim.force))
+    assert [runs[k][0] for k in ("on", "off", "engine off")] == [True, False, False]
+    assert np.array_equal(runs["off"][1], runs["engine off"][1]) and np.array_equal(runs["off"][2], runs["engine off"][2])
+    assert not np.allclose(runs["on"][2], runs["off"][2], rtol=1e-3, atol=0.0)

@@ -74,6 +74,12 @@ def test_study_flag_with_overrides(monkeypatch):
     assert s["scen"].threshold_rule == "force" and s["scen"].threshold == 500.0 and s["scen"].dt == 5e-8
     s = _captured(monkeypatch, ["mpt", "--study", "uncoated3127", "--agglomerates", "10"])
     assert s["scen"].n_agglomerates == 10 and s["scen"].preset.name == "uncoated"
+    assert s["scen"].preset.contacts_between_bonded is True
+    s = _captured(monkeypatch, ["mpt", "--study", "uncoated3127", "--bonded-contacts", "off"])
+    assert s["scen"].preset.contacts_between_bonded is False
+    assert s["cfg"]["simulation"]["contacts_between_bonded"] is False
+    s = _captured(monkeypatch, ["mpt", "--preset", "LF", "--agglomerates", "3", "--bonded-contacts", "off"])
+    assert s["scen"].preset.contacts_between_bonded is False                    # the flags' own specimen
 
 
 def test_unknown_study_is_a_clear_error(capsys):

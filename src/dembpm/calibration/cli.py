@@ -41,7 +41,8 @@ class StudySettings:
 
 @dataclass(frozen=True, kw_only=True)
 class EnsembleSettings:
-    """The flags of ``spt --ensemble N``: N granules of ``preset`` (seeds ``seed`` …, outer
+    """The flags of ``spt --ensemble N``: N granules of ``preset`` (``bonded_contacts`` "on",
+    "off" or None: the preset's contacts between bonded spheres; seeds ``seed`` …, outer
     diameters uniform in ``diameter_range`` [m] if given), each an SPT at ``velocity`` [m/s] to
     ``max_strain`` [-] (``dt`` [s], None: the advisor's; ``outputs``, ``threads``,
     ``overlap_guard`` [-]), through ``workers`` local processes or a Dask ``scheduler``
@@ -51,6 +52,7 @@ class EnsembleSettings:
     is given."""
     ensemble: int
     preset: str
+    bonded_contacts: str | None
     seed: int
     velocity: float
     max_strain: float
@@ -336,7 +338,10 @@ def cmd_spt_ensemble(a: EnsembleSettings) -> int:
     V.writable_folder(out, "--out")
     store = a.store or os.path.join(out, "evaluations.sqlite")
     runs = os.path.join(out, "runs")
-    problem = SPTMemberProblem(get_preset(a.preset), velocity=a.velocity, max_strain=a.max_strain, dt=a.dt,
+    p = get_preset(a.preset)
+    if a.bonded_contacts is not None:
+        p = p.override(contacts_between_bonded=a.bonded_contacts == "on")
+    problem = SPTMemberProblem(p, velocity=a.velocity, max_strain=a.max_strain, dt=a.dt,
                                outputs=a.outputs, threads=a.threads, overlap_guard=a.overlap_guard,
                                runs_folder=os.path.abspath(runs))
     check_buildable(problem, rng)

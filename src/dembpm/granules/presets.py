@@ -28,6 +28,8 @@ import dataclasses
 import json
 from dataclasses import dataclass
 
+import numpy as np
+
 from .. import _validate as V
 from ..engine.materials import BondModel, Material, MaterialTable, PairProperties
 
@@ -86,7 +88,8 @@ class Structure:
 
 @dataclass(frozen=True)
 class Preset:
-    """A full parameter set: structure, materials, pair properties, bond models, mass scaling."""
+    """A full parameter set: structure, materials, pair properties, bond models, mass scaling,
+    contacts between bonded spheres."""
     name: str
     structure: Structure
     core: Material
@@ -97,9 +100,16 @@ class Preset:
     mass_scaling: float = 100.0
     description: str = ""
     source: str = ""
+    #: contacts between two spheres joined by an active bond (theory.md section 2, last paragraph):
+    #: on, MUSEN's default and the study's; off, such a pair interacts through its bond alone
+    contacts_between_bonded: bool = True
 
     def __post_init__(self):
         V.number("mass_scaling", self.mass_scaling, "-", 1.0, float("inf"), hi_open=True)
+        if not isinstance(self.contacts_between_bonded, (bool, np.bool_)):
+            raise V.ParameterError(f"contacts_between_bonded = {self.contacts_between_bonded!r} must be true or false "
+                                   "(contacts between bonded spheres on or off)")
+        object.__setattr__(self, "contacts_between_bonded", bool(self.contacts_between_bonded))
         need = ("core-core",) + (("core-coating", "coating-coating") if self.structure.coated else ())
         for k in need:
             if k not in self.bonds:
@@ -185,6 +195,7 @@ class Preset:
         return {
             "name": self.name, "description": self.description, "source": self.source,
             "mass_scaling": self.mass_scaling,
+            "contacts_between_bonded": self.contacts_between_bonded,
             "structure": {f.name + unit: getattr(s, f.name) for f in dataclasses.fields(s)
                           for unit in [("" if "porosity" in f.name or f.name == "packing" else "_m")]},
             "materials": {"core": mat(self.core), "coating": mat(self.coating), "wall": mat(self.wall)},
@@ -203,7 +214,7 @@ class Preset:
         pair = "|".join(f.name for f in dataclasses.fields(PairProperties))
         return ("structure.<field>, core.<field>, coating.<field>, wall.<field>, bond.<core-core|core-coating|"
                 f"coating-coating>.<field>, pair.<a>-<b>.<{pair}>, "
-                "mass_scaling, core_youngs_modulus, coating_youngs_modulus")
+                "mass_scaling, contacts_between_bonded, core_youngs_modulus, coating_youngs_modulus")
 
 
 # ---------------------------------------------------------------------- the study's sets

@@ -29,6 +29,7 @@ Every key is optional: an absent key takes the constructor's default
     [simulation]
     dt_s = "advised"                  # or a number [s]
     mass_scaling = 100.0              # densities x s, gravity / s (default: the preset's, 100)
+    contacts_between_bonded = true    # contacts between bonded spheres (default: the preset's, on)
     seed = 1
     threads = 1
     backend = "cpu"                   # or "cuda": an NVIDIA GPU (pip install "dembpm[cuda]")
@@ -71,6 +72,7 @@ SCHEMA = {
                 "materials": ("", None, None, "str")},
     "simulation": {"dt_s": ("s", 0.0, INF, "dt"), "seed": ("", 0, 2 ** 63 - 1, "int"),
                    "mass_scaling": ("-", 0.0, INF, "num"),
+                   "contacts_between_bonded": ("", None, None, "bool"),
                    "threads": ("count", 1, 64, "int"), "outputs": ("count", 2, 10 ** 7, "int"),
                    "backend": ("", None, None, "str"),
                    "overlap_guard": ("fraction of radius", 0.0, 1.0, "num"),
@@ -116,8 +118,9 @@ def resolve(raw: dict) -> dict:
     if name not in PRESETS:
         raise ParameterError(f"[preset] name = {name!r}: unknown preset; choose one of {', '.join(PRESETS)}")
     overrides = dict(cfg.get("preset", {}).get("overrides", {}))
-    if "mass_scaling" in cfg.get("simulation", {}):
-        overrides["mass_scaling"] = cfg["simulation"]["mass_scaling"]
+    for key in ("mass_scaling", "contacts_between_bonded"):     # preset fields set in [simulation]
+        if key in cfg.get("simulation", {}):
+            overrides[key] = cfg["simulation"][key]
     p = get_preset(name, **overrides)                     # validates names and values
     cfg["preset"] = {"name": name, "overrides": overrides, "values": p.to_dict()}
     g = cfg.get("granule", {})

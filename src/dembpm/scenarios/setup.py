@@ -43,10 +43,12 @@ def simulation(agg, preset: Preset, *, walls=(), dt=None, seed=None, threads=1, 
     """An engine simulation of a granule (:class:`~dembpm.granules.agglomerate.Agglomerate`) or a
     specimen with the preset's materials, bond models and mass scaling (material ids: 0 core,
     1 coating if any, last the wall).  ``seed`` defaults to the granule's; other keywords go to
-    :class:`~dembpm.engine.Simulation` (gravity defaults to (0, 0, −9.81) m/s²)."""
+    :class:`~dembpm.engine.Simulation` (gravity defaults to (0, 0, −9.81) m/s², contacts between
+    bonded spheres to the preset's setting)."""
     mats = preset.material_table()
     ids = (0, 1) if preset.coating is not None else (0, 0)
     kw.setdefault("gravity", (0.0, 0.0, -9.81))
+    kw.setdefault("contacts_between_bonded", preset.contacts_between_bonded)
     return Simulation(agg.particles(ids), mats, bond_models=preset.bond_models(), bonds=agg.bonds(), walls=walls,
                       dt=dt, mass_scaling=preset.mass_scaling, seed=getattr(agg, "seed", 0) if seed is None else seed,
                       threads=threads, **kw)
