@@ -65,4 +65,5 @@ def test_config_without_keys_gives_the_constructor_defaults(kind, cls, monkeypat
     scenario_from(resolve({"scenario": {"kind": kind}}))
     assert seen == {}                         # nothing passed: the constructor's defaults apply
     assert set(KEYWORDS[kind]) == set(SCHEMA[kind])
-    assert set(KEYWORDS["simulation"]) == set(SCHEMA["simulation"]) - {"mass_scaling"}
+    # the preset's fields set in [simulation] go to the preset, not to the constructor
+    assert set(KEYWORDS["simulation"]) == set(SCHEMA["simulation"]) - {"mass_scaling", "contacts_between_bonded"}

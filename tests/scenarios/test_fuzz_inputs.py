@@ -75,6 +75,9 @@ def wrong_values(section, key):
                          st.floats(allow_nan=False))
     if typ == "table":
         return st.one_of(st.integers(), st.text(max_size=3))
+    if typ == "bool":                         # true or false only: not 0/1, not "yes"
+        return st.one_of(st.integers(), st.text(max_size=4), st.floats(allow_nan=False), st.lists(st.booleans(),
+                                                                                                   max_size=2))
     return st.one_of(st.just(""), st.integers(), other_types)     # a free-form string: only the type is checked
 
 
