@@ -78,3 +78,21 @@ def test_progress_reports_change_nothing():
     n = len(seen)
     force_biased(x, r, 0.5 * D, max_iter=10)
     assert len(seen) == n                                            # outside the block: no more calls
+
+
+def test_the_presets_iteration_limit_sets_the_residual_overlaps():
+    """structure.packing_iterations reaches the generator: the default (MUSEN's 100 000) is the
+    granule as before, bit for bit; a lower limit stops the packing earlier, with deeper overlaps;
+    a limit below 1 is refused naming the key."""
+    from dembpm import ParameterError
+    from dembpm.granules.agglomerate import generate
+    from dembpm.granules.presets import preset
+    small = {"structure.outer_diameter": 1.2e-3, "structure.shell_thickness": 0.1e-3}
+    base = generate(preset("HF-A", **small), seed=2)
+    same = generate(preset("HF-A", **small, **{"structure.packing_iterations": 100_000}), seed=2)
+    assert np.array_equal(base.position, same.position) and np.array_equal(base.bond_i, same.bond_i)
+    short = generate(preset("HF-A", **small, **{"structure.packing_iterations": 300}), seed=2)
+    assert short.summary()["overlap_mean_rel"] > 1.5 * base.summary()["overlap_mean_rel"]
+    assert preset("LF", **{"structure.packing_iterations": 300}).to_dict()["structure"]["packing_iterations"] == 300
+    with pytest.raises(ParameterError, match=r"structure.packing_iterations = 0 is outside the accepted range"):
+        preset("LF", **{"structure.packing_iterations": 0})

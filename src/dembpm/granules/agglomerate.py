@@ -232,7 +232,7 @@ def generate(preset: Preset, seed: int = 0, relax_mode: str | None = None, outer
     fb = relax_mode == "force-biased"
     dc = st.core_particle_diameter
     core = pack_sphere(st.core_diameter, dc, st.core_porosity, seed=seed, free=free and not st.coated,
-                       method="force-biased" if fb else "overlap")
+                       method="force-biased" if fb else "overlap", max_iter=st.packing_iterations)
     x = core.position
     r = core.radius
     mat = np.zeros(len(r), dtype=np.int64)
@@ -261,7 +261,7 @@ def generate(preset: Preset, seed: int = 0, relax_mode: str | None = None, outer
             pos[mob] *= f[:, None]
 
         if fb:                                   # around the fixed core, inside the shell volume
-            x = force_biased(x, r, r_out, r_in=r_in, mobile=mobile).position
+            x = force_biased(x, r, r_out, r_in=r_in, mobile=mobile, max_iter=st.packing_iterations).position
         else:
             relax(x, r, 2000, 1e-3 * ds, mobile=mobile, confine=band)
         if free:

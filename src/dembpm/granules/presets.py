@@ -55,8 +55,13 @@ class Structure:
     core_bond_diameter: float = 0.25e-3
     coating_bond_diameter: float = 0.1e-3
     packing: str = "force-biased"             # how the granule is packed: agglomerate.RELAX_MODES
+    #: force-biased packing: its iteration limit (MUSEN's generator), which at the study's
+    #: porosities ends the packing and so sets the residual overlaps the bonds are made on
+    packing_iterations: int = 100_000
 
     def __post_init__(self):
+        object.__setattr__(self, "packing_iterations",
+                           V.integer("structure.packing_iterations", self.packing_iterations, 1, 10 ** 8, "iterations"))
         pos = dict(lo=0.0, hi=float("inf"), lo_open=True, hi_open=True)
         for f in ("outer_diameter", "core_particle_diameter", "coating_particle_diameter", "core_bond_diameter",
                   "coating_bond_diameter"):
@@ -197,7 +202,7 @@ class Preset:
             "mass_scaling": self.mass_scaling,
             "contacts_between_bonded": self.contacts_between_bonded,
             "structure": {f.name + unit: getattr(s, f.name) for f in dataclasses.fields(s)
-                          for unit in [("" if "porosity" in f.name or f.name == "packing" else "_m")]},
+                          for unit in [("" if "porosity" in f.name or f.name.startswith("packing") else "_m")]},
             "materials": {"core": mat(self.core), "coating": mat(self.coating), "wall": mat(self.wall)},
             "pairs": {f"{a}-{b}": p.to_dict() for (a, b), p in self.pairs.items()},
             "bonds": {k: {"law": b.law, "youngs_modulus_Pa": b.youngs_modulus, "poisson_ratio": b.poisson_ratio,
