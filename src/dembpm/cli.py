@@ -303,7 +303,7 @@ def _common_sim(sp):
     sp.add_argument("--overlap-guard", type=float, default=D.OVERLAP_GUARD, metavar="F",
                     help="stop as unstable when a contact overlap exceeds F x the smaller radius, 0 < F <= 1 "
                          f"(default {D.OVERLAP_GUARD:g})")
-    sp.add_argument("--bonded-contacts", choices=("on", "off"), default=None,
+    sp.add_argument("--bonded-contacts", type=_on_off, default=None, metavar="on|off",
                     help="contacts between spheres joined by a bond (default: the preset's, on as in MUSEN and "
                          "the study; off: a bonded pair interacts through its bond alone)")
     sp.add_argument("--out", default=None, help="results folder")
@@ -311,14 +311,16 @@ def _common_sim(sp):
     _resume_args(sp)
 
 
+def _on_off(text: str) -> bool:
+    if text not in ("on", "off"):
+        raise argparse.ArgumentTypeError(f"{text!r}: give on or off")
+    return text == "on"
+
+
 def preset_of(a):
-    """The preset named by ``--preset`` with the settings the command line changes in it
-    (``--bonded-contacts``)."""
-    from .granules.presets import preset
-    p = preset(a.preset)
-    if getattr(a, "bonded_contacts", None) is not None:
-        p = p.override(contacts_between_bonded=a.bonded_contacts == "on")
-    return p
+    """The preset named by ``--preset`` with the settings the command line changes in it."""
+    from .granules.presets import command_preset
+    return command_preset(a.preset, a.bonded_contacts)
 
 
 def _resume_args(sp):
@@ -406,12 +408,6 @@ def _given_flags(a) -> set:
     return set(vars(ns))
 
 
-def _toml_value(a, dest):
-    """The value of flag ``dest`` as its configuration key takes it (--bonded-contacts on/off: true/false)."""
-    v = getattr(a, dest)
-    return (v == "on") if dest == "bonded_contacts" and v is not None else v
-
-
 def _study_config(a) -> dict:
     """A study variant's configuration with the flags the user typed applied on top, and --scale."""
     from .scenarios import study
@@ -422,7 +418,8 @@ def _study_config(a) -> dict:
             table = raw.setdefault(section, {})
             for other in _REPLACES.get(dest, ()):
                 table.pop(other, None)
-            table[key] = "advised" if (dest == "dt" and getattr(a, dest) is None) else _toml_value(a, dest)
+            v = getattr(a, dest)
+            table[key] = "advised" if (dest == "dt" and v is None) else v
     if a.scale is not None:
         raw.setdefault("study", {})["scale"] = a.scale
     return raw
@@ -443,8 +440,9 @@ def _cmd_mpt(a) -> int:
         else:                                   # --scale on the flags' own specimen
             raw = {"scenario": {"kind": "mpt"}, "study": {"scale": a.scale}}
             for dest, (section, key) in _MPT_KEYS.items():
-                if getattr(a, dest) is not None:
-                    raw.setdefault(section, {})[key] = _toml_value(a, dest)
+                v = getattr(a, dest)
+                if v is not None:
+                    raw.setdefault(section, {})[key] = v
         cfg = resolve(raw)
         scen = scenario_from(cfg)
         name = a.study or "flags"

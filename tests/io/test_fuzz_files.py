@@ -133,6 +133,10 @@ def _extremes(a) -> list:
     return [0]
 
 
+#: the kinds an array is cast to
+KINDS = ("float64", "int64", "int8", "bool", "float32", "U3")
+
+
 def _values(a):
     return st.sampled_from(_extremes(a))
 
@@ -149,7 +153,7 @@ def array_mutation(draw, arrays: dict):
     if kind == "cut" and a.ndim:
         return name, kind, draw(st.integers(0, max(0, len(a) - 1))), None
     if kind == "kind":
-        return name, kind, None, draw(st.sampled_from(["float64", "int64", "int8", "bool", "float32", "U3"]))
+        return name, kind, None, draw(st.sampled_from(KINDS))
     return name, kind if kind in ("shape", "drop") else "shape", None, None
 
 
@@ -277,7 +281,7 @@ def _sweep(arrays: dict):
         if a.ndim:
             for k in sorted({0, 1, len(a) // 2, max(0, len(a) - 1)}):
                 yield name, "cut", k, None
-        for kind in ("float64", "int64", "int8", "bool", "float32", "U3"):
+        for kind in KINDS:
             yield name, "kind", None, kind
         yield name, "shape", None, None
         yield name, "drop", None, None

@@ -247,6 +247,7 @@ def test_cli_unstable_run_keeps_what_it_computed(tmp_path):
     (["spt", "--dt", "1e-30", "--max-strain", "0.01", "--out", "NOCKPT/new/run"], "accepted: give a larger --dt"),
     (["spt", "--velocity", "1e4", "--max-strain", "0.01"], "more than its whole travel"),
     (["spt", "--outputs", "1000000000000", "--max-strain", "0.01"], "is more than the run's"),
+    (["spt", "--bonded-contacts", "maybe"], "argument --bonded-contacts: 'maybe': give on or off"),
 ])
 def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(args, needle, tmp_path, capsys, monkeypatch):
     from dembpm import cli

@@ -41,8 +41,8 @@ class StudySettings:
 
 @dataclass(frozen=True, kw_only=True)
 class EnsembleSettings:
-    """The flags of ``spt --ensemble N``: N granules of ``preset`` (``bonded_contacts`` "on",
-    "off" or None: the preset's contacts between bonded spheres; seeds ``seed`` …, outer
+    """The flags of ``spt --ensemble N``: N granules of ``preset`` (``bonded_contacts`` True,
+    False or None: the preset's contacts between bonded spheres; seeds ``seed`` …, outer
     diameters uniform in ``diameter_range`` [m] if given), each an SPT at ``velocity`` [m/s] to
     ``max_strain`` [-] (``dt`` [s], None: the advisor's; ``outputs``, ``threads``,
     ``overlap_guard`` [-]), through ``workers`` local processes or a Dask ``scheduler``
@@ -52,7 +52,7 @@ class EnsembleSettings:
     is given."""
     ensemble: int
     preset: str
-    bonded_contacts: str | None
+    bonded_contacts: bool | None
     seed: int
     velocity: float
     max_strain: float
@@ -326,7 +326,7 @@ def cmd_sensitivity(a: StudySettings, stack) -> int:
 def cmd_spt_ensemble(a: EnsembleSettings) -> int:
     """``dembpm spt --ensemble N``: N granules' SPTs through the executors and the store."""
     from ..errors import Interrupted
-    from ..granules.presets import preset as get_preset
+    from ..granules.presets import command_preset
     from ..io.lock import FolderLock
     from ..io.runlog import RunLog
     from .ensemble import (SPTMemberProblem, check_buildable, check_diameter_range, check_no_foreign_members,
@@ -338,10 +338,8 @@ def cmd_spt_ensemble(a: EnsembleSettings) -> int:
     V.writable_folder(out, "--out")
     store = a.store or os.path.join(out, "evaluations.sqlite")
     runs = os.path.join(out, "runs")
-    p = get_preset(a.preset)
-    if a.bonded_contacts is not None:
-        p = p.override(contacts_between_bonded=a.bonded_contacts == "on")
-    problem = SPTMemberProblem(p, velocity=a.velocity, max_strain=a.max_strain, dt=a.dt,
+    problem = SPTMemberProblem(command_preset(a.preset, a.bonded_contacts), velocity=a.velocity,
+                               max_strain=a.max_strain, dt=a.dt,
                                outputs=a.outputs, threads=a.threads, overlap_guard=a.overlap_guard,
                                runs_folder=os.path.abspath(runs))
     check_buildable(problem, rng)

@@ -170,10 +170,10 @@ def intervals(space, X, f, se=None, best_se=None, seed: int = 0) -> Intervals:
     best = space.values(cloud[ib])
     lo, hi, open_at, ends = {}, {}, {}, {}
     for k, p in enumerate(space):
-        ia, ib_ = int(np.argmin(R[:, k])), int(np.argmax(R[:, k]))
-        a, b = float(R[ia, k]), float(R[ib_, k])
+        i_lo, i_hi = int(np.argmin(R[:, k])), int(np.argmax(R[:, k]))
+        a, b = float(R[i_lo, k]), float(R[i_hi, k])
         lo[p.name], hi[p.name] = p.from_search(a), p.from_search(b)
-        ends[p.name] = {"lower": space.values(R[ia]), "upper": space.values(R[ib_])}
+        ends[p.name] = {"lower": space.values(R[i_lo]), "upper": space.values(R[i_hi])}
         tol = 1e-3 * (ub[k] - lb[k])
         open_at[p.name] = [s for s, hit in (("lower", a <= lb[k] + tol), ("upper", b >= ub[k] - tol)) if hit]
     return Intervals(best, lo, hi, open_at, T, jstar, se_T, src, int(np.sum(inside)), [], model, ends)

@@ -28,8 +28,6 @@ import dataclasses
 import json
 from dataclasses import dataclass
 
-import numpy as np
-
 from .. import _validate as V
 from ..engine.materials import BondModel, Material, MaterialTable, PairProperties
 
@@ -111,10 +109,9 @@ class Preset:
 
     def __post_init__(self):
         V.number("mass_scaling", self.mass_scaling, "-", 1.0, float("inf"), hi_open=True)
-        if not isinstance(self.contacts_between_bonded, (bool, np.bool_)):
+        if not isinstance(self.contacts_between_bonded, bool):
             raise V.ParameterError(f"contacts_between_bonded = {self.contacts_between_bonded!r} must be true or false "
                                    "(contacts between bonded spheres on or off)")
-        object.__setattr__(self, "contacts_between_bonded", bool(self.contacts_between_bonded))
         need = ("core-core",) + (("core-coating", "coating-coating") if self.structure.coated else ())
         for k in need:
             if k not in self.bonds:
@@ -284,3 +281,9 @@ def preset(name: str, **overrides) -> Preset:
     if name not in PRESETS:
         raise V.ParameterError(f"unknown preset {name!r}; choose one of {sorted(PRESETS)}")
     return PRESETS[name].override(**overrides) if overrides else PRESETS[name]
+
+
+def command_preset(name: str, contacts_between_bonded: bool | None = None) -> Preset:
+    """The preset ``name`` as a command's flags set it (``--bonded-contacts``; None: the preset's)."""
+    return preset(name, **({} if contacts_between_bonded is None else
+                           {"contacts_between_bonded": contacts_between_bonded}))
