@@ -47,6 +47,21 @@ def sphere_on_wall(R=1e-3, gap=1e-6, speed=0.1, restitution=0.5, dt=None, mats=N
                       dt=dt, **kw)
 
 
+def sandwich(R=1e-3, speed=1.0, bonded=False, dt=1e-7, mats=None, **kw):
+    """Two equal spheres stacked on a steel base (z = 0) under a steel punch that moves down at
+    ``speed`` [m/s] from touching the top sphere: the overlaps grow without end (the pair's
+    faster than the walls': its R* is half theirs).  ``bonded``: the spheres joined by a soft
+    elastic bond."""
+    p = Particles([[0.0, 0.0, R], [0.0, 0.0, 3 * R]], [R, R], [0, 0])
+    walls = [PlaneWall((0, 0, 0), (0, 0, 1), material="steel", name="base"),
+             PlaneWall((0, 0, 4 * R), (0, 0, -1), material="steel", velocity=(0, 0, -speed), name="punch")]
+    kw.setdefault("gravity", (0, 0, 0))
+    kw.setdefault("domain", ((-5 * R, -5 * R, -5 * R), (5 * R, 5 * R, 10 * R)))
+    bonds = Bonds([0], [1], 0) if bonded else None
+    models = [elastic_bond(E=1e5, d=R)] if bonded else []
+    return Simulation(p, mats or materials(), walls=walls, bond_models=models, bonds=bonds, dt=dt, **kw)
+
+
 def one_bond(model=None, R=0.5e-3, L0=1e-3, fixed_right=True, dt=1e-7, **kw):
     """Particles 0 (L, at x = L0) and 1 (R, at the origin) joined by one bond; R fixed."""
     model = model or elastic_bond(d=2 * R)

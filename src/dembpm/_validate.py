@@ -27,6 +27,13 @@ def number(name: str, value: Any, unit: str, lo: float = -math.inf, hi: float = 
     return v
 
 
+def choice(name: str, value: Any, accepted: tuple) -> str:
+    """``value`` if it is one of the strings ``accepted``, else a ParameterError naming them."""
+    if not isinstance(value, str) or value not in accepted:
+        raise ParameterError(f"{name} must be one of {', '.join(repr(a) for a in accepted)}, got {value!r}")
+    return value
+
+
 def positive_int_arg(text: str) -> int:
     """An argparse type: an integer >= 1 (``--checkpoint-every``, ``--stop-after``)."""
     import argparse

@@ -253,7 +253,8 @@ def _execute(scen, out, a, extra_config=None) -> int:
                         "granules or a taller/wider cylinder")
             elif e.step > 0 and "overlap" in str(e.cause):
                 hint = (" — if a smaller --dt stops at the same pair and time, the contact itself is that deep "
-                        "(soft or over-loaded spheres): --overlap-guard up to 1 lets it go a little further")
+                        "(soft or over-loaded spheres): --on-overlap continue lets the run go on as MUSEN's "
+                        "would (the largest overlap reported, spheres pushed through a wall removed)")
             elif e.step > 0:
                 hint = " — try a smaller --dt (the advisor's step is the default)"
             _finish(r, out, a.json, runlog.path, quiet_warnings=True)
@@ -303,6 +304,11 @@ def _common_sim(sp):
     sp.add_argument("--overlap-guard", type=float, default=D.OVERLAP_GUARD, metavar="F",
                     help="stop as unstable when a contact overlap exceeds F x the smaller radius, 0 < F <= 1 "
                          f"(default {D.OVERLAP_GUARD:g})")
+    sp.add_argument("--on-overlap", choices=D.OVERLAP_POLICIES, default=None,
+                    help="what an overlap beyond the guard does: stop (the run ends as unstable) or continue (as "
+                         "MUSEN: the largest overlap is reported, a sphere pushed through a wall is removed and "
+                         "counted; NaN or energy growth still stop the run) (default: spt "
+                         f"{D.SPT_OVERLAP_POLICY}, mpt {D.MPT_OVERLAP_POLICY})")
     sp.add_argument("--bonded-contacts", type=_on_off, default=None, metavar="on|off",
                     help="contacts between spheres joined by a bond (default: the preset's, on as in MUSEN and "
                          "the study; off: a bonded pair interacts through its bond alone)")
@@ -338,6 +344,9 @@ def _cmd_spt(a) -> int:
         if a.stop_at_crush:
             raise ParameterError("--stop-at-crush with --ensemble: an ensemble runs each member to --max-strain "
                                  "(its band and statistics need the whole curves)")
+        if a.on_overlap not in (None, D.SPT_OVERLAP_POLICY):
+            raise ParameterError(f"--on-overlap {a.on_overlap} with --ensemble: an ensemble's members stop on the "
+                                 f"overlap guard ({D.SPT_OVERLAP_POLICY}), as calibration SPTs do")
         return cmd_spt_ensemble(settings_from(EnsembleSettings, a))
     for flag, v in (("--diameter-range", a.diameter_range), ("--workers", a.workers), ("--scheduler", a.scheduler),
                     ("--store", a.store), ("--stop-after", a.stop_after)):
@@ -372,7 +381,7 @@ def _cmd_spt(a) -> int:
                 print(f"materials from the scene: {n}")
     scen = SPT(p, seed=a.seed, velocity=velocity, max_strain=a.max_strain, dt=a.dt, threads=a.threads, backend=a.backend,
                outputs=a.outputs, snapshots=a.snapshots, overlap_guard=a.overlap_guard, granule=granule,
-               plates=plates, stop_at_crush=a.stop_at_crush)
+               plates=plates, stop_at_crush=a.stop_at_crush, overlap_policy=a.on_overlap or D.SPT_OVERLAP_POLICY)
     return _execute(scen, a.out or f"results/spt_{a.preset}_seed{a.seed}", a, extra)
 
 
@@ -381,7 +390,7 @@ _MPT_KEYS = {"preset": ("preset", "name"), "seed": ("simulation", "seed"), "dt":
              "threads": ("simulation", "threads"), "backend": ("simulation", "backend"),
              "outputs": ("simulation", "outputs"),
              "snapshots": ("simulation", "snapshots"), "overlap_guard": ("simulation", "overlap_guard"),
-             "agglomerates": ("mpt", "n_agglomerates"),
+             "on_overlap": ("simulation", "overlap_policy"), "agglomerates": ("mpt", "n_agglomerates"),
              "target_mass": ("mpt", "target_mass_kg"), "cylinder_diameter": ("mpt", "cylinder_diameter_m"),
              "height": ("mpt", "height_m"), "velocity": ("mpt", "velocity_m_per_s"),
              "displacement": ("mpt", "displacement_m"), "threshold": ("mpt", "threshold_N"),
@@ -458,7 +467,7 @@ def _cmd_mpt(a) -> int:
                cylinder_diameter=a.cylinder_diameter, height=a.height, velocity=a.velocity,
                displacement=a.displacement, threshold=a.threshold, threshold_stress=a.threshold_stress, seed=a.seed,
                dt=a.dt, threads=a.threads, backend=a.backend, outputs=a.outputs, snapshots=a.snapshots, bed=a.bed, settled_fraction=a.settled_fraction, pour=a.pour,
-               overlap_guard=a.overlap_guard, granule=granule)
+               overlap_guard=a.overlap_guard, granule=granule, overlap_policy=a.on_overlap or D.MPT_OVERLAP_POLICY)
     extra = {"granule_file": os.path.abspath(a.granule)} if a.granule else None
     return _execute(scen, a.out or f"results/mpt_{a.preset}_seed{a.seed}", a, extra)
 

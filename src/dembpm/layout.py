@@ -50,6 +50,7 @@ MOTION_FREE = 0            # integrates its forces
 MOTION_FIXED = 1           # moves with its prescribed velocity, ignores forces
 MOTION_REMOVED = 2         # left the domain: removed (no contacts, no bonds, no motion)
 MOTION_LEAVING = 3         # left the domain in this step (transient, within one step)
+MOTION_THROUGH = 4         # pushed through a wall in this step (transient, within one step; see OVERLAP_CONTINUE)
 
 # ---------------------------------------------------------------- bond-type table: (T, N_TYPE_COLUMNS) float64
 T_LAW = 0                  # law id (above)
@@ -93,7 +94,18 @@ IP_PBLOCK = 11             # particles per particle block
 IP_REMOVE_ESCAPED = 12     # 1: a particle leaving the domain is removed (MUSEN); 0: the run stops
 IP_ROLLING_LIMIT = 13      # 1: the rolling torque never reverses a spin within a step (22a); 0: in full (MUSEN)
 IP_ONE_MATERIAL = 14       # the material every particle has (one pair-table row for all their contacts); -1: several
-N_IP = 15
+IP_OVERLAP_POLICY = 15     # what an overlap beyond the guard does (OVERLAP_* below)
+N_IP = 16
+
+# overlap policies (IP_OVERLAP_POLICY; engine.bodies.pair_overlap_stops, wall_overlap)
+OVERLAP_STOP = 0           # a contact overlap beyond the guard stops the run (unstable)
+OVERLAP_CONTINUE = 1       # as MUSEN: pair overlaps go on (their largest is in the outputs); a particle
+                           # pushed into a wall beyond the guard is pushed through it: removed, counted
+OVERLAP_POLICIES = {"stop": OVERLAP_STOP, "continue": OVERLAP_CONTINUE}
+# what a wall contact's overlap means (engine.bodies.wall_overlap)
+WALL_OK = 0
+WALL_STOP = 1              # beyond the guard: the run stops
+WALL_THROUGH = 2           # beyond the guard, policy continue: the particle is removed at the end of the step
 
 # ---------------------------------------------------------------- per-element result slots
 # Each contact and each bond writes its loads to its own slots; each particle then gathers
@@ -133,8 +145,9 @@ S_CAUSE = 4                # instability cause (below)
 S_J = 5                    # instability: partner slot, −1 − wall, or NO_PARTNER
 S_LOGN = 6                 # entries in the broken-bond log
 S_RESUME = 7               # log full: bond index at which collecting resumes
-S_NREMOVED = 8             # particles removed so far (left the domain)
-N_STATUS = 9
+S_NREMOVED = 8             # particles removed so far (left the domain or pushed through a wall)
+S_NTHROUGH = 9             # of those, the particles pushed through a wall
+N_STATUS = 10
 
 # status codes (returned by the rebuild and set in S_CODE)
 ST_OK = 0
@@ -156,7 +169,8 @@ NO_PARTNER = -(2 ** 40)    # partner of a NaN or domain error
 E_CODE = 0
 E_I = 1
 E_J = 2
-E_LEFT = 3                 # particles of the block that left the domain in this step
+E_LEFT = 3                 # particles of the block removed at the end of this step (left the domain or
+                           # pushed through a wall)
 E_ENTRY = 4                # overlap error: its neighbour entry (the smallest is kept)
 N_ERR = 5
 
@@ -214,7 +228,9 @@ MI_BLOCK0 = 8              # its first particle block
 MI_NBLOCK = 9              # its particle blocks
 MI_SEED = 10               # its seed (bond random draws)
 MI_NREMOVED = 11           # its particles removed so far
-N_MI = 12
+MI_OVERLAP_POLICY = 12     # its overlap policy (OVERLAP_*)
+MI_NTHROUGH = 13           # of its removed particles, those pushed through a wall
+N_MI = 14
 
 # ---------------------------------------------------------------- torque accumulator t (N, N_TORQUE)
 TQ_X = 0                   # torque [N m], x, y, z in TQ_X .. TQ_X + 2 (rolling torque included)

@@ -126,6 +126,18 @@ def case_removal():
     return out
 
 
+def case_through_wall():
+    """Overlap policy "continue": the pair passes the guard, both spheres are pushed through the
+    walls and removed, on both backends alike (bitwise)."""
+    make = lambda be: F.sandwich(speed=50.0, dt=1e-7, bonded=True, overlap_guard=0.5,   # noqa: E731
+                                 overlap_policy="continue", backend=be)
+    a, b = both(make, 700, 100)
+    out = compare(a, b)
+    out["through"] = [a.n_through, b.n_through]
+    out["through_series"] = [[o.through_wall for o in a.outputs], [o.through_wall for o in b.outputs]]
+    return out
+
+
 def case_checkpoint():
     """CUDA run 120 steps straight = 60 steps, checkpoint, load, 60 steps (bitwise)."""
     from dembpm.scenarios.runner import load_checkpoint, save_checkpoint

@@ -18,7 +18,7 @@ from dembpm.errors import ParameterError  # noqa: E402
 from factories import materials  # noqa: E402
 
 SCRIPT = os.path.join(os.path.dirname(__file__), "cuda_backend_check.py")
-GROUPS = (("granule", "unstable", "one_bond", "removal"), ("blocks", "two_spheres", "walls_hooke", "checkpoint"),
+GROUPS = (("granule", "unstable", "one_bond", "removal", "through_wall"), ("blocks", "two_spheres", "walls_hooke", "checkpoint"),
           ("batch",))
 SLOW_GROUPS = (("executor",),)          # the calibration round (slow: marked, run with -m slow)
 STATE = ("position", "velocity", "angular_velocity", "force", "torque")
@@ -143,6 +143,13 @@ def test_instability_reported_as_on_the_cpu(cases):
     gpu = [e[1:] for e in errors if e[0] == "cuda"]
     assert cpu == gpu
     assert "left the domain" in cpu[0][0] and "overlap" in cpu[1][0]
+
+
+def test_spheres_pushed_through_a_wall_as_on_the_cpu(cases):
+    r = cases["through_wall"]
+    assert_bitwise(r)
+    assert r["through"] == [2, 2] and r["removed"] == [2, 2]
+    assert r["through_series"][0] == r["through_series"][1] and r["through_series"][0][0] == 0
 
 
 def test_removal_as_on_the_cpu(cases):

@@ -68,3 +68,50 @@ def test_removal_changes_nothing_while_no_particle_leaves():
     a.run(300, output_interval=100)
     b.run(300, output_interval=100)
     assert np.array_equal(a.position, b.position) and np.array_equal(a.velocity, b.velocity)
+
+
+# ---------------------------------------------------------------- overlap policy (theory.md (48c))
+def _sandwich_run(policy, steps=40000, every=2000, **kw):
+    from dembpm.engine.simulation import SimulationError
+    from factories import sandwich
+    sim = sandwich(overlap_policy=policy, overlap_guard=0.5, **kw)
+    try:
+        sim.run(steps, output_interval=every)
+    except SimulationError as e:
+        return sim, e
+    return sim, None
+
+
+def test_an_overlap_beyond_the_guard_stops_the_run_under_policy_stop():
+    sim, err = _sandwich_run("stop")
+    assert err is not None and err.cause == "overlap beyond the guard fraction of the radius"
+    assert sorted(err.particles) == [0, 1]                  # the pair's overlap (R* = R/2) grows fastest
+    assert sim.n_removed == 0 and sim.n_through == 0
+
+
+def test_under_policy_continue_the_pair_goes_on_and_spheres_pushed_through_a_wall_are_removed():
+    """The punch closes on two stacked spheres: under "continue" the pair's overlap passes the
+    guard without stopping the run; each sphere whose wall overlap passes it is pushed through
+    (removed, counted, its bond broken with cause "left domain", its kinetic energy booked); the
+    run reaches its end.  Up to the step where "stop" stops, the two policies are bit for bit the
+    same run."""
+    stop, err = _sandwich_run("stop", bonded=True)
+    go, none = _sandwich_run("continue", bonded=True)
+    assert err is not None and none is None and go.step == 40000
+    assert go.n_through == 2 and go.n_removed == 2 and go.removed.tolist() == [True, True]
+    out = go.outputs
+    assert [o.through_wall for o in out] == [o.removed_particles for o in out]
+    first = next(k for k, o in enumerate(out) if o.through_wall)
+    assert max(o.overlap_max for o in out[:first]) > 0.5 * 1e-3     # the pair went past the guard, on
+    assert list(go.broken_bonds["cause"]) == ["left domain"]
+    assert out[-1].removed_kinetic_energy > 0 and out[-1].wall_contacts == 0 and out[-1].contacts == 0
+    a, _ = _sandwich_run("stop", steps=err.step, every=err.step, bonded=True)
+    b, _ = _sandwich_run("continue", steps=err.step, every=err.step, bonded=True)
+    assert np.array_equal(a.position, b.position) and np.array_equal(a.velocity, b.velocity)
+
+
+def test_overlap_policy_is_checked():
+    from dembpm import ParameterError
+    from factories import sandwich
+    with pytest.raises(ParameterError, match="overlap_policy must be one of 'stop', 'continue', got 'go'"):
+        sandwich(overlap_policy="go")

@@ -248,6 +248,8 @@ def test_cli_unstable_run_keeps_what_it_computed(tmp_path):
     (["spt", "--velocity", "1e4", "--max-strain", "0.01"], "more than its whole travel"),
     (["spt", "--outputs", "1000000000000", "--max-strain", "0.01"], "is more than the run's"),
     (["spt", "--bonded-contacts", "maybe"], "argument --bonded-contacts: 'maybe': give on or off"),
+    (["mpt", "--on-overlap", "maybe"], "argument --on-overlap: invalid choice: 'maybe'"),
+    (["spt", "--ensemble", "2", "--on-overlap", "continue"], "--on-overlap continue with --ensemble"),
 ])
 def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(args, needle, tmp_path, capsys, monkeypatch):
     from dembpm import cli

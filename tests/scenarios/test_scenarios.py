@@ -54,6 +54,9 @@ def test_small_mpt(tmp_path):
     k = np.nonzero(np.isfinite(r.series["strain"]))[0][0]
     assert r.series["punch_force_N"][k] >= 5.0 and r.series["strain"][k] == 0.0
     assert r.series["stress_Pa"][k] == pytest.approx(r.series["punch_force_N"][k] / (np.pi * 0.0035 ** 2))
+    assert s["overlap_policy"] == "continue" and r.config["overlap_policy"] == "continue"     # (48c)
+    assert s["through_wall_particles"] == int(r.series["through_wall"][-1]) <= s["removed_particles"]
+    assert s["overlap_max_rel_largest"] == pytest.approx(float(np.max(r.series["overlap_max_rel"])))
     r.write(str(tmp_path))
     assert Result.read(str(tmp_path)).kind == "MPT"
 

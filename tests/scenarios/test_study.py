@@ -15,7 +15,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(__file__)))
 
 
 def test_the_studys_variants_are_shipped_and_valid():
-    assert study.names() == ["hf1300", "lf1300", "lf2306", "lf2306_e01", "lf4612", "uncoated3127"]
+    assert study.names() == ["hf1300", "lf1300", "lf2306", "lf2306_e01", "lf4612", "uncoated3127", "uncoated3127_e20"]
     assert sorted(f[:-5] for f in os.listdir(os.path.join(ROOT, "examples", "mpt_study"))) == study.names()
     counts = {}
     for name in study.names():
@@ -30,6 +30,8 @@ def test_the_studys_variants_are_shipped_and_valid():
     e = resolve(study.raw("lf2306_e01"))["preset"]["values"]["materials"]["core"]["youngs_modulus_Pa"]
     assert e == pytest.approx(0.1 * resolve(study.raw("lf2306"))["preset"]["values"]["materials"]["core"]["youngs_modulus_Pa"])
     assert resolve(study.raw("uncoated3127"))["simulation"]["dt_s"] == 5e-7
+    soft = resolve(study.raw("uncoated3127_e20"))["preset"]["values"]["materials"]["core"]["youngs_modulus_Pa"]
+    assert soft == 2e7 and counts["uncoated3127_e20"][:2] == ("uncoated", 3127)
 
 
 def test_scale_keeps_the_mass_per_cross_section():
@@ -80,6 +82,21 @@ def test_study_flag_with_overrides(monkeypatch):
     assert s["cfg"]["simulation"]["contacts_between_bonded"] is False
     s = _captured(monkeypatch, ["mpt", "--preset", "LF", "--agglomerates", "3", "--bonded-contacts", "off"])
     assert s["scen"].preset.contacts_between_bonded is False                    # the flags' own specimen
+
+
+def test_the_overlap_policy_of_an_mpt_and_an_spt(monkeypatch):
+    """An MPT goes on past the overlap guard by default (theory.md (48c)), an SPT stops; both
+    take --on-overlap, from the flags or a study's file (bad values: test_config_cli)."""
+    assert _captured(monkeypatch, ["mpt", "--study", "lf2306_e01"])["scen"].overlap_policy == "continue"
+    s = _captured(monkeypatch, ["mpt", "--study", "lf2306_e01", "--on-overlap", "stop"])
+    assert s["scen"].overlap_policy == "stop" and s["cfg"]["simulation"]["overlap_policy"] == "stop"
+    assert _captured(monkeypatch, ["mpt", "--agglomerates", "3"])["scen"].overlap_policy == "continue"
+    assert _captured(monkeypatch, ["spt"])["scen"].overlap_policy == "stop"
+    assert _captured(monkeypatch, ["spt", "--on-overlap", "continue"])["scen"].overlap_policy == "continue"
+    raw = study.raw("lf2306")
+    raw["simulation"]["overlap_policy"] = "go on"
+    with pytest.raises(ParameterError, match="overlap_policy must be one of 'stop', 'continue', got 'go on'"):
+        scenario_from(resolve(raw))
 
 
 def test_unknown_study_is_a_clear_error(capsys):

@@ -17,7 +17,8 @@ entry points of :mod:`dembpm.physics`.
 import math
 
 from .._jit import inline_kernel, kernel
-from ..layout import (CAUSE_NONE, MOTION_FREE, MOTION_REMOVED, MOVED_NONFINITE, MOVED_OK, MOVED_OUTSIDE, N_MODEL_COEFFS,
+from ..layout import (CAUSE_NONE, MOTION_FREE, MOTION_REMOVED, MOTION_THROUGH, OVERLAP_STOP, WALL_OK, WALL_STOP,
+                      WALL_THROUGH, MOVED_NONFINITE, MOVED_OK, MOVED_OUTSIDE, N_MODEL_COEFFS,
                       N_PAIR_COLUMNS, P_BETA, P_COEF, P_MODEL, P_MU_R, P_MU_S, RB_BREAK_POS, RB_BREAK_STRAIN, RB_FL,
                       RB_TL, RB_TR, RC_C, RC_F, RC_MR, STAGE_BONDS, STAGE_CONTACTS, STAGE_INTEGRATE, TQ_ROLL, TQ_X,
                       T_E, T_EPS_B, T_EPS_BC, T_G, T_LAW, T_SHEAR, T_SIG_MAX, T_SIG_Y, T_SIG_YC, T_TAU_MAX, T_W)
@@ -205,6 +206,35 @@ def wall_contact(i, q, nx, ny, nz, gap, v, w, rad, mass, mat, wmat, wv, hx, hy, 
                          v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
                          wv[q, 0], wv[q, 1], wv[q, 2], 0.0, 0.0, 0.0,
                          hx, hy, hz, pair_row(ptab, mat[i], wmat[q]), dt)
+
+
+@inline_kernel
+def pair_overlap_stops(ov, ri, rj, guard, policy):
+    """Whether a pair's overlap ``ov`` [m] stops the run: beyond ``guard`` × the smaller radius
+    under the policy ``OVERLAP_STOP``; never under ``OVERLAP_CONTINUE`` (as in MUSEN: the largest
+    overlap is in the outputs, and a run that really blows up stops on NaN or energy growth)."""
+    return policy == OVERLAP_STOP and ov > guard * min(ri, rj)
+
+
+@inline_kernel
+def wall_overlap(gap, r, guard, policy):
+    """What a wall contact's overlap −``gap`` [m] of a particle of radius ``r`` means: ``WALL_OK``
+    within ``guard`` × r; beyond it ``WALL_STOP`` (the run stops) under ``OVERLAP_STOP``, or
+    ``WALL_THROUGH`` under ``OVERLAP_CONTINUE``: the particle is pushed through the wall and
+    removed at the end of the step (theory.md (48c))."""
+    if -gap <= guard * r:
+        return WALL_OK
+    if policy == OVERLAP_STOP:
+        return WALL_STOP
+    return WALL_THROUGH
+
+
+@inline_kernel
+def mark_through(i, fixed):
+    """Particle i is pushed through a wall: a free one is marked for removal at the end of the
+    step (``MOTION_THROUGH``; a fixed one is left as it is)."""
+    if fixed[i] == MOTION_FREE:
+        fixed[i] = MOTION_THROUGH
 
 
 # ---------------------------------------------------------------- element results

@@ -140,6 +140,7 @@ def check_state(sim) -> None:
     _array(sim, "_blk_err", np.int64, (nblk, L.N_ERR))
     _array(sim, "_wf_blk", np.float64, (nblk, nw, 3))
     _within("one-material flag", ip[L.IP_ONE_MATERIAL:L.IP_ONE_MATERIAL + 1], -1, nmat)
+    _within("overlap policy", ip[L.IP_OVERLAP_POLICY:L.IP_OVERLAP_POLICY + 1], 0, len(L.OVERLAP_POLICIES))
 
     # the neighbour list: entries (i, j > i), walls as -1 - wall; live histories; partner index
     for off_name, j_name, h_name in (("_nbr_off", "_nbr_j", "_nbr_h"), ("_live_off", "_live_j", "_live_h")):

@@ -7,9 +7,9 @@ sweep of :func:`dembpm.engine.kernels.run_steps` (stage 3)."""
 import numpy as np
 
 from .._jit import inline_kernel, kernel
-from ..layout import E_CODE, E_ENTRY, E_I, E_J, ERR_NONE, ERR_OVERLAP, N_PAIR_COLUMNS
-from .bodies import (PAIR_ROW_COLUMNS, forget_history, pair_row, particle_wall_gap, put_contact, separation,
-                     sphere_contact, wall_contact)
+from ..layout import E_CODE, E_ENTRY, E_I, E_J, ERR_NONE, ERR_OVERLAP, N_PAIR_COLUMNS, WALL_STOP, WALL_THROUGH
+from .bodies import (PAIR_ROW_COLUMNS, forget_history, mark_through, pair_overlap_stops, pair_row, particle_wall_gap,
+                     put_contact, separation, sphere_contact, wall_contact, wall_overlap)
 
 
 #: neighbour entries per vector sub-block of :func:`contact_block` (the scratch of ``C_NROWS`` +
@@ -95,8 +95,8 @@ def pair_contacts(g, o, S, k, row, dt):
 
 
 @kernel
-def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, nbr_j, nbr_h, res, touch,
-                  wkind, wp, wa, wr, wmat, wv, wf_blk, blk_err, ptab, one_mat, dt, guard):
+def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, fixed, nbr_off, nbr_j, nbr_h, res, touch,
+                  wkind, wp, wa, wr, wmat, wv, wf_blk, blk_err, ptab, one_mat, dt, guard, policy):
     """The contacts owned by particles i0 … i1-1 (block ``c``) with a partner j in [jlo, jhi)
     and, if ``walls``, their wall contacts; their neighbour entries taken in sub-blocks of
     ``SIMD_PAIRS`` entries: (1) gather the touching particle pairs' inputs into
@@ -108,7 +108,10 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
     order — pair results from the scratch, wall contacts computed there — writing each entry's
     loads to its result slots ``res[e, RC_*]`` and ``touch[e]`` (1: in contact), its new
     history, the block's wall reactions (entry order) and its overlap error of the smallest
-    entry (whatever entries another call took first)."""
+    entry (whatever entries another call took first) — under the overlap ``policy``
+    (:func:`~dembpm.engine.bodies.pair_overlap_stops`, :func:`~dembpm.engine.bodies.wall_overlap`):
+    a particle pushed through a wall is marked in ``fixed`` (its own block's particle, so no
+    other thread writes it) for removal at the end of the step."""
     S = SIMD_PAIRS + 4                       # row r of pair k at r * S + k (a constant stride, not a
                                              # power of two: rows 4 KiB apart alias in the load/store unit)
     g = np.empty(C_NROWS * S)
@@ -190,7 +193,7 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
                 put_contact(e, res, nbr_h, touch, o[R_F * S + kk], o[(R_F + 1) * S + kk], o[(R_F + 2) * S + kk],
                             o[R_C * S + kk], o[(R_C + 1) * S + kk], o[(R_C + 2) * S + kk], o[R_MR * S + kk],
                             o[R_H * S + kk], o[(R_H + 1) * S + kk], o[(R_H + 2) * S + kk])
-                if o[R_OV * S + kk] > guard * min(rad[i], rad[j]):
+                if pair_overlap_stops(o[R_OV * S + kk], rad[i], rad[j], guard, policy):
                     overlap_error(c, e, i, j, blk_err)
                 k += 1
             elif walls:
@@ -208,5 +211,8 @@ def contact_block(c, i0, i1, jlo, jhi, walls, x, v, w, rad, mass, mat, nbr_off, 
                 wf_blk[c, q, 0] -= Fx
                 wf_blk[c, q, 1] -= Fy
                 wf_blk[c, q, 2] -= Fz
-                if -gap > guard * rad[i]:
+                verdict = wall_overlap(gap, rad[i], guard, policy)
+                if verdict == WALL_STOP:
                     overlap_error(c, e, i, j, blk_err)
+                elif verdict == WALL_THROUGH:
+                    mark_through(i, fixed)

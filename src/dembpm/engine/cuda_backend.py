@@ -150,6 +150,8 @@ class _Device:
             mip[k, L.MI_NBLOCK] = pblk_[k]
             mip[k, L.MI_SEED] = s._ip[L.IP_SEED]
             mip[k, L.MI_NREMOVED] = s._status[L.S_NREMOVED]
+            mip[k, L.MI_NTHROUGH] = s._status[L.S_NTHROUGH]
+            mip[k, L.MI_OVERLAP_POLICY] = s._ip[L.IP_OVERLAP_POLICY]
         self.mfp, self.mip = to(mfp), to(mip)
         self.psys = to(np.repeat(np.arange(M), np_).astype(np.int32))
         # state, properties, parameters (global ones from member 0: checked equal)
@@ -340,7 +342,8 @@ class _Device:
         G, n, b = self.G, self.n, self.bonds
         if stages & L.STAGE_CONTACTS and self.total:
             G.k_contacts[G.grid(self.total)](self.total, self.ni, self.nj, self.nh, self.x, self.v, self.w,
-                                             self.rad, self.mass, self.mat, self.psys, self.mfp, self.mip,
+                                             self.rad, self.mass, self.mat, self.fixed, self.psys, self.mfp,
+                                             self.mip,
                                              self.ptab, self.wkind, self.wp, self.wa, self.wr, self.wmat, self.wv,
                                              self.fp, self.res, self.touch, self.ctl)
         if stages & L.STAGE_BONDS and self.nb:
@@ -387,6 +390,7 @@ class _Device:
             s._fp[L.FP_REMOVED_KE] = mfp[k, L.MF_REMOVED_KE]
             s._fp[L.FP_REMOVED_P:L.FP_REMOVED_P + 3] = mfp[k, L.MF_REMOVED_P:L.MF_REMOVED_P + 3]
             s._status[L.S_NREMOVED] = mip[k, L.MI_NREMOVED]
+            s._status[L.S_NTHROUGH] = mip[k, L.MI_NTHROUGH]
             for slot in (L.S_CODE, L.S_STEP, L.S_CAUSE):
                 s._status[slot] = status[slot] if failed == k else L.ST_OK
             if failed == k:

@@ -36,9 +36,10 @@ from ..layout import (CAUSE_LEFT_DOMAIN, CAUSE_NONE, ERRKEY_SHIFT, ERR_DOMAIN, E
                       FP_GY, FP_GZ, CTL_BROKE, CTL_CODE, CTL_DONE, CTL_ERRKEY, CTL_HALT, CTL_LEAVING, CTL_REBUILD,
                       IP_BONDED_CONTACTS, IP_FIRST, IP_NREBUILD, IP_REBUILD, IP_REMOVE_ESCAPED, IP_ROLLING_LIMIT,
                       MF_CELL, MF_GUARD, MF_HI, MF_LO, MF_REMOVED_KE, MF_REMOVED_P, MF_SKIN, MI_BLOCK0, MI_CELL0,
-                      MI_NBLOCK, MI_NCELL, MI_NREMOVED, MI_NWALL, MI_P0, MI_PBLOCK, MI_SEED, MI_WALL0,
-                      MOTION_LEAVING, MOTION_REMOVED, MOVED_NONFINITE, MOVED_OUTSIDE, NO_ERROR_KEY, NO_PARTNER,
-                      RC_F, STAGE_CONTACTS, ST_OK, ST_UNSTABLE, S_CAUSE, S_CODE, S_I, S_J, S_NREMOVED, S_STEP)
+                      MI_NBLOCK, MI_NCELL, MI_NREMOVED, MI_NTHROUGH, MI_NWALL, MI_OVERLAP_POLICY, MI_P0, MI_PBLOCK,
+                      MI_SEED, MI_WALL0, MOTION_LEAVING, MOTION_REMOVED, MOTION_THROUGH, MOVED_NONFINITE,
+                      MOVED_OUTSIDE, NO_ERROR_KEY, NO_PARTNER, RC_F, STAGE_CONTACTS, ST_OK, ST_UNSTABLE, S_CAUSE,
+                      S_CODE, S_I, S_J, S_NREMOVED, S_NTHROUGH, S_STEP, WALL_STOP, WALL_THROUGH)
 from ..physics.bond import bond_step
 from . import bodies
 
@@ -76,6 +77,9 @@ d_separation = device_version(bodies.separation)
 d_forget_history = device_version(bodies.forget_history)
 d_sphere_contact = device_version(bodies.sphere_contact)
 d_particle_wall_gap = device_version(bodies.particle_wall_gap)
+d_pair_overlap_stops = device_version(bodies.pair_overlap_stops)
+d_wall_overlap = device_version(bodies.wall_overlap)
+d_mark_through = device_version(bodies.mark_through)
 d_wall_contact = device_version(bodies.wall_contact)
 d_scan_particle = device_version(bodies.scan_particle)
 d_own_load = device_version(bodies.own_load)
@@ -291,11 +295,13 @@ def k_wall_velocity(step, dt, st, sv, sn, wv):
 
 
 @cuda.jit
-def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, psys, mfp, mip, ptab, wkind, wp, wa, wr, wmat, wv, fp,
-               res, touch, ctl):
+def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, fixed, psys, mfp, mip, ptab, wkind, wp, wa, wr, wmat, wv,
+               fp, res, touch, ctl):
     """One thread per neighbour entry: the contact through the shared
     :func:`~dembpm.physics.contact.contact_force`, its loads to the entry's slots, its history
-    in place (an entry apart: history reset)."""
+    in place (an entry apart: history reset); an overlap beyond the guard under its member's
+    policy (an error, or a particle pushed through a wall: marked for removal — threads of the
+    particle's wall entries write the same mark)."""
     e = cuda.grid(1)
     if e >= total or ctl[CTL_HALT] != 0:
         return
@@ -304,6 +310,7 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, psys, mfp, mip, ptab,
     j = nj[e]
     m = psys[i]
     guard = mfp[m, MF_GUARD]
+    policy = mip[m, MI_OVERLAP_POLICY]
     if j >= 0:
         ex, ey, ez, ri, rj, apart = d_separation(i, j, x, rad)
         if apart:
@@ -314,7 +321,7 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, psys, mfp, mip, ptab,
             ex, ey, ez, ri, rj, mass[i], mass[j], v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
             v[j, 0], v[j, 1], v[j, 2], w[j, 0], w[j, 1], w[j, 2], nh[e, 0], nh[e, 1], nh[e, 2],
             d_pair_row(ptab, mat[i], mat[j]), dt)
-        if ov > guard * min(ri, rj):
+        if d_pair_overlap_stops(ov, ri, rj, guard, policy):
             cuda.atomic.min(ctl, CTL_ERRKEY, (block_of(int(i), m, mip) * 2 + 1) * ERRKEY_SHIFT + e)
     else:
         q = -1 - j
@@ -325,8 +332,12 @@ def k_contacts(total, ni, nj, nh, x, v, w, rad, mass, mat, psys, mfp, mip, ptab,
             return
         (Fx, Fy, Fz, Cx, Cy, Cz, hx, hy, hz, fel, mr) = d_wall_contact(
             i, q, nx, ny, nz, gap, v, w, rad, mass, mat, wmat, wv, nh[e, 0], nh[e, 1], nh[e, 2], ptab, dt)
-        if -gap > guard * rad[i]:
+        verdict = d_wall_overlap(gap, rad[i], guard, policy)
+        if verdict == WALL_STOP:
             cuda.atomic.min(ctl, CTL_ERRKEY, (block_of(int(i), m, mip) * 2 + 1) * ERRKEY_SHIFT + e)
+        elif verdict == WALL_THROUGH:
+            d_mark_through(i, fixed)
+            ctl[CTL_LEAVING] = 1
     d_put_contact(e, res, nh, touch, Fx, Fy, Fz, Cx, Cy, Cz, mr, hx, hy, hz)
 
 
@@ -403,6 +414,8 @@ def k_particles(stages, x, v, w, f, t, rad, mass, inertia, fixed, fext, nbr_off,
                                      mfp[m, MF_HI], mfp[m, MF_HI + 1], mfp[m, MF_HI + 2], xref)
     if check == MOVED_NONFINITE:
         cuda.atomic.min(ctl, CTL_ERRKEY, (block_of(i, m, mip) * 2) * ERRKEY_SHIFT + i)
+    elif fixed[i] == MOTION_THROUGH:                  # pushed through a wall (k_contacts): removed in k_finish
+        pass
     elif check == MOVED_OUTSIDE:
         if ip[IP_REMOVE_ESCAPED] != 0:
             fixed[i] = MOTION_LEAVING
@@ -463,9 +476,12 @@ def k_finish(step, x, v, w, f, t, mass, inertia, fixed, psys, mfp, mip, ni, nj, 
             ip[IP_REBUILD] = 1
     if ctl[CTL_LEAVING] != 0:
         for i in range(x.shape[0]):
-            if fixed[i] != MOTION_LEAVING:
+            if fixed[i] != MOTION_LEAVING and fixed[i] != MOTION_THROUGH:
                 continue
             m = psys[i]
+            if fixed[i] == MOTION_THROUGH:
+                mip[m, MI_NTHROUGH] += 1
+                status[S_NTHROUGH] += 1
             ke, px, py, pz = d_remove_particle(i, v, w, f, t, mass, inertia, fixed)
             mfp[m, MF_REMOVED_KE] += ke
             mfp[m, MF_REMOVED_P] += px

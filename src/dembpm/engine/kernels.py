@@ -52,12 +52,13 @@ import numpy as np
 from numba import prange
 
 from .._jit import inline_kernel, kernel, parallel_kernel
-from ..layout import (CAUSE_NONE, E_CODE, E_I, E_J, E_LEFT, ERR_DOMAIN, ERR_NAN, ERR_NONE, ERR_OVERLAP, FP_DT, FP_GUARD,
-                      FP_GX, FP_GY, FP_GZ, FP_HI, FP_LO, FP_REMOVED_KE, FP_REMOVED_P, FP_SKIN, IP_BONDED_CONTACTS,
-                      IP_FIRST, IP_NREBUILD, IP_ONE_MATERIAL, IP_PBLOCK, IP_REBUILD, IP_REMOVE_ESCAPED, IP_RESUME_MID,
-                      IP_ROLLING_LIMIT, IP_SEED, IP_STAGES, IP_THREADS, MOTION_LEAVING, MOVED_NONFINITE, MOVED_OUTSIDE,
-                      NO_PARTNER, RB_BREAK_POS, RB_BREAK_STRAIN, S_CAUSE, S_CODE, S_I, S_J, S_LOGN, S_NEED, S_NREMOVED,
-                      S_RESUME, S_STEP, STAGE_BONDS, STAGE_CONTACTS, STAGE_INTEGRATE, ST_LOG_FULL, ST_OK, ST_UNSTABLE)
+from ..layout import (CAUSE_NONE, E_CODE, E_I, E_J, E_LEFT, ERR_DOMAIN, ERR_NAN, ERR_NONE, ERR_OVERLAP, FP_DT,
+                      FP_GUARD, FP_GX, FP_GY, FP_GZ, FP_HI, FP_LO, FP_REMOVED_KE, FP_REMOVED_P, FP_SKIN,
+                      IP_BONDED_CONTACTS, IP_FIRST, IP_NREBUILD, IP_ONE_MATERIAL, IP_OVERLAP_POLICY, IP_PBLOCK,
+                      IP_REBUILD, IP_REMOVE_ESCAPED, IP_RESUME_MID, IP_ROLLING_LIMIT, IP_SEED, IP_STAGES, IP_THREADS,
+                      MOTION_LEAVING, MOTION_THROUGH, MOVED_NONFINITE, MOVED_OUTSIDE, NO_PARTNER, RB_BREAK_POS,
+                      RB_BREAK_STRAIN, S_CAUSE, S_CODE, S_I, S_J, S_LOGN, S_NEED, S_NREMOVED, S_NTHROUGH, S_RESUME,
+                      S_STEP, STAGE_BONDS, STAGE_CONTACTS, STAGE_INTEGRATE, ST_LOG_FULL, ST_OK, ST_UNSTABLE)
 from .bodies import (gather_loads, integrate_particle, move_wall, own_load, put_loads, remove_particle,
                      set_wall_velocity, sum_wall_blocks)
 from .bond_block import bond_block
@@ -137,8 +138,9 @@ def integrate_block(c, n, pb, kick, g, box, x, v, w, f, t, rad, mass, inertia, f
                     touch, rev_off, rev, adj_off, adj_b, bL, bstate, bres, xref, blk_err):
     """Stage 3(b), the end of block c: each of its particles gathers its loads (gravity ÷ mass
     scaling, external load, its elements' result slots), takes its leapfrog step (half kick on
-    the very first step) and its checks — NaN/Inf (an error), outside the domain (removed at
-    the end of the step, or an error).  ``kick`` = (stages, h, dt, remove_escaped,
+    the very first step) and its checks — NaN/Inf (an error), pushed through a wall (marked by
+    the contact stage: removed at the end of the step), outside the domain (removed at the end
+    of the step, or an error).  ``kick`` = (stages, h, dt, remove_escaped,
     rolling_limit), ``g``: gravity (3), ``box``: the domain's low and high corners (6).  Returns
     the block's largest squared displacement since the last rebuild.
 
@@ -163,6 +165,8 @@ def integrate_block(c, n, pb, kick, g, box, x, v, w, f, t, rad, mass, inertia, f
                 blk_err[c, E_CODE] = ERR_NAN
                 blk_err[c, E_I] = i
                 blk_err[c, E_J] = NO_PARTNER
+        elif fixed[i] == MOTION_THROUGH:            # pushed through a wall (contact stage): removed in stage 7
+            blk_err[c, E_LEFT] += 1
         elif check == MOVED_OUTSIDE:
             if remove_escaped:                      # removed at the end of this step (stage 7)
                 fixed[i] = MOTION_LEAVING
@@ -212,15 +216,17 @@ def move_walls(time, dt, half2, W, ip):
 
 @inline_kernel
 def remove_leaving(nblk, n, pb, P, blk_err, fp, ip, status):
-    """Stage 7: the particles that left the domain in this step are removed (serial, block
-    order): their kinetic energy and momentum booked, rebuild; their bonds break with cause
-    "left domain" in the next bond stage."""
+    """Stage 7: the particles that left the domain or were pushed through a wall in this step
+    are removed (serial, block order): their kinetic energy and momentum booked, rebuild; their
+    bonds break with cause "left domain" in the next bond stage."""
     for c in range(nblk):
         if blk_err[c, E_LEFT] == 0:
             continue
         for i in range(c * pb, min(n, (c + 1) * pb)):
-            if P.fixed[i] != MOTION_LEAVING:
+            if P.fixed[i] != MOTION_LEAVING and P.fixed[i] != MOTION_THROUGH:
                 continue
+            if P.fixed[i] == MOTION_THROUGH:
+                status[S_NTHROUGH] += 1
             ke, px, py, pz = remove_particle(i, P.v, P.w, P.f, P.t, P.mass, P.inertia, P.fixed)
             fp[FP_REMOVED_KE] += ke
             fp[FP_REMOVED_P] += px
@@ -284,6 +290,7 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
     remove_escaped = ip[IP_REMOVE_ESCAPED] != 0
     rolling_limit = ip[IP_ROLLING_LIMIT] != 0
     one_mat = ip[IP_ONE_MATERIAL]
+    policy = ip[IP_OVERLAP_POLICY]
     stages = ip[IP_STAGES]
     do_contacts = (stages & STAGE_CONTACTS) != 0
     do_bonds = (stages & STAGE_BONDS) != 0
@@ -335,9 +342,9 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                     rg += 1
                 hi = min(n, (((rg + 1) * nblk) // nt) * pb)   # first particle of the next range
                 if do_contacts:
-                    contact_block(c, c * pb, min(n, (c + 1) * pb), hi, n, no_walls, x, v, w, rad, mass, mat, nbr_off,
-                                  nbr_j, nbr_h, res, touch, wkind, wp, wa, wr, wmat, wv, wf_blk, blk_err, ptab,
-                                  one_mat, dt, guard)
+                    contact_block(c, c * pb, min(n, (c + 1) * pb), hi, n, no_walls, x, v, w, rad, mass, mat, fixed,
+                                  nbr_off, nbr_j, nbr_h, res, touch, wkind, wp, wa, wr, wmat, wv, wf_blk, blk_err,
+                                  ptab, one_mat, dt, guard, policy)
                 if do_bonds:
                     if bond_block(blk_bond_off[c], blk_bond_off[c + 1], hi, n, step, x, v, w, fixed, bL, bR, btype,
                                   bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid, bres, btab, dt,
@@ -348,8 +355,8 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
                 for c in range((rg * nblk) // nt, ((rg + 1) * nblk) // nt):
                     if do_contacts:
                         contact_block(c, c * pb, min(n, (c + 1) * pb), zero, hi, with_walls, x, v, w, rad, mass, mat,
-                                      nbr_off, nbr_j, nbr_h, res, touch, wkind, wp, wa, wr, wmat, wv, wf_blk,
-                                      blk_err, ptab, one_mat, dt, guard)
+                                      fixed, nbr_off, nbr_j, nbr_h, res, touch, wkind, wp, wa, wr, wmat, wv, wf_blk,
+                                      blk_err, ptab, one_mat, dt, guard, policy)
                     if do_bonds:
                         if bond_block(blk_bond_off[c], blk_bond_off[c + 1], zero, hi, step, x, v, w, fixed, bL, bR,
                                       btype, bd, bL0, bxi, bMn, bMt, bep, bstate, bbreak, bevents, bid, bres, btab,
@@ -375,8 +382,8 @@ def run_steps(nsteps, step0, P, NB, B, W, T, S, LOG, fp, ip, status):
         half2 = 0.25 * skin * skin
         move_walls(time, dt, half2, W, ip)
 
-        # 7. particles that left the domain: removed
-        if remove_escaped and do_integrate:
+        # 7. particles that left the domain or were pushed through a wall: removed
+        if do_integrate:
             remove_leaving(nblk, n, pb, P, blk_err, fp, ip, status)
 
         # 8. rebuild flag, instability

@@ -131,7 +131,8 @@ class Output:
     wall_force_mean: np.ndarray      # W×3 mean over the output interval [N]
     broken_bonds: int                # bonds broken since the start
     rebuilds: int                    # neighbour-list rebuilds since the start
-    removed_particles: int = 0       # particles removed since the start (left the domain)
+    removed_particles: int = 0       # particles removed since the start (left the domain or pushed through a wall)
+    through_wall: int = 0            # of those, the particles pushed through a wall (overlap_policy "continue")
     removed_kinetic_energy: float = 0.0   # kinetic energy they carried off [J]
     removed_momentum: np.ndarray = None   # momentum they carried off [kg m/s]
 
@@ -182,8 +183,12 @@ class Simulation(Buffers):
     removed with its bonds, cause "left domain", and the run goes on, as in MUSEN — default; False:
     the run stops with a :class:`SimulationError`), ``rolling_limit`` (the rolling-friction torque
     resists a spin but never reverses it within a step, theory.md (22a) — default; False: applied
-    in full, as MUSEN does), ``overlap_guard`` (an overlap beyond this
-    fraction of the smaller radius stops the run), ``threads``, ``backend`` (``"cpu"``: the compiled
+    in full, as MUSEN does), ``overlap_guard`` (a fraction of the smaller radius) and
+    ``overlap_policy`` — ``"stop"`` (default): a contact overlap beyond the guard stops the run;
+    ``"continue"`` (as MUSEN, which has no guard): pair overlaps beyond it go on (their largest is
+    in the outputs), and a particle pushed into a wall beyond it is pushed through: removed with
+    its bonds and counted (:attr:`n_through`, theory.md (48c)); NaN and a particle leaving the
+    domain still stop or remove as above —, ``threads``, ``backend`` (``"cpu"``: the compiled
     CPU loop; ``"cuda"``: the same physics on an NVIDIA GPU, :mod:`dembpm.engine.cuda_backend`).
 
     Set-up runs in named steps (each a method below): check the inputs, choose the domain and
@@ -193,11 +198,12 @@ class Simulation(Buffers):
 
     def __init__(self, particles: Particles, materials: MaterialTable, *, bond_models=(), bonds=None,
                  walls=(), dt=None, gravity=(0.0, 0.0, -9.81), mass_scaling=1.0, seed=0, skin=None,
-                 domain=None, contacts_between_bonded=True, overlap_guard=0.5, threads=1,
+                 domain=None, contacts_between_bonded=True, overlap_guard=0.5, overlap_policy="stop", threads=1,
                  sort_particles=True, advisor_factor=0.1, remove_escaped=True, rolling_limit=True, backend="cpu"):
         self.backend = check_backend(backend)
         bonds = self._check_inputs(particles, materials, bond_models, bonds, walls)
         self._check_settings(gravity, mass_scaling, seed, overlap_guard, threads, contacts_between_bonded)
+        self.overlap_policy = V.choice("overlap_policy", overlap_policy, tuple(L.OVERLAP_POLICIES))
         self.remove_escaped = bool(remove_escaped)
         self.rolling_limit = bool(rolling_limit)
         rmin = float(particles.radius.min())
@@ -417,6 +423,7 @@ class Simulation(Buffers):
         self._ip = np.zeros(L.N_IP, dtype=np.int64)
         self._ip[L.IP_SEED] = self.seed
         self._ip[L.IP_BONDED_CONTACTS] = int(self.contacts_between_bonded)
+        self._ip[L.IP_OVERLAP_POLICY] = L.OVERLAP_POLICIES[self.overlap_policy]
         self._ip[L.IP_FIRST] = 1
         self._ip[L.IP_NCELL:L.IP_NCELL + 3] = ncell
         self._ip[L.IP_REBUILD] = 1
@@ -514,6 +521,9 @@ class Simulation(Buffers):
                                  touch[e] = 1, history updated
                      else: history = 0, touch[e] = 0      # forgotten on separation
                      wall entries alike; their reactions summed per block (entry order)
+                     an overlap beyond the guard: an error (policy "stop"), or (policy
+                       "continue") a pair goes on and a particle in a wall is marked
+                       MOTION_THROUGH (pushed through it)
                    its other bonds, SIMD_BONDS at a time: the active ones gathered (an end
                      removed? break, "left domain"), bond_step (kinematics, law, breakage)
                      vectorised across them without random draws (the law id a constant
@@ -527,18 +537,21 @@ class Simulation(Buffers):
                        (body_torque: (22), (23))
                      v += h F/m, x += dt v              # h = dt/2 on the first step
                      ω ← limited_spin(ω, h T/I, h ΣM_r/I): rolling never reverses ω (22a)
-                     NaN/Inf and domain checks; displacement since the last rebuild
+                     NaN/Inf and domain checks (a marked one counted for removal);
+                       displacement since the last rebuild
                    (no later block's element reads block c's particles: j > i, R > L)
             4. the bonds broken in this step into the log (serial, bond order; log full?
                return: Python enlarges it and resumes after stage 3)
             5. wall reactions: the blocks' partials summed in block order (last value,
                running sum over the output interval)
             6. walls: p += dt v_w(t + dt/2); rebuild flag if one moved > skin/2
-            7. particles that left the domain (remove_escaped, default): removed in block
-               order — v = ω = 0, kinetic energy and momentum booked, state
-               MOTION_REMOVED, rebuild; their bonds break ("left domain") in the next step
+            7. particles that left the domain (remove_escaped, default) or were pushed
+               through a wall: removed in block order — v = ω = 0, kinetic energy and
+               momentum booked, counted, state MOTION_REMOVED, rebuild; their bonds break
+               ("left domain") in the next step
             8. rebuild flag from the displacements; instability (NaN, domain if removal is
-               off, overlap guard)? return: Python records, calls back, raises
+               off, overlap guard under policy "stop")? return: Python records, calls
+               back, raises
 
         Python is entered only at output intervals and on buffer overflow.  With
         ``backend="cuda"`` the same step runs as the kernels listed (in launch order) in
@@ -624,7 +637,8 @@ class Simulation(Buffers):
             wall_position=self._wp.copy(), wall_displacement=self._wp - self._wp0,
             wall_force=self._wf_last.copy(), wall_force_mean=self._wf_sum / ns,
             broken_bonds=int(self._status[L.S_LOGN]), rebuilds=int(self._ip[L.IP_NREBUILD]),
-            removed_particles=int(self._status[L.S_NREMOVED]), removed_kinetic_energy=float(self._fp[L.FP_REMOVED_KE]),
+            removed_particles=int(self._status[L.S_NREMOVED]), through_wall=int(self._status[L.S_NTHROUGH]),
+            removed_kinetic_energy=float(self._fp[L.FP_REMOVED_KE]),
             removed_momentum=self._fp[L.FP_REMOVED_P:L.FP_REMOVED_P + 3].copy())
 
     def _record(self) -> Output:
@@ -692,8 +706,13 @@ class Simulation(Buffers):
 
     @property
     def n_removed(self) -> int:
-        """Particles removed so far (they left the domain)."""
+        """Particles removed so far (they left the domain or were pushed through a wall)."""
         return int(self._status[L.S_NREMOVED])
+
+    @property
+    def n_through(self) -> int:
+        """Of the removed particles, those pushed through a wall (``overlap_policy="continue"``)."""
+        return int(self._status[L.S_NTHROUGH])
 
     @property
     def removed(self) -> np.ndarray:

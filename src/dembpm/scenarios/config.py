@@ -76,6 +76,7 @@ SCHEMA = {
                    "threads": ("count", 1, 64, "int"), "outputs": ("count", 2, 10 ** 7, "int"),
                    "backend": ("", None, None, "str"),
                    "overlap_guard": ("fraction of radius", 0.0, 1.0, "num"),
+                   "overlap_policy": ("", None, None, "str"),
                    "snapshots": ("count", 0, 10 ** 6, "int")},
     "spt": {"velocity_m_per_s": ("m/s", 0.0, INF, "num"), "max_strain": ("-", 0.0, 0.95, "num")},
     "mpt": {"n_agglomerates": ("count", 1, 10 ** 7, "int"), "target_mass_kg": ("kg", 0.0, INF, "num"),
@@ -172,7 +173,7 @@ def _scale(cfg: dict, f: float) -> None:
 #: :mod:`dembpm.scenarios.defaults`)
 KEYWORDS = {
     "simulation": {"seed": "seed", "dt_s": "dt", "threads": "threads", "backend": "backend", "outputs": "outputs",
-                   "overlap_guard": "overlap_guard", "snapshots": "snapshots"},
+                   "overlap_guard": "overlap_guard", "overlap_policy": "overlap_policy", "snapshots": "snapshots"},
     "spt": {"velocity_m_per_s": "velocity", "max_strain": "max_strain"},
     "mpt": {"n_agglomerates": "n_agglomerates", "target_mass_kg": "target_mass",
             "cylinder_diameter_m": "cylinder_diameter", "height_m": "height", "velocity_m_per_s": "velocity",

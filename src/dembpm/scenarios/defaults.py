@@ -9,6 +9,14 @@ THREADS = 1                    # single-threaded by default (safe on shared mach
 OUTPUTS = 400                  # recorded points of a run
 SNAPSHOTS = 10                 # particle/bond snapshots (HDF5, ParaView)
 OVERLAP_GUARD = 0.95           # fraction of the smaller radius beyond which a run stops
+# what an overlap beyond the guard does (engine Simulation's overlap_policy): an SPT stops (an
+# SPT that the study ran never reaches it; a calibration point that does is a failed point), an
+# MPT goes on as the study's MUSEN runs did — pair overlaps are reported, a sphere pushed
+# through a wall is removed and counted (theory.md (48c)); both still stop on NaN or energy growth
+SPT_OVERLAP_POLICY = "stop"
+MPT_OVERLAP_POLICY = "continue"
+OVERLAP_POLICIES = ("stop", "continue")
+ENERGY_GROWTH_FACTOR = 2.0     # an MPT whose kinetic energy exceeds this x all the energy put in has blown up
 CHECKPOINT_EVERY = 50          # outputs between checkpoints
 
 SPT_VELOCITY = 0.01            # m/s, punch (study: 10 mm/s)

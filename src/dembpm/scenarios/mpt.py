@@ -9,14 +9,14 @@ import numpy as np
 
 from .. import _validate as V
 from . import defaults as D
-from ..engine.simulation import check_backend
+from ..engine.simulation import SimulationError, check_backend
 from ..granules.agglomerate import generate
 from ..granules.presets import Preset, preset as get_preset
 from ..granules.specimen import BASE_WALL as BASE, PUNCH_WALL as PUNCH, build_specimen, deepest_interpenetration
 from .analysis import energy_absorbed, overlap_warning, threshold_normalise, value_at
 from .result import Result
 from .runner import checkpointable, execute
-from .series import quasi_static_ratio, series_of, suspect_run
+from .series import energy_growth, energy_start, quasi_static_ratio, series_of, suspect_run
 from .pour import MIN_DROP_DIAMETERS, POUR_MODES, pour_proxies, settle
 from .release import at_rest
 from .setup import output_interval, simulation, step_count
@@ -55,7 +55,7 @@ class MPT:
                  threads: int = D.THREADS, overlap_guard: float = D.OVERLAP_GUARD, snapshots: int = D.SNAPSHOTS,
                  bed: str = D.MPT_BED, settled_fraction: float = D.MPT_SETTLED_FRACTION,
                  max_settle_time: float = D.MPT_MAX_SETTLE_TIME, pour: str = D.MPT_POUR, granule=None,
-                 backend: str = D.BACKEND):
+                 backend: str = D.BACKEND, overlap_policy: str = D.MPT_OVERLAP_POLICY):
         self.backend = check_backend(backend)
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         if n_agglomerates is None and target_mass is None:
@@ -92,6 +92,7 @@ class MPT:
         # interpenetrating by up to ~8 % of their diameter: the guard must let that start
         self.overlap_guard = V.number("overlap_guard", overlap_guard, "fraction of the smaller radius", 0.0, 1.0,
                                       lo_open=True)
+        self.overlap_policy = V.choice("overlap_policy", overlap_policy, D.OVERLAP_POLICIES)
         if bed not in ("packed", "poured"):
             raise V.ParameterError(f"bed must be 'packed' or 'poured', got {bed!r}")
         self.bed = bed
@@ -155,7 +156,7 @@ class MPT:
         t0 = time.perf_counter()
         sim = simulation(spec, self.preset, walls=spec.walls(self.preset.wall.name, punch_velocity=punch),
                          dt=self.dt, seed=self.seed, threads=self.threads, overlap_guard=self.overlap_guard,
-                         backend=self.backend)
+                         overlap_policy=self.overlap_policy, backend=self.backend)
         log.info("engine set up in %.1f s", time.perf_counter() - t0)
         return sim, spec
 
@@ -206,6 +207,20 @@ class MPT:
         return {"scenario": self, "sim": sim, "steps": steps, "every": output_interval(steps - sim.step, self.outputs),
                 "specimen_report": report,
                 "snapshot_every": max(self.outputs // self.snapshots, 1) if self.snapshots else 0}
+
+    def watch(self, state, sim, out) -> None:
+        """At each output: a run whose kinetic energy has outgrown all the energy put into it
+        since the compression's first output (``state["energy_start"]``) stops as unstable
+        (:func:`~dembpm.scenarios.series.energy_growth`).  With the overlap policy "continue"
+        this, with NaN, is what ends a run that really blows up."""
+        if state.get("energy_start") is None:
+            state["energy_start"] = energy_start(out)
+            return
+        msg = energy_growth(sim, state["energy_start"], D.ENERGY_GROWTH_FACTOR)
+        if msg is not None:
+            msg = f"unstable at step {out.step} (t = {out.time:.6e} s): {msg}"
+            log.error(msg)
+            raise SimulationError(msg, out.step, [], "energy growth", list(sim.outputs))
 
     def run(self, callback=None, progress: bool = False, checkpoint: str | None = None,
             checkpoint_every: int = D.CHECKPOINT_EVERY, stop_after: int | None = None) -> Result:
@@ -258,10 +273,23 @@ class MPT:
         found["warnings"] += suspect_run(sim, self.velocity)
         s["stress_Pa"] = nz.stress_Pa
         s["strain"] = nz.strain
+        through = np.flatnonzero(s["through_wall"] > 0)
+        first = int(through[0]) if through.size else None
+        strain_first = float(nz.strain[first]) if first is not None and math.isfinite(nz.strain[first]) else None
+        if sim.n_through:
+            found["warnings"].append(
+                f"{sim.n_through} spheres were pushed through a wall and removed, the first at "
+                f"{1e3 * s['displacement_m'][first]:.4g} mm of punch travel"
+                + (f" ({100 * strain_first:.3g} % strain)" if strain_first is not None else " (before the threshold)"))
         summary = {
             **{k: v for k, v in found.items() if k != "warnings"},
             "energy_absorbed_J": energy_absorbed(s["displacement_m"], s["punch_force_N"]),
-            "broken_bonds": sim.n_broken_bonds, "removed_particles": sim.n_removed, "n_particles": sim.n_particles,
+            "broken_bonds": sim.n_broken_bonds, "removed_particles": sim.n_removed,
+            "overlap_policy": self.overlap_policy, "through_wall_particles": sim.n_through,
+            "through_wall_first_displacement_m": float(s["displacement_m"][first]) if first is not None else None,
+            "through_wall_first_strain": strain_first,
+            "overlap_max_rel_largest": float(np.max(s["overlap_max_rel"], initial=0.0)),
+            "n_particles": sim.n_particles,
             "n_bonds": sim.n_bonds, "n_agglomerates": state["specimen_report"]["n_agglomerates"],
             "steps": int(sim.step),
             "dt_s": sim.dt, "wall_time_s": wall, "initial_bed_height_m": top0,
@@ -273,5 +301,6 @@ class MPT:
                   "threshold_rule": self.threshold_rule, "threshold_N": self.threshold,
                   "threshold_stress_Pa": self.threshold_stress, "cylinder_diameter_m": self.cylinder_diameter,
                   "height_m": self.height, "dt_s": sim.dt, "threads": self.threads, "backend": self.backend,
+                  "overlap_guard": self.overlap_guard, "overlap_policy": self.overlap_policy,
                   "preset_values": self.preset.to_dict()}
         return Result("MPT", s, sim.broken_bonds, summary, config, list(state.get("snapshots", [])))

@@ -139,6 +139,8 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
     if snap_every and not snaps:
         snaps.append(snapshot(sim))                    # the initial state
 
+    watch = getattr(state["scenario"], "watch", None)   # a scenario's own check at each output (MPT), of the run state
+
     def cb(s, o):
         if snap_every and len(s.outputs) % snap_every == 0:
             snaps.append(snapshot(s))
@@ -146,6 +148,8 @@ def execute(state: dict, callback=None, progress=False, checkpoint=None, checkpo
             bar(s, o)
         if callback is not None:
             callback(s, o)
+        if watch is not None:
+            watch(state, s, o)
 
     sim.compile()                                      # a Ctrl-C while it compiles stops at once
     signals = StopSignals().start()                    # Ctrl-C and SIGTERM stop at the next chunk end

@@ -35,7 +35,53 @@ def series_of(sim, punch: int, base: int) -> dict:
         "bond_energy_J": np.array([x.bond_energy for x in o]),
         "contact_energy_J": np.array([x.contact_energy for x in o]),
         "removed_particles": np.array([x.removed_particles for x in o], dtype=np.int64),
+        "through_wall": np.array([x.through_wall for x in o], dtype=np.int64),
     }
+
+
+def energy_start(out) -> dict:
+    """The state :func:`energy_budget` counts from [J, m], taken from an output (an engine
+    ``Output``) — the first of a run: kinetic plus stored elastic energy (bonds, contacts), the
+    kinetic energy removed particles carried off so far, the walls' positions.  (Not the state
+    before the first step: the contacts, and so the energy stored in a pre-compressed bed's
+    overlaps, exist only once the first step has built the neighbour list.)"""
+    return {"step": int(out.step), "energy_J": out.kinetic_energy + out.bond_energy + out.contact_energy,
+            "removed_kinetic_energy_J": out.removed_kinetic_energy, "wall_position_m": out.wall_position.tolist()}
+
+
+def energy_budget(sim, start: dict) -> tuple[float, float]:
+    """(kinetic energy given to the particles, the most it can be) [J] at the last output, for a
+    run whose only energy sources are its walls and gravity (theory.md (48c)), counted from
+    ``start`` (:func:`energy_start`).  The kinetic energy includes what removed particles carried
+    off since (a run that blows up throws its particles out of the domain).  Nothing can give the
+    particles more than was there — kinetic plus stored elastic energy (bonds, contacts) — plus
+    the walls' work since (per output interval: −(mean reaction on the wall) · (its
+    displacement), exact for a wall at constant velocity), plus the most gravity can do (the
+    particles' weight times the domain's diagonal).  Dissipation only lowers it."""
+    o = sim.outputs
+    if not o or o[-1].step <= start["step"]:
+        return 0.0, float("inf")
+    ke = o[-1].kinetic_energy + o[-1].removed_kinetic_energy - start["removed_kinetic_energy_J"]
+    work = 0.0
+    before = np.asarray(start["wall_position_m"], float).reshape(-1, 3)
+    for b in o:
+        if b.step <= start["step"]:
+            continue
+        work -= float(np.sum(b.wall_force_mean * (b.wall_position - before)))
+        before = b.wall_position
+    lo, hi = (np.asarray(c, float) for c in sim.domain)
+    weight = float(np.sum(sim.mass)) * float(np.linalg.norm(sim.gravity)) / sim.mass_scaling
+    return ke, start["energy_J"] + max(work, 0.0) + weight * float(np.linalg.norm(hi - lo))
+
+
+def energy_growth(sim, start: dict, factor: float) -> str | None:
+    """A diagnostic if the kinetic energy exceeds ``factor`` × :func:`energy_budget`'s bound (the
+    run has blown up: energy made from nothing, as an unstable time step makes it), else None."""
+    ke, most = energy_budget(sim, start)
+    if ke > factor * most:
+        return (f"energy growth: the kinetic energy given to the particles, {ke:.4g} J (removed ones' included), exceeds {factor:g} x the {most:.4g} J that the walls, "
+                "gravity and the initial stored energy can have given the particles")
+    return None
 
 
 def quasi_static_ratio(s) -> float:

@@ -43,7 +43,7 @@ class SPT:
                  granule: Agglomerate | None = None, overlap_guard: float = D.OVERLAP_GUARD, drop: float = D.SPT_DROP,
                  snapshots: int = D.SNAPSHOTS, plates=None, backend: str = D.BACKEND,
                  crush_margin: float = D.SPT_CRUSH_MARGIN, stop_at_crush: bool = D.SPT_STOP_AT_CRUSH,
-                 max_dt: float | None = None):
+                 max_dt: float | None = None, overlap_policy: str = D.SPT_OVERLAP_POLICY):
         self.backend = check_backend(backend)
         self.preset = preset if isinstance(preset, Preset) else get_preset(preset)
         self.seed = V.integer("seed", seed, 0)
@@ -62,6 +62,7 @@ class SPT:
         self.stop_at_crush = stop_at_crush
         self.overlap_guard = V.number("overlap_guard", overlap_guard, "fraction of the smaller radius", 0.0, 1.0,
                                       lo_open=True)
+        self.overlap_policy = V.choice("overlap_policy", overlap_policy, D.OVERLAP_POLICIES)
         self.granule = granule
         if plates is not None:
             zb, zp = (V.number(f"plates[{k}]", z, "m") for k, z in enumerate(plates))
@@ -86,7 +87,8 @@ class SPT:
         dz = max(0.5 * (zhi - zlo), 20.0 * float(np.max(g.radius)))
         domain = ((c[0] - L, c[1] - L, min(zlo, zb) - dz), (c[0] + L, c[1] + L, max(zhi, zp) + dz))
         sim = simulation(g, self.preset, walls=walls, dt=self.dt, seed=self.seed, threads=self.threads,
-                         overlap_guard=self.overlap_guard, domain=domain, backend=self.backend)
+                         overlap_guard=self.overlap_guard, overlap_policy=self.overlap_policy, domain=domain,
+                         backend=self.backend)
         if self.dt is None and self.max_dt is not None and sim.dt > self.max_dt:
             sim.set_time_step(self.max_dt)
         return sim, g, zhi - zlo
@@ -178,7 +180,7 @@ def spt_result(sim, height, scen: SPT, wall_time, stopped_at_crush: bool = False
     }
     config = {"scenario": "SPT", "preset": scen.preset.name, "seed": scen.seed, "velocity_m_per_s": scen.velocity,
               "max_strain": scen.max_strain, "crush_margin": scen.crush_margin, "stop_at_crush": scen.stop_at_crush,
-              "max_dt_s": scen.max_dt,
+              "max_dt_s": scen.max_dt, "overlap_guard": scen.overlap_guard, "overlap_policy": scen.overlap_policy,
               "plates_m": list(scen.plates) if scen.plates is not None else "granule extremes", "dt_s": sim.dt, "dt_advised_s": sim.advice.advised_s,
               "mass_scaling": scen.preset.mass_scaling, "threads": scen.threads, "backend": scen.backend, "preset_values": scen.preset.to_dict()}
     return Result("SPT", s, sim.broken_bonds, summary, config)
