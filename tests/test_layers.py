@@ -11,7 +11,7 @@ PKG = pathlib.Path(dembpm.__file__).resolve().parent
 ROOT = PKG.parent.parent
 #: layer of each subpackage: a module may import only from its own layer or lower ones
 LAYERS = {"layout": 0, "errors": 0, "provenance": 0, "_validate": 0, "_jit": 0, "_signals": 0, "physics": 1, "engine": 2, "io": 2, "data": 2,
-          "granules": 3, "scenarios": 4, "calibration": 5, "cli": 6}
+          "granules": 3, "scenarios": 4, "calibration": 5, "reproduction": 6, "cli": 7}
 
 
 def sources(*roots):

@@ -651,6 +651,21 @@ def main(argv=None) -> int:
     sq.set_defaults(func=_cmd_plot)
     from .calibration.cli import add_parsers
     add_parsers(sub)
+    sx = sub.add_parser("reproduce", help="the study reproduced: its tables and figures beside the paper's "
+                                          "(DIR/report.md); run again to go on after a stop")
+    sx.add_argument("--out", required=True, metavar="DIR", help="folder of the reproduction (runs, figures, report.md)")
+    size = sx.add_mutually_exclusive_group()
+    size.add_argument("--quick", dest="profile", action="store_const", const="quick",
+                      help="scaled to a few hours on a 2-core machine; the report says what was scaled or left out "
+                           "(default)")
+    size.add_argument("--full", dest="profile", action="store_const", const="full",
+                      help="the study's sizes (weeks on a CPU: meant for a GPU or a cluster)")
+    sx.add_argument("--only", nargs="+", default=(), metavar="ITEM", help="run only these items (table1, fig7, mpt, "
+                                                                            "cost)")
+    sx.add_argument("--dry-run", action="store_true", help="print each item's runs, sizes and estimated cost; run "
+                                                            "nothing")
+    sx.add_argument("--threads", type=V.positive_int_arg, default=D.THREADS, help="threads per run (default 1)")
+    sx.set_defaults(func=_cmd_reproduce, profile="quick")
     ap.add_argument("--debug", action="store_true", help="show the Python traceback of a failure")
     for p in sub.choices.values():           # --debug before or after the subcommand alike
         p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
@@ -696,6 +711,26 @@ def main(argv=None) -> int:
         return 1
     finally:
         warnings.showwarning = shown
+
+
+def _cmd_reproduce(a) -> int:
+    from . import reproduction as R
+    from .errors import Interrupted
+    from .io.lock import FolderLock
+    text = R.plan_text(a.profile, a.only)                 # bad --only names refused here, before any work
+    if a.dry_run:
+        print(text)
+        return 0
+    V.writable_folder(a.out, "--out")
+    with FolderLock(a.out):
+        try:
+            path = R.reproduce(a.out, a.profile, a.only, threads=a.threads, log=lambda m: print(m, flush=True))
+        except Interrupted:
+            print(f"\nstopped: what finished is kept in {os.path.abspath(a.out)}; run the same command again to go "
+                  "on", file=sys.stderr)
+            return 130
+    print(f"report: {path}")
+    return 0
 
 
 def _warning_line(message, category, filename, lineno, file=None, line=None) -> None:

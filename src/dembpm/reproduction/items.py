@@ -1,0 +1,371 @@
+"""The items of the study's reproduction, named after the paper, and the sizes each profile gives
+them.  Each item plans its runs (for ``--dry-run``: sizes and the cost estimated on this
+project's reference machine), runs them resumably (every SPT and MPT in its own folder with a
+checkpoint: a finished run is read back, an interrupted one resumed) and writes its section of
+the report, our figures beside the paper's."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..engine.simulation import SimulationError
+from ..granules.agglomerate import generate
+from ..granules.presets import preset as get_preset
+from ..io.atomic import write_text
+from ..scenarios import SPT, study
+from ..scenarios import defaults as D
+from ..scenarios.config import resolve, scenario_from
+from ..scenarios.plots import mpt_plots, spt_plot
+from ..scenarios.result import Result
+from ..scenarios.runner import execute, resume
+from . import paper
+
+#: cost model of ``--dry-run`` [s]: measured on the project's 2-core Zen 3 machine, one thread
+#: (benchmarks/bench_engine.py agg1: 0.53 µs per sphere-step of an SPT granule; whole scaled
+#: MPTs, docs/results/mpt_study and mpt_soft_variants: 0.8–1.1 µs per sphere-step)
+US_PER_SPHERE_STEP = {"spt": 0.55, "mpt": 1.0}
+GENERATE_S = {"HF-A": 40.0, "HF-B": 40.0, "LF": 4.0, "uncoated": 4.0}     # one granule, packed and bonded
+SPHERES = {"HF-A": 2143, "HF-B": 2143, "LF": 485, "uncoated": 413}       # per granule (force-biased packing)
+#: the advisor's time step of each MPT variant [s] (each variant file's header)
+ADVISED_DT = {"hf1300": 9.78e-8, "lf1300": 4.95e-7, "lf2306": 4.95e-7, "lf4612": 4.95e-7, "lf2306_e01": 1.57e-6,
+              "uncoated3127": 5.52e-7, "uncoated3127_e20": 2.47e-6}
+GRANULE_HEIGHT = 2.28e-3        # m, the coated granules' diameter (uncoated: 2.16 mm)
+
+
+@dataclass(frozen=True)
+class Profile:
+    """The sizes of one reproduction (``quick``, ``full``; ``tiny`` for the tests)."""
+    name: str
+    table1_presets: tuple
+    table1_seeds: int
+    spt_presets: tuple
+    spt_velocity: float          # m/s
+    spt_dt: float | None         # s; None: the advisor's, capped at spt_max_dt
+    spt_max_dt: float | None
+    spt_max_strain: float
+    spt_outputs: int
+    mpt_scale: float
+    mpt_variants: dict           # name -> punch travel [m] (None: the variant file's)
+    mpt_dt: str                  # "advised" or "file"
+    mpt_velocity: float | None   # m/s; None: the variant file's (the study's 0.1)
+    mpt_outputs: int
+    left_out: tuple = field(default=())     # what this profile leaves out, in words
+
+
+PROFILES = {
+    "tiny": Profile("tiny", ("LF",), 1, ("LF",), 0.2, None, 1e-7, 0.2, 40, 0.0052, {"lf1300": 0.6e-3}, "advised", 1.0,
+                    20, ("everything but LF, at miniature sizes (a test of the command itself)",)),
+    "quick": Profile("quick", ("HF-A", "LF", "uncoated"), 3, ("HF-A", "HF-B", "LF", "uncoated"),
+                     D.CALIBRATION_VELOCITY, None, D.CALIBRATION_MAX_DT, 0.25, 200, 0.02,
+                     {"lf1300": 8e-3, "lf2306": 4.5e-3, "lf2306_e01": None, "uncoated3127": 4.5e-3,
+                      "uncoated3127_e20": None}, "advised", None, 400,
+                     ("SPTs at the calibration settings (25 mm/s, dt ≤ 1e-7 s: theory.md (55)), not the study's "
+                      "10 mm/s and 5e-8 s",
+                      "MPTs at 2 % of the study's granules in a 7.07 mm cylinder (theory.md (48b)) at the advised time "
+                      "step; lf1300, lf2306 and uncoated3127 to ~20–30 % strain (8, 4.5, 4.5 mm of travel), the soft "
+                      "variants the study's whole 11 mm",
+                      "hf1300 and lf4612 (each ~4–6 h even at 2 %)")),
+    "full": Profile("full", ("HF-A", "LF", "uncoated"), 10, ("HF-A", "HF-B", "LF", "uncoated"), paper.SPT_VELOCITY,
+                    paper.SPT_DT, None, D.SPT_MAX_STRAIN, D.OUTPUTS, 1.0,
+                    {name: None for name in ("hf1300", "lf1300", "lf2306", "lf4612", "lf2306_e01", "uncoated3127",
+                                             "uncoated3127_e20")}, "file", None, D.OUTPUTS,
+                    ("nothing of the study's sizes: the full MPTs are weeks on a CPU, meant for a GPU or a cluster",)),
+}
+
+
+@dataclass
+class Context:
+    """Where a reproduction writes, and how."""
+    out: str
+    profile: Profile
+    threads: int = 1
+    log: object = print
+
+    def folder(self, *parts) -> str:
+        p = os.path.join(self.out, *parts)
+        os.makedirs(p, exist_ok=True)
+        return p
+
+
+def run_resumable(scen, folder: str) -> Result:
+    """Run ``scen`` in ``folder``: read back if it finished there, resume its checkpoint if one
+    is there, else start it; an unstable run keeps what it computed (status "unstable")."""
+    if os.path.exists(os.path.join(folder, "summary.json")):
+        return Result.read(folder)
+    os.makedirs(folder, exist_ok=True)
+    ckpt = os.path.join(folder, "checkpoint.npz")
+    if os.path.exists(ckpt):
+        r = resume(ckpt)
+        r.summary["status"] = "finished"
+    else:
+        state = scen.start()
+        try:
+            execute(state, checkpoint=ckpt)
+            r = scen.result(state)
+            r.summary["status"] = "finished"
+        except SimulationError as e:
+            r = scen.result(state)
+            r.summary["status"] = "unstable"
+            r.summary["diagnostic"] = str(e)
+    r.write(folder)
+    if os.path.exists(ckpt):
+        os.remove(ckpt)                       # finished: the summary is what a rerun reads
+    return r
+
+
+def _fmt(v, scale=1.0, digits=4, unit=""):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "—"
+    return f"{v * scale:.{digits}g}{unit}"
+
+
+# ---------------------------------------------------------------- Table 1
+class Table1:
+    name = "table1"
+    title = "Table 1: counts of the HF, LF and uncoated granules"
+
+    def tasks(self, p: Profile):
+        return [{"run": f"{pre} granule, {p.table1_seeds} seed(s)", "spheres": SPHERES[pre],
+                 "seconds": GENERATE_S[pre] * p.table1_seeds} for pre in p.table1_presets]
+
+    def run(self, ctx: Context) -> dict:
+        rows = {}
+        for pre in ctx.profile.table1_presets:
+            n, b = [], []
+            for seed in range(1, ctx.profile.table1_seeds + 1):
+                g = generate(get_preset(pre), seed=seed)
+                n.append(len(g))
+                b.append(g.n_bonds)
+            rows[pre] = {"seeds": list(range(1, ctx.profile.table1_seeds + 1)), "particles": n, "bonds": b}
+        return {"rows": rows}
+
+    def section(self, res: dict, ctx: Context) -> str:
+        lines = ["| granule | particles: ours (seeds) | paper | bonds: ours | paper |", "|---|---|---|---|---|"]
+        for pre, r in res["rows"].items():
+            ref = paper.TABLE1.get(pre, {})
+            lines.append(f"| {pre} | {_stat(r['particles'])} | {_fmt(ref.get('particles'))} | {_stat(r['bonds'])} | "
+                         f"{_fmt(ref.get('bonds'))} |")
+        out = "\n".join(lines) + "\n"
+        for pre, r in res["rows"].items():
+            ref = paper.TABLE1.get(pre, {})
+            if ref.get("particles"):
+                dn = np.mean(r["particles"]) / ref["particles"] - 1
+                db = np.mean(r["bonds"]) / ref["bonds"] - 1
+                out += f"\n{pre}: particles {100 * dn:+.1f} %, bonds {100 * db:+.1f} % against the paper's generator."
+        return out + "\n"
+
+
+def _stat(x) -> str:
+    x = np.asarray(x, float)
+    if len(x) == 1:
+        return f"{x[0]:.0f} (1)"
+    return f"{x.mean():.1f} ± {x.std(ddof=1):.1f} ({len(x)})"
+
+
+# ---------------------------------------------------------------- Fig. 7 / 16
+class Fig7:
+    name = "fig7"
+    title = "Figs. 7 / 16: SPT force–displacement at the paper's parameter sets, with the experimental average"
+
+    def _dt(self, p):
+        return p.spt_dt if p.spt_dt is not None else min(p.spt_max_dt or math.inf, 1e-7)
+
+    def tasks(self, p: Profile):
+        out = []
+        for pre in p.spt_presets:
+            steps = p.spt_max_strain * GRANULE_HEIGHT / p.spt_velocity / self._dt(p)
+            out.append({"run": f"SPT {pre} at {p.spt_velocity * 1e3:g} mm/s to {100 * p.spt_max_strain:g} % strain",
+                        "spheres": SPHERES[pre], "steps": steps,
+                        "seconds": GENERATE_S[pre] + steps * SPHERES[pre] * US_PER_SPHERE_STEP["spt"] * 1e-6})
+        return out
+
+    def run(self, ctx: Context) -> dict:
+        p = ctx.profile
+        runs = {}
+        for pre in p.spt_presets:
+            t0 = time.perf_counter()
+            scen = SPT(pre, seed=1, velocity=p.spt_velocity, max_strain=p.spt_max_strain, dt=p.spt_dt,
+                       max_dt=p.spt_max_dt if p.spt_dt is None else None, outputs=p.spt_outputs, snapshots=0,
+                       threads=ctx.threads)
+            r = run_resumable(scen, ctx.folder("runs", "fig7", pre))
+            runs[pre] = {"folder": os.path.relpath(ctx.folder("runs", "fig7", pre), ctx.out),
+                         "summary": {k: r.summary.get(k) for k in ("crushing_force_N", "crushing_displacement_m",
+                                                                   "stiffness_N_per_m", "energy_absorbed_J",
+                                                                   "status", "wall_time_s")},
+                         "wall_s": time.perf_counter() - t0}
+        figs = {}
+        for kind, names in (("coated", [n for n in runs if n != "uncoated"]), ("uncoated", [n for n in runs if n == "uncoated"])):
+            if names:
+                path = os.path.join(ctx.folder("figures"), f"fig7_{kind}.png")
+                spt_plot([Result.read(os.path.join(ctx.out, runs[n]["folder"])) for n in names], path,
+                         labels=[f"{n} (paper's set)" for n in names], experiment=kind)
+                figs[kind] = os.path.relpath(path, ctx.out)
+        return {"runs": runs, "figures": figs}
+
+    def section(self, res: dict, ctx: Context) -> str:
+        lines = ["| parameter set | crushing force: ours [N] | experiment [N] | at: ours [mm] | experiment [mm] | "
+                 "stiffness [kN/m] | status |", "|---|---|---|---|---|---|---|"]
+        verdicts = []
+        for pre, r in res["runs"].items():
+            s = r["summary"]
+            ef, eu = paper.EXPERIMENT_CRUSH["uncoated" if pre == "uncoated" else "coated"]
+            lines.append(f"| {pre} | {_fmt(s['crushing_force_N'])} | {ef:g} | {_fmt(s['crushing_displacement_m'], 1e3)} "
+                         f"| {eu * 1e3:g} | {_fmt(s.get('stiffness_N_per_m'), 1e-3, 3)} | {s.get('status')} |")
+            f = s["crushing_force_N"]
+            if f is not None:
+                verdicts.append(f"{pre}: {100 * (f / ef - 1):+.0f} % in force"
+                                + (f", {100 * (s['crushing_displacement_m'] / eu - 1):+.0f} % in displacement"
+                                   if s["crushing_displacement_m"] else ""))
+        out = "\n".join(lines) + "\n\n"
+        out += f"The paper: \"{paper.CLAIMS['fig7']}\".  Ours against the experimental crushing point: " \
+               + ("; ".join(verdicts) if verdicts else "no crushing point") + ".\n\n"
+        for kind, path in res["figures"].items():
+            out += f"![SPT {kind}]({path})\n"
+        return out
+
+
+# ---------------------------------------------------------------- Figs. 9–12, 17–19
+class MPTVariants:
+    name = "mpt"
+    title = "Figs. 9–12 and 17–19: the MPT variants (stress–strain, relative bond count, relative overlap)"
+
+    def _raw(self, name, p: Profile):
+        raw = study.raw(name)
+        raw.setdefault("study", {})["scale"] = p.mpt_scale
+        sim, m = raw.setdefault("simulation", {}), raw.setdefault("mpt", {})
+        if p.mpt_dt == "advised":
+            sim["dt_s"] = "advised"
+        travel = p.mpt_variants[name]
+        if travel is not None:
+            m["displacement_m"] = travel
+        if p.mpt_velocity is not None:
+            m["velocity_m_per_s"] = p.mpt_velocity
+        sim["outputs"] = p.mpt_outputs
+        sim["snapshots"] = 0
+        return raw
+
+    def tasks(self, p: Profile):
+        out = []
+        for name in p.mpt_variants:
+            cfg = resolve(self._raw(name, p))
+            m = cfg["mpt"]
+            pre = cfg["preset"]["name"]
+            k = m.get("n_agglomerates") or 1
+            dt = ADVISED_DT[name] if p.mpt_dt == "advised" else cfg["simulation"]["dt_s"]
+            steps = m["displacement_m"] / m["velocity_m_per_s"] / dt
+            n = k * SPHERES[pre]
+            out.append({"run": f"MPT {name}: {k} granules, {m['displacement_m'] * 1e3:g} mm of travel", "spheres": n,
+                        "steps": steps, "seconds": steps * n * US_PER_SPHERE_STEP["mpt"] * 1e-6})
+        return out
+
+    def run(self, ctx: Context) -> dict:
+        runs = {}
+        for name in ctx.profile.mpt_variants:
+            t0 = time.perf_counter()
+            raw = self._raw(name, ctx.profile)
+            raw["simulation"]["threads"] = ctx.threads
+            scen = scenario_from(resolve(raw))
+            folder = ctx.folder("runs", "mpt", name)
+            r = run_resumable(scen, folder)
+            s = r.summary
+            st = r.series["strain"]
+
+            def at(col, level):
+                ok = np.isfinite(st)
+                if not np.any(ok) or np.nanmax(st) < level:
+                    return None
+                k = int(np.nanargmin(np.where(ok, np.abs(st - level), np.inf)))
+                return float(r.series[col][k])
+            runs[name] = {"folder": os.path.relpath(folder, ctx.out), "status": s.get("status"),
+                          "strain_reached": s.get("strain_reached"),
+                          "stress_10_Pa": s.get("stress_at_10pct_Pa"), "stress_20_Pa": s.get("stress_at_20pct_Pa"),
+                          "stress_70_Pa": at("stress_Pa", 0.70), "bonds_20": at("bonds_change_rel", 0.20),
+                          "overlap_20": at("overlap_mean_rel", 0.20), "through_wall": s.get("through_wall_particles"),
+                          "through_first_strain": s.get("through_wall_first_strain"),
+                          "granules": s.get("n_agglomerates"), "spheres": s.get("n_particles"),
+                          "wall_s": time.perf_counter() - t0, "run_wall_s": s.get("wall_time_s")}
+        names = list(runs)
+        results = [Result.read(os.path.join(ctx.out, runs[n]["folder"])) for n in names]
+        sp, bp = (os.path.join(ctx.folder("figures"), f) for f in ("mpt_stress_strain.png", "mpt_bonds_overlap.png"))
+        mpt_plots(results, sp, bp, labels=names)
+        return {"runs": runs, "figures": {"stress": os.path.relpath(sp, ctx.out), "bonds": os.path.relpath(bp, ctx.out)},
+                "scale": ctx.profile.mpt_scale}
+
+    def section(self, res: dict, ctx: Context) -> str:
+        lines = [f"Scale {res['scale']:g} of the study's granules (theory.md (48b)).", "",
+                 "| variant | granules / spheres | strain reached | stress at 10 / 20 / 70 % [MPa] | bonds lost at 20 % | "
+                 "mean overlap at 20 % | spheres through a wall (first at) | status |", "|---|---|---|---|---|---|---|---|"]
+        for name, r in res["runs"].items():
+            first = (f" ({_fmt(r['through_first_strain'], 100, 3)} %)" if r["through_first_strain"] is not None else "")
+            lines.append(f"| {name} | {r['granules']} / {r['spheres']} | {_fmt(r['strain_reached'], 100, 3, ' %')} | "
+                         f"{_fmt(r['stress_10_Pa'], 1e-6, 3)} / {_fmt(r['stress_20_Pa'], 1e-6, 3)} / "
+                         f"{_fmt(r['stress_70_Pa'], 1e-6, 3)} | {_fmt(r['bonds_20'], -100, 3, ' %')} | "
+                         f"{_fmt(r['overlap_20'], 100, 3, ' %')} | {r['through_wall']}{first} | {r['status']} |")
+        out = "\n".join(lines) + "\n\n"
+        within = [n for n, r in res["runs"].items() if r["overlap_20"] is not None and r["overlap_20"] <= 0.04]
+        beyond = [n for n, r in res["runs"].items() if r["overlap_20"] is not None and r["overlap_20"] > 0.04]
+        short = [n for n, r in res["runs"].items() if r["overlap_20"] is None]
+        out += (f"The paper: \"{paper.CLAIMS['mpt_overlap']}\".  Ours at 20 % strain: within 4 % for "
+                f"{', '.join(within) or 'none'}; beyond it for {', '.join(beyond) or 'none'}"
+                + (f"; {', '.join(short)} did not reach 20 % strain" if short else "") + ".\n\n")
+        soft = {n: r for n, r in res["runs"].items() if n in ("lf2306_e01", "uncoated3127_e20")}
+        if soft:
+            need = {"lf2306_e01": 0.70, "uncoated3127_e20": 0.42}
+            ans = [f"{n} reached {_fmt(r['strain_reached'], 100, 3, ' %')} (the study: {100 * need[n]:g} %)"
+                   for n, r in soft.items()]
+            out += f"The paper: \"{paper.CLAIMS['mpt_strains']}\".  Ours: {'; '.join(ans)}.\n\n"
+        out += f"![stress–strain]({res['figures']['stress']})\n![bonds and overlap]({res['figures']['bonds']})\n"
+        return out
+
+
+# ---------------------------------------------------------------- cost
+class Cost:
+    name = "cost"
+    title = "Cost: wall time of each item, beside the study's LF/HF speed ratios"
+    needs = ("fig7", "mpt")
+
+    def tasks(self, p: Profile):
+        return [{"run": "none (from the other items' wall times)", "spheres": 0, "seconds": 0.0}]
+
+    def run(self, ctx: Context) -> dict:
+        return {}
+
+    def section(self, res: dict, ctx: Context, done: dict | None = None) -> str:
+        done = done or {}
+        lines = ["| item | wall time [s] |", "|---|---|"]
+        for name, r in done.items():
+            if name != self.name:
+                lines.append(f"| {name} | {r.get('wall_s', float('nan')):.0f} |")
+        out = "\n".join(lines) + "\n\n"
+        spt = done.get("fig7", {}).get("result", {}).get("runs", {})
+        ratio = None
+        if "HF-A" in spt and "LF" in spt and spt["LF"]["wall_s"] > 0:
+            ratio = spt["HF-A"]["wall_s"] / spt["LF"]["wall_s"]
+        out += (f"The paper: \"{paper.CLAIMS['cost']}\".  Ours (2-core CPU, one SPT each): HF-A / LF = "
+                + (f"{ratio:.2f}× in the SPT" if ratio else "not measured in the SPT (HF-A or LF not run)"))
+        mpt = done.get("mpt", {}).get("result", {}).get("runs", {})
+        if "hf1300" in mpt and "lf1300" in mpt and mpt["lf1300"]["run_wall_s"]:
+            out += f", {mpt['hf1300']['run_wall_s'] / mpt['lf1300']['run_wall_s']:.2f}× in the MPT (hf1300 / lf1300)."
+        else:
+            out += "; the MPT ratio needs hf1300 and lf1300 (not both run in this profile)."
+        return out + "\n"
+
+
+ITEMS = {it.name: it for it in (Table1(), Fig7(), MPTVariants(), Cost())}
+#: the paper's items not yet in this command, and where their evidence stands today
+NOT_YET = {
+    "fig6": "Fig. 6, OAT ×/÷10 sensitivity of the HF (28) and LF parameters: not in this command yet "
+            "(the LF study: docs/results/sensitivity_lf_50mm_s)",
+    "table4": "Tables 4 / 5, HF-A, HF-B, LF and uncoated calibrated with intervals: not in this command yet "
+              "(LF by bayes: docs/results/calibration_lf_bayes)",
+    "fig8": "Fig. 8, cross-sections of HF-A, HF-B and LF during the SPT: not in this command yet",
+}
+
+
+def save_json(path: str, doc: dict) -> None:
+    write_text(path, json.dumps(doc, indent=1, default=float))
