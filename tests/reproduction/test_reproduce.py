@@ -75,3 +75,37 @@ def test_dry_run_lists_every_items_runs_and_cost_and_runs_nothing(tmp_path):
     assert not (tmp_path / "r").exists()
     plan = R.plan("full")
     assert {t["run"].split(":")[0] for n, _, ts in plan if n == "mpt" for t in ts} >= {"MPT hf1300", "MPT lf4612"}
+
+
+def test_an_interrupted_run_resumes_from_its_checkpoint_to_the_uninterrupted_result(tmp_path, monkeypatch):
+    import numpy as np
+
+    from dembpm.errors import Interrupted
+    from dembpm.reproduction import items
+    from dembpm.reproduction.items import run_resumable
+    from dembpm.scenarios import SPT
+    from dembpm.scenarios.runner import execute
+
+    def scen():
+        return SPT("LF", seed=1, velocity=0.2, max_strain=0.2, outputs=40, snapshots=0)
+    whole = run_resumable(scen(), str(tmp_path / "whole"))
+    folder = tmp_path / "stopped"
+    folder.mkdir()
+    state = scen().start()
+    with pytest.raises(Interrupted):                   # as a Ctrl-C would stop it: at a checkpoint
+        execute(state, checkpoint=str(folder / "checkpoint.npz"), checkpoint_every=10, stop_after=state["steps"] // 2)
+    assert (folder / "checkpoint.npz").exists() and not (folder / "summary.json").exists()
+    resumed_at = []
+    load = items.load_checkpoint
+
+    def loaded(path):
+        state = load(path)
+        resumed_at.append(state["sim"].step)
+        return state
+    monkeypatch.setattr(items, "load_checkpoint", loaded)
+    back = run_resumable(scen(), str(folder))
+    assert len(resumed_at) == 1 and 0 < resumed_at[0] < whole.summary["steps"]      # went on, not anew
+    for k in ("punch_force_N", "displacement_m", "active_bonds"):
+        assert np.array_equal(back.series[k], whole.series[k])
+    assert back.summary["crushing_force_N"] == whole.summary["crushing_force_N"]
+    assert not (folder / "checkpoint.npz").exists() and (folder / "summary.json").exists()

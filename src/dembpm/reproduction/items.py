@@ -22,7 +22,7 @@ from ..scenarios import defaults as D
 from ..scenarios.config import resolve, scenario_from
 from ..scenarios.plots import mpt_plots, spt_plot
 from ..scenarios.result import Result
-from ..scenarios.runner import execute, resume
+from ..scenarios.runner import execute, load_checkpoint
 from . import paper
 
 #: cost model of ``--dry-run`` [s]: measured on the project's 2-core Zen 3 machine, one thread
@@ -94,24 +94,22 @@ class Context:
 
 def run_resumable(scen, folder: str) -> Result:
     """Run ``scen`` in ``folder``: read back if it finished there, resume its checkpoint if one
-    is there, else start it; an unstable run keeps what it computed (status "unstable")."""
+    is there (a Ctrl-C stops at the next checkpoint: :class:`~dembpm.errors.Interrupted`), else
+    start it; an unstable run keeps what it computed (status "unstable", its diagnostic)."""
     if os.path.exists(os.path.join(folder, "summary.json")):
         return Result.read(folder)
     os.makedirs(folder, exist_ok=True)
     ckpt = os.path.join(folder, "checkpoint.npz")
-    if os.path.exists(ckpt):
-        r = resume(ckpt)
+    state = load_checkpoint(ckpt) if os.path.exists(ckpt) else scen.start()
+    scen = state["scenario"]
+    try:
+        execute(state, checkpoint=ckpt)
+        r = scen.result(state)
         r.summary["status"] = "finished"
-    else:
-        state = scen.start()
-        try:
-            execute(state, checkpoint=ckpt)
-            r = scen.result(state)
-            r.summary["status"] = "finished"
-        except SimulationError as e:
-            r = scen.result(state)
-            r.summary["status"] = "unstable"
-            r.summary["diagnostic"] = str(e)
+    except SimulationError as e:
+        r = scen.result(state)
+        r.summary["status"] = "unstable"
+        r.summary["diagnostic"] = str(e)
     r.write(folder)
     if os.path.exists(ckpt):
         os.remove(ckpt)                       # finished: the summary is what a rerun reads
