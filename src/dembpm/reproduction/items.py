@@ -334,20 +334,28 @@ class Cost:
         return {}
 
     def section(self, res: dict, ctx: Context, done: dict | None = None) -> str:
+        """Each run's own wall time (from its summary: the same whether this invocation ran it or
+        read it back), the items' totals, and the HF-A / LF ratios beside the paper's."""
         done = done or {}
-        lines = ["| item | wall time [s] |", "|---|---|"]
-        for name, r in done.items():
-            if name != self.name:
-                lines.append(f"| {name} | {r.get('wall_s', float('nan')):.0f} |")
-        out = "\n".join(lines) + "\n\n"
+        lines = ["| item | run | wall time [s] |", "|---|---|---|"]
+        if "table1" in done:
+            lines.append(f"| table1 | all granules | {done['table1']['wall_s']:.0f} |")
         spt = done.get("fig7", {}).get("result", {}).get("runs", {})
-        ratio = None
-        if "HF-A" in spt and "LF" in spt and spt["LF"]["wall_s"] > 0:
-            ratio = spt["HF-A"]["wall_s"] / spt["LF"]["wall_s"]
-        out += (f"The paper: \"{paper.CLAIMS['cost']}\".  Ours (2-core CPU, one SPT each): HF-A / LF = "
-                + (f"{ratio:.2f}× in the SPT" if ratio else "not measured in the SPT (HF-A or LF not run)"))
+        for pre, r in spt.items():
+            lines.append(f"| fig7 | SPT {pre} | {_fmt(r['summary'].get('wall_time_s'), 1, 4)} |")
         mpt = done.get("mpt", {}).get("result", {}).get("runs", {})
-        if "hf1300" in mpt and "lf1300" in mpt and mpt["lf1300"]["run_wall_s"]:
+        for name, r in mpt.items():
+            lines.append(f"| mpt | MPT {name} | {_fmt(r.get('run_wall_s'), 1, 4)} |")
+        total = (done.get("table1", {}).get("wall_s", 0.0)
+                 + sum(r["summary"].get("wall_time_s") or 0.0 for r in spt.values())
+                 + sum(r.get("run_wall_s") or 0.0 for r in mpt.values()))
+        lines.append(f"| all | | {total:.0f} ({total / 3600:.2f} h) |")
+        out = "\n".join(lines) + "\n\n"
+        w = {pre: r["summary"].get("wall_time_s") for pre, r in spt.items()}
+        ratio = w["HF-A"] / w["LF"] if w.get("HF-A") and w.get("LF") else None
+        out += (f"The paper: \"{paper.CLAIMS['cost']}\".  Ours (this CPU, one SPT each, the same settings): HF-A / LF = "
+                + (f"{ratio:.2f}× in the SPT" if ratio else "not measured in the SPT (HF-A or LF not run)"))
+        if mpt.get("hf1300", {}).get("run_wall_s") and mpt.get("lf1300", {}).get("run_wall_s"):
             out += f", {mpt['hf1300']['run_wall_s'] / mpt['lf1300']['run_wall_s']:.2f}× in the MPT (hf1300 / lf1300)."
         else:
             out += "; the MPT ratio needs hf1300 and lf1300 (not both run in this profile)."
