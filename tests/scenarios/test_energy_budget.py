@@ -25,6 +25,7 @@ def test_the_bound_is_the_energy_an_elastic_system_gains_from_its_punch():
         sim.run(1000, output_interval=1000)
         o = sim.outputs[-1]
         ke, most = energy_budget(sim, start)
+        assert energy_budget(sim, start) == (ke, most)   # each output's work counted once, however often asked
         assert ke <= most
         assert o.kinetic_energy + o.bond_energy + o.contact_energy == pytest.approx(most, rel=1e-3)
     assert most > 100 * start["energy_J"]               # the punch's work is what the bound is made of

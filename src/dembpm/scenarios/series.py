@@ -40,38 +40,43 @@ def series_of(sim, punch: int, base: int) -> dict:
 
 
 def energy_start(out) -> dict:
-    """The state :func:`energy_budget` counts from [J, m], taken from an output (an engine
-    ``Output``) — the first of a run: kinetic plus stored elastic energy (bonds, contacts), the
-    kinetic energy removed particles carried off so far, the walls' positions.  (Not the state
-    before the first step: the contacts, and so the energy stored in a pre-compressed bed's
-    overlaps, exist only once the first step has built the neighbour list.)"""
+    """The record :func:`energy_budget` counts from and keeps up to date [J, m], taken from an
+    output (an engine ``Output``) — the first of a run: kinetic plus stored elastic energy
+    (bonds, contacts), the kinetic energy removed particles carried off so far, the walls'
+    positions, the walls' work since (0) and the last output counted.  (Not the state before
+    the first step: the contacts, and so the energy stored in a pre-compressed bed's overlaps,
+    exist only once the first step has built the neighbour list.)"""
     return {"step": int(out.step), "energy_J": out.kinetic_energy + out.bond_energy + out.contact_energy,
-            "removed_kinetic_energy_J": out.removed_kinetic_energy, "wall_position_m": out.wall_position.tolist()}
+            "removed_kinetic_energy_J": out.removed_kinetic_energy, "wall_position_m": out.wall_position.tolist(),
+            "work_J": 0.0, "counted_step": int(out.step)}
 
 
 def energy_budget(sim, start: dict) -> tuple[float, float]:
     """(kinetic energy given to the particles, the most it can be) [J] at the last output, for a
     run whose only energy sources are its walls and gravity (theory.md (48c)), counted from
-    ``start`` (:func:`energy_start`).  The kinetic energy includes what removed particles carried
-    off since (a run that blows up throws its particles out of the domain).  Nothing can give the
-    particles more than was there — kinetic plus stored elastic energy (bonds, contacts) — plus
-    the walls' work since (per output interval: −(mean reaction on the wall) · (its
-    displacement), exact for a wall at constant velocity), plus the most gravity can do (the
-    particles' weight times the domain's diagonal).  Dissipation only lowers it."""
+    ``start`` (:func:`energy_start`, which this brings up to date: the walls' work of the outputs
+    since it was last called is added, so each output is counted once).  The kinetic energy
+    includes what removed particles carried off since (a run that blows up throws its particles
+    out of the domain).  Nothing can give the particles more than was there — kinetic plus
+    stored elastic energy (bonds, contacts) — plus the walls' work since (per output interval:
+    −(mean reaction on the wall) · (its displacement), exact for a wall at constant velocity),
+    plus the most gravity can do (the particles' weight times the domain's diagonal).
+    Dissipation only lowers it."""
     o = sim.outputs
     if not o or o[-1].step <= start["step"]:
         return 0.0, float("inf")
-    ke = o[-1].kinetic_energy + o[-1].removed_kinetic_energy - start["removed_kinetic_energy_J"]
-    work = 0.0
+    k = len(o)
+    while k > 0 and o[k - 1].step > start["counted_step"]:      # the outputs not counted yet
+        k -= 1
     before = np.asarray(start["wall_position_m"], float).reshape(-1, 3)
-    for b in o:
-        if b.step <= start["step"]:
-            continue
-        work -= float(np.sum(b.wall_force_mean * (b.wall_position - before)))
+    for b in o[k:]:
+        start["work_J"] -= float(np.sum(b.wall_force_mean * (b.wall_position - before)))
         before = b.wall_position
+    start["wall_position_m"], start["counted_step"] = before.tolist(), int(o[-1].step)
+    ke = o[-1].kinetic_energy + o[-1].removed_kinetic_energy - start["removed_kinetic_energy_J"]
     lo, hi = (np.asarray(c, float) for c in sim.domain)
     weight = float(np.sum(sim.mass)) * float(np.linalg.norm(sim.gravity)) / sim.mass_scaling
-    return ke, start["energy_J"] + max(work, 0.0) + weight * float(np.linalg.norm(hi - lo))
+    return ke, start["energy_J"] + max(start["work_J"], 0.0) + weight * float(np.linalg.norm(hi - lo))
 
 
 def energy_growth(sim, start: dict, factor: float) -> str | None:
@@ -79,8 +84,9 @@ def energy_growth(sim, start: dict, factor: float) -> str | None:
     run has blown up: energy made from nothing, as an unstable time step makes it), else None."""
     ke, most = energy_budget(sim, start)
     if ke > factor * most:
-        return (f"energy growth: the kinetic energy given to the particles, {ke:.4g} J (removed ones' included), exceeds {factor:g} x the {most:.4g} J that the walls, "
-                "gravity and the initial stored energy can have given the particles")
+        return (f"energy growth: the kinetic energy given to the particles, {ke:.4g} J (removed ones' included), "
+                f"exceeds {factor:g} x the {most:.4g} J that the walls, gravity and the initial stored energy can "
+                "have given the particles")
     return None
 
 
