@@ -93,7 +93,7 @@ def reproduce(out: str, profile: str = "quick", only=(), threads: int = 1, log=p
     Writes ``out/report.md`` (with the figures in ``out/figures``) and returns its path."""
     p = _profile(profile)
     names = _items(only)
-    ctx = Context(out=out, profile=p, threads=threads, log=log)
+    ctx = Context(out=out, profile=p, threads=threads)
     os.makedirs(ctx.folder("items"), exist_ok=True)
     meta_path = os.path.join(out, "reproduction.json")
     if os.path.exists(meta_path):
@@ -137,11 +137,8 @@ def write_report(ctx: Context, done: dict) -> str:
         lines.append("")
         if name not in done:
             lines.append("Not run (give it in --only, or run without --only).")
-        elif name == "cost":
-            lines.append(item.section(done[name]["result"], ctx, done))
         else:
-            lines.append(item.section(done[name]["result"], ctx))
-            lines.append(f"(wall time {done[name]['wall_s']:.0f} s)")
+            lines.append(item.section(done[name]["result"], ctx, done))
         lines.append("")
     lines += ["## Not in this command yet", ""] + [f"- {w}" for w in NOT_YET.values()] + [""]
     path = os.path.join(ctx.out, "report.md")

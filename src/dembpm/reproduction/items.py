@@ -5,7 +5,6 @@ checkpoint: a finished run is read back, an interrupted one resumed) and writes 
 the report, our figures beside the paper's."""
 from __future__ import annotations
 
-import json
 import math
 import os
 import time
@@ -17,6 +16,7 @@ from ..engine.simulation import SimulationError
 from ..granules.agglomerate import generate
 from ..granules.presets import preset as get_preset
 from ..io.atomic import write_text
+from ..io.jsontext import json_text
 from ..scenarios import SPT, study
 from ..scenarios import defaults as D
 from ..scenarios.config import resolve, scenario_from
@@ -84,7 +84,6 @@ class Context:
     out: str
     profile: Profile
     threads: int = 1
-    log: object = print
 
     def folder(self, *parts) -> str:
         p = os.path.join(self.out, *parts)
@@ -142,7 +141,7 @@ class Table1:
             rows[pre] = {"seeds": list(range(1, ctx.profile.table1_seeds + 1)), "particles": n, "bonds": b}
         return {"rows": rows}
 
-    def section(self, res: dict, ctx: Context) -> str:
+    def section(self, res: dict, ctx: Context, done: dict) -> str:
         lines = ["| granule | particles: ours (seeds) | paper | bonds: ours | paper |", "|---|---|---|---|---|"]
         for pre, r in res["rows"].items():
             ref = paper.TABLE1.get(pre, {})
@@ -170,13 +169,10 @@ class Fig7:
     name = "fig7"
     title = "Figs. 7 / 16: SPT force–displacement at the paper's parameter sets, with the experimental average"
 
-    def _dt(self, p):
-        return p.spt_dt if p.spt_dt is not None else min(p.spt_max_dt or math.inf, 1e-7)
-
     def tasks(self, p: Profile):
         out = []
         for pre in p.spt_presets:
-            steps = p.spt_max_strain * GRANULE_HEIGHT / p.spt_velocity / self._dt(p)
+            steps = p.spt_max_strain * GRANULE_HEIGHT / p.spt_velocity / (p.spt_dt or p.spt_max_dt)   # (the cap)
             out.append({"run": f"SPT {pre} at {p.spt_velocity * 1e3:g} mm/s to {100 * p.spt_max_strain:g} % strain",
                         "spheres": SPHERES[pre], "steps": steps,
                         "seconds": GENERATE_S[pre] + steps * SPHERES[pre] * US_PER_SPHERE_STEP["spt"] * 1e-6})
@@ -205,7 +201,7 @@ class Fig7:
                 figs[kind] = os.path.relpath(path, ctx.out)
         return {"runs": runs, "figures": figs}
 
-    def section(self, res: dict, ctx: Context) -> str:
+    def section(self, res: dict, ctx: Context, done: dict) -> str:
         lines = ["| parameter set | crushing force: ours [N] | experiment [N] | at: ours [mm] | experiment [mm] | "
                  "stiffness [kN/m] | status |", "|---|---|---|---|---|---|---|"]
         verdicts = []
@@ -294,7 +290,7 @@ class MPTVariants:
         return {"runs": runs, "figures": {"stress": os.path.relpath(sp, ctx.out), "bonds": os.path.relpath(bp, ctx.out)},
                 "scale": ctx.profile.mpt_scale}
 
-    def section(self, res: dict, ctx: Context) -> str:
+    def section(self, res: dict, ctx: Context, done: dict) -> str:
         lines = [f"Scale {res['scale']:g} of the study's granules (theory.md (48b)).", "",
                  "| variant | granules / spheres | strain reached | stress at 10 / 20 / 70 % [MPa] | bonds lost at 20 % | "
                  "mean overlap at 20 % | spheres through a wall (first at) | status |", "|---|---|---|---|---|---|---|---|"]
@@ -325,18 +321,15 @@ class MPTVariants:
 class Cost:
     name = "cost"
     title = "Cost: wall time of each item, beside the study's LF/HF speed ratios"
-    needs = ("fig7", "mpt")
-
     def tasks(self, p: Profile):
         return [{"run": "none (from the other items' wall times)", "spheres": 0, "seconds": 0.0}]
 
     def run(self, ctx: Context) -> dict:
         return {}
 
-    def section(self, res: dict, ctx: Context, done: dict | None = None) -> str:
+    def section(self, res: dict, ctx: Context, done: dict) -> str:
         """Each run's own wall time (from its summary: the same whether this invocation ran it or
         read it back), the items' totals, and the HF-A / LF ratios beside the paper's."""
-        done = done or {}
         lines = ["| item | run | wall time [s] |", "|---|---|---|"]
         if "table1" in done:
             lines.append(f"| table1 | all granules | {done['table1']['wall_s']:.0f} |")
@@ -374,4 +367,4 @@ NOT_YET = {
 
 
 def save_json(path: str, doc: dict) -> None:
-    write_text(path, json.dumps(doc, indent=1, default=float))
+    write_text(path, json_text(doc, indent=1))        # strict JSON: what a run could not give is null

@@ -2,6 +2,8 @@
 (:class:`~dembpm.scenarios.SPT`, :class:`~dembpm.scenarios.MPT`), the command line and the TOML
 schema read.  Values follow the study (theory.md, section 10) unless noted."""
 
+from .. import layout as _layout
+
 PRESET = "LF"                  # parameter set
 SEED = 0                       # fixes the granule, the specimen and every random draw
 BACKEND = "cpu"                # engine backend: "cpu" or "cuda" (NVIDIA GPU, numba-cuda)
@@ -15,7 +17,7 @@ OVERLAP_GUARD = 0.95           # fraction of the smaller radius beyond which a r
 # through a wall is removed and counted (theory.md (48c)); both still stop on NaN or energy growth
 SPT_OVERLAP_POLICY = "stop"
 MPT_OVERLAP_POLICY = "continue"
-OVERLAP_POLICIES = ("stop", "continue")
+OVERLAP_POLICIES = tuple(_layout.OVERLAP_POLICIES)   # the engine's names, one source
 ENERGY_GROWTH_FACTOR = 2.0     # an MPT whose kinetic energy exceeds this x all the energy put in has blown up
 CHECKPOINT_EVERY = 50          # outputs between checkpoints
 
