@@ -54,8 +54,8 @@ def test_bad_input_is_refused_before_any_work(tiny, tmp_path):
     out, _, _ = tiny
     with pytest.raises(ParameterError, match="holds a tiny reproduction: give --tiny"):
         R.reproduce(str(out), "quick")
-    with pytest.raises(ParameterError, match="--only fig6: no such item .fig6: not in this command yet."):
-        R.plan("quick", ["fig6"])
+    with pytest.raises(ParameterError, match="--only table4: no such item .table4: not in this command yet."):
+        R.plan("quick", ["table4"])
     for args, needle in ((["--only", "nonsense"], "--only nonsense: no such item"),
                          (["--quick", "--full"], "not allowed with argument")):
         r = subprocess.run([sys.executable, "-m", "dembpm.cli", "reproduce", "--out", str(tmp_path / "r"), *args],

@@ -16,6 +16,8 @@
     study = "LF"                         # a ready space: HF-A, HF-B, LF, uncoated (Tables 4, 5)
     log = true                           # search moduli and strains on a log scale
     parameters = ["E_poraver", "eb_poraver_poraver"]   # optional subset of the study space
+    all = true                           # instead of study: every material parameter of the preset
+                                         # (Fig. 6: 28 HF, 14 LF), ÷/×10 around its values
     [[space.parameter]]                  # and/or own parameters
     name = "mu_ps"
     keys = ["pair.poraver-steel.sliding_friction"]
@@ -105,7 +107,7 @@ SCHEMA = {
               "workers": ("processes", 0, 4096, "int"), "scheduler": ("", None, None, "str"),
               "backend": ("", None, None, "str")},
     "preset": {"name": ("", None, None, "str"), "overrides": ("", None, None, "table")},
-    "space": {"study": ("", None, None, "str"), "log": ("", None, None, "bool"),
+    "space": {"study": ("", None, None, "str"), "log": ("", None, None, "bool"), "all": ("", None, None, "bool"),
               "parameters": ("", None, None, "list"), "parameter": ("", None, None, "plist")},
     "target": {"curve": ("", None, None, "str"), "objective": ("", None, None, "str"),
                "max_displacement_m": ("m", 0.0, INF, "num"), "post_crush": ("", None, None, "str")},
@@ -205,21 +207,24 @@ def build(cfg: dict) -> dict:
     from ..data.curves import curve as get_curve
     from .problem import SPTProblem
     from .pso import PSOOptions
-    from .space import ParameterSpace, study_space
+    from .space import ParameterSpace, model_space, study_space
     p = get_preset(cfg["preset"].get("name", D.PRESET), **cfg["preset"].get("overrides", {}))
     sp = cfg["space"]
     params = []
-    if "study" in sp:
-        s = study_space(sp["study"], log=sp.get("log", True))
+    if "study" in sp and sp.get("all"):
+        raise ParameterError("[space] give study (a Table 4/5 domain) or all = true (every material parameter), "
+                             "not both")
+    if "study" in sp or sp.get("all"):
+        s = study_space(sp["study"], log=sp.get("log", True)) if "study" in sp else model_space(p)
         chosen = sp.get("parameters", s.names)
         params += [s[n] for n in chosen]
     elif "parameters" in sp:
-        raise ParameterError("[space] parameters selects from a study space: give [space] study too")
+        raise ParameterError("[space] parameters selects from a study space: give [space] study (or all = true) too")
     if "parameter" in sp:
         params += list(ParameterSpace.from_dict({"parameters": sp["parameter"]}))
     if not params:
-        raise ParameterError("[space] give study = \"LF\" (etc.) and/or [[space.parameter]] tables")
-    space = ParameterSpace(params, sp.get("study", "custom"))
+        raise ParameterError("[space] give study = \"LF\" (etc.), all = true and/or [[space.parameter]] tables")
+    space = ParameterSpace(params, sp.get("study", "all" if sp.get("all") else "custom"))
     cur = get_curve(cfg["target"].get("curve", DEFAULT_CURVE))
     if "max_displacement_m" in cfg["target"]:
         cur = cur.truncated(cfg["target"]["max_displacement_m"])

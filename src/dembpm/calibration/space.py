@@ -234,3 +234,56 @@ def study_space(name: str, log: bool = True) -> ParameterSpace:
 
 
 STUDY_SPACES = ("HF-A", "HF-B", "LF", "uncoated")
+
+
+# --------------------------------------------------------------------------- every material parameter
+#: physical limits on the ×/÷10 domains of :func:`model_space` (the engine refuses values beyond):
+#: Poisson's ratio below 0.5, restitution at most 1
+NU_MAX, RESTITUTION_MAX = 0.49, 1.0
+#: the pair fields a model's contacts have, with their short names
+_PAIR_FIELDS = (("restitution", "e"), ("sliding_friction", "mu"), ("rolling_friction", "mur"))
+
+
+def model_space(preset, factor: float = 10.0) -> ParameterSpace:
+    """Every material parameter of a model, as the study's sensitivity analysis (Fig. 6) counts
+    them: 28 for HF, 14 for LF and uncoated (theory.md (52)).
+
+    * density, Young's modulus and Poisson's ratio of each material, the walls' steel included
+      (Young's modulus and Poisson's ratio are a material's *and* its bonds', as the study ties
+      them; the Poraver–coating and coating–coating bonds are the coating's);
+    * restitution, sliding and rolling friction of each material pair of the preset;
+    * yield stress and breakage strain of each bond set (Poraver–Poraver; Poraver–coating–coating,
+      one set for the core–coating and coating–coating bonds).
+
+    Domains: the preset's value ÷/× ``factor``, cut where physics bounds the value (Poisson's
+    ratio ≤ :data:`NU_MAX`, restitution ≤ :data:`RESTITUTION_MAX`), searched on a log scale."""
+    from ..granules.presets import preset as get_preset
+    pre = get_preset(preset) if isinstance(preset, str) else preset
+    coated = pre.coating is not None
+    d = pre.to_dict()
+
+    def around(name, keys, unit, cap=math.inf):
+        v = _read(pre, d, keys[0] if isinstance(keys, tuple) else keys)
+        return Parameter(name, keys, v / factor, min(v * factor, cap), unit, log=True)
+
+    mats = [("poraver", "core", ("bond.core-core",))]
+    if coated:
+        mats.append(("coating", "coating", ("bond.core-coating", "bond.coating-coating")))
+    mats.append(("steel", "wall", ()))
+    ps = []
+    for short, field, bonds in mats:
+        ps.append(around(f"rho_{short}", f"{field}.density", "kg/m^3"))
+        ps.append(around(f"E_{short}", f"{field}_youngs_modulus" if field != "wall" else "wall.youngs_modulus", "Pa"))
+        ps.append(around(f"nu_{short}", (f"{field}.poisson_ratio",) + tuple(f"{b}.poisson_ratio" for b in bonds), "-",
+                         NU_MAX))
+    for a, b in pre.pairs:
+        for fld, short in _PAIR_FIELDS:
+            ps.append(around(f"{short}_{a}_{b}", f"pair.{a}-{b}.{fld}", "-",
+                             RESTITUTION_MAX if fld == "restitution" else math.inf))
+    sets = [("poraver_poraver", ("bond.core-core",))]
+    if coated:
+        sets.append(("poraver_coating_coating", ("bond.core-coating", "bond.coating-coating")))
+    for short, bonds in sets:
+        ps.append(around(f"sy_{short}", tuple(f"{b}.yield_stress" for b in bonds), "Pa"))
+        ps.append(around(f"eb_{short}", tuple(f"{b}.breakage_strain" for b in bonds), "-"))
+    return ParameterSpace(ps, f"{pre.name} (every material parameter)")

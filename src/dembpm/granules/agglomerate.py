@@ -160,6 +160,12 @@ class Agglomerate:
         return cls(**a, **labels)
 
 
+def bond_type_of(material_i, material_j) -> np.ndarray:
+    """The bond type ids (:data:`TYPE_NAMES`) of bonds between spheres of these material ids."""
+    mi, mj = np.asarray(material_i), np.asarray(material_j)
+    return np.where((mi == CORE_ID) & (mj == CORE_ID), 0, np.where((mi == COATING_ID) & (mj == COATING_ID), 2, 1))
+
+
 def make_bonds(position, radius, material, preset: Preset):
     """Bonds by material pair (see module doc). Returns i, j, type, diameter, L0 (sorted by i, j)."""
     st = preset.structure
@@ -167,7 +173,7 @@ def make_bonds(position, radius, material, preset: Preset):
     hi = max(st.core_gap[1], st.coating_gap[1]) if st.coated else st.core_gap[1]
     i, j = gap_window_pairs(position, radius, lo, hi)
     mi, mj = material[i], material[j]
-    btype = np.where((mi == CORE_ID) & (mj == CORE_ID), 0, np.where((mi == COATING_ID) & (mj == COATING_ID), 2, 1))
+    btype = bond_type_of(mi, mj)
     gap = np.linalg.norm(position[i] - position[j], axis=1) - radius[i] - radius[j]
     win_lo = np.where(btype == 0, st.core_gap[0], st.coating_gap[0])
     win_hi = np.where(btype == 0, st.core_gap[1], st.coating_gap[1])

@@ -87,13 +87,14 @@ def plan_text(profile: str = "quick", only=()) -> str:
     return "\n".join(lines)
 
 
-def reproduce(out: str, profile: str = "quick", only=(), threads: int = 1, log=print) -> str:
+def reproduce(out: str, profile: str = "quick", only=(), threads: int = 1, workers: int = 1, log=print) -> str:
     """Run the items (all, or ``only``) at ``profile``'s sizes into ``out``; items that finished
     there before are read back (``out/items/NAME.json``), runs that were interrupted resume.
+    ``threads`` per run; ``workers``: processes for an item's independent runs (Fig. 6's SPTs).
     Writes ``out/report.md`` (with the figures in ``out/figures``) and returns its path."""
     p = _profile(profile)
     names = _items(only)
-    ctx = Context(out=out, profile=p, threads=threads)
+    ctx = Context(out=out, profile=p, threads=threads, workers=workers)
     os.makedirs(ctx.folder("items"), exist_ok=True)
     meta_path = os.path.join(out, "reproduction.json")
     if os.path.exists(meta_path):

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import time
 from dataclasses import dataclass, field
 
@@ -15,7 +16,7 @@ import numpy as np
 from ..engine.simulation import SimulationError
 from ..granules.agglomerate import generate
 from ..granules.presets import preset as get_preset
-from ..io.atomic import write_text
+from ..io.atomic import atomic_write, write_text
 from ..io.jsontext import json_text
 from ..scenarios import SPT, study
 from ..scenarios import defaults as D
@@ -55,11 +56,16 @@ class Profile:
     mpt_velocity: float | None   # m/s; None: the variant file's (the study's 0.1)
     mpt_outputs: int
     left_out: tuple = field(default=())     # what this profile leaves out, in words
+    fig6_presets: tuple = ()                # models whose every material parameter is perturbed ×/÷10
+    fig6_parameters: tuple | None = None    # None: all of them (28 HF, 14 LF); else these names
+    fig8_presets: tuple = ()                # granules cut at fig8_travel of punch travel
+    fig8_travel: float = 0.35e-3            # m: past every model's crushing point and the experiment's
 
 
 PROFILES = {
     "tiny": Profile("tiny", ("LF",), 1, ("LF",), 0.2, None, 1e-7, 0.2, 40, 0.0052, {"lf1300": 0.6e-3}, "advised", 1.0,
-                    20, ("everything but LF, at miniature sizes (a test of the command itself)",)),
+                    20, ("everything but LF, at miniature sizes (a test of the command itself)",),
+                    fig6_presets=("LF",), fig6_parameters=("E_poraver",), fig8_presets=("LF",), fig8_travel=0.3e-3),
     "quick": Profile("quick", ("HF-A", "LF", "uncoated"), 3, ("HF-A", "HF-B", "LF", "uncoated"),
                      D.CALIBRATION_VELOCITY, None, D.CALIBRATION_MAX_DT, 0.25, 200, 0.02,
                      {"lf1300": 8e-3, "lf2306": 4.5e-3, "lf2306_e01": None, "uncoated3127": 4.5e-3,
@@ -69,12 +75,15 @@ PROFILES = {
                       "MPTs at 2 % of the study's granules in a 7.07 mm cylinder (theory.md (48b)) at the advised time "
                       "step; lf1300, lf2306 and uncoated3127 to ~20–30 % strain (8, 4.5, 4.5 mm of travel), the soft "
                       "variants the study's whole 11 mm",
-                      "hf1300 and lf4612 (each ~4–6 h even at 2 %)")),
+                      "hf1300 and lf4612 (each ~4–6 h even at 2 %)",
+                      "Fig. 6 for LF only (its 14 parameters); the HF model's 28 (57 HF-A SPTs, ~5 h on one core) in "
+                      "--full"), fig6_presets=("LF",), fig8_presets=("HF-A", "HF-B", "LF")),
     "full": Profile("full", ("HF-A", "LF", "uncoated"), 10, ("HF-A", "HF-B", "LF", "uncoated"), paper.SPT_VELOCITY,
                     paper.SPT_DT, None, D.SPT_MAX_STRAIN, D.OUTPUTS, 1.0,
                     {name: None for name in ("hf1300", "lf1300", "lf2306", "lf4612", "lf2306_e01", "uncoated3127",
                                              "uncoated3127_e20")}, "file", None, D.OUTPUTS,
-                    ("nothing of the study's sizes: the full MPTs are weeks on a CPU, meant for a GPU or a cluster",)),
+                    ("nothing of the study's sizes: the full MPTs are weeks on a CPU, meant for a GPU or a cluster",),
+                    fig6_presets=("HF-A", "LF"), fig8_presets=("HF-A", "HF-B", "LF")),
 }
 
 
@@ -84,6 +93,7 @@ class Context:
     out: str
     profile: Profile
     threads: int = 1
+    workers: int = 1            # processes for the items whose runs are independent (fig6)
 
     def folder(self, *parts) -> str:
         p = os.path.join(self.out, *parts)
@@ -223,6 +233,208 @@ class Fig7:
         return out
 
 
+# ---------------------------------------------------------------- Fig. 6
+def _model(pre: str) -> str:
+    """The study's model of a preset (HF for HF-A and HF-B)."""
+    return "HF" if pre.startswith("HF") else pre
+
+
+class _Recording:
+    """An evaluator that keeps the records it returned (for the runs' own wall times)."""
+
+    def __init__(self, ev):
+        self.ev, self.problem, self.records = ev, ev.problem, []
+
+    def evaluate(self, points):
+        recs = self.ev.evaluate(points)
+        self.records += recs
+        return recs
+
+
+class Fig6:
+    name = "fig6"
+    title = "Fig. 6: one-at-a-time ×/÷10 sensitivity of every material parameter (the 5 % rule)"
+
+    def _space(self, pre, p: Profile):
+        from ..calibration.space import ParameterSpace, model_space
+        s = model_space(pre, paper.FIG6_FACTOR)
+        return s if p.fig6_parameters is None else ParameterSpace([s[n] for n in p.fig6_parameters], s.name)
+
+    def tasks(self, p: Profile):
+        out = []
+        for pre in p.fig6_presets:
+            n = 1 + 2 * len(self._space(pre, p))
+            # each SPT stops once its crush is decided (~20 % strain); stiffer and crush-free points cost more: ×1.5
+            steps = 1.5 * 0.2 * GRANULE_HEIGHT / p.spt_velocity / (p.spt_dt or p.spt_max_dt)
+            out.append({"run": f"{n} SPTs of {pre} (base, each parameter ×/÷{paper.FIG6_FACTOR:g})",
+                        "spheres": SPHERES[pre], "steps": n * steps,
+                        "seconds": GENERATE_S[pre] + n * steps * SPHERES[pre] * US_PER_SPHERE_STEP["spt"] * 1e-6})
+        return out
+
+    def run(self, ctx: Context) -> dict:
+        from ..calibration.evaluator import Evaluator
+        from ..calibration.executors import executor
+        from ..calibration.problem import SPTProblem
+        from ..calibration.report import sensitivity_report
+        from ..calibration.sensitivity import one_at_a_time
+        p = ctx.profile
+        out = {}
+        for pre in p.fig6_presets:
+            space = self._space(pre, p)
+            problem = SPTProblem(pre, space, None, seed=1, velocity=p.spt_velocity, dt=p.spt_dt,
+                                 max_dt=p.spt_max_dt, max_strain=p.spt_max_strain, outputs=p.spt_outputs,
+                                 threads=ctx.threads, name=f"fig6 {pre}")
+            folder = ctx.folder("runs", "fig6", pre)
+            with executor(workers=ctx.workers if ctx.workers > 1 else 0) as ex:
+                ev = _Recording(Evaluator(problem, ex, os.path.join(folder, "evaluations.sqlite")))
+                oat = one_at_a_time(ev, space.from_preset(problem.preset), paper.FIG6_FACTOR, paper.FIG6_THRESHOLD,
+                                    clip=True)
+            paths = sensitivity_report(oat, None, folder)
+            fig = os.path.join(ctx.folder("figures"), f"fig6_{pre}.png")
+            atomic_write(fig, lambda tmp, src=paths["oat_plot"]: shutil.copyfile(src, tmp))
+            domain = {q.name: [q.lo, q.hi] for q in space}
+            out[pre] = {"oat": oat.to_dict(), "domain": domain, "figure": os.path.relpath(fig, ctx.out),
+                        "folder": os.path.relpath(folder, ctx.out), "evaluations": len(ev.records),
+                        "run_wall_s": float(sum(r.wall_time_s for r in ev.records))}
+        return {"models": out}
+
+    def section(self, res: dict, ctx: Context, done: dict) -> str:
+        out = ""
+        for pre, r in res["models"].items():
+            oat = r["oat"]
+            model = _model(pre)
+            theirs = set(paper.FIG6_SENSITIVE.get(model, ()))
+            b = oat["base_outputs"]
+            out += (f"### {pre}: {len(oat['sensitive'])} parameters ({paper.FIG6_COUNT.get(model, '—')} in the paper's "
+                    f"{model} model)\n\nBase: the preset's values; crushing {_fmt(b['crushing_force_N'])} N at "
+                    f"{_fmt(b['crushing_displacement_m'], 1e3)} mm.  Each value ×/÷{oat['factor']:g} (cut at the "
+                    "physical limit: Poisson's ratio 0.49, restitution 1); sensitive: crushing force or displacement "
+                    f"changes by ≥ {100 * oat['threshold']:g} %.\n\n")
+            lines = ["| parameter | base | ×10: ΔF / Δu [%] | ÷10: ΔF / Δu [%] | sensitive: ours | paper |",
+                     "|---|---|---|---|---|---|"]
+            rows = {(q["parameter"], q["direction"][0]): q for q in oat["rows"]}
+
+            def cell(q):
+                if q is None:
+                    return "—"
+                if q["status"] != "ok":
+                    return "failed"
+                return (f"{_fmt(q['crushing_force_N_change'], 100, 3)} / "
+                        f"{_fmt(q['crushing_displacement_m_change'], 100, 3)}")
+            for name, flag in oat["sensitive"].items():
+                lines.append(f"| {name} | {_fmt(oat['base'][name])} | {cell(rows.get((name, 'x')))} | "
+                             f"{cell(rows.get((name, '/')))} | {'**yes**' if flag else 'no'} | "
+                             f"{'yes' if name in theirs else ('no' if model in paper.FIG6_SENSITIVE else '—')} |")
+            out += "\n".join(lines) + "\n\n"
+            ours = {n for n, f in oat["sensitive"].items() if f}
+            if model in paper.FIG6_SENSITIVE:
+                tested = set(oat["sensitive"])
+                agree = len([n for n in tested if (n in ours) == (n in theirs)])
+                only_ours = sorted(ours - theirs)
+                only_theirs = sorted((theirs & tested) - ours)
+                out += (f"The paper: \"{paper.CLAIMS['fig6']}\".  Ours for {pre}: {len(ours)} of {len(tested)} "
+                        f"sensitive; we agree with the paper on {agree} of {len(tested)} parameters"
+                        + (f"; sensitive here, not in the paper: {', '.join(only_ours)}" if only_ours else "")
+                        + (f"; sensitive in the paper, not here: {', '.join(only_theirs)}" if only_theirs else "")
+                        + ".\n\n")
+            failed = [f"{q['parameter']} {q['direction']}" for q in oat["rows"] if q["status"] != "ok"]
+            if failed:
+                out += f"Failed runs (their changes not counted): {', '.join(failed)}.\n\n"
+            out += f"![Fig. 6, {pre}]({r['figure']})\n\n"
+        return out
+
+
+# ---------------------------------------------------------------- Fig. 8
+class Fig8:
+    name = "fig8"
+    title = "Fig. 8: cross-sections of HF-A, HF-B and LF at the same punch travel: where the coating and the core break"
+
+    def tasks(self, p: Profile):
+        out = []
+        for pre in p.fig8_presets:
+            steps = p.fig8_travel / p.spt_velocity / (p.spt_dt or p.spt_max_dt)
+            out.append({"run": f"SPT {pre} to {p.fig8_travel * 1e3:g} mm of punch travel", "spheres": SPHERES[pre],
+                        "steps": steps,
+                        "seconds": GENERATE_S[pre] + steps * SPHERES[pre] * US_PER_SPHERE_STEP["spt"] * 1e-6})
+        return out
+
+    def run(self, ctx: Context) -> dict:
+        from ..granules.agglomerate import TYPE_NAMES, bond_type_of
+        from ..io.hdf5 import read_results
+        from ..scenarios.analysis import break_locations
+        from ..scenarios.plots import spt_cross_sections
+        p = ctx.profile
+        runs, panels = {}, []
+        slab = 0.5 * 0.25e-3                   # half a core sphere's diameter each side of the plane
+        for pre in p.fig8_presets:
+            folder = ctx.folder("runs", "fig8", pre)
+            if not os.path.exists(os.path.join(folder, "summary.json")):
+                g = generate(get_preset(pre), seed=1)
+                height = float(np.ptp(np.concatenate([g.position[:, 2] - g.radius, g.position[:, 2] + g.radius])))
+                scen = SPT(pre, seed=1, velocity=p.spt_velocity, max_strain=p.fig8_travel / height, dt=p.spt_dt,
+                           max_dt=p.spt_max_dt if p.spt_dt is None else None, outputs=p.spt_outputs, snapshots=1,
+                           stop_at_crush=False, threads=ctx.threads, granule=g)
+            else:
+                scen = None                     # finished before: read back
+            r = run_resumable(scen, folder)
+            snaps = read_results(os.path.join(folder, "results.h5"))["snapshots"]
+            first, last = snaps[0], snaps[-1]
+            log = r.broken_bonds
+            mat = np.asarray(first["material"])
+            btype = bond_type_of(mat[first["bond_i"]], mat[first["bond_j"]])
+            brtype = bond_type_of(mat[np.asarray(log["i"], np.int64)], mat[np.asarray(log["j"], np.int64)])
+            x0 = np.asarray(first["position"])
+            mid = 0.5 * (x0[first["bond_i"]] + x0[first["bond_j"]])
+            lo, hi = np.min(x0 - first["radius"][:, None], axis=0), np.max(x0 + first["radius"][:, None], axis=0)
+            centre, radius = 0.5 * (lo + hi), 0.25 * float(np.sum((hi - lo)[:2]))
+            zones = break_locations(log["position"], brtype, mid, btype, centre, radius, TYPE_NAMES)
+            u = r.series["displacement_m"]
+            runs[pre] = {"folder": os.path.relpath(folder, ctx.out), "travel_m": float(u[-1]) if len(u) else None,
+                         "crushing_displacement_m": r.summary.get("crushing_displacement_m"),
+                         "force_N": float(r.series["punch_force_N"][-1]) if len(u) else None,
+                         "zones": zones, "run_wall_s": r.summary.get("wall_time_s"), "status": r.summary.get("status")}
+            panels.append((f"{pre} at {p.fig8_travel * 1e3:g} mm of travel", last,
+                           {"position": log["position"], "type": brtype}))
+        path = os.path.join(ctx.folder("figures"), "fig8_cross_sections.png")
+        spt_cross_sections(panels, path, slab)
+        return {"runs": runs, "figure": os.path.relpath(path, ctx.out), "travel_m": p.fig8_travel, "slab_m": slab}
+
+    def section(self, res: dict, ctx: Context, done: dict) -> str:
+        from ..scenarios.analysis import AXIS_ZONE, PLATE_ZONE
+        lines = [f"Seed 1 of each granule, {res['travel_m'] * 1e3:g} mm of punch travel (the experiment's crush: "
+                 f"{paper.EXPERIMENT_CRUSH['coated'][1] * 1e3:g} mm).  Per bond type: the bonds broken, and where — "
+                 f"the share of the broken bonds near a plate (|z − z_c| > {PLATE_ZONE:g} R) and near the loading "
+                 f"axis (distance < {AXIS_ZONE:g} R), each beside the share of all bonds of that type there.", "",
+                 "| granule | crush: ours [mm] | bond type | broken / bonds | near a plate: broken (all) | "
+                 "near the axis: broken (all) |", "|---|---|---|---|---|---|"]
+        verdicts = []
+        for pre, r in res["runs"].items():
+            for t, z in r["zones"].items():
+                lines.append(f"| {pre} | {_fmt(r['crushing_displacement_m'], 1e3)} | {t} | {z['broken']} / {z['bonds']} "
+                             f"({_fmt(z['broken_fraction'], 100, 3, ' %')}) | {_fmt(z['near_plate_broken'], 100, 3, ' %')} "
+                             f"({_fmt(z['near_plate_all'], 100, 3, ' %')}) | {_fmt(z['near_axis_broken'], 100, 3, ' %')} "
+                             f"({_fmt(z['near_axis_all'], 100, 3, ' %')}) |")
+            words = []
+            for t, z in r["zones"].items():
+                if not z["broken"]:
+                    words.append(f"no {t} bond broke")
+                    continue
+                where = []
+                if z["near_plate_broken"] > 1.5 * z["near_plate_all"]:
+                    where.append("at the plates")
+                if z["near_axis_broken"] > 1.5 * z["near_axis_all"]:
+                    where.append("along the axis")
+                words.append(f"{t} bonds break {' and '.join(where) if where else 'throughout (no zone ≥ 1.5× its share)'}")
+            verdicts.append(f"{pre}: " + "; ".join(words))
+        out = "\n".join(lines) + "\n\n"
+        out += ("The paper's Fig. 8 is a picture (no numbers to set beside these).  Ours, reading a zone as where a type "
+                "breaks when its share of the broken bonds is ≥ 1.5× its share of the bonds: " + "; ".join(verdicts)
+                + ".\n\n")
+        out += (f"Cross-sections through the punch axis (the spheres the plane y = y_c cuts; dots: the bonds broken "
+                f"within {res['slab_m'] * 1e3:g} mm of it):\n\n![Fig. 8]({res['figure']})\n")
+        return out
+
+
 # ---------------------------------------------------------------- Figs. 9–12, 17–19
 class MPTVariants:
     name = "mpt"
@@ -336,12 +548,18 @@ class Cost:
         spt = done.get("fig7", {}).get("result", {}).get("runs", {})
         for pre, r in spt.items():
             lines.append(f"| fig7 | SPT {pre} | {_fmt(r['summary'].get('wall_time_s'), 1, 4)} |")
+        fig6 = done.get("fig6", {}).get("result", {}).get("models", {})
+        for pre, r in fig6.items():
+            lines.append(f"| fig6 | {r['evaluations']} SPTs of {pre} (sum of the runs) | {_fmt(r.get('run_wall_s'), 1, 4)} |")
+        fig8 = done.get("fig8", {}).get("result", {}).get("runs", {})
+        for pre, r in fig8.items():
+            lines.append(f"| fig8 | SPT {pre} | {_fmt(r.get('run_wall_s'), 1, 4)} |")
         mpt = done.get("mpt", {}).get("result", {}).get("runs", {})
         for name, r in mpt.items():
             lines.append(f"| mpt | MPT {name} | {_fmt(r.get('run_wall_s'), 1, 4)} |")
         total = (done.get("table1", {}).get("wall_s", 0.0)
                  + sum(r["summary"].get("wall_time_s") or 0.0 for r in spt.values())
-                 + sum(r.get("run_wall_s") or 0.0 for r in mpt.values()))
+                 + sum(r.get("run_wall_s") or 0.0 for r in (*fig6.values(), *fig8.values(), *mpt.values())))
         lines.append(f"| all | | {total:.0f} ({total / 3600:.2f} h) |")
         out = "\n".join(lines) + "\n\n"
         w = {pre: r["summary"].get("wall_time_s") for pre, r in spt.items()}
@@ -355,14 +573,11 @@ class Cost:
         return out + "\n"
 
 
-ITEMS = {it.name: it for it in (Table1(), Fig7(), MPTVariants(), Cost())}
+ITEMS = {it.name: it for it in (Table1(), Fig6(), Fig7(), Fig8(), MPTVariants(), Cost())}
 #: the paper's items not yet in this command, and where their evidence stands today
 NOT_YET = {
-    "fig6": "Fig. 6, OAT ×/÷10 sensitivity of the HF (28) and LF parameters: not in this command yet "
-            "(the LF study: docs/results/sensitivity_lf_50mm_s)",
     "table4": "Tables 4 / 5, HF-A, HF-B, LF and uncoated calibrated with intervals: not in this command yet "
               "(LF by bayes: docs/results/calibration_lf_bayes)",
-    "fig8": "Fig. 8, cross-sections of HF-A, HF-B and LF during the SPT: not in this command yet",
 }
 
 

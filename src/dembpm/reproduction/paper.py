@@ -10,6 +10,14 @@ TABLE1 = {"HF-A": {"particles": 2141, "bonds": 8685}, "LF": {"particles": 484, "
 #: the averaged experimental SPT curves' crushing points (force [N], displacement [m])
 EXPERIMENT_CRUSH = {"coated": (11.18, 0.294e-3), "uncoated": (14.81, 0.356e-3)}
 
+#: Fig. 6: the parameters the study's one-at-a-time ×/÷10 analysis found sensitive (crushing
+#: force or displacement changed by ≥ 5 %), of 28 (HF) and 14 (LF); names as calibration.space's
+FIG6_SENSITIVE = {"HF": ("mu_coating_coating", "mu_coating_steel", "mu_poraver_coating", "E_coating", "E_poraver",
+                         "eb_poraver_coating_coating", "eb_poraver_poraver"),
+                  "LF": ("E_poraver", "eb_poraver_poraver")}
+FIG6_COUNT = {"HF": 28, "LF": 14}
+FIG6_FACTOR, FIG6_THRESHOLD = 10.0, 0.05
+
 #: the study's SPT and MPT settings
 SPT_VELOCITY = 0.01            # m/s
 SPT_DT = 5e-8                  # s (coated)
@@ -23,6 +31,8 @@ CLAIMS = {
                    "contacts are valid for",
     "mpt_strains": "the MPT variants were compressed to 70 % strain (LF with E × 0.1 included); the softened "
                    "uncoated model until its particles left the cylinder at ~42 %",
+    "fig6": "seven of the HF model's 28 parameters are sensitive (the three sliding frictions, both Young's moduli, "
+            "both breakage strains), two of the LF model's 14 (Young's modulus, breakage strain)",
     "cost": "LF ran 1.4× faster than HF in the SPT and 3.3× in the MPT (RTX 3090)",
 }
 COST_RATIO_SPT = 1.4

@@ -224,3 +224,43 @@ def overlap_warning(u, overlap_mean_rel, limit: float = HERTZ_VALIDITY_OVERLAP) 
             f"{u[k] * 1e3:.3g} mm of punch travel on (up to {100 * float(np.max(o)):.3g} %): beyond the Hertz–Mindlin "
             "validity guideline (2–4 %), so the stresses from there on are less reliable")
 
+
+
+#: the zones of :func:`break_locations`: a bond is "near a plate" where its height from the
+#: granule's centre passes this fraction of the radius (two caps, 12 % of a uniform sphere's
+#: volume), "near the axis" where its distance from the loading axis is below this fraction
+#: (35 % of the volume)
+PLATE_ZONE, AXIS_ZONE = 0.7, 0.5
+
+
+def break_locations(broken_position, broken_type, bond_position, bond_type, centre, radius: float,
+                    type_names) -> dict:
+    """Where the bonds of each type broke in an SPT (study Fig. 8), against where bonds of that
+    type are: per type, the bonds and the broken ones, and for the zones "near a plate"
+    (|z − z_c| > :data:`PLATE_ZONE` R) and "near the axis" (distance to the loading axis <
+    :data:`AXIS_ZONE` R) the fraction of the broken bonds there beside the fraction of all
+    bonds of that type there (a zone where bonds break more often than they sit is where that
+    type fails).  Positions [m]: the broken bonds' at their break, the bonds' at the start;
+    ``centre`` the granule's centre [m], ``radius`` its radius [m]."""
+    c = np.asarray(centre, float)
+
+    def zones(pos):
+        pos = np.asarray(pos, float).reshape(-1, 3) - c
+        return (np.abs(pos[:, 2]) > PLATE_ZONE * radius, np.hypot(pos[:, 0], pos[:, 1]) < AXIS_ZONE * radius)
+
+    bp, ba = zones(broken_position)
+    ap, aa = zones(bond_position)
+    broken_type, bond_type = np.asarray(broken_type), np.asarray(bond_type)
+    out = {}
+    for t, name in enumerate(type_names):
+        sel, all_ = broken_type == t, bond_type == t
+        n, m = int(np.sum(sel)), int(np.sum(all_))
+        if m == 0:
+            continue
+
+        def frac(z, s, k):
+            return float(np.mean(z[s])) if k else None
+        out[name] = {"bonds": m, "broken": n, "broken_fraction": n / m,
+                     "near_plate_broken": frac(bp, sel, n), "near_plate_all": frac(ap, all_, m),
+                     "near_axis_broken": frac(ba, sel, n), "near_axis_all": frac(aa, all_, m)}
+    return out

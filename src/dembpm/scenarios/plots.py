@@ -108,3 +108,55 @@ def mpt_plots(results, stress_path, bonds_path, labels=None):
     fig.tight_layout()
     out.append(save_png(fig, bonds_path))
     return out
+
+
+#: colours of the cross-sections (study Fig. 8): sphere materials by id, broken bonds by type id
+SECTION_MATERIAL_COLORS = {0: "#d9c39a", 1: "#9ec5e8"}
+SECTION_BREAK_COLORS = {0: "#b2182b", 1: "#1a9850", 2: "#2166ac"}
+
+
+def spt_cross_sections(panels, path, slab: float):
+    """Cross-sections of SPT granules through the punch axis (study Fig. 8), one panel each.
+
+    ``panels``: [(title, snapshot, breaks), ...] — ``snapshot`` a final state (io.vtk.snapshot,
+    user order), ``breaks`` {"position": (n, 3) m, "type": (n,) bond type ids} of the bonds
+    broken up to it.  Drawn in the x–z plane through the granule's centre y_c: the spheres the
+    plane cuts (their circle of section, coloured by material), every broken bond whose
+    position at break lies within ``slab`` [m] of the plane (a dot, coloured by its type), and
+    the plates."""
+    from matplotlib.patches import Circle
+    from ..granules.agglomerate import COATING_ID, TYPE_NAMES
+    plt = pyplot()
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 4.9), squeeze=False)
+    for ax, (title, snap, breaks) in zip(axes[0], panels):
+        x, r, mat = snap["position"], snap["radius"], snap["material"]
+        yc = float(np.median(x[:, 1]))
+        xc = float(np.median(x[:, 0]))
+        dy = x[:, 1] - yc
+        for k in np.nonzero(np.abs(dy) < r)[0]:
+            ax.add_patch(Circle(((x[k, 0] - xc) * 1e3, x[k, 2] * 1e3), np.sqrt(r[k] ** 2 - dy[k] ** 2) * 1e3,
+                                facecolor=SECTION_MATERIAL_COLORS.get(int(mat[k]), "0.7"), edgecolor="0.45",
+                                linewidth=0.25))
+        pos, typ = np.asarray(breaks["position"]).reshape(-1, 3), np.asarray(breaks["type"])
+        near = np.abs(pos[:, 1] - yc) < slab
+        for t in range(len(TYPE_NAMES)):
+            sel = near & (typ == t)
+            if np.any(sel):
+                ax.plot((pos[sel, 0] - xc) * 1e3, pos[sel, 2] * 1e3, "o", ms=2.6, color=SECTION_BREAK_COLORS[t],
+                        label=f"broken {TYPE_NAMES[t]} bond")
+        for kind, z in zip(snap["wall_kind"], snap["wall_position"]):
+            ax.axhline(z[2] * 1e3, color="k", lw=1.5)
+        zlo, zhi = float(np.min(x[:, 2] - r)), float(np.max(x[:, 2] + r))
+        half = 0.6 * max(float(np.ptp(x[:, 0])) + 2 * float(np.max(r)), zhi - zlo)
+        ax.set_xlim(-half * 1e3, half * 1e3)
+        ax.set_ylim((0.5 * (zlo + zhi) - half) * 1e3, (0.5 * (zlo + zhi) + half) * 1e3)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [mm]")
+        ax.set_ylabel("z [mm]")
+        ax.set_title(title, fontsize=9)
+        ax.plot([], [], "s", color=SECTION_MATERIAL_COLORS[0], label="Poraver core")
+        if np.any(mat == COATING_ID):
+            ax.plot([], [], "s", color=SECTION_MATERIAL_COLORS[COATING_ID], label="coating")
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=7)
+    fig.tight_layout()
+    return save_png(fig, path)
