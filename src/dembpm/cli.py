@@ -660,13 +660,14 @@ def main(argv=None) -> int:
                            "(default)")
     size.add_argument("--full", dest="profile", action="store_const", const="full",
                       help="the study's sizes (weeks on a CPU: meant for a GPU or a cluster)")
-    sx.add_argument("--only", nargs="+", default=(), metavar="ITEM", help="run only these items (table1, fig6, fig7, "
-                                                                            "fig8, mpt, cost)")
+    sx.add_argument("--only", nargs="+", default=(), metavar="ITEM", help="run only these items (table1, fig6, table4, "
+                                                                            "fig7, fig8, mpt, cost)")
     sx.add_argument("--dry-run", action="store_true", help="print each item's runs, sizes and estimated cost; run "
                                                             "nothing")
     sx.add_argument("--threads", type=V.positive_int_arg, default=D.THREADS, help="threads per run (default 1)")
     sx.add_argument("--workers", type=V.positive_int_arg, default=1,
-                    help="processes for an item's independent runs (Fig. 6's SPTs; default 1: in this process)")
+                    help="processes for an item's independent runs (the SPTs of Fig. 6 and of the "
+                         "Tables 4/5 calibrations; default 1: in this process)")
     sx.set_defaults(func=_cmd_reproduce, profile="quick")
     ap.add_argument("--debug", action="store_true", help="show the Python traceback of a failure")
     for p in sub.choices.values():           # --debug before or after the subcommand alike

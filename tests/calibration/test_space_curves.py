@@ -121,3 +121,49 @@ def test_objective_values():
     assert objective(c, u, np.full(len(u), np.nan)) == math.inf
     with pytest.raises(ParameterError, match="objective"):
         objective(c, u, F, "mae")
+
+
+def _leaves(d, prefix=""):
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_leaves(v, f"{prefix}{k}."))
+        else:
+            out[prefix + k] = v
+    return out
+
+
+@pytest.mark.parametrize("name,count", [("HF-A", 28), ("HF-B", 28), ("LF", 14), ("uncoated", 14)])
+def test_model_space_holds_every_material_parameter_once(name, count):
+    """The study's Fig. 6 counts 28 parameters for HF and 14 for LF.  Each of ours moves only
+    its own preset fields; together they move every density, modulus and Poisson's ratio of the
+    materials (walls included), every pair's restitution and frictions, and every bond's
+    modulus, Poisson's ratio, yield stress and breakage strain."""
+    from dembpm.calibration.space import model_space
+    pre = preset(name)
+    sp = model_space(pre)
+    assert len(sp) == count
+    base = sp.from_preset(pre)
+    before = _leaves(pre.to_dict())
+    moved = {}
+    for p in sp:
+        assert p.lo == pytest.approx(base[p.name] / 10) and p.lo < base[p.name] < p.hi
+        after = _leaves(sp.apply(pre, {**base, p.name: p.hi}).to_dict())     # the cut domain is valid
+        changed = {k for k in before if before[k] != after[k]}
+        assert changed, p.name
+        assert not (changed & set(moved)), (p.name, changed & set(moved))     # one parameter per field
+        moved.update(dict.fromkeys(changed, p.name))
+    fields = ("density_kg_m3", "youngs_modulus_Pa", "poisson_ratio", "restitution", "sliding_friction",
+              "rolling_friction", "yield_stress_Pa", "breakage_strain")
+    want = {k for k in before if k.rsplit(".", 1)[-1] in fields and before[k] is not None}
+    assert set(moved) == want
+    # the ties the study makes: a material's modulus and Poisson's ratio are its bonds' too
+    assert moved["bonds.core-core.poisson_ratio"] == moved["materials.core.poisson_ratio"] == "nu_poraver"
+    assert moved["bonds.core-core.youngs_modulus_Pa"] == "E_poraver"
+    if pre.coating is not None:
+        assert {moved[f"bonds.{b}.{f}"] for b in ("core-coating", "coating-coating")
+                for f in ("youngs_modulus_Pa", "poisson_ratio")} == {"E_coating", "nu_coating"}
+        assert moved["bonds.core-coating.breakage_strain"] == moved["bonds.coating-coating.breakage_strain"]
+    # the physical limits cut the ×10 domains
+    mu = pre.pairs[("poraver", "steel")].sliding_friction
+    assert sp["nu_poraver"].hi == 0.49 and sp["e_poraver_steel"].hi == 1.0 and sp["mu_poraver_steel"].hi == 10 * mu

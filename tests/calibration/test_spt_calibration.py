@@ -168,6 +168,8 @@ def test_cli_calibrate_resume_and_sensitivity(tmp_path, capsys):
     ('[space]', '[space]\nbogus = 1', "unknown key [space] bogus"),
     ('velocity_m_per_s = 0.05', 'velocity_m_per_s = -0.05', "[spt] velocity_m_per_s = -0.05 m/s is outside"),
     ('study = "LF"', 'study = "XX"', "no study space 'XX'"),
+    ('study = "LF"', 'study = "LF"\nall = true', "[space] give study (a Table 4/5 domain) or all = true"),
+    ('study = "LF"', 'all = true\nparameters = ["E_poraver", "nu_nothing"]', "no parameter 'nu_nothing'"),
     ('max_iterations = 1', 'max_iterations = 1\nfunction_tolerance = -0.5',
      "[pso] function_tolerance = -0.5 - is outside the accepted range [0, inf]"),
     ('[study]', '[study]\nbackend = "gpu"', "[study] backend = 'gpu' must be one of cpu, cuda"),
@@ -231,3 +233,18 @@ def test_ensemble_objective_is_the_mean_over_its_granules_and_shares_their_runs(
     ev2 = Evaluator(ens, Recording(), store)
     again = ev2.evaluate(points)
     assert ev2.computed == 0 and [r.objective for r in again] == [r.objective for r in recs]
+
+
+def test_a_config_can_take_every_material_parameter_of_its_preset(tmp_path):
+    """``[space] all = true``: the preset's every material parameter (Fig. 6), ÷/×10 around its
+    own values (here the configured preset's, overrides included), or a subset of them."""
+    import tomllib
+    from dembpm.calibration.config import build, resolve
+    text = SMALL_CALIBRATION_TOML.format(out=tmp_path / "x")
+    objs = build(resolve(tomllib.loads(text.replace('study = "LF"', "all = true"))))
+    assert len(objs["space"]) == 14 and objs["space"]["E_poraver"].hi == pytest.approx(10 * 502e6)
+    raw = tomllib.loads(text.replace('study = "LF"', 'all = true\nparameters = ["rho_poraver", "mur_poraver_steel"]')
+                        .replace('"structure.outer_diameter" = 1.0e-3', '"structure.outer_diameter" = 1.0e-3\n'
+                                 '"pair.poraver-steel.rolling_friction" = 0.2'))
+    sp = build(resolve(raw))["space"]
+    assert sp.names == ["rho_poraver", "mur_poraver_steel"] and sp["mur_poraver_steel"].lo == pytest.approx(0.02)

@@ -146,3 +146,11 @@ def test_a_granule_too_large_for_the_machine_is_refused_before_building(monkeypa
     err = capsys.readouterr().err
     assert rc == 2 and "outer_diameter = 0.02 m" in err and "give a smaller --diameter" in err, err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_bond_type_follows_the_materials_of_its_ends(hf):
+    """Fig. 8 types a broken bond by its ends' materials (a snapshot has no type column): that
+    must give the granule's own bond types, all three of them."""
+    from dembpm.granules.agglomerate import bond_type_of
+    t = bond_type_of(hf.material[hf.bond_i], hf.material[hf.bond_j])
+    assert np.array_equal(t, hf.bond_type) and set(np.unique(t)) == {0, 1, 2}

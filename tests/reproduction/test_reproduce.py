@@ -36,9 +36,31 @@ def test_the_report_holds_every_item_with_ours_beside_the_papers(tiny):
     assert "Ours at 20 % strain" in text and "HF-A / LF" in text
     for fig in ("fig7_coated.png", "mpt_stress_strain.png", "mpt_bonds_overlap.png"):
         assert (out / "figures" / fig).stat().st_size > 1000 and f"figures/{fig}" in text
+    # Fig. 6: each perturbed parameter's changes, our verdict and the paper's, the claim answered
+    oat = json.loads((out / "items" / "fig6.json").read_text())["result"]["models"]["LF"]["oat"]
+    row = next(r for r in text.splitlines() if r.startswith("| E_poraver |"))
+    assert row.endswith(f"| {'**yes**' if oat['sensitive']['E_poraver'] else 'no'} | yes |")
+    x10 = next(r for r in oat["rows"] if r["direction"] == "x10")
+    assert f"| {100 * x10['crushing_force_N_change']:.3g} / " in row
+    assert paper.CLAIMS["fig6"] in text and "Ours for LF: " in text
+    # Fig. 8: the bonds broken by type (all the run's breaks, none lost in the typing) and the picture
+    f8 = json.loads((out / "items" / "fig8.json").read_text())["result"]["runs"]["LF"]
+    run = json.loads((out / f8["folder"] / "summary.json").read_text())["summary"]
+    assert f8["zones"]["core-core"]["broken"] == run["broken_bonds"] > 0
+    assert abs(f8["travel_m"] - R.PROFILES["tiny"].fig8_travel) < 1e-9
+    assert f"| LF | {f8['crushing_displacement_m'] * 1e3:.4g} | core-core | {run['broken_bonds']} / " in text
+    # Tables 4 / 5: each calibrated value beside the paper's, with its interval; J of both points
+    t4 = json.loads((out / "items" / "table4.json").read_text())["result"]["models"]["LF"]
+    lo, hi, _ = t4["intervals"]["E_poraver"]
+    row = next(r for r in text.splitlines() if r.startswith("| E_poraver [Pa] |"))
+    assert row.startswith(f"| E_poraver [Pa] | {t4['paper']['E_poraver']:.4g}") and f"**{t4['best']['E_poraver']:.4g}**" in row
+    assert f"| [{lo:.4g}, {hi:.4g}]" in row and ("✓" in row) == (lo <= 502e6 <= hi)
+    assert t4["paper"] == {"E_poraver": 502e6, "eb_poraver_poraver": 0.0033}            # Table 4
+    assert t4["ours_point"]["objective"] <= t4["paper_point"]["objective"]               # the best point found
+    assert f"| the paper's | {t4['paper_point']['objective']:.4g}" in text
+    for fig in ("fig6_LF.png", "fig8_cross_sections.png", "table4_LF_uncertainty.png"):
+        assert (out / "figures" / fig).stat().st_size > 1000 and f"figures/{fig}" in text
     assert "everything but LF" in text                                          # what the profile left out
-    for later in R.NOT_YET.values():
-        assert later in text
 
 
 def test_a_second_run_reads_the_finished_items_back(tiny):
@@ -54,8 +76,8 @@ def test_bad_input_is_refused_before_any_work(tiny, tmp_path):
     out, _, _ = tiny
     with pytest.raises(ParameterError, match="holds a tiny reproduction: give --tiny"):
         R.reproduce(str(out), "quick")
-    with pytest.raises(ParameterError, match="--only table4: no such item .table4: not in this command yet."):
-        R.plan("quick", ["table4"])
+    with pytest.raises(ParameterError, match="--only fig99: no such item; the items are table1, fig6, table4, "):
+        R.plan("quick", ["fig99"])
     for args, needle in ((["--only", "nonsense"], "--only nonsense: no such item"),
                          (["--quick", "--full"], "not allowed with argument")):
         r = subprocess.run([sys.executable, "-m", "dembpm.cli", "reproduce", "--out", str(tmp_path / "r"), *args],

@@ -169,3 +169,26 @@ def test_online_rule_on_typical_curves():
 def test_bad_margin():
     with pytest.raises(ParameterError, match="margin"):
         crushing_point([0, 1], [0, 1], [3, 2], margin=-1.0)
+
+
+def test_break_locations_count_each_zone_against_where_the_bonds_are():
+    """Fig. 8's numbers: of a type's broken bonds, the share near a plate and near the axis,
+    beside that type's share of all bonds there."""
+    from dembpm.scenarios.analysis import AXIS_ZONE, PLATE_ZONE, break_locations
+    R, c = 1e-3, np.array([0.1e-3, -0.2e-3, 0.5e-3])
+    cap = [0.0, 0.0, (PLATE_ZONE + 0.1) * R]             # near the top plate, on the axis
+    rim = [(AXIS_ZONE + 0.2) * R, 0.0, 0.0]              # equator, off the axis
+    mid = [0.0, 0.1 * R, 0.0]                             # centre: on the axis, away from the plates
+    bonds = c + np.array([cap, rim, rim, rim, mid, mid, [0.0, 0.0, -(PLATE_ZONE + 0.2) * R], rim])
+    types = np.array([0, 0, 0, 0, 0, 1, 1, 1])
+    broken = c + np.array([cap, cap, mid, rim])          # core-core: 2 at a plate, 1 at the centre; 1 other type
+    btypes = np.array([0, 0, 0, 1])
+    z = break_locations(broken, btypes, bonds, types, c, R, ("core-core", "core-coating", "coating-coating"))
+    assert set(z) == {"core-core", "core-coating"}        # no coating-coating bonds: no row
+    cc = z["core-core"]
+    assert (cc["bonds"], cc["broken"], cc["broken_fraction"]) == (5, 3, 0.6)
+    assert cc["near_plate_broken"] == pytest.approx(2 / 3) and cc["near_plate_all"] == pytest.approx(1 / 5)
+    assert cc["near_axis_broken"] == pytest.approx(1.0) and cc["near_axis_all"] == pytest.approx(2 / 5)
+    oc = z["core-coating"]
+    assert (oc["broken"], oc["near_plate_broken"], oc["near_axis_broken"]) == (1, 0.0, 0.0)
+    assert oc["near_plate_all"] == pytest.approx(1 / 3) and oc["near_axis_all"] == pytest.approx(2 / 3)

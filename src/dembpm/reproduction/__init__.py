@@ -13,7 +13,7 @@ import time
 from .._validate import ParameterError
 from ..provenance import code_digest
 from . import items as I
-from .items import ITEMS, NOT_YET, PROFILES, Context
+from .items import ITEMS, PROFILES, Context
 
 __all__ = ["plan", "reproduce", "ITEMS", "PROFILES"]
 
@@ -49,10 +49,7 @@ def _items(only) -> list:
         return list(ITEMS)
     bad = [n for n in only if n not in ITEMS]
     if bad:
-        known = ", ".join(ITEMS)
-        later = [n for n in bad if n in NOT_YET]
-        hint = f" ({', '.join(later)}: not in this command yet)" if later else ""
-        raise ParameterError(f"--only {' '.join(bad)}: no such item{hint}; the items are {known}")
+        raise ParameterError(f"--only {' '.join(bad)}: no such item; the items are {', '.join(ITEMS)}")
     return [n for n in ITEMS if n in only]
 
 
@@ -79,11 +76,10 @@ def plan_text(profile: str = "quick", only=()) -> str:
             total += t["seconds"]
     p = _profile(profile)
     lines.append(f"total ~{total / 3600:.2f} h on one core of the reference machine (2-core Zen 3; "
-                 f"{I.US_PER_SPHERE_STEP['spt']:g} / {I.US_PER_SPHERE_STEP['mpt']:g} us per sphere-step in an SPT / MPT)")
+                 f"{I.US_PER_SPHERE_STEP['spt']:g} / {I.US_PER_SPHERE_STEP['mpt']:g} us per sphere-step in an SPT / MPT); "
+                 f"~{total / I.TWO_CORE_SPEEDUP / 3600:.2f} h on its 2 cores with --workers 2 --threads 2")
     for w in p.left_out:
         lines.append(f"scaled or left out ({profile}): {w}")
-    for n, w in NOT_YET.items():
-        lines.append(f"not yet in this command: {w}")
     return "\n".join(lines)
 
 
@@ -141,7 +137,6 @@ def write_report(ctx: Context, done: dict) -> str:
         else:
             lines.append(item.section(done[name]["result"], ctx, done))
         lines.append("")
-    lines += ["## Not in this command yet", ""] + [f"- {w}" for w in NOT_YET.values()] + [""]
     path = os.path.join(ctx.out, "report.md")
     I.write_text(path, "\n".join(lines))
     return path

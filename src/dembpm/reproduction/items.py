@@ -26,16 +26,38 @@ from ..scenarios.result import Result
 from ..scenarios.runner import execute, load_checkpoint
 from . import paper
 
-#: cost model of ``--dry-run`` [s]: measured on the project's 2-core Zen 3 machine, one thread
-#: (benchmarks/bench_engine.py agg1: 0.53 µs per sphere-step of an SPT granule; whole scaled
-#: MPTs, docs/results/mpt_study and mpt_soft_variants: 0.8–1.1 µs per sphere-step)
-US_PER_SPHERE_STEP = {"spt": 0.55, "mpt": 1.0}
+#: cost model of ``--dry-run`` [s]: measured on the project's 2-core Zen 3 machine, one thread,
+#: whole runs with their outputs (docs/results/reproduction_quick, Fig. 7's SPTs: LF 1.16, HF-A
+#: 1.35, uncoated 0.94 µs per sphere-step — twice the bare step loop's 0.53 of
+#: benchmarks/bench_engine.py agg1; whole scaled MPTs, docs/results/mpt_study and
+#: mpt_soft_variants: 0.8–1.1 µs per sphere-step)
+US_PER_SPHERE_STEP = {"spt": 1.2, "mpt": 1.0}
+#: what two cores give over one: 2 threads on a scaled MPT ≥ 1.8× (benchmarks/bench_engine.py
+#: grid100), independent SPTs on 2 workers ~1.9×
+TWO_CORE_SPEEDUP = 1.85
 GENERATE_S = {"HF-A": 40.0, "HF-B": 40.0, "LF": 4.0, "uncoated": 4.0}     # one granule, packed and bonded
 SPHERES = {"HF-A": 2143, "HF-B": 2143, "LF": 485, "uncoated": 413}       # per granule (force-biased packing)
 #: the advisor's time step of each MPT variant [s] (each variant file's header)
 ADVISED_DT = {"hf1300": 9.78e-8, "lf1300": 4.95e-7, "lf2306": 4.95e-7, "lf4612": 4.95e-7, "lf2306_e01": 1.57e-6,
               "uncoated3127": 5.52e-7, "uncoated3127_e20": 2.47e-6}
 GRANULE_HEIGHT = 2.28e-3        # m, the coated granules' diameter (uncoated: 2.16 mm)
+
+
+@dataclass(frozen=True)
+class Fit:
+    """One calibration of the Tables 4/5 item: "bayes" (theory.md (56)) on the study's domains,
+    J the mean over ``granules`` granules (theory.md (53)), every parameter with its interval
+    (theory.md (58)).  None: the method's default for the number of parameters."""
+    granules: int = 4
+    initial_points: int | None = None
+    max_evaluations: int | None = None
+    batch_size: int = 1                  # one point per round: the same points on any worker count
+    check: bool = True                   # the intervals' check runs
+
+
+#: the target of every calibration: the averaged experimental curve up to this displacement [m]
+#: (past its crushing point, 0.294 / 0.356 mm coated / uncoated)
+CALIBRATION_TARGET_M = 4e-4
 
 
 @dataclass(frozen=True)
@@ -60,12 +82,17 @@ class Profile:
     fig6_parameters: tuple | None = None    # None: all of them (28 HF, 14 LF); else these names
     fig8_presets: tuple = ()                # granules cut at fig8_travel of punch travel
     fig8_travel: float = 0.35e-3            # m: past every model's crushing point and the experiment's
+    table4: dict = field(default_factory=dict)      # preset -> Fit (Tables 4 / 5)
+    calibration_velocity: float = D.CALIBRATION_VELOCITY    # m/s: theory.md (55)
+    calibration_max_dt: float = D.CALIBRATION_MAX_DT        # s: theory.md (55)
 
 
 PROFILES = {
     "tiny": Profile("tiny", ("LF",), 1, ("LF",), 0.2, None, 1e-7, 0.2, 40, 0.0052, {"lf1300": 0.6e-3}, "advised", 1.0,
                     20, ("everything but LF, at miniature sizes (a test of the command itself)",),
-                    fig6_presets=("LF",), fig6_parameters=("E_poraver",), fig8_presets=("LF",), fig8_travel=0.3e-3),
+                    fig6_presets=("LF",), fig6_parameters=("E_poraver",), fig8_presets=("LF",), fig8_travel=0.3e-3,
+                    table4={"LF": Fit(granules=1, initial_points=4, max_evaluations=5, check=False)},
+                    calibration_velocity=0.2),
     "quick": Profile("quick", ("HF-A", "LF", "uncoated"), 3, ("HF-A", "HF-B", "LF", "uncoated"),
                      D.CALIBRATION_VELOCITY, None, D.CALIBRATION_MAX_DT, 0.25, 200, 0.02,
                      {"lf1300": 8e-3, "lf2306": 4.5e-3, "lf2306_e01": None, "uncoated3127": 4.5e-3,
@@ -77,13 +104,18 @@ PROFILES = {
                       "variants the study's whole 11 mm",
                       "hf1300 and lf4612 (each ~4–6 h even at 2 %)",
                       "Fig. 6 for LF only (its 14 parameters); the HF model's 28 (57 HF-A SPTs, ~5 h on one core) in "
-                      "--full"), fig6_presets=("LF",), fig8_presets=("HF-A", "HF-B", "LF")),
+                      "--full",
+                      "Tables 4 / 5 for LF only, 40 points × 4 granules (~1 h on 2 workers; --full: 60); HF-A and "
+                      "HF-B (7 parameters, ~12 h each) and uncoated (5) in --full"),
+                     fig6_presets=("LF",), fig8_presets=("HF-A", "HF-B", "LF"),
+                     table4={"LF": Fit(granules=4, initial_points=20, max_evaluations=40)}),
     "full": Profile("full", ("HF-A", "LF", "uncoated"), 10, ("HF-A", "HF-B", "LF", "uncoated"), paper.SPT_VELOCITY,
                     paper.SPT_DT, None, D.SPT_MAX_STRAIN, D.OUTPUTS, 1.0,
                     {name: None for name in ("hf1300", "lf1300", "lf2306", "lf4612", "lf2306_e01", "uncoated3127",
                                              "uncoated3127_e20")}, "file", None, D.OUTPUTS,
                     ("nothing of the study's sizes: the full MPTs are weeks on a CPU, meant for a GPU or a cluster",),
-                    fig6_presets=("HF-A", "LF"), fig8_presets=("HF-A", "HF-B", "LF")),
+                    fig6_presets=("HF-A", "LF"), fig8_presets=("HF-A", "HF-B", "LF"),
+                    table4={pre: Fit() for pre in ("HF-A", "HF-B", "LF", "uncoated")}),
 }
 
 
@@ -94,6 +126,12 @@ class Context:
     profile: Profile
     threads: int = 1
     workers: int = 1            # processes for the items whose runs are independent (fig6)
+
+    @property
+    def run_threads(self) -> int:
+        """Threads of a run in an item whose runs go to ``workers`` processes: one when there are
+        several workers (the cores are theirs), else ``threads`` (the numbers are the same)."""
+        return 1 if self.workers > 1 else self.threads
 
     def folder(self, *parts) -> str:
         p = os.path.join(self.out, *parts)
@@ -283,7 +321,7 @@ class Fig6:
             space = self._space(pre, p)
             problem = SPTProblem(pre, space, None, seed=1, velocity=p.spt_velocity, dt=p.spt_dt,
                                  max_dt=p.spt_max_dt, max_strain=p.spt_max_strain, outputs=p.spt_outputs,
-                                 threads=ctx.threads, name=f"fig6 {pre}")
+                                 threads=ctx.run_threads, name=f"fig6 {pre}")
             folder = ctx.folder("runs", "fig6", pre)
             with executor(workers=ctx.workers if ctx.workers > 1 else 0) as ex:
                 ev = _Recording(Evaluator(problem, ex, os.path.join(folder, "evaluations.sqlite")))
@@ -435,6 +473,122 @@ class Fig8:
         return out
 
 
+# ---------------------------------------------------------------- Tables 4 / 5
+class Table4:
+    name = "table4"
+    title = "Tables 4 / 5: HF-A, HF-B, LF and uncoated calibrated (bayes, ensemble objective) with intervals"
+
+    def _problem(self, pre, fit: Fit, p: Profile, threads: int):
+        from ..calibration.problem import SPTProblem
+        from ..calibration.space import study_space
+        from ..data.curves import curve
+        target = curve("uncoated" if pre == "uncoated" else "coated").truncated(CALIBRATION_TARGET_M)
+        return SPTProblem(pre, study_space(pre), target, seed=1, velocity=p.calibration_velocity,
+                          max_dt=p.calibration_max_dt, outputs=p.spt_outputs, threads=threads,
+                          granules=fit.granules, name=f"table4 {pre}")
+
+    def _options(self, fit: Fit):
+        from ..calibration.bayes import BayesOptions
+        return BayesOptions(batch_size=fit.batch_size, initial_points=fit.initial_points,
+                            max_evaluations=fit.max_evaluations)
+
+    def tasks(self, p: Profile):
+        from ..calibration.space import study_space
+        out = []
+        for pre, fit in p.table4.items():
+            n0, budget, _ = self._options(fit).resolved(len(study_space(pre)))
+            runs = (budget + 1 + (2 * 2 * len(study_space(pre)) if fit.check else 0)) * fit.granules
+            # an SPT to ~0.4 mm + its crush margin, or far less on the plateau: ~0.3 mm on average
+            steps = 0.3e-3 / p.calibration_velocity / p.calibration_max_dt
+            out.append({"run": f"calibrate {pre}: {budget} points ({n0} initial) × {fit.granules} granules + the "
+                               f"paper's point{' + interval checks' if fit.check else ''} = ~{runs} SPTs",
+                        "spheres": SPHERES[pre], "steps": runs * steps,
+                        "seconds": fit.granules * GENERATE_S[pre]
+                        + runs * steps * SPHERES[pre] * US_PER_SPHERE_STEP["spt"] * 1e-6})
+        return out
+
+    def run(self, ctx: Context) -> dict:
+        from ..calibration.calibrate import calibrate
+        from ..calibration.evaluator import Evaluator
+        from ..calibration.executors import executor
+        from ..calibration.report import calibration_report
+        p = ctx.profile
+        out = {}
+        for pre, fit in p.table4.items():
+            problem = self._problem(pre, fit, p, ctx.run_threads)
+            folder = ctx.folder("runs", "table4", pre)
+            paper_point = problem.space.from_preset(get_preset(pre))      # the presets hold Tables 4 / 5
+            with executor(workers=ctx.workers if ctx.workers > 1 else 0) as ex:
+                ev = Evaluator(problem, ex, os.path.join(folder, "evaluations.sqlite"))
+                res = calibrate(ev, self._options(fit), seed=0, initial=[paper_point], check=fit.check)
+                theirs, = ev.evaluate([paper_point])          # the paper's exact values, on the same granules
+            paths = calibration_report(res, problem, folder)
+            figs = {}
+            for key in ("curve_plot", "uncertainty_plot"):
+                if key in paths:
+                    dst = os.path.join(ctx.folder("figures"), f"table4_{pre}_{os.path.basename(paths[key])}")
+                    atomic_write(dst, lambda tmp, src=paths[key]: shutil.copyfile(src, tmp))
+                    figs[key] = os.path.relpath(dst, ctx.out)
+            iv = res.intervals.to_dict(problem.space) if res.intervals is not None else None
+
+            def point(rec):
+                s = rec.summary if rec is not None else {}
+                return {"objective": None if rec is None else rec.objective,
+                        "members": s.get("objective_members"), "crushing_force_N": s.get("crushing_force_N"),
+                        "crushing_displacement_m": s.get("crushing_displacement_m")}
+            out[pre] = {"best": res.best, "paper": paper_point, "units": {q.name: q.unit for q in problem.space},
+                        "domain": {q.name: [q.lo, q.hi] for q in problem.space},
+                        "intervals": None if iv is None else {n: [v["lo"], v["hi"], v["open_at"]]
+                                                              for n, v in iv["parameters"].items()},
+                        "checks": None if iv is None else [c["agrees"] for c in iv["checks"]],
+                        "ours_point": point(res.best_record), "paper_point": point(theirs),
+                        "warnings": list(res.warnings), "granules": fit.granules, "seeds": problem.ensemble_seeds,
+                        "points": res.evaluations, "runs": res.spts, "computed": res.computed,
+                        "run_wall_s": float(sum(r.wall_time_s for r in ev.store.records())),   # its own store
+                        "wall_s": res.wall_time_s, "figures": figs, "folder": os.path.relpath(folder, ctx.out)}
+        return {"models": out, "velocity": p.calibration_velocity, "max_dt": p.calibration_max_dt,
+                "target_m": CALIBRATION_TARGET_M}
+
+    def section(self, res: dict, ctx: Context, done: dict) -> str:
+        out = (f"Each model on the study's domains (Tables 4, 5), J = the mean over K granules of Σ (F_sim − F_exp)² "
+               f"[N²] against the averaged experimental curve to {res['target_m'] * 1e3:g} mm (the force 0 after the "
+               f"simulated crush); punch {res['velocity'] * 1e3:g} mm/s, the advised step capped at "
+               f"{res['max_dt']:g} s (theory.md (55)); \"bayes\" (theory.md (56)), the paper's values the first design "
+               "point; intervals: the region where the model's J is within one standard error of its best "
+               "(theory.md (58)).\n\n")
+        for pre, r in res["models"].items():
+            out += f"### {pre} ({len(r['best'])} parameters, K = {r['granules']}: seeds {', '.join(map(str, r['seeds']))})\n\n"
+            lines = ["| parameter | paper | ours | interval | domain |", "|---|---|---|---|---|"]
+            for n, v in r["best"].items():
+                iv = r["intervals"][n] if r["intervals"] else None
+                ivs = "—" if iv is None else (f"[{_fmt(iv[0])}, {_fmt(iv[1])}]"
+                                              + (f" (reaches the {' and '.join(iv[2])} bound)" if iv[2] else ""))
+                inside = "" if iv is None else (" ✓" if iv[0] <= r["paper"][n] <= iv[1] else "")
+                lo, hi = r["domain"][n]
+                lines.append(f"| {n} [{r['units'][n]}] | {_fmt(r['paper'][n])}{inside} | **{_fmt(v)}** | {ivs} | "
+                             f"{_fmt(lo)} – {_fmt(hi)} |")
+            out += "\n".join(lines) + "\n\n(✓: the paper's value lies inside our interval.)\n\n"
+            out += "| point | J [N²] (members) | crushing force [N] | at [mm] |\n|---|---|---|---|\n"
+            for label, q in (("the paper's", r["paper_point"]), ("ours", r["ours_point"])):
+                mem = ", ".join(f"{m:.0f}" for m in q["members"]) if q.get("members") else ""
+                out += (f"| {label} | {_fmt(q['objective'])}{f' ({mem})' if mem else ''} | "
+                        f"{_fmt(q['crushing_force_N'])} | {_fmt(q['crushing_displacement_m'], 1e3)} |\n")
+            ef, eu = paper.EXPERIMENT_CRUSH["uncoated" if pre == "uncoated" else "coated"]
+            out += f"| experiment | | {ef:g} | {eu * 1e3:g} |\n\n"
+            inside = [n for n in r["best"] if r["intervals"] and r["intervals"][n][0] <= r["paper"][n] <= r["intervals"][n][1]]
+            out += (f"The paper's values inside our intervals: {len(inside)} of {len(r['best'])}"
+                    + (f" ({', '.join(inside)})" if inside else "") + ".  ")
+            out += (f"Interval checks (runs inside and outside each interval): {sum(r['checks'])} of "
+                    f"{len(r['checks'])} agree.  " if r["checks"] else "Interval checks: not run in this profile.  ")
+            out += (f"Cost: {r['points']} points, {r['runs']} SPTs ({r['computed']} computed here), "
+                    f"{r['wall_s']:.0f} s.  ")
+            out += ("Warnings: " + "; ".join(r["warnings"]) if r["warnings"] else "No warnings (theory.md (57)).") + "\n\n"
+            for key, path in r["figures"].items():
+                out += f"![{pre} {key}]({path})\n"
+            out += "\n"
+        return out
+
+
 # ---------------------------------------------------------------- Figs. 9–12, 17–19
 class MPTVariants:
     name = "mpt"
@@ -573,12 +727,7 @@ class Cost:
         return out + "\n"
 
 
-ITEMS = {it.name: it for it in (Table1(), Fig6(), Fig7(), Fig8(), MPTVariants(), Cost())}
-#: the paper's items not yet in this command, and where their evidence stands today
-NOT_YET = {
-    "table4": "Tables 4 / 5, HF-A, HF-B, LF and uncoated calibrated with intervals: not in this command yet "
-              "(LF by bayes: docs/results/calibration_lf_bayes)",
-}
+ITEMS = {it.name: it for it in (Table1(), Fig6(), Table4(), Fig7(), Fig8(), MPTVariants(), Cost())}
 
 
 def save_json(path: str, doc: dict) -> None:

@@ -240,7 +240,7 @@ def break_locations(broken_position, broken_type, bond_position, bond_type, cent
     (|z − z_c| > :data:`PLATE_ZONE` R) and "near the axis" (distance to the loading axis <
     :data:`AXIS_ZONE` R) the fraction of the broken bonds there beside the fraction of all
     bonds of that type there (a zone where bonds break more often than they sit is where that
-    type fails).  Positions [m]: the broken bonds' at their break, the bonds' at the start;
+    type fails; theory.md (52a)).  Positions [m]: the broken bonds' at their break, the bonds' at the start;
     ``centre`` the granule's centre [m], ``radius`` its radius [m]."""
     c = np.asarray(centre, float)
 
