@@ -13,6 +13,10 @@ from dembpm import reproduction as R
 from dembpm.reproduction import paper
 
 
+def _g(v):
+    return "—" if v is None else f"{v:.4g}"
+
+
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     out = tmp_path_factory.mktemp("repro")
@@ -32,6 +36,10 @@ def test_the_report_holds_every_item_with_ours_beside_the_papers(tiny):
     assert f"| {paper.TABLE1['LF']['particles']} |" in rows[0] and f"| {paper.TABLE1['LF']['bonds']} |" in rows[0]
     fig7 = json.loads((out / "items" / "fig7.json").read_text())["result"]["runs"]["LF"]["summary"]
     assert f"| LF | {fig7['crushing_force_N']:.4g} | 11.18 |" in text            # ours, the experiment's
+    off = json.loads((out / "items" / "fig7.json").read_text())["result"]["runs"]["LF, no bonded contacts"]
+    assert off["bonded_contacts"] is False and off["summary"]["stiffness_N_per_m"] < fig7["stiffness_N_per_m"]
+    assert f"| LF, no bonded contacts | {_g(off['summary']['crushing_force_N'])} | 11.18 |" in text
+    assert "The study's LF set both ways" in text and paper.CLAIMS["lf_curve"] in text
     assert paper.CLAIMS["mpt_overlap"] in text and paper.CLAIMS["cost"] in text   # claims quoted, and answered:
     assert "Ours at 20 % strain" in text and "HF-A / LF" in text
     for fig in ("fig7_coated.png", "mpt_stress_strain.png", "mpt_bonds_overlap.png"):
@@ -70,6 +78,16 @@ def test_a_second_run_reads_the_finished_items_back(tiny):
     R.reproduce(str(out), "tiny", log=lines.append)
     assert all(line.endswith("done before, read back") for line in lines) and len(lines) == len(R.ITEMS)
     assert {f: (out / "items" / f).stat().st_mtime_ns for f in os.listdir(out / "items")} == before
+    # each item keeps the code that made it; a report read back by other code says so per item
+    item = json.loads((out / "items" / "table1.json").read_text())
+    assert item["provenance"]["code_digest"] == R.provenance()["code_digest"]
+    assert "Made by an earlier run" not in (out / "report.md").read_text()
+    item["provenance"]["git_commit"] = "abc1234"
+    (out / "items" / "table1.json").write_text(json.dumps(item))
+    with open(R.reproduce(str(out), "tiny", only=["table1"], log=lines.append), encoding="utf-8") as fh:
+        text = fh.read()
+    section = text.split("## " + R.ITEMS["table1"].title)[1].split("\n## ")[0]
+    assert "*Made by an earlier run: commit abc1234" in section and text.count("Made by an earlier run") == 1
 
 
 def test_bad_input_is_refused_before_any_work(tiny, tmp_path):

@@ -112,7 +112,7 @@ def reproduce(out: str, profile: str = "quick", only=(), threads: int = 1, worke
         log(f"{name}: {ITEMS[name].title} ...")
         t0 = time.perf_counter()
         res = ITEMS[name].run(ctx)
-        done[name] = {"result": res, "wall_s": time.perf_counter() - t0, "profile": p.name}
+        done[name] = {"result": res, "wall_s": time.perf_counter() - t0, "profile": p.name, "provenance": provenance()}
         I.save_json(os.path.join(out, "items", f"{name}.json"), done[name])
         log(f"{name}: finished in {done[name]['wall_s']:.0f} s")
         write_report(ctx, done)                         # after each item: a stop keeps the report so far
@@ -135,6 +135,12 @@ def write_report(ctx: Context, done: dict) -> str:
         if name not in done:
             lines.append("Not run (give it in --only, or run without --only).")
         else:
+            made = done[name].get("provenance")
+            if not made:
+                lines += ["*Made by an earlier run, before the items recorded their commit.*", ""]
+            elif (made.get("git_commit"), made.get("code_digest")) != (prov["git_commit"], prov["code_digest"]):
+                lines += [f"*Made by an earlier run: commit {made.get('git_commit') or 'unknown'}, code "
+                          f"{made.get('code_digest')}.*", ""]
             lines.append(item.section(done[name]["result"], ctx, done))
         lines.append("")
     path = os.path.join(ctx.out, "report.md")

@@ -78,6 +78,7 @@ class Profile:
     mpt_velocity: float | None   # m/s; None: the variant file's (the study's 0.1)
     mpt_outputs: int
     left_out: tuple = field(default=())     # what this profile leaves out, in words
+    fig7_contacts_off: tuple = ("LF",)      # presets also run with contacts between bonded spheres off
     fig6_presets: tuple = ()                # models whose every material parameter is perturbed ×/÷10
     fig6_parameters: tuple | None = None    # None: all of them (28 HF, 14 LF); else these names
     fig8_presets: tuple = ()                # granules cut at fig8_travel of punch travel
@@ -217,11 +218,18 @@ class Fig7:
     name = "fig7"
     title = "Figs. 7 / 16: SPT force–displacement at the paper's parameter sets, with the experimental average"
 
+    OFF = ", no bonded contacts"          # the run of a preset with contacts between bonded spheres off
+
+    def _runs(self, p: Profile):
+        """(name, preset, contacts between bonded spheres) of each SPT."""
+        return ([(pre, pre, True) for pre in p.spt_presets]
+                + [(pre + self.OFF, pre, False) for pre in p.fig7_contacts_off])
+
     def tasks(self, p: Profile):
         out = []
-        for pre in p.spt_presets:
+        for name, pre, _ in self._runs(p):
             steps = p.spt_max_strain * GRANULE_HEIGHT / p.spt_velocity / (p.spt_dt or p.spt_max_dt)   # (the cap)
-            out.append({"run": f"SPT {pre} at {p.spt_velocity * 1e3:g} mm/s to {100 * p.spt_max_strain:g} % strain",
+            out.append({"run": f"SPT {name} at {p.spt_velocity * 1e3:g} mm/s to {100 * p.spt_max_strain:g} % strain",
                         "spheres": SPHERES[pre], "steps": steps,
                         "seconds": GENERATE_S[pre] + steps * SPHERES[pre] * US_PER_SPHERE_STEP["spt"] * 1e-6})
         return out
@@ -229,19 +237,22 @@ class Fig7:
     def run(self, ctx: Context) -> dict:
         p = ctx.profile
         runs = {}
-        for pre in p.spt_presets:
+        for name, pre, contacts in self._runs(p):
             t0 = time.perf_counter()
-            scen = SPT(pre, seed=1, velocity=p.spt_velocity, max_strain=p.spt_max_strain, dt=p.spt_dt,
+            preset = get_preset(pre) if contacts else get_preset(pre).override(contacts_between_bonded=False)
+            scen = SPT(preset, seed=1, velocity=p.spt_velocity, max_strain=p.spt_max_strain, dt=p.spt_dt,
                        max_dt=p.spt_max_dt if p.spt_dt is None else None, outputs=p.spt_outputs, snapshots=0,
                        threads=ctx.threads)
-            r = run_resumable(scen, ctx.folder("runs", "fig7", pre))
-            runs[pre] = {"folder": os.path.relpath(ctx.folder("runs", "fig7", pre), ctx.out),
-                         "summary": {k: r.summary.get(k) for k in ("crushing_force_N", "crushing_displacement_m",
-                                                                   "stiffness_N_per_m", "energy_absorbed_J",
-                                                                   "status", "wall_time_s")},
-                         "wall_s": time.perf_counter() - t0}
+            folder = ctx.folder("runs", "fig7", pre if contacts else f"{pre}_no_bonded_contacts")
+            r = run_resumable(scen, folder)
+            runs[name] = {"folder": os.path.relpath(folder, ctx.out), "preset": pre, "bonded_contacts": contacts,
+                          "summary": {k: r.summary.get(k) for k in ("crushing_force_N", "crushing_displacement_m",
+                                                                    "stiffness_N_per_m", "energy_absorbed_J",
+                                                                    "status", "wall_time_s")},
+                          "wall_s": time.perf_counter() - t0}
         figs = {}
-        for kind, names in (("coated", [n for n in runs if n != "uncoated"]), ("uncoated", [n for n in runs if n == "uncoated"])):
+        for kind in ("coated", "uncoated"):
+            names = [n for n, r in runs.items() if (r["preset"] == "uncoated") == (kind == "uncoated")]
             if names:
                 path = os.path.join(ctx.folder("figures"), f"fig7_{kind}.png")
                 spt_plot([Result.read(os.path.join(ctx.out, runs[n]["folder"])) for n in names], path,
@@ -255,7 +266,7 @@ class Fig7:
         verdicts = []
         for pre, r in res["runs"].items():
             s = r["summary"]
-            ef, eu = paper.EXPERIMENT_CRUSH["uncoated" if pre == "uncoated" else "coated"]
+            ef, eu = paper.EXPERIMENT_CRUSH["uncoated" if r.get("preset", pre) == "uncoated" else "coated"]
             lines.append(f"| {pre} | {_fmt(s['crushing_force_N'])} | {ef:g} | {_fmt(s['crushing_displacement_m'], 1e3)} "
                          f"| {eu * 1e3:g} | {_fmt(s.get('stiffness_N_per_m'), 1e-3, 3)} | {s.get('status')} |")
             f = s["crushing_force_N"]
@@ -266,8 +277,35 @@ class Fig7:
         out = "\n".join(lines) + "\n\n"
         out += f"The paper: \"{paper.CLAIMS['fig7']}\".  Ours against the experimental crushing point: " \
                + ("; ".join(verdicts) if verdicts else "no crushing point") + ".\n\n"
+        out += self._both_ways(res["runs"])
         for kind, path in res["figures"].items():
             out += f"![SPT {kind}]({path})\n"
+        return out
+
+    def _both_ways(self, runs) -> str:
+        """The study's set with contacts between bonded spheres on and off, against the study's
+        own curve as its text gives it: which setting, if either, explains it."""
+        out = ""
+        for name, r in runs.items():
+            on = runs.get(r.get("preset")) if not r.get("bonded_contacts", True) else None
+            if on is None:
+                continue
+            F0, u0 = paper.LF_CURVE
+            ks = paper.EXPERIMENT_STIFFNESS
+
+            def words(s):
+                return (f"{_fmt(s['crushing_force_N'])} N at {_fmt(s['crushing_displacement_m'], 1e3)} mm, stiffness "
+                        f"{_fmt(s.get('stiffness_N_per_m'), 1e-3, 3)} kN/m")
+
+            def explains(s):
+                F, u, k = s["crushing_force_N"], s["crushing_displacement_m"], s.get("stiffness_N_per_m")
+                return (F is not None and u is not None and k is not None and abs(F / F0 - 1) <= 0.2
+                        and abs(u / u0 - 1) <= 0.2 and k < ks)
+            which = [w for w, s in (("on", on["summary"]), ("off", r["summary"])) if explains(s)]
+            out += (f"The study's {r['preset']} set both ways — contacts between bonded spheres on (MUSEN's default, "
+                    f"the study's): {words(on['summary'])}; off: {words(r['summary'])}.  The study (its text): "
+                    f"\"{paper.CLAIMS['lf_curve']}\".  Within 20 % of its force and displacement and softer than "
+                    f"the experiment: {' and '.join(which) if which else 'neither setting'}.\n\n")
         return out
 
 
@@ -434,7 +472,7 @@ class Fig8:
             panels.append((f"{pre} at {p.fig8_travel * 1e3:g} mm of travel", last,
                            {"position": log["position"], "type": brtype}))
         path = os.path.join(ctx.folder("figures"), "fig8_cross_sections.png")
-        spt_cross_sections(panels, path, slab)
+        spt_cross_sections(panels, path, slab, 0.65 * GRANULE_HEIGHT)
         return {"runs": runs, "figure": os.path.relpath(path, ctx.out), "travel_m": p.fig8_travel, "slab_m": slab}
 
     def section(self, res: dict, ctx: Context, done: dict) -> str:

@@ -33,7 +33,13 @@ CLAIMS = {
                    "uncoated model until its particles left the cylinder at ~42 %",
     "fig6": "seven of the HF model's 28 parameters are sensitive (the three sliding frictions, both Young's moduli, "
             "both breakage strains), two of the LF model's 14 (Young's modulus, breakage strain)",
+    "lf_curve": "the LF model at its calibrated set crushes at about 13 N at ~0.3 mm, with a numerical stiffness "
+                "below the experiment's (~38 kN/m)",
     "cost": "LF ran 1.4× faster than HF in the SPT and 3.3× in the MPT (RTX 3090)",
 }
+#: the study's LF SPT as its text gives it (force [N], displacement [m]), and the experimental
+#: average's stiffness [N/m]
+LF_CURVE = (13.0, 0.3e-3)
+EXPERIMENT_STIFFNESS = 3.8e4
 COST_RATIO_SPT = 1.4
 COST_RATIO_MPT = 3.3

@@ -115,7 +115,7 @@ SECTION_MATERIAL_COLORS = {0: "#d9c39a", 1: "#9ec5e8"}
 SECTION_BREAK_COLORS = {0: "#b2182b", 1: "#1a9850", 2: "#2166ac"}
 
 
-def spt_cross_sections(panels, path, slab: float):
+def spt_cross_sections(panels, path, slab: float, half_size: float):
     """Cross-sections of SPT granules through the punch axis (study Fig. 8), one panel each.
 
     ``panels``: [(title, snapshot, breaks), ...] — ``snapshot`` a final state (io.vtk.snapshot,
@@ -123,7 +123,8 @@ def spt_cross_sections(panels, path, slab: float):
     broken up to it.  Drawn in the x–z plane through the granule's centre y_c: the spheres the
     plane cuts (their circle of section, coloured by material), every broken bond whose
     position at break lies within ``slab`` [m] of the plane (a dot, coloured by its type), and
-    the plates."""
+    the plates; every panel spans ±``half_size`` [m] about the granule's centre (debris flung
+    further is left out of the view)."""
     from matplotlib.patches import Circle
     from ..granules.agglomerate import COATING_ID, TYPE_NAMES
     plt = pyplot()
@@ -142,14 +143,13 @@ def spt_cross_sections(panels, path, slab: float):
         for t in range(len(TYPE_NAMES)):
             sel = near & (typ == t)
             if np.any(sel):
-                ax.plot((pos[sel, 0] - xc) * 1e3, pos[sel, 2] * 1e3, "o", ms=2.6, color=SECTION_BREAK_COLORS[t],
-                        label=f"broken {TYPE_NAMES[t]} bond")
+                ax.plot((pos[sel, 0] - xc) * 1e3, pos[sel, 2] * 1e3, "o", ms=1.8, alpha=0.8, mew=0,
+                        color=SECTION_BREAK_COLORS[t], label=f"broken {TYPE_NAMES[t]} bond")
         for kind, z in zip(snap["wall_kind"], snap["wall_position"]):
             ax.axhline(z[2] * 1e3, color="k", lw=1.5)
-        zlo, zhi = float(np.min(x[:, 2] - r)), float(np.max(x[:, 2] + r))
-        half = 0.6 * max(float(np.ptp(x[:, 0])) + 2 * float(np.max(r)), zhi - zlo)
-        ax.set_xlim(-half * 1e3, half * 1e3)
-        ax.set_ylim((0.5 * (zlo + zhi) - half) * 1e3, (0.5 * (zlo + zhi) + half) * 1e3)
+        zc = float(np.median(x[:, 2]))
+        ax.set_xlim(-half_size * 1e3, half_size * 1e3)
+        ax.set_ylim((zc - half_size) * 1e3, (zc + half_size) * 1e3)
         ax.set_aspect("equal")
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("z [mm]")
