@@ -24,6 +24,17 @@ def test_signals_count_and_the_previous_handlers_come_back(previous):
         signal.signal(signal.SIGINT, old_int)
 
 
+def test_a_signal_inside_a_nested_counter_counts_in_the_enclosing_one_too():
+    """A run's counter inside an evaluator's (one process): the evaluator must see the Ctrl-C
+    that the run caught, or it goes on with the rest of its batch."""
+    with StopSignals() as outer:
+        with StopSignals() as inner:
+            os.kill(os.getpid(), signal.SIGINT)
+        assert (inner.count, outer.count) == (1, 1)
+        os.kill(os.getpid(), signal.SIGTERM)             # the inner one is gone: the outer alone counts
+        assert (inner.count, outer.count) == (1, 2)
+
+
 def test_ctrl_c_while_the_command_starts_is_one_line():
     """A Ctrl-C within the first second of ``dembpm`` — while Python still imports the package
     and Numba, before the command's own handler is in place — ends it with one line, not an

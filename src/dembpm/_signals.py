@@ -6,8 +6,11 @@ library's bookkeeping — inside ``concurrent.futures`` it could leave a future'
 the wait for the running tasks then hung for ever.
 
 The counting handlers replace whatever was there, an ignored SIGINT included (a job started in
-the background of a script), and the previous handlers are restored at the end.  Outside the
-main thread Python allows no handler: nothing is installed and the count stays 0.
+the background of a script), and the previous handlers are restored at the end.  Counters nest:
+a signal that arrives while an inner one is installed (a run inside an evaluator's batch, in one
+process) counts in every enclosing one too, so the batch stops after that run instead of going
+on with the rest.  Outside the main thread Python allows no handler: nothing is installed and
+the count stays 0.
 """
 from __future__ import annotations
 
@@ -28,6 +31,9 @@ class StopSignals:
 
     def _count(self, signum, frame):
         self.count += 1
+        outer = self._old.get(signum)
+        if isinstance(getattr(outer, "__self__", None), StopSignals):     # an enclosing counter
+            outer(signum, frame)
 
     def start(self) -> "StopSignals":
         try:

@@ -212,3 +212,27 @@ def test_a_ctrl_c_while_a_batch_runs_stops_cleanly_and_keeps_what_finished(tmp_p
         assert kept < len(STARTED)          # a task still running was not waited for
     else:
         assert kept == len(STARTED)         # every task that had started was waited for and stored
+
+
+def _run_that_is_interrupted(values):
+    """A stand-in for an SPT in this process: its own stop counter (as the runner's) catches a
+    Ctrl-C that arrives while point x = 1 runs, and it stops as the runner does."""
+    from dembpm._signals import StopSignals
+    with StopSignals() as stop:
+        if values["x"] == 1.0:
+            os.kill(os.getpid(), signal.SIGINT)
+        if stop.count:
+            raise Interrupted("stopped inside the run")
+    return values["x"]
+
+
+def test_ctrl_c_inside_a_serial_run_stops_the_batch_after_that_run(tmp_path):
+    """In one process (workers = 0) a Ctrl-C lands inside a run, whose counter catches it: the
+    evaluator stops after that run, with what finished stored, instead of computing the rest of
+    its batch (a calibration's initial design is 20 points × K runs)."""
+    from dembpm.calibration.space import Parameter, ParameterSpace
+    prob = FunctionProblem(_run_that_is_interrupted, ParameterSpace([Parameter("x", "x", 0.0, 10.0)]))
+    ev = Evaluator(prob, SerialExecutor(), str(tmp_path / "s.sqlite"))
+    with pytest.raises(Interrupted, match="Ctrl-C"):
+        ev.evaluate([{"x": float(k)} for k in range(6)])
+    assert ev.computed == 1 and Store(str(tmp_path / "s.sqlite")).count() == 1       # x = 0 only

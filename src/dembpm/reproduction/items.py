@@ -43,6 +43,12 @@ ADVISED_DT = {"hf1300": 9.78e-8, "lf1300": 4.95e-7, "lf2306": 4.95e-7, "lf4612":
 GRANULE_HEIGHT = 2.28e-3        # m, the coated granules' diameter (uncoated: 2.16 mm)
 
 
+def spt_seconds(pre: str, steps: float, granules: int = 1) -> float:
+    """The estimated cost [s] of ``steps`` SPT steps in all on granules of ``pre`` (and building
+    ``granules`` of them)."""
+    return granules * GENERATE_S[pre] + steps * SPHERES[pre] * US_PER_SPHERE_STEP["spt"] * 1e-6
+
+
 @dataclass(frozen=True)
 class Fit:
     """One calibration of the Tables 4/5 item: "bayes" (theory.md (56)) on the study's domains,
@@ -231,7 +237,7 @@ class Fig7:
             steps = p.spt_max_strain * GRANULE_HEIGHT / p.spt_velocity / (p.spt_dt or p.spt_max_dt)   # (the cap)
             out.append({"run": f"SPT {name} at {p.spt_velocity * 1e3:g} mm/s to {100 * p.spt_max_strain:g} % strain",
                         "spheres": SPHERES[pre], "steps": steps,
-                        "seconds": GENERATE_S[pre] + steps * SPHERES[pre] * US_PER_SPHERE_STEP["spt"] * 1e-6})
+                        "seconds": spt_seconds(pre, steps)})
         return out
 
     def run(self, ctx: Context) -> dict:
@@ -344,7 +350,7 @@ class Fig6:
             steps = 1.5 * 0.2 * GRANULE_HEIGHT / p.spt_velocity / (p.spt_dt or p.spt_max_dt)
             out.append({"run": f"{n} SPTs of {pre} (base, each parameter ×/÷{paper.FIG6_FACTOR:g})",
                         "spheres": SPHERES[pre], "steps": n * steps,
-                        "seconds": GENERATE_S[pre] + n * steps * SPHERES[pre] * US_PER_SPHERE_STEP["spt"] * 1e-6})
+                        "seconds": spt_seconds(pre, n * steps)})
         return out
 
     def run(self, ctx: Context) -> dict:
@@ -431,7 +437,7 @@ class Fig8:
             steps = p.fig8_travel / p.spt_velocity / (p.spt_dt or p.spt_max_dt)
             out.append({"run": f"SPT {pre} to {p.fig8_travel * 1e3:g} mm of punch travel", "spheres": SPHERES[pre],
                         "steps": steps,
-                        "seconds": GENERATE_S[pre] + steps * SPHERES[pre] * US_PER_SPHERE_STEP["spt"] * 1e-6})
+                        "seconds": spt_seconds(pre, steps)})
         return out
 
     def run(self, ctx: Context) -> dict:
@@ -536,13 +542,14 @@ class Table4:
         for pre, fit in p.table4.items():
             n0, budget, _ = self._options(fit).resolved(len(study_space(pre)))
             runs = (budget + 1 + (2 * 2 * len(study_space(pre)) if fit.check else 0)) * fit.granules
-            # an SPT to ~0.4 mm + its crush margin, or far less on the plateau: ~0.3 mm on average
-            steps = 0.3e-3 / p.calibration_velocity / p.calibration_max_dt
+            # an SPT to its crush + margin (~0.5 mm), far less on the plateau (points whose bonds break
+            # at once stop within their first outputs): ~0.15 mm on average (docs/results/calibration_lf_bayes:
+            # 272 SPTs, 38 s each)
+            steps = 0.15e-3 / p.calibration_velocity / p.calibration_max_dt
             out.append({"run": f"calibrate {pre}: {budget} points ({n0} initial) × {fit.granules} granules + the "
                                f"paper's point{' + interval checks' if fit.check else ''} = ~{runs} SPTs",
                         "spheres": SPHERES[pre], "steps": runs * steps,
-                        "seconds": fit.granules * GENERATE_S[pre]
-                        + runs * steps * SPHERES[pre] * US_PER_SPHERE_STEP["spt"] * 1e-6})
+                        "seconds": spt_seconds(pre, runs * steps, granules=fit.granules)})
         return out
 
     def run(self, ctx: Context) -> dict:
