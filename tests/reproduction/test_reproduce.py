@@ -45,9 +45,13 @@ def test_the_report_holds_every_item_with_ours_beside_the_papers(tiny):
     for fig in ("fig7_coated.png", "mpt_stress_strain.png", "mpt_bonds_overlap.png"):
         assert (out / "figures" / fig).stat().st_size > 1000 and f"figures/{fig}" in text
     # Fig. 6: each perturbed parameter's changes, our verdict and the paper's, the claim answered
-    oat = json.loads((out / "items" / "fig6.json").read_text())["result"]["models"]["LF"]["oat"]
+    f6 = json.loads((out / "items" / "fig6.json").read_text())["result"]["models"]["LF"]
+    oat, noise = f6["oat"], f6["noise"]
     row = next(r for r in text.splitlines() if r.startswith("| E_poraver |"))
-    assert row.endswith(f"| {'**yes**' if oat['sensitive']['E_poraver'] else 'no'} | yes |")
+    assert f"| {'**yes**' if oat['sensitive']['E_poraver'] else 'no'} | " in row and row.endswith("| yes |")
+    # the noise floor: the base perturbed in the 7th digit, 4 more runs, each a real change or none
+    assert f6["evaluations"] == 1 + 2 + 4 and 0.0 <= noise["crushing_force_N"] < 0.5
+    assert f"moves the crushing force by up to {100 * noise['crushing_force_N']:.3g} %" in text
     x10 = next(r for r in oat["rows"] if r["direction"] == "x10")
     assert f"| {100 * x10['crushing_force_N_change']:.3g} / " in row
     assert paper.CLAIMS["fig6"] in text and "Ours for LF: " in text

@@ -345,10 +345,10 @@ class Fig6:
     def tasks(self, p: Profile):
         out = []
         for pre in p.fig6_presets:
-            n = 1 + 2 * len(self._space(pre, p))
+            n = 1 + 2 * len(self._space(pre, p)) + len(self.NOISE)
             # each SPT stops once its crush is decided (~20 % strain); stiffer and crush-free points cost more: ×1.5
             steps = 1.5 * 0.2 * GRANULE_HEIGHT / p.spt_velocity / (p.spt_dt or p.spt_max_dt)
-            out.append({"run": f"{n} SPTs of {pre} (base, each parameter ×/÷{paper.FIG6_FACTOR:g})",
+            out.append({"run": f"{n} SPTs of {pre} (base, each parameter ×/÷{paper.FIG6_FACTOR:g}, the noise floor)",
                         "spheres": SPHERES[pre], "steps": n * steps,
                         "seconds": spt_seconds(pre, n * steps)})
         return out
@@ -369,31 +369,57 @@ class Fig6:
             folder = ctx.folder("runs", "fig6", pre)
             with executor(workers=ctx.workers if ctx.workers > 1 else 0) as ex:
                 ev = _Recording(Evaluator(problem, ex, os.path.join(folder, "evaluations.sqlite")))
-                oat = one_at_a_time(ev, space.from_preset(problem.preset), paper.FIG6_FACTOR, paper.FIG6_THRESHOLD,
-                                    clip=True)
+                base = space.from_preset(problem.preset)
+                oat = one_at_a_time(ev, base, paper.FIG6_FACTOR, paper.FIG6_THRESHOLD, clip=True)
+                noise = self._noise(ev, base, oat)
             paths = sensitivity_report(oat, None, folder)
             fig = os.path.join(ctx.folder("figures"), f"fig6_{pre}.png")
             atomic_write(fig, lambda tmp, src=paths["oat_plot"]: shutil.copyfile(src, tmp))
             domain = {q.name: [q.lo, q.hi] for q in space}
-            out[pre] = {"oat": oat.to_dict(), "domain": domain, "figure": os.path.relpath(fig, ctx.out),
+            out[pre] = {"oat": oat.to_dict(), "noise": noise, "domain": domain, "figure": os.path.relpath(fig, ctx.out),
                         "folder": os.path.relpath(folder, ctx.out), "evaluations": len(ev.records),
                         "run_wall_s": float(sum(r.wall_time_s for r in ev.records))}
         return {"models": out}
+
+    #: the noise floor's perturbations of the base: E_poraver × (1 + these), physically the same granule
+    NOISE = (-2e-6, -1e-6, 1e-6, 2e-6)
+
+    def _noise(self, ev, base: dict, oat) -> dict:
+        """The noise floor of one granule's crushing point (breakage is chaotic: a change in the
+        7th digit moves it): the largest change of crushing force and displacement against the
+        base over the base with E_poraver × (1 + :attr:`NOISE`)."""
+        pts = [{**base, "E_poraver": base["E_poraver"] * (1.0 + d)} for d in self.NOISE]
+        recs = ev.evaluate(pts)
+        out = {"perturbations": list(self.NOISE), "parameter": "E_poraver"}
+        for o, v0 in oat.base_outputs.items():
+            ch = [abs(float(r.summary[o]) / v0 - 1.0) for r in recs
+                  if r.status == "ok" and r.summary.get(o) is not None and v0]
+            out[o] = max(ch) if len(ch) == len(recs) else None
+        return out
 
     def section(self, res: dict, ctx: Context, done: dict) -> str:
         out = ""
         for pre, r in res["models"].items():
             oat = r["oat"]
+            noise = r.get("noise")
             model = _model(pre)
             theirs = set(paper.FIG6_SENSITIVE.get(model, ()))
             b = oat["base_outputs"]
-            out += (f"### {pre}: {len(oat['sensitive'])} parameters ({paper.FIG6_COUNT.get(model, '—')} in the paper's "
+            n = len(oat["sensitive"])
+            out += (f"### {pre}: {n} parameter{'s' if n != 1 else ''} ({paper.FIG6_COUNT.get(model, '—')} in the paper's "
                     f"{model} model)\n\nBase: the preset's values; crushing {_fmt(b['crushing_force_N'])} N at "
                     f"{_fmt(b['crushing_displacement_m'], 1e3)} mm.  Each value ×/÷{oat['factor']:g} (cut at the "
                     "physical limit: Poisson's ratio 0.49, restitution 1); sensitive: crushing force or displacement "
                     f"changes by ≥ {100 * oat['threshold']:g} %.\n\n")
-            lines = ["| parameter | base | ×10: ΔF / Δu [%] | ÷10: ΔF / Δu [%] | sensitive: ours | paper |",
-                     "|---|---|---|---|---|---|"]
+            floor = None
+            if noise and noise.get("crushing_force_N") is not None and noise.get("crushing_displacement_m") is not None:
+                floor = (noise["crushing_force_N"], noise["crushing_displacement_m"])
+                out += (f"Noise floor of one granule: the base with {noise['parameter']} × (1 ± 1e-6, 1 ± 2e-6) — "
+                        f"physically the same granule — moves the crushing force by up to {100 * floor[0]:.3g} % and "
+                        f"its displacement by up to {100 * floor[1]:.3g} % (breakage is chaotic).  \"Beyond the "
+                        "noise\": a change ≥ 5 % that is also larger than that.\n\n")
+            lines = ["| parameter | base | ×10: ΔF / Δu [%] | ÷10: ΔF / Δu [%] | sensitive: ours | beyond the noise "
+                     "| paper |", "|---|---|---|---|---|---|---|"]
             rows = {(q["parameter"], q["direction"][0]): q for q in oat["rows"]}
 
             def cell(q):
@@ -403,12 +429,22 @@ class Fig6:
                     return "failed"
                 return (f"{_fmt(q['crushing_force_N_change'], 100, 3)} / "
                         f"{_fmt(q['crushing_displacement_m_change'], 100, 3)}")
+            def beyond(name) -> bool | None:
+                if floor is None:
+                    return None
+                return any(q is not None and q["status"] == "ok" and any(
+                    math.isfinite(q[f"{o}_change"]) and abs(q[f"{o}_change"]) >= max(oat["threshold"], fl)
+                    for o, fl in zip(("crushing_force_N", "crushing_displacement_m"), floor))
+                    for q in (rows.get((name, "x")), rows.get((name, "/"))))
             for name, flag in oat["sensitive"].items():
+                b_ = beyond(name)
                 lines.append(f"| {name} | {_fmt(oat['base'][name])} | {cell(rows.get((name, 'x')))} | "
                              f"{cell(rows.get((name, '/')))} | {'**yes**' if flag else 'no'} | "
+                             f"{'—' if b_ is None else ('**yes**' if b_ else 'no')} | "
                              f"{'yes' if name in theirs else ('no' if model in paper.FIG6_SENSITIVE else '—')} |")
             out += "\n".join(lines) + "\n\n"
             ours = {n for n, f in oat["sensitive"].items() if f}
+            clear = {n for n in oat["sensitive"] if beyond(n)}
             if model in paper.FIG6_SENSITIVE:
                 tested = set(oat["sensitive"])
                 agree = len([n for n in tested if (n in ours) == (n in theirs)])
@@ -418,7 +454,12 @@ class Fig6:
                         f"sensitive; we agree with the paper on {agree} of {len(tested)} parameters"
                         + (f"; sensitive here, not in the paper: {', '.join(only_ours)}" if only_ours else "")
                         + (f"; sensitive in the paper, not here: {', '.join(only_theirs)}" if only_theirs else "")
-                        + ".\n\n")
+                        + ".")
+                if floor is not None:
+                    agree_clear = len([n for n in tested if (n in clear) == (n in theirs)])
+                    out += (f"  Beyond the noise: {len(clear)} of {len(tested)} ({', '.join(sorted(clear)) or 'none'}); "
+                            f"on that reading we agree on {agree_clear} of {len(tested)}.")
+                out += "\n\n"
             failed = [f"{q['parameter']} {q['direction']}" for q in oat["rows"] if q["status"] != "ok"]
             if failed:
                 out += f"Failed runs (their changes not counted): {', '.join(failed)}.\n\n"
