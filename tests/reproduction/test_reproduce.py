@@ -101,7 +101,8 @@ def test_bad_input_is_refused_before_any_work(tiny, tmp_path):
     with pytest.raises(ParameterError, match="--only fig99: no such item; the items are table1, fig6, table4, "):
         R.plan("quick", ["fig99"])
     for args, needle in ((["--only", "nonsense"], "--only nonsense: no such item"),
-                         (["--quick", "--full"], "not allowed with argument")):
+                         (["--quick", "--full"], "not allowed with argument"),
+                         (["--workers", "0"], "argument --workers: 0 must be at least 1")):
         r = subprocess.run([sys.executable, "-m", "dembpm.cli", "reproduce", "--out", str(tmp_path / "r"), *args],
                            capture_output=True, text=True, timeout=120)
         assert r.returncode == 2 and needle in r.stderr and len(r.stderr.strip().splitlines()) <= 2, r.stderr
