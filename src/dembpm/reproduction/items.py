@@ -666,8 +666,9 @@ class Table4:
                     + (f" ({', '.join(inside)})" if inside else "") + ".  ")
             out += (f"Interval checks (runs inside and outside each interval): {sum(r['checks'])} of "
                     f"{len(r['checks'])} agree.  " if r["checks"] else "Interval checks: not run in this profile.  ")
-            out += (f"Cost: {r['points']} points, {r['runs']} SPTs ({r['computed']} computed here), "
-                    f"{r['wall_s']:.0f} s.  ")
+            out += (f"Cost: {r['points']} points, {r['runs']} SPTs ({r['computed']} computed by the invocation that "
+                    f"finished it, the rest from its store); {_fmt(r.get('run_wall_s'), 1, 4)} SPT-seconds in its "
+                    f"store (interval checks and the paper's point included).  ")
             out += ("Warnings: " + "; ".join(r["warnings"]) if r["warnings"] else "No warnings (theory.md (57)).") + "\n\n"
             for key, path in r["figures"].items():
                 out += f"![{pre} {key}]({path})\n"
