@@ -792,6 +792,10 @@ class Cost:
         fig6 = done.get("fig6", {}).get("result", {}).get("models", {})
         for pre, r in fig6.items():
             lines.append(f"| fig6 | {r['evaluations']} SPTs of {pre} (sum of the runs) | {_fmt(r.get('run_wall_s'), 1, 4)} |")
+        table4 = done.get("table4", {}).get("result", {}).get("models", {})
+        for pre, r in table4.items():
+            lines.append(f"| table4 | calibrate {pre}: {r['points']} points × {r['granules']} granules (sum of the runs) | "
+                         f"{_fmt(r.get('run_wall_s'), 1, 4)} |")
         fig8 = done.get("fig8", {}).get("result", {}).get("runs", {})
         for pre, r in fig8.items():
             lines.append(f"| fig8 | SPT {pre} | {_fmt(r.get('run_wall_s'), 1, 4)} |")
@@ -800,7 +804,8 @@ class Cost:
             lines.append(f"| mpt | MPT {name} | {_fmt(r.get('run_wall_s'), 1, 4)} |")
         total = (done.get("table1", {}).get("wall_s", 0.0)
                  + sum(r["summary"].get("wall_time_s") or 0.0 for r in spt.values())
-                 + sum(r.get("run_wall_s") or 0.0 for r in (*fig6.values(), *fig8.values(), *mpt.values())))
+                 + sum(r.get("run_wall_s") or 0.0 for r in (*fig6.values(), *table4.values(), *fig8.values(),
+                                                            *mpt.values())))
         lines.append(f"| all | | {total:.0f} ({total / 3600:.2f} h) |")
         out = "\n".join(lines) + "\n\n"
         w = {pre: r["summary"].get("wall_time_s") for pre, r in spt.items()}
