@@ -126,3 +126,23 @@ def test_an_mpt_checkpoint_resumes_bitwise(tmp_path):
     for k, v in full.series.items():
         assert np.array_equal(np.asarray(v), np.asarray(again.series[k]), equal_nan=True), k
     assert again.summary["threshold_rule"] == "stress" and again.summary["steps"] == full.summary["steps"]
+
+
+def test_the_code_digest_follows_what_results_depend_on_not_the_drawing(tmp_path):
+    """A plot-only edit keeps stored runs and checkpoints current; an engine edit does not."""
+    import shutil
+    from pathlib import Path
+    import dembpm
+    import dembpm.provenance as prov
+    src = Path(dembpm.__file__).resolve().parent
+    root = tmp_path / "dembpm"
+    shutil.copytree(src, root, ignore=shutil.ignore_patterns("__pycache__"))
+    before = prov.code_digest(str(root))
+    assert before == prov.code_digest()
+    for f in ("scenarios/plots.py", "granules/plot.py"):
+        with open(root / f, "a", encoding="utf-8") as fh:
+            fh.write("\n# a drawing change\n")
+    assert prov.code_digest(str(root) + "/") == before          # (another root string: not the cached answer)
+    with open(root / "engine" / "kernels.py", "a", encoding="utf-8") as fh:
+        fh.write("\n# an engine change\n")
+    assert prov.code_digest(str(root) + "//") != before

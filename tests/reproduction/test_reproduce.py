@@ -52,6 +52,12 @@ def test_the_report_holds_every_item_with_ours_beside_the_papers(tiny):
     # the noise floor: the base perturbed in the 7th digit, 4 more runs, each a real change or none
     assert f6["evaluations"] == 1 + 2 + 4 and 0.0 <= noise["crushing_force_N"] < 0.5
     assert f"moves the crushing force by up to {100 * noise['crushing_force_N']:.3g} %" in text
+    from dembpm.calibration.store import Store
+    base = oat["base"]["E_poraver"]
+    recs = [r for r in Store(str(out / f6["folder"] / "evaluations.sqlite")).records()
+            if r.params["E_poraver"] != base and abs(r.params["E_poraver"] / base - 1) < 1e-5]
+    F0 = oat["base_outputs"]["crushing_force_N"]
+    assert len(recs) == 4 and noise["crushing_force_N"] == max(abs(r.summary["crushing_force_N"] / F0 - 1) for r in recs)
     x10 = next(r for r in oat["rows"] if r["direction"] == "x10")
     assert f"| {100 * x10['crushing_force_N_change']:.3g} / " in row
     assert paper.CLAIMS["fig6"] in text and "Ours for LF: " in text
