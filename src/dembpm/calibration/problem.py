@@ -125,7 +125,7 @@ class SPTProblem:
             raise V.ParameterError(f"granules = {self.granules}: an ensemble objective draws its own granules "
                                    "(seeds); it cannot use one given granule")
         g = self._granule()
-        self.height = _height(g)
+        self.height = g.height
         self._max_strain_given = max_strain          # members resolve a default for their own granule
         if max_strain is None:
             max_strain = (1.02 * float(curve.displacement_m[-1]) / self.height) if curve is not None else D.SPT_MAX_STRAIN
@@ -315,10 +315,6 @@ class SPTProblem:
 
 
 POST_CRUSH = ("zero", "raw")
-
-
-def _height(g) -> float:
-    return float(np.max(g.position[:, 2] + g.radius) - np.min(g.position[:, 2] - g.radius))
 
 
 class FunctionProblem:

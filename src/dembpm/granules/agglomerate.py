@@ -71,6 +71,12 @@ class Agglomerate:
         return len(self.bond_i)
 
     @property
+    def height(self) -> float:
+        """Height [m]: from the lowest sphere's bottom to the highest one's top (the plates' gap
+        of an SPT)."""
+        return float(np.max(self.position[:, 2] + self.radius) - np.min(self.position[:, 2] - self.radius))
+
+    @property
     def diameter(self) -> float:
         """Outer diameter [m]: twice the largest distance of a sphere's surface from the centroid."""
         c = self.position.mean(axis=0)

@@ -12,20 +12,26 @@ MATERIAL_COLORS = {0: "#c8a165", COATING_ID: "#6fa8dc"}
 BOND_COLORS = {0: "#7f3b08", 1: "#2ca02c", 2: "#1f4e9c"}
 
 
+def draw_section(ax, u, v, distance, radius, material) -> np.ndarray:
+    """Draw on ``ax`` the circles in which a plane cuts the spheres (in mm): ``u``, ``v`` the
+    spheres' in-plane coordinates [m], ``distance`` their distance from the plane [m], coloured
+    by material id (:data:`MATERIAL_COLORS`).  Returns the mask of the spheres cut."""
+    from matplotlib.patches import Circle
+    cut = np.abs(distance) < radius
+    for k in np.nonzero(cut)[0]:
+        ax.add_patch(Circle((u[k] * 1e3, v[k] * 1e3), np.sqrt(radius[k] ** 2 - distance[k] ** 2) * 1e3,
+                            facecolor=MATERIAL_COLORS.get(int(material[k]), "0.7"), edgecolor="k", linewidth=0.3))
+    return cut
+
+
 def cross_section_png(agg: Agglomerate, path: str, title: str = "") -> str:
     """Write the cross-section to ``path`` (PNG, atomically). Returns the path."""
     from matplotlib.collections import LineCollection
-    from matplotlib.patches import Circle
 
     plt = pyplot()
     x = agg.position - agg.position.mean(axis=0)
-    r = agg.radius
-    cut = np.abs(x[:, 2]) < r
     fig, ax = plt.subplots(figsize=(6, 6))
-    for k in np.nonzero(cut)[0]:
-        rc = np.sqrt(r[k] ** 2 - x[k, 2] ** 2)
-        ax.add_patch(Circle((x[k, 0] * 1e3, x[k, 1] * 1e3), rc * 1e3, facecolor=MATERIAL_COLORS[int(agg.material[k])],
-                            edgecolor="k", linewidth=0.3))
+    cut = draw_section(ax, x[:, 0], x[:, 1], x[:, 2], agg.radius, agg.material)
     near = cut[agg.bond_i] & cut[agg.bond_j]
     for t in range(3):
         sel = near & (agg.bond_type == t)

@@ -321,18 +321,6 @@ def _model(pre: str) -> str:
     return "HF" if pre.startswith("HF") else pre
 
 
-class _Recording:
-    """An evaluator that keeps the records it returned (for the runs' own wall times)."""
-
-    def __init__(self, ev):
-        self.ev, self.problem, self.records = ev, ev.problem, []
-
-    def evaluate(self, points):
-        recs = self.ev.evaluate(points)
-        self.records += recs
-        return recs
-
-
 class Fig6:
     name = "fig6"
     title = "Fig. 6: one-at-a-time ×/÷10 sensitivity of every material parameter (the 5 % rule)"
@@ -368,7 +356,7 @@ class Fig6:
                                  threads=ctx.run_threads, name=f"fig6 {pre}")
             folder = ctx.folder("runs", "fig6", pre)
             with executor(workers=ctx.workers if ctx.workers > 1 else 0) as ex:
-                ev = _Recording(Evaluator(problem, ex, os.path.join(folder, "evaluations.sqlite")))
+                ev = Evaluator(problem, ex, os.path.join(folder, "evaluations.sqlite"))
                 base = space.from_preset(problem.preset)
                 oat = one_at_a_time(ev, base, paper.FIG6_FACTOR, paper.FIG6_THRESHOLD, clip=True)
                 noise = self._noise(ev, base, oat)
@@ -377,8 +365,8 @@ class Fig6:
             atomic_write(fig, lambda tmp, src=paths["oat_plot"]: shutil.copyfile(src, tmp))
             domain = {q.name: [q.lo, q.hi] for q in space}
             out[pre] = {"oat": oat.to_dict(), "noise": noise, "domain": domain, "figure": os.path.relpath(fig, ctx.out),
-                        "folder": os.path.relpath(folder, ctx.out), "evaluations": len(ev.records),
-                        "run_wall_s": float(sum(r.wall_time_s for r in ev.records))}
+                        "folder": os.path.relpath(folder, ctx.out), "evaluations": ev.store.count(),
+                        "run_wall_s": float(sum(r.wall_time_s for r in ev.store.records()))}   # its own store
         return {"models": out}
 
     #: the noise floor's perturbations of the base: E_poraver × (1 + these), physically the same granule
@@ -414,7 +402,8 @@ class Fig6:
             floor = None
             if noise and noise.get("crushing_force_N") is not None and noise.get("crushing_displacement_m") is not None:
                 floor = (noise["crushing_force_N"], noise["crushing_displacement_m"])
-                out += (f"Noise floor of one granule: the base with {noise['parameter']} × (1 ± 1e-6, 1 ± 2e-6) — "
+                steps = ", ".join(f"1 {'+' if d > 0 else '−'} {abs(d):g}" for d in noise["perturbations"])
+                out += (f"Noise floor of one granule: the base with {noise['parameter']} × ({steps}) — "
                         f"physically the same granule — moves the crushing force by up to {100 * floor[0]:.3g} % and "
                         f"its displacement by up to {100 * floor[1]:.3g} % (breakage is chaotic).  \"Beyond the "
                         "noise\": a change ≥ 5 % that is also larger than that.\n\n")
@@ -488,13 +477,12 @@ class Fig8:
         from ..scenarios.plots import spt_cross_sections
         p = ctx.profile
         runs, panels = {}, []
-        slab = 0.5 * 0.25e-3                   # half a core sphere's diameter each side of the plane
+        slab = 0.5 * get_preset(p.fig8_presets[0]).structure.core_particle_diameter   # each side of the plane
         for pre in p.fig8_presets:
             folder = ctx.folder("runs", "fig8", pre)
             if not os.path.exists(os.path.join(folder, "summary.json")):
                 g = generate(get_preset(pre), seed=1)
-                height = float(np.ptp(np.concatenate([g.position[:, 2] - g.radius, g.position[:, 2] + g.radius])))
-                scen = SPT(pre, seed=1, velocity=p.spt_velocity, max_strain=p.fig8_travel / height, dt=p.spt_dt,
+                scen = SPT(pre, seed=1, velocity=p.spt_velocity, max_strain=p.fig8_travel / g.height, dt=p.spt_dt,
                            max_dt=p.spt_max_dt if p.spt_dt is None else None, outputs=p.spt_outputs, snapshots=1,
                            stop_at_crush=False, threads=ctx.threads, granule=g)
             else:
@@ -523,7 +511,7 @@ class Fig8:
         return {"runs": runs, "figure": os.path.relpath(path, ctx.out), "travel_m": p.fig8_travel, "slab_m": slab}
 
     def section(self, res: dict, ctx: Context, done: dict) -> str:
-        from ..scenarios.analysis import AXIS_ZONE, PLATE_ZONE
+        from ..scenarios.analysis import AXIS_ZONE, PLATE_ZONE, ZONE_SHARE
         lines = [f"Seed 1 of each granule, {res['travel_m'] * 1e3:g} mm of punch travel (the experiment's crush: "
                  f"{paper.EXPERIMENT_CRUSH['coated'][1] * 1e3:g} mm).  Per bond type: the bonds broken, and where — "
                  f"the share of the broken bonds near a plate (|z − z_c| > {PLATE_ZONE:g} R) and near the loading "
@@ -543,15 +531,17 @@ class Fig8:
                     words.append(f"no {t} bond broke")
                     continue
                 where = []
-                if z["near_plate_broken"] > 1.5 * z["near_plate_all"]:
+                if z["near_plate_broken"] >= ZONE_SHARE * z["near_plate_all"]:
                     where.append("at the plates")
-                if z["near_axis_broken"] > 1.5 * z["near_axis_all"]:
+                if z["near_axis_broken"] >= ZONE_SHARE * z["near_axis_all"]:
                     where.append("along the axis")
-                words.append(f"{t} bonds break {' and '.join(where) if where else 'throughout (no zone ≥ 1.5× its share)'}")
+                words.append(f"{t} bonds break "
+                             + (" and ".join(where) if where else f"throughout (no zone ≥ {ZONE_SHARE:g}× its share)"))
             verdicts.append(f"{pre}: " + "; ".join(words))
         out = "\n".join(lines) + "\n\n"
         out += ("The paper's Fig. 8 is a picture (no numbers to set beside these).  Ours, reading a zone as where a type "
-                "breaks when its share of the broken bonds is ≥ 1.5× its share of the bonds: " + "; ".join(verdicts)
+                f"breaks when its share of the broken bonds is ≥ {ZONE_SHARE:g}× its share of the bonds: "
+                + "; ".join(verdicts)
                 + ".\n\n")
         out += (f"Cross-sections through the punch axis (the spheres the plane y = y_c cuts; dots: the bonds broken "
                 f"within {res['slab_m'] * 1e3:g} mm of it):\n\n![Fig. 8]({res['figure']})\n")

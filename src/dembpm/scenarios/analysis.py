@@ -231,6 +231,9 @@ def overlap_warning(u, overlap_mean_rel, limit: float = HERTZ_VALIDITY_OVERLAP) 
 #: volume), "near the axis" where its distance from the loading axis is below this fraction
 #: (35 % of the volume)
 PLATE_ZONE, AXIS_ZONE = 0.7, 0.5
+#: a bond type "breaks" in a zone where its share of the broken bonds there is at least this
+#: many times its share of all its bonds there (theory.md (52a))
+ZONE_SHARE = 1.5
 
 
 def break_locations(broken_position, broken_type, bond_position, bond_type, centre, radius: float,

@@ -110,11 +110,6 @@ def mpt_plots(results, stress_path, bonds_path, labels=None):
     return out
 
 
-#: colours of the cross-sections (study Fig. 8): sphere materials by id, broken bonds by type id
-SECTION_MATERIAL_COLORS = {0: "#d9c39a", 1: "#9ec5e8"}
-SECTION_BREAK_COLORS = {0: "#b2182b", 1: "#1a9850", 2: "#2166ac"}
-
-
 def spt_cross_sections(panels, path, slab: float, half_size: float):
     """Cross-sections of SPT granules through the punch axis (study Fig. 8), one panel each.
 
@@ -125,26 +120,22 @@ def spt_cross_sections(panels, path, slab: float, half_size: float):
     position at break lies within ``slab`` [m] of the plane (a dot, coloured by its type), and
     the plates; every panel spans ±``half_size`` [m] about the granule's centre (debris flung
     further is left out of the view)."""
-    from matplotlib.patches import Circle
     from ..granules.agglomerate import COATING_ID, TYPE_NAMES
+    from ..granules.plot import BOND_COLORS, MATERIAL_COLORS, draw_section
     plt = pyplot()
     fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 4.9), squeeze=False)
     for ax, (title, snap, breaks) in zip(axes[0], panels):
         x, r, mat = snap["position"], snap["radius"], snap["material"]
         yc = float(np.median(x[:, 1]))
         xc = float(np.median(x[:, 0]))
-        dy = x[:, 1] - yc
-        for k in np.nonzero(np.abs(dy) < r)[0]:
-            ax.add_patch(Circle(((x[k, 0] - xc) * 1e3, x[k, 2] * 1e3), np.sqrt(r[k] ** 2 - dy[k] ** 2) * 1e3,
-                                facecolor=SECTION_MATERIAL_COLORS.get(int(mat[k]), "0.7"), edgecolor="0.45",
-                                linewidth=0.25))
+        draw_section(ax, x[:, 0] - xc, x[:, 2], x[:, 1] - yc, r, mat)
         pos, typ = np.asarray(breaks["position"]).reshape(-1, 3), np.asarray(breaks["type"])
         near = np.abs(pos[:, 1] - yc) < slab
         for t in range(len(TYPE_NAMES)):
             sel = near & (typ == t)
             if np.any(sel):
                 ax.plot((pos[sel, 0] - xc) * 1e3, pos[sel, 2] * 1e3, "o", ms=1.8, alpha=0.8, mew=0,
-                        color=SECTION_BREAK_COLORS[t], label=f"broken {TYPE_NAMES[t]} bond")
+                        color=BOND_COLORS[t], label=f"broken {TYPE_NAMES[t]} bond")
         for kind, z in zip(snap["wall_kind"], snap["wall_position"]):
             ax.axhline(z[2] * 1e3, color="k", lw=1.5)
         zc = float(np.median(x[:, 2]))
@@ -154,9 +145,9 @@ def spt_cross_sections(panels, path, slab: float, half_size: float):
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("z [mm]")
         ax.set_title(title, fontsize=9)
-        ax.plot([], [], "s", color=SECTION_MATERIAL_COLORS[0], label="Poraver core")
+        ax.plot([], [], "s", color=MATERIAL_COLORS[0], label="Poraver core")
         if np.any(mat == COATING_ID):
-            ax.plot([], [], "s", color=SECTION_MATERIAL_COLORS[COATING_ID], label="coating")
+            ax.plot([], [], "s", color=MATERIAL_COLORS[COATING_ID], label="coating")
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=7)
     fig.tight_layout()
     return save_png(fig, path)
