@@ -9,7 +9,7 @@ from ..io.atomic import pyplot, save_png
 from .agglomerate import COATING_ID, TYPE_NAMES, Agglomerate
 
 MATERIAL_COLORS = {0: "#c8a165", COATING_ID: "#6fa8dc"}
-BOND_COLORS = {0: "#7f3b08", 1: "#2ca02c", 2: "#1f4e9c"}
+BOND_COLORS = {0: "#b2182b", 1: "#2ca02c", 2: "#1f4e9c"}
 
 
 def draw_section(ax, u, v, distance, radius, material) -> np.ndarray:
