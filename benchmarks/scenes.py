@@ -10,12 +10,15 @@ from dembpm.engine import Bonds, Particles, PlaneWall, Simulation
 
 
 def scene(name: str, seed: int = 1, threads: int = 1, dt: float = 5e-8, packing: str | None = None,
-          backend: str = "cpu"):
+          backend: str = "cpu", overrides=None):
     """'agg1': one LF granule; 'grid100': 10 x 10 of them side by side (random orientations);
     a steel base plate and a punch moving down at 10 mm/s.  ``packing``: the granules' packing
-    (default the preset's, force-biased; "free" gives the scenes measured before it)."""
+    (default the preset's, force-biased; "free" gives the scenes measured before it).
+    ``overrides``: preset overrides of the materials and bonds (the granule stays the same)."""
     p = preset("LF", **({} if packing is None else {"structure.packing": packing}))
     g = generate(p, seed=seed)
+    if overrides:
+        p = p.override(**overrides)
     if name == "agg1":
         offsets = np.zeros((1, 3))
     elif name == "grid100":
@@ -39,11 +42,12 @@ def scene(name: str, seed: int = 1, threads: int = 1, dt: float = 5e-8, packing:
                       backend=backend)
 
 
-def small_granule_between_plates(D=1.0e-3, punch_speed=5.0, dt=1e-7, seed=1, backend="cpu", overrides=None):
+def small_granule_between_plates(D=1.0e-3, punch_speed=5.0, dt=1e-7, seed=1, backend="cpu", overrides=None, **kw):
     """A 41-sphere granule with the LF preset's materials and bond law (1 mm, 0.25 mm spheres)
     between a base plate and a punch moving down at ``punch_speed`` [m/s]: bonds break within a
     few hundred steps (small enough for Numba's CUDA simulator).  ``overrides``: preset
-    overrides (e.g. ``{"bond.core-core.breakage_strain": 0.005}``)."""
+    overrides (e.g. ``{"bond.core-core.breakage_strain": 0.005}``); ``kw``: further
+    :class:`~dembpm.engine.Simulation` settings (gravity, switches, overlap policy)."""
     from dembpm.granules.bonds import gap_window_pairs
     from dembpm.granules.packing import pack_sphere
     p = preset("LF", **(overrides or {}))
@@ -56,4 +60,4 @@ def small_granule_between_plates(D=1.0e-3, punch_speed=5.0, dt=1e-7, seed=1, bac
              PlaneWall((0, 0, zhi), (0, 0, -1), material="steel", velocity=(0, 0, -punch_speed), name="punch")]
     return Simulation(Particles(x, pk.radius, np.zeros(len(x), int)), p.material_table(),
                       bond_models=p.bond_models(), bonds=Bonds(i, j, 0), walls=walls, dt=dt,
-                      mass_scaling=p.mass_scaling, seed=seed, backend=backend)
+                      mass_scaling=p.mass_scaling, seed=seed, backend=backend, **kw)

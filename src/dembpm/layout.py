@@ -237,3 +237,25 @@ TQ_X = 0                   # torque [N m], x, y, z in TQ_X .. TQ_X + 2 (rolling 
 TQ_ROLL = 3                # Σ over the particle's contacts of μ_r R |F_n,el| [N m]: the rolling part's
                            # magnitude, along −ω/|ω| (theory.md (22)); the integrator limits it (22a)
 N_TORQUE = 4
+
+# ---------------------------------------------------------------- CPU batch backend (engine/lane_kernels.py)
+# Members of one granule in member-innermost arrays ([element, component, member]); per member an
+# integer row li (members, N_LI) and a float row lf (members, N_FP: the FP_* slots it owns — gravity,
+# removed energy and momentum — the shared ones are read from the shared fp).
+LI_ACTIVE = 0              # 1: the member steps; 0: it has finished, or became unstable (the step loop
+                           # clears it then; the host sets it)
+LI_STEP = 1                # its global step
+LI_FIRST = 2               # 1 until its first step (half kick) is done
+LI_SEED = 3                # its seed (bond random draws)
+LI_NREBUILD = 4            # neighbour-list rebuilds while it was active
+N_LI = 5
+# per-lane accumulators of one particle's loads (lane_kernels.lane_particles), rows of acc (N_ACC, members)
+ACC_F = 0                  # 3: force
+ACC_C = 3                  # 3: Σ n × F_t of the contacts it is the partner of
+ACC_MR = 6                 # Σ μ_r |F_n,el| of those
+ACC_OF = 7                 # 3: the sum of its own contacts' forces
+ACC_OC = 10                # 3: Σ n × F_t of its own contacts
+ACC_OMR = 13               # Σ μ_r |F_n,el| of its own contacts
+ACC_T = 14                 # 3: torque (the contacts', by body_torque, then its bonds' added)
+ACC_ROLL = 17              # the rolling part's size (body_torque)
+N_ACC = 18

@@ -5,6 +5,8 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 PARENT = r"""
 import time
 from dembpm.calibration.executors import local_executor
@@ -47,3 +49,40 @@ def test_workers_exit_when_the_parent_is_killed():
         for q in locals().get("pids", []):
             if _alive(q):
                 os.kill(q, signal.SIGKILL)
+
+
+def test_cpu_batch_executor_gives_the_serial_records_and_batches_each_round():
+    """A round of SPT evaluations through the batching executor on the CPU batch backend (one
+    batch of lanes of the same granule) against the serial executor: the same records, bit for
+    bit, with the SPTs stopped where their crushing points are decided."""
+    import dembpm.scenarios.batch as batch_module
+    from dembpm.calibration.evaluator import Evaluator
+    from dembpm.calibration.executors import BatchExecutor, SerialExecutor, executor
+    from dembpm.calibration.problem import SPTProblem
+    from dembpm.calibration.space import Parameter, ParameterSpace
+    from dembpm.errors import ParameterError
+    from dembpm.granules.presets import preset
+    small = preset("LF", **{"structure.outer_diameter": 1.0e-3, "structure.packing": "free"})
+    space = ParameterSpace([Parameter("E_poraver", "core_youngs_modulus", 2e8, 2e9, "Pa", log=True),
+                            Parameter("eb_poraver_poraver", "bond.core-core.breakage_strain", 1e-3, 1e-2, log=True)])
+    problem = SPTProblem(small, space, None, seed=1, velocity=4.0, outputs=20, max_strain=0.3, dt=2e-7)
+    points = [{"E_poraver": 5e8, "eb_poraver_poraver": 0.0033}, {"E_poraver": 1e9, "eb_poraver_poraver": 0.002},
+              {"E_poraver": 3e8, "eb_poraver_poraver": 0.006}]
+    batches = []
+    run = batch_module.run_spts
+    batch_module.run_spts = lambda scen, backend, **kw: batches.append((len(scen), backend)) or run(scen, backend, **kw)
+    try:
+        lanes = Evaluator(problem, BatchExecutor("cpu-batch"), None).evaluate(points)
+    finally:
+        batch_module.run_spts = run
+    serial = Evaluator(problem, SerialExecutor(), None).evaluate(points)
+    assert batches == [(3, "cpu-batch")]
+    assert [r.status for r in lanes] == ["ok"] * 3
+    assert any(r.summary.get("stopped_at_crush") for r in serial)      # early stops are part of the round
+    for a, b in zip(serial, lanes):
+        assert a.curve == b.curve
+        assert {k: v for k, v in a.summary.items() if k != "wall_time_s"} == \
+            {k: v for k, v in b.summary.items() if k != "wall_time_s"}
+    with pytest.raises(ParameterError, match="one core of this machine"):
+        with executor(workers=2, backend="cpu-batch"):
+            pass

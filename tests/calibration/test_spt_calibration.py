@@ -172,7 +172,7 @@ def test_cli_calibrate_resume_and_sensitivity(tmp_path, capsys):
     ('study = "LF"', 'all = true\nparameters = ["E_poraver", "nu_nothing"]', "no parameter 'nu_nothing'"),
     ('max_iterations = 1', 'max_iterations = 1\nfunction_tolerance = -0.5',
      "[pso] function_tolerance = -0.5 - is outside the accepted range [0, inf]"),
-    ('[study]', '[study]\nbackend = "gpu"', "[study] backend = 'gpu' must be one of cpu, cuda"),
+    ('[study]', '[study]\nbackend = "gpu"', "[study] backend = 'gpu' must be one of cpu, cpu-batch, cuda"),
 ])
 def test_cli_bad_config_names_the_key(tmp_path, capsys, edit, replacement, expected):
     cfg = tmp_path / "c.toml"

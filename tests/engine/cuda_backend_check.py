@@ -205,7 +205,7 @@ def case_executor():
               {"E_poraver": 3e8, "eb_poraver_poraver": 0.006}]
     batches = []
     run = batch_module.run_spts
-    batch_module.run_spts = lambda scen, backend: batches.append((len(scen), backend)) or run(scen, backend)
+    batch_module.run_spts = lambda scen, backend, **kw: batches.append((len(scen), backend)) or run(scen, backend, **kw)
     gpu = Evaluator(problem, BatchExecutor("cuda"), None).evaluate(points)
     batch_module.run_spts = run
     cpu = Evaluator(problem, SerialExecutor(), None).evaluate(points)

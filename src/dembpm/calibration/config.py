@@ -5,7 +5,9 @@
     store = "results/calibration_lf/evaluations.sqlite"   # default: <out>/evaluations.sqlite
     workers = 2                          # local processes (0: serial, in this process)
     scheduler = "tcp://host:8786"        # optional: a Dask cluster instead of local processes
-    backend = "cuda"                     # optional: each round's SPTs as one batch on this machine's GPU
+    backend = "cuda"                     # optional: each round's SPTs as one batch on this machine's GPU;
+                                         # "cpu-batch": the SPTs of one granule as lanes of one vectorised
+                                         # loop on one core
 
     [preset]
     name = "LF"
@@ -93,7 +95,7 @@ from __future__ import annotations
 import math
 import os
 
-from ..engine.simulation import BACKENDS
+from ..engine.batch import BATCH_BACKENDS
 from .._validate import ParameterError, config_value, read_toml, sections
 from ..scenarios import defaults as D
 from .calibrate import METHODS
@@ -192,10 +194,11 @@ def resolve(raw: dict, base_dir: str = ".") -> dict:
     if cfg["study"].get("scheduler") and "workers" in cfg["study"]:
         raise ParameterError("[study] give workers (local processes) or scheduler (Dask), not both")
     backend = cfg["study"].get("backend", "cpu")
-    if backend not in BACKENDS:
-        raise ParameterError(f"[study] backend = {backend!r} must be one of {', '.join(BACKENDS)}")
+    if backend not in BATCH_BACKENDS:
+        raise ParameterError(f"[study] backend = {backend!r} must be one of {', '.join(BATCH_BACKENDS)}")
     if backend != "cpu" and ("workers" in cfg["study"] or cfg["study"].get("scheduler")):
-        raise ParameterError(f"[study] backend = {backend!r} runs each round as one batch on this machine's GPU: "
+        where = "this machine's GPU" if backend == "cuda" else "one core of this machine"
+        raise ParameterError(f"[study] backend = {backend!r} runs each round as one batch on {where}: "
                              "give no workers or scheduler with it")
     build(cfg)                                   # builds every object: all values checked now
     return cfg

@@ -123,10 +123,12 @@ def dask_executor(scheduler) -> DaskExecutor:
 @contextlib.contextmanager
 def executor(workers: int | None = None, scheduler=None, backend: str = "cpu"):
     """Local processes (``workers``; 0 = serial in this process) or a Dask cluster; with
-    ``backend="cuda"``: the batches of SPTs on this machine's GPU (:class:`BatchExecutor`)."""
+    ``backend="cuda"``: the batches of SPTs on this machine's GPU; with ``"cpu-batch"``: the SPTs
+    of one granule as lanes of one vectorised step loop on one core (:class:`BatchExecutor`)."""
     if backend != "cpu":
         if workers is not None or scheduler is not None:
-            raise ParameterError(f"--backend {backend} runs the evaluations as batches on this machine's GPU: "
+            where = "this machine's GPU" if backend == "cuda" else "one core of this machine"
+            raise ParameterError(f"--backend {backend} runs the evaluations as batches on {where}: "
                                  "give no --workers or --scheduler with it")
         ex = BatchExecutor(backend)
     elif scheduler is not None:
@@ -146,12 +148,14 @@ class BatchExecutor(cf.Executor):
     (:func:`dembpm.scenarios.batch.run_spts`): on the CUDA backend, a whole swarm iteration or
     ensemble in one set of kernel launches per step.  The :class:`Evaluator` flushes after each
     round of submissions.  A task that is not the evaluation of an SPT problem (one with
-    ``scenario`` and ``outcome``) runs at submission.  If the batch fails (a member went
-    unstable), its members run again one by one, so each gets its own record."""
+    ``scenario`` and ``outcome``) runs at submission.  On ``"cpu-batch"`` a member that goes
+    unstable gets its own failed record while the others run on; on the GPU, if the batch fails,
+    its members run again one by one, so each gets its own record."""
 
     def __init__(self, backend: str = "cuda"):
-        from ..engine.simulation import check_backend
-        self.backend = check_backend(backend)
+        from ..engine.batch import check_batch_backend, member_backend
+        self.backend = check_batch_backend(backend)
+        self._member_backend = member_backend(self.backend)
         self._queue = []
 
     def submit(self, fn, /, *args, **kwargs):
@@ -174,14 +178,17 @@ class BatchExecutor(cf.Executor):
         try:
             scenarios = [problem.scenario(values) for _, (problem, values, *_) in queue]
             for scen in scenarios:
-                scen.backend = self.backend
-            results = run_spts(scenarios, backend=self.backend)
+                scen.backend = self._member_backend
+            if self.backend == "cpu-batch":
+                results = run_spts(scenarios, backend=self.backend, keep_going=True)
+            else:
+                results = run_spts(scenarios, backend=self.backend)
         except (SimulationError, *EVALUATION_ERRORS):
             for f, (problem, values, key, fp, store) in queue:     # one by one: each its own record
                 t1 = time.perf_counter()
                 try:
                     scen = problem.scenario(values)
-                    scen.backend = self.backend
+                    scen.backend = self._member_backend
                     out, err = problem.outcome(values, scen.run()), None
                 except (SimulationError, *EVALUATION_ERRORS) as e:
                     out, err = None, e
@@ -189,10 +196,13 @@ class BatchExecutor(cf.Executor):
             return
         wall = (time.perf_counter() - t0) / len(queue)
         for (f, (problem, values, key, fp, store)), r in zip(queue, results):
-            try:
-                out, err = problem.outcome(values, r), None
-            except EVALUATION_ERRORS as e:
-                out, err = None, e
+            if isinstance(r, SimulationError):          # this member failed; the others ran on
+                out, err = None, r
+            else:
+                try:
+                    out, err = problem.outcome(values, r), None
+                except EVALUATION_ERRORS as e:
+                    out, err = None, e
             f.set_result(make_record(problem, values, key, fp, store, out, err, wall))
 
     def shutdown(self, wait=True, *, cancel_futures=False):

@@ -80,9 +80,8 @@ def scan_particle(i, fill, start, x, rad, cell_start, order, lo, cell, nc, c0, s
                   nbr_j, nbr_h, hist_off, hist_j, hist_h):
     """Count (``fill`` False) or write from entry ``start`` (``fill`` True) the half-list entries
     of particle i and return how many: its partners j > i closer than r_i + r_j + skin in the 27
-    cells around it — cells ascending in z, y, x (cell c0 + (z·ny + y)·nx + x of the grid
-    ``lo``/``cell``/``nc``), particles ascending in each — then its walls w0 … w1-1 closer than
-    the skin.  None for a removed particle, none with one, and (``exclude_bonded``) none with a
+    cells around it (cell c0 + (z·ny + y)·nx + x of the grid ``lo``/``cell``/``nc``), listed in
+    ascending j (:func:`put_sorted`) — then its walls w0 … w1-1 closer than the skin.  None for a removed particle, none with one, and (``exclude_bonded``) none with a
     bonded partner.  A written entry takes the tangential history of the same pair from the
     list ``hist_off``/``hist_j``/``hist_h`` (:func:`put_entry`)."""
     if fixed[i] == MOTION_REMOVED:
@@ -119,7 +118,7 @@ def scan_particle(i, fill, start, x, rad, cell_start, order, lo, cell, nc, c0, s
                     if exclude_bonded and bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
                         continue
                     if fill:
-                        put_entry(k, i, j, nbr_j, nbr_h, hist_off, hist_j, hist_h)
+                        put_sorted(start, k, i, j, nbr_j, nbr_h, hist_off, hist_j, hist_h)
                     k += 1
     for w in range(w0, w1):
         gap, nx, ny, nz = wall_gap(wkind[w], wp[w, 0], wp[w, 1], wp[w, 2], wa[w, 0], wa[w, 1], wa[w, 2],
@@ -129,6 +128,23 @@ def scan_particle(i, fill, start, x, rad, cell_start, order, lo, cell, nc, c0, s
                 put_entry(k, i, -1 - w, nbr_j, nbr_h, hist_off, hist_j, hist_h)
             k += 1
     return k - start
+
+
+@inline_kernel
+def put_sorted(start, k, i, j, nbr_j, nbr_h, hist_off, hist_j, hist_h):
+    """Partner j of particle i into i's entries ``start`` … ``k`` (k written last so far), kept in
+    ascending j: the entries above its place move up by one.  So each particle's pairs are listed
+    by partner, whatever the cells' order — the order in which it sums its own contacts
+    (:func:`gather_loads`) is the same for any list that holds them, which the CPU batch
+    backend's union lists rely on (:mod:`dembpm.engine.lane_kernels`)."""
+    p = k
+    while p > start and nbr_j[p - 1] > j:
+        nbr_j[p] = nbr_j[p - 1]
+        nbr_h[p, 0] = nbr_h[p - 1, 0]
+        nbr_h[p, 1] = nbr_h[p - 1, 1]
+        nbr_h[p, 2] = nbr_h[p - 1, 2]
+        p -= 1
+    put_entry(p, i, j, nbr_j, nbr_h, hist_off, hist_j, hist_h)
 
 
 @inline_kernel
@@ -201,11 +217,18 @@ def particle_wall_gap(i, q, x, rad, wkind, wp, wa, wr):
 def wall_contact(i, q, nx, ny, nz, gap, v, w, rad, mass, mat, wmat, wv, hx, hy, hz, ptab, dt):
     """Particle i touching wall q (gap < 0, normal n): contact_force with the wall as body 2 — no
     radius, no spin, its velocity, R* = r_i, m* = m_i — and the pair row of their materials."""
-    ri = rad[i]
-    return contact_force(nx, ny, nz, -gap, ri, 0.0, ri, mass[i],
-                         v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
-                         wv[q, 0], wv[q, 1], wv[q, 2], 0.0, 0.0, 0.0,
-                         hx, hy, hz, pair_row(ptab, mat[i], wmat[q]), dt)
+    return wall_load(nx, ny, nz, gap, rad[i], mass[i], v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2],
+                     wv[q, 0], wv[q, 1], wv[q, 2], hx, hy, hz, pair_row(ptab, mat[i], wmat[q]), dt)
+
+
+@inline_kernel
+def wall_load(nx, ny, nz, gap, ri, mi, vix, viy, viz, wix, wiy, wiz, wvx, wvy, wvz, hx, hy, hz, row, dt):
+    """A particle (radius ``ri``, mass ``mi``, velocity, spin) touching a wall (gap < 0, normal n,
+    velocity ``wv``): contact_force with the wall as body 2 — no radius, no spin, R* = r_i,
+    m* = m_i — and the pair-table ``row`` of their materials (scalars: shared by
+    :func:`wall_contact` and the CPU batch backend)."""
+    return contact_force(nx, ny, nz, -gap, ri, 0.0, ri, mi, vix, viy, viz, wix, wiy, wiz, wvx, wvy, wvz,
+                         0.0, 0.0, 0.0, hx, hy, hz, row, dt)
 
 
 @inline_kernel
@@ -410,43 +433,67 @@ def integrate_particle(i, stages, h, dt, fx, fy, fz, tx, ty, tz, troll, x, v, w,
     the last neighbour-list build (reference positions ``xref``; 0 if it did not move)."""
     if (stages & STAGE_INTEGRATE) == 0 or fixed[i] == MOTION_REMOVED:
         return MOVED_OK, 0.0
-    if fixed[i] == MOTION_FREE:
-        km = h / mass[i]
-        ki = h / inertia[i]
-        v[i, 0] += km * fx
-        v[i, 1] += km * fy
-        v[i, 2] += km * fz
-        if rolling_limit:
-            w[i, 0], w[i, 1], w[i, 2] = limited_spin(w[i, 0], w[i, 1], w[i, 2], ki * tx, ki * ty, ki * tz, ki * troll)
-        else:
-            w[i, 0] += ki * tx
-            w[i, 1] += ki * ty
-            w[i, 2] += ki * tz
-    x[i, 0] += dt * v[i, 0]
-    x[i, 1] += dt * v[i, 1]
-    x[i, 2] += dt * v[i, 2]
-    check = MOVED_OK
-    q = x[i, 0] + x[i, 1] + x[i, 2] + v[i, 0] + v[i, 1] + v[i, 2] + w[i, 0] + w[i, 1] + w[i, 2]
-    if not math.isfinite(q):
-        check = MOVED_NONFINITE
-    elif x[i, 0] < lox or x[i, 0] > hix or x[i, 1] < loy or x[i, 1] > hiy or x[i, 2] < loz or x[i, 2] > hiz:
-        check = MOVED_OUTSIDE
-    ddx = x[i, 0] - xref[i, 0]
-    ddy = x[i, 1] - xref[i, 1]
-    ddz = x[i, 2] - xref[i, 2]
+    x0, x1, x2, v0, v1, v2, w0, w1, w2 = kick_drift(
+        fixed[i] == MOTION_FREE, h, dt, fx, fy, fz, tx, ty, tz, troll, mass[i], inertia[i], rolling_limit,
+        x[i, 0], x[i, 1], x[i, 2], v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2])
+    x[i, 0] = x0
+    x[i, 1] = x1
+    x[i, 2] = x2
+    v[i, 0] = v0
+    v[i, 1] = v1
+    v[i, 2] = v2
+    w[i, 0] = w0
+    w[i, 1] = w1
+    w[i, 2] = w2
+    check = moved_check(x0, x1, x2, v0, v1, v2, w0, w1, w2, lox, loy, loz, hix, hiy, hiz)
+    ddx = x0 - xref[i, 0]
+    ddy = x1 - xref[i, 1]
+    ddz = x2 - xref[i, 2]
     return check, ddx * ddx + ddy * ddy + ddz * ddz
+
+
+@inline_kernel
+def kick_drift(free, h, dt, fx, fy, fz, tx, ty, tz, troll, mass, inertia, rolling_limit, x0, x1, x2, v0, v1, v2,
+               w0, w1, w2):
+    """One particle's leapfrog step on scalars (theory.md (1)–(4)): a ``free`` particle's kick by
+    ``h`` with its loads — its spin limited so that the rolling torque never reverses it
+    (``rolling_limit``, theory.md (22a)) — then its drift by dt.  Returns the new
+    (x, v, ω) as 9 scalars.  (Shared by :func:`integrate_particle` and the CPU batch backend.)"""
+    if free:
+        km = h / mass
+        ki = h / inertia
+        v0 += km * fx
+        v1 += km * fy
+        v2 += km * fz
+        if rolling_limit:
+            w0, w1, w2 = limited_spin(w0, w1, w2, ki * tx, ki * ty, ki * tz, ki * troll)
+        else:
+            w0 += ki * tx
+            w1 += ki * ty
+            w2 += ki * tz
+    x0 += dt * v0
+    x1 += dt * v1
+    x2 += dt * v2
+    return x0, x1, x2, v0, v1, v2, w0, w1, w2
+
+
+@inline_kernel
+def moved_check(x0, x1, x2, v0, v1, v2, w0, w1, w2, lox, loy, loz, hix, hiy, hiz):
+    """A particle's state after its step: ``MOVED_NONFINITE`` (NaN or Inf in its position,
+    velocity or spin), ``MOVED_OUTSIDE`` (outside the box lo … hi) or ``MOVED_OK``."""
+    q = x0 + x1 + x2 + v0 + v1 + v2 + w0 + w1 + w2
+    if not math.isfinite(q):
+        return MOVED_NONFINITE
+    if x0 < lox or x0 > hix or x1 < loy or x1 > hiy or x2 < loz or x2 > hiz:
+        return MOVED_OUTSIDE
+    return MOVED_OK
 
 
 @inline_kernel
 def remove_particle(i, v, w, f, t, mass, inertia, fixed):
     """Particle i leaves the system: its motion and loads are zeroed and it is marked removed.
     Returns what it carries off: (kinetic energy [J], momentum x, y, z [kg m/s])."""
-    mi = mass[i]
-    ke = 0.5 * mi * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2]) \
-        + 0.5 * inertia[i] * (w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2])
-    px = mi * v[i, 0]
-    py = mi * v[i, 1]
-    pz = mi * v[i, 2]
+    ke, px, py, pz = carried_off(mass[i], inertia[i], v[i, 0], v[i, 1], v[i, 2], w[i, 0], w[i, 1], w[i, 2])
     for q in range(3):
         v[i, q] = 0.0
         w[i, q] = 0.0
@@ -454,6 +501,14 @@ def remove_particle(i, v, w, f, t, mass, inertia, fixed):
         t[i, TQ_X + q] = 0.0
     fixed[i] = MOTION_REMOVED
     return ke, px, py, pz
+
+
+@inline_kernel
+def carried_off(mi, Ii, vx, vy, vz, wx, wy, wz):
+    """What a removed particle of mass ``mi`` and inertia ``Ii`` carries off: (kinetic energy [J],
+    momentum x, y, z [kg m/s])."""
+    ke = 0.5 * mi * (vx * vx + vy * vy + vz * vz) + 0.5 * Ii * (wx * wx + wy * wy + wz * wz)
+    return ke, mi * vx, mi * vy, mi * vz
 
 
 # ---------------------------------------------------------------- walls

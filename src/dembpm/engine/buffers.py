@@ -100,6 +100,31 @@ class Buffers:
             self._entry_buffers(self._nbr_j.shape[0])
         partners(self._nbr_off, self._nbr_j, self._rev_off, self._rev)
 
+    def _append_breaks(self, first_step, end_step, brec):
+        """The bonds broken in steps ``first_step`` … ``end_step``-1 appended to the log in (step,
+        bond slot) order — the CPU loop's —, their records (``RB_BREAK_*``) from ``brec`` (the
+        bonds' result slots as a backend left them: the CUDA backend's download, the CPU batch's
+        lanes)."""
+        bb = self._bbreak
+        sel = np.nonzero((self._bstate != L.CAUSE_NONE) & (bb >= first_step) & (bb < end_step))[0]
+        if not len(sel):
+            return
+        sel = sel[np.lexsort((sel, bb[sel]))]
+        rec = brec[sel]
+        nlog = int(self._status[L.S_LOGN])
+        need = nlog + len(sel)
+        if need > self._log[0].shape[0]:
+            self._log_alloc(max(2 * self._log[0].shape[0], need), keep=nlog)
+        lstep, lbond, lL, lR, lpos, lcause, lstrain = self._log
+        lstep[nlog:need] = bb[sel]
+        lbond[nlog:need] = self._bid[sel]
+        lL[nlog:need] = self._pid[self._bL[sel]]
+        lR[nlog:need] = self._pid[self._bR[sel]]
+        lpos[nlog:need] = rec[:, L.RB_BREAK_POS:L.RB_BREAK_POS + 3]
+        lcause[nlog:need] = self._bstate[sel]
+        lstrain[nlog:need] = rec[:, L.RB_BREAK_STRAIN]
+        self._status[L.S_LOGN] = need
+
     def memory_bytes(self) -> dict:
         """Bytes held by the engine's arrays: particles, contact lists, bonds, walls."""
         part = sum(a.nbytes for a in (self._x, self._v, self._w, self._f, self._t, self._r, self._m, self._I,

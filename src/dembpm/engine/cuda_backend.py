@@ -401,38 +401,13 @@ class _Device:
             j = nj[e0:e1].astype(np.int64)
             s._replace_list(off[self.p0[k]:self.p0[k + 1] + 1] - e0,
                             np.where(j >= 0, j - self.p0[k], j + self.w0[k]).astype(np.int32), nh[e0:e1].copy())
-            self._log_breaks(s, step0, done, brec[self.b0[k]:self.b0[k + 1]] if brec is not None else None)
+            s._append_breaks(step0, step0 + done, brec[self.b0[k]:self.b0[k + 1]] if brec is not None else None)
             s._device_bytes = mem
 
     def _member_of_error(self, status):
         if status[L.S_CODE] == L.ST_OK:
             return -1
         return int(np.searchsorted(self.p0, status[L.S_I], side="right") - 1)
-
-    def _log_breaks(self, sim, step0, done, brec):
-        """Append the bonds broken in these steps to the log, in (step, bond slot) order — the CPU's."""
-        bund = sim._bundles()
-        P, B = bund.P, bund.B
-        bb = B.bbreak
-        sel = np.nonzero((B.bstate != L.CAUSE_NONE) & (bb >= step0) & (bb < step0 + done))[0]
-        if not len(sel):
-            return
-        sel = sel[np.lexsort((sel, bb[sel]))]
-        rec = brec[sel]
-        G = self.G
-        nlog = int(sim._status[L.S_LOGN])
-        need = nlog + len(sel)
-        if need > sim._log[0].shape[0]:
-            sim._log_alloc(max(2 * sim._log[0].shape[0], need), keep=nlog)
-        lstep, lbond, lL, lR, lpos, lcause, lstrain = sim._log
-        lstep[nlog:need] = bb[sel]
-        lbond[nlog:need] = B.bid[sel]
-        lL[nlog:need] = P.pid[B.bL[sel]]
-        lR[nlog:need] = P.pid[B.bR[sel]]
-        lpos[nlog:need] = rec[:, L.RB_BREAK_POS:L.RB_BREAK_POS + 3]
-        lcause[nlog:need] = B.bstate[sel]
-        lstrain[nlog:need] = rec[:, L.RB_BREAK_STRAIN]
-        sim._status[L.S_LOGN] = need
 
     def memory(self) -> dict:
         """Bytes of the device arrays, by what they scale with."""

@@ -504,7 +504,8 @@ class Simulation(Buffers):
             1. neighbour list, if the rebuild flag is set (first step; a particle or wall moved
                more than skin/2; a bond broke while bonded contacts are off): live histories ->
                cells -> count (overflow? return: Python enlarges the buffer, the step is
-               repeated) -> fill with history by pair identity -> partner index (the entries
+               repeated) -> fill with history by pair identity, each particle's pairs in
+               ascending partner order, then its walls -> partner index (the entries
                (i, j) of each j, ascending)
             2. wall velocities v_w(t − dt/2); the blocks' partial results cleared
             3. the sweep over particle blocks (an element — entry (i, j > i) or wall of i,
