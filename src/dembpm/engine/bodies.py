@@ -65,6 +65,18 @@ def cell_index(x, y, z, lo, cell, nc):
 
 
 @inline_kernel
+def cell_around(cx, cy, cz, t, nc):
+    """The t-th (0 … 26) of the 27 cells around cell (cx, cy, cz) — offsets ascending in z, y, x —
+    as an index (z·ny + y)·nx + x of the grid of ``nc`` cells per axis, or −1 beyond its border."""
+    qz = cz + t // 9 - 1
+    qy = cy + (t // 3) % 3 - 1
+    qx = cx + t % 3 - 1
+    if qz < 0 or qz >= nc[2] or qy < 0 or qy >= nc[1] or qx < 0 or qx >= nc[0]:
+        return -1
+    return (qz * nc[1] + qy) * nc[0] + qx
+
+
+@inline_kernel
 def bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
     """True if an unbroken bond joins particles i and j."""
     for q in range(adj_off[i], adj_off[i + 1]):
@@ -81,8 +93,8 @@ def scan_particle(i, fill, start, x, rad, cell_start, order, lo, cell, nc, c0, s
     """Count (``fill`` False) or write from entry ``start`` (``fill`` True) the half-list entries
     of particle i and return how many: its partners j > i closer than r_i + r_j + skin in the 27
     cells around it (cell c0 + (z·ny + y)·nx + x of the grid ``lo``/``cell``/``nc``), listed in
-    ascending j (:func:`put_sorted`) — then its walls w0 … w1-1 closer than the skin.  None for a removed particle, none with one, and (``exclude_bonded``) none with a
-    bonded partner.  A written entry takes the tangential history of the same pair from the
+    ascending j (:func:`put_sorted`) — then its walls w0 … w1-1 closer than the skin.  None for a
+    removed particle, none with one, and (``exclude_bonded``) none with a bonded partner.  A written entry takes the tangential history of the same pair from the
     list ``hist_off``/``hist_j``/``hist_h`` (:func:`put_entry`)."""
     if fixed[i] == MOTION_REMOVED:
         return 0
@@ -92,34 +104,25 @@ def scan_particle(i, fill, start, x, rad, cell_start, order, lo, cell, nc, c0, s
     ri = rad[i]
     cx, cy, cz = cell_index(xi, yi, zi, lo, cell, nc)
     k = start
-    for dz in range(-1, 2):
-        qz = cz + dz
-        if qz < 0 or qz >= nc[2]:
+    for t in range(27):
+        c = cell_around(cx, cy, cz, t, nc)
+        if c < 0:
             continue
-        for dy in range(-1, 2):
-            qy = cy + dy
-            if qy < 0 or qy >= nc[1]:
+        for q in range(cell_start[c0 + c], cell_start[c0 + c + 1]):
+            j = order[q]
+            if j <= i or fixed[j] == MOTION_REMOVED:
                 continue
-            for dx in range(-1, 2):
-                qx = cx + dx
-                if qx < 0 or qx >= nc[0]:
-                    continue
-                c = c0 + (qz * nc[1] + qy) * nc[0] + qx
-                for q in range(cell_start[c], cell_start[c + 1]):
-                    j = order[q]
-                    if j <= i or fixed[j] == MOTION_REMOVED:
-                        continue
-                    ex = x[j, 0] - xi
-                    ey = x[j, 1] - yi
-                    ez = x[j, 2] - zi
-                    cut = ri + rad[j] + skin
-                    if ex * ex + ey * ey + ez * ez >= cut * cut:
-                        continue
-                    if exclude_bonded and bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
-                        continue
-                    if fill:
-                        put_sorted(start, k, i, j, nbr_j, nbr_h, hist_off, hist_j, hist_h)
-                    k += 1
+            ex = x[j, 0] - xi
+            ey = x[j, 1] - yi
+            ez = x[j, 2] - zi
+            cut = ri + rad[j] + skin
+            if ex * ex + ey * ey + ez * ez >= cut * cut:
+                continue
+            if exclude_bonded and bonded_active(i, j, adj_off, adj_b, bL, bR, bstate):
+                continue
+            if fill:
+                put_sorted(start, k, i, j, nbr_j, nbr_h, hist_off, hist_j, hist_h)
+            k += 1
     for w in range(w0, w1):
         gap, nx, ny, nz = wall_gap(wkind[w], wp[w, 0], wp[w, 1], wp[w, 2], wa[w, 0], wa[w, 1], wa[w, 2],
                                    wr[w], xi, yi, zi, ri)

@@ -62,7 +62,7 @@ from ..layout import (ACC_C, ACC_F, ACC_MR, ACC_OC, ACC_OF, ACC_OMR, ACC_ROLL, A
                       ST_UNSTABLE, TQ_ROLL, TQ_X, WALL_STOP, WALL_THROUGH)
 from ..physics.contact import body_torque
 from ..physics.walls import schedule_velocity, wall_gap
-from .bodies import carried_off, cell_index, kick_drift, moved_check, pair_overlap_stops, wall_load, wall_overlap
+from .bodies import carried_off, cell_around, cell_index, kick_drift, moved_check, pair_overlap_stops, wall_load, wall_overlap
 from .contact_block import (C_E, C_H, C_MI, C_MJ, C_NROWS, C_RI, C_RJ, C_ROW, C_VI, C_VJ, C_WI, C_WJ,
                             N_PAIR_ROW, R_C, R_F, R_H, R_MR, R_NROWS, R_OV, lane_pair_row, pair_contacts)
 from .bond_block import (G_B, G_D, G_EP, G_EV, G_L0, G_MN, G_MT, G_NROWS, G_ROW, G_VL, G_VR, G_WL, G_WR, G_XI,
@@ -108,37 +108,28 @@ def scan_union(i, fill, start, stamp, x, rad, fixed, mark, cell_start, order, lo
         yi = x[i, 1, m]
         zi = x[i, 2, m]
         cx, cy, cz = cell_index(xi, yi, zi, lo, cell, nc)
-        for dz in range(-1, 2):
-            qz = cz + dz
-            if qz < 0 or qz >= nc[2]:
+        for u in range(27):
+            c = cell_around(cx, cy, cz, u, nc)
+            if c < 0:
                 continue
-            for dy in range(-1, 2):
-                qy = cy + dy
-                if qy < 0 or qy >= nc[1]:
+            for q in range(cell_start[m, c], cell_start[m, c + 1]):
+                j = order[m, q]
+                if j <= i or mark[j] == stamp or fixed[j, m] == MOTION_REMOVED:
                     continue
-                for dx in range(-1, 2):
-                    qx = cx + dx
-                    if qx < 0 or qx >= nc[0]:
-                        continue
-                    c = (qz * nc[1] + qy) * nc[0] + qx
-                    for q in range(cell_start[m, c], cell_start[m, c + 1]):
-                        j = order[m, q]
-                        if j <= i or mark[j] == stamp or fixed[j, m] == MOTION_REMOVED:
-                            continue
-                        ex = x[j, 0, m] - xi
-                        ey = x[j, 1, m] - yi
-                        ez = x[j, 2, m] - zi
-                        cut = ri + rad[j] + skin
-                        if ex * ex + ey * ey + ez * ez >= cut * cut:
-                            continue
-                        mark[j] = stamp
-                        if fill:                       # insertion into the sorted run
-                            p = k
-                            while p > start and nbr_j[p - 1] > j:
-                                nbr_j[p] = nbr_j[p - 1]
-                                p -= 1
-                            nbr_j[p] = j
-                        k += 1
+                ex = x[j, 0, m] - xi
+                ey = x[j, 1, m] - yi
+                ez = x[j, 2, m] - zi
+                cut = ri + rad[j] + skin
+                if ex * ex + ey * ey + ez * ez >= cut * cut:
+                    continue
+                mark[j] = stamp
+                if fill:                           # insertion into the sorted run
+                    p = k
+                    while p > start and nbr_j[p - 1] > j:
+                        nbr_j[p] = nbr_j[p - 1]
+                        p -= 1
+                    nbr_j[p] = j
+                k += 1
     for w in range(wkind.shape[0]):
         near = False
         for m in range(M):
