@@ -52,7 +52,7 @@ import numpy as np
 
 from .._jit import kernel
 from ..layout import (ACC_C, ACC_F, ACC_MR, ACC_OC, ACC_OF, ACC_OMR, ACC_ROLL, ACC_T, CAUSE_DRAW_DUE, CAUSE_LEFT_DOMAIN,
-                      CAUSE_NONE, E_CODE, E_ENTRY, E_I, E_J, ERR_DOMAIN, ERR_NAN, ERR_NONE, ERR_OVERLAP, FP_DT,
+                      CAUSE_NONE, E_CODE, E_ENTRY, E_I, E_J, E_LEFT, ERR_DOMAIN, ERR_NAN, ERR_NONE, ERR_OVERLAP, FP_DT,
                       FP_GUARD, FP_GX, FP_HI, FP_LO, FP_REMOVED_KE, FP_REMOVED_P, FP_SKIN, FP_CELL, IP_BONDED_CONTACTS,
                       IP_NCELL, IP_NREBUILD, IP_OVERLAP_POLICY, IP_PBLOCK, IP_REBUILD, IP_REMOVE_ESCAPED, IP_ROLLING_LIMIT,
                       LI_ACTIVE, LI_FIRST, LI_NREBUILD, LI_SEED, LI_STEP, MICRO_CRACKING, MOTION_FREE,
@@ -691,10 +691,11 @@ def lane_particles(P, NB, B, fp, ip, M_, acc, dt):
             if check == MOVED_NONFINITE:
                 lane_error(err, m, ERR_NAN, i, NO_PARTNER, 0)
             elif fixed[i, m] == MOTION_THROUGH:
-                pass                                         # pushed through a wall: removed in stage 7
+                err[m, E_LEFT] += 1                          # pushed through a wall: removed in stage 7
             elif check == MOVED_OUTSIDE:
                 if remove_escaped:                           # removed at the end of this step (stage 7)
                     fixed[i, m] = np.int8(MOTION_LEAVING)
+                    err[m, E_LEFT] += 1
                 else:
                     lane_error(err, m, ERR_DOMAIN, i, NO_PARTNER, 0)
             ddx = x0 - xref[i, 0, m]
@@ -748,6 +749,7 @@ def lane_steps(nsteps, P, NB, B, W, T, MB, fp, ip):
         # 2. wall velocities v_w(t − dt/2); errors cleared
         for m in range(M):
             err[m, E_CODE] = ERR_NONE
+            err[m, E_LEFT] = 0
             if active[m] == 0:
                 continue
             tw = max(li[m, LI_STEP] * dt - 0.5 * dt, 0.0)
@@ -784,8 +786,9 @@ def lane_steps(nsteps, P, NB, B, W, T, MB, fp, ip):
                 ddz = wp[k, 2, m] - wref[k, 2, m]
                 if ddx * ddx + ddy * ddy + ddz * ddz > half2:
                     ip[IP_REBUILD] = 1
-            # 7. particles that left the domain or were pushed through a wall: removed
-            for i in range(n):
+            # 7. particles that left the domain or were pushed through a wall (counted in
+            #    err[m, E_LEFT] by lane_particles): removed
+            for i in range(n if err[m, E_LEFT] > 0 else 0):
                 if fixed[i, m] != MOTION_LEAVING and fixed[i, m] != MOTION_THROUGH:
                     continue
                 if fixed[i, m] == MOTION_THROUGH:
