@@ -2,14 +2,19 @@
 and walls, each with its own materials, bond parameters, seed and wall motion — advanced together,
 with the member index innermost in every array (``x[particle, component, member]``).
 
-One element — a neighbour entry, a bond, a particle — is computed in every member at once: the
-member loop is the innermost loop, and its reads are contiguous (the M values of one component of
-one sphere lie side by side), so the loop that LLVM vectorises has no scattered gathers and no
-scratch rows (one AVX2 vector: the same bond in 4 members).  Each lane runs the physics of the
-lone engine — the same entry points of :mod:`dembpm.physics` through the same scalar bodies of
-:mod:`dembpm.engine.bodies` (``sphere_contact``, ``wall_load``, ``bond_step``, ``body_torque``,
-``kick_drift``, ``moved_check``, ``carried_off``), with per-lane IEEE arithmetic — so no physics
-is written here, only the mapping of elements and members to loops.
+One element — a neighbour entry, a bond, a particle — is computed in every member at once, in
+``LANE_WIDTH`` lanes.  A pair or a bond is copied, all its member lanes together, into the lone
+engine's scratch rows (:mod:`dembpm.engine.contact_block`, :mod:`dembpm.engine.bond_block`:
+each row of one element a contiguous copy, since the M values of one component lie side by
+side) and computed by the lone engine's own vector loop over those lanes; walls and particles
+run lane by lane.  Each lane runs the physics of the lone engine — the same entry points of
+:mod:`dembpm.physics` through the same scalar bodies of :mod:`dembpm.engine.bodies`
+(``sphere_contact``, ``wall_load``, ``bond_step``, ``body_torque``, ``kick_drift``,
+``moved_check``, ``carried_off``), with per-lane IEEE arithmetic — so no physics is written
+here, only the mapping of elements and members to loops.  (Measured, benchmarks/bench_batch.py:
+the copies into and out of the scratch cost as much as the lone engine's gathers, so a batch is
+not yet faster than its members one by one; a physics loop that reads the member-innermost
+arrays directly was not vectorised by LLVM.)
 
 Lane masking.  Every lane computes; what a lane keeps is selected afterwards.  A neighbour entry
 is *eligible* in member m (``elig[e, m]``) unless the member is inactive, one of its particles is
