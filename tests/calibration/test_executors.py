@@ -51,10 +51,11 @@ def test_workers_exit_when_the_parent_is_killed():
                 os.kill(q, signal.SIGKILL)
 
 
-def test_cpu_batch_executor_gives_the_serial_records_and_batches_each_round():
+def test_cpu_batch_executor_gives_the_serial_records_and_batches_each_round(monkeypatch):
     """A round of SPT evaluations through the batching executor on the CPU batch backend (one
     batch of lanes of the same granule) against the serial executor: the same records, bit for
     bit, with the SPTs stopped where their crushing points are decided."""
+    import dembpm.engine.cpu_batch as cpu_batch
     import dembpm.scenarios.batch as batch_module
     from dembpm.calibration.evaluator import Evaluator
     from dembpm.calibration.executors import BatchExecutor, SerialExecutor, executor
@@ -68,6 +69,7 @@ def test_cpu_batch_executor_gives_the_serial_records_and_batches_each_round():
     problem = SPTProblem(small, space, None, seed=1, velocity=4.0, outputs=20, max_strain=0.3, dt=2e-7)
     points = [{"E_poraver": 5e8, "eb_poraver_poraver": 0.0033}, {"E_poraver": 1e9, "eb_poraver_poraver": 0.002},
               {"E_poraver": 3e8, "eb_poraver_poraver": 0.006}]
+    monkeypatch.setattr(cpu_batch, "MIN_LANES", 1)         # the 3 members as lanes (not one by one)
     batches = []
     run = batch_module.run_spts
     batch_module.run_spts = lambda scen, backend, **kw: batches.append((len(scen), backend)) or run(scen, backend, **kw)

@@ -6,6 +6,7 @@ import sys
 import numpy as np
 import pytest
 
+from dembpm.engine import cpu_batch
 from dembpm.engine.batch import Batch
 from dembpm.engine.simulation import SimulationError
 from dembpm.errors import ParameterError
@@ -28,6 +29,12 @@ MEMBERS = [dict(),
            dict(overrides={"core_youngs_modulus": 1.5 * BASE.core.youngs_modulus}),
            dict(overrides={"bond.core-core.breakage_strain": 0.7 * BASE.bonds["core-core"].breakage_strain}),
            dict(overrides={"core.density": 2.0 * BASE.core.density}, punch_speed=3.0, gravity=(0.0, 0.0, 0.0))]
+
+
+@pytest.fixture(autouse=True)
+def lanes_for_any_number(monkeypatch):
+    """Members run as lanes however few they are (by default a group must fill the lanes)."""
+    monkeypatch.setattr(cpu_batch, "MIN_LANES", 1)
 
 
 def same(a, b):
@@ -113,6 +120,39 @@ def test_a_member_that_ends_early_or_fails_does_not_stop_the_others():
     with pytest.raises(SimulationError) as e:              # without keep_going the batch raises
         Batch([granule(), granule(**fast)], backend="cpu-batch").run(400, 50)
     assert e.value.member == 1
+
+
+def test_too_few_members_for_the_lanes_run_one_by_one_and_leave_the_lanes_when_others_end(monkeypatch):
+    monkeypatch.setattr(cpu_batch, "MIN_LANES", 3)
+    built, one_by_one = [], []
+    init, run_cpu = cpu_batch.Lanes.__init__, Batch._run_cpu
+
+    def lanes_init(self, sims):
+        built.append(len(sims))
+        init(self, sims)
+
+    def spy_run_cpu(self, targets, every, callback, keep_going, errors, members=None):
+        one_by_one.append(list(members))
+        return run_cpu(self, targets, every, callback, keep_going, errors, members)
+
+    monkeypatch.setattr(cpu_batch.Lanes, "__init__", lanes_init)
+    monkeypatch.setattr(Batch, "_run_cpu", spy_run_cpu)
+    # three members as lanes; member 2 is done at step 150: the two left leave the lanes and go on
+    # alone, each bit for bit its lone run
+    batch = [granule(**MEMBERS[0]), granule(**MEMBERS[1]), granule()]
+    Batch(batch, backend="cpu-batch").run(400, 50, lambda k, sim, out: k == 2 and out.step == 150)
+    assert built == [3] and one_by_one == [[0, 1]]
+    assert [s.step for s in batch] == [400, 400, 150]
+    for kw, s, n in ((MEMBERS[0], batch[0], 400), (MEMBERS[1], batch[1], 400), ({}, batch[2], 150)):
+        ref = granule(**kw)
+        ref.run(n, 50)
+        same(ref, s)
+    assert batch[1].n_broken_bonds > 0
+    # two members, fewer than the lanes need: one by one from the start
+    built.clear()
+    one_by_one.clear()
+    Batch([granule(), granule()], backend="cpu-batch").run(100, 50)
+    assert built == [] and one_by_one == [[0, 1]]
 
 
 def test_members_of_other_granules_run_in_their_own_groups_and_unsupported_ones_are_refused():

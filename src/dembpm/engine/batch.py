@@ -14,7 +14,11 @@ Backends (``Batch(sims, backend=…)``):
   (:mod:`dembpm.engine.cpu_batch`, :mod:`dembpm.engine.lane_kernels`): one core advances them
   all, each element's physics vectorised across the members, and each member's numbers are
   bitwise those of its lone run.  Members of different granules form separate groups, run one
-  group after the other.  A member that becomes unstable stops there; the others go on.
+  group after the other.  A member that becomes unstable stops there; the others go on.  An
+  idle lane costs as much as a busy one, so a group runs as lanes only while it fills them
+  (:data:`~dembpm.engine.cpu_batch.MIN_LANES` members, measured): a smaller group runs one by
+  one, and the members left when others end leave the lanes and go on alone, bit for bit the
+  same.
 * ``"cpu"``: the members run one after the other (the reference).
 
 Each member stays a :class:`~dembpm.engine.simulation.Simulation`: it records its own outputs,
@@ -89,16 +93,22 @@ class Batch:
         if self.backend == "cpu":
             self._run_cpu(targets, every, callback, keep_going, errors)
         elif self.backend == "cpu-batch":
-            from .cpu_batch import Lanes
+            from .cpu_batch import Lanes, worth_lanes
             for group in self.groups:
-                self._run_together(group, Lanes([self.sims[k] for k in group]), targets, every, callback,
-                                   keep_going, errors)
+                rest = group
+                if worth_lanes(len(group)):
+                    rest = self._run_together(group, Lanes([self.sims[k] for k in group]), targets, every,
+                                              callback, keep_going, errors)
+                if rest:
+                    self._run_cpu(targets, every, callback, keep_going, errors, rest)
         else:
             self._run_together(list(range(len(self.sims))), None, targets, every, callback, keep_going, errors)
         return errors
 
-    def _run_cpu(self, targets, every, callback, keep_going, errors):
-        for k, (s, t) in enumerate(zip(self.sims, targets)):
+    def _run_cpu(self, targets, every, callback, keep_going, errors, members=None):
+        """Members ``members`` (indices; all if None) one after the other."""
+        for k in range(len(self.sims)) if members is None else members:
+            s, t = self.sims[k], targets[k]
             done = []
 
             def cb(sim, out, k=k, done=done):
@@ -117,15 +127,24 @@ class Batch:
 
     def _run_together(self, group, lanes, targets, every, callback, keep_going, errors):
         """Members ``group`` (indices) stepped together: as ``lanes`` (the CPU batch: lane g is
-        member group[g]), or on the GPU (``lanes`` None)."""
+        member group[g]), or on the GPU (``lanes`` None).  Returns the members left to run one
+        by one: on the CPU batch, once too few are active for the lanes to pay
+        (:func:`~dembpm.engine.cpu_batch.worth_lanes`), they leave it, their state in their own
+        simulations, and go on alone (bit for bit as in the lanes)."""
         if lanes is None:
             from .cuda_backend import run_steps
+        else:
+            from .cpu_batch import worth_lanes
         lane_of = {k: g for g, k in enumerate(group)}
         t_start = time.perf_counter()
         while True:
             active = [k for k in group if self.sims[k].step < targets[k] and errors[k] is None]
             if not active:
-                break
+                return []
+            if lanes is not None and not worth_lanes(len(active)):
+                for k in active:
+                    lanes.scatter(lane_of[k])
+                return active
             n = min(targets[k] - self.sims[k].step for k in active)
             if every is not None:
                 n = min(n, min(every - self.sims[k]._interval_steps % every for k in active))

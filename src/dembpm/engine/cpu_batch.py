@@ -108,6 +108,18 @@ def lane_groups(sims) -> list[list[int]]:
     return out
 
 
+#: the fewest members that a group of lanes is run with (benchmarks/bench_batch.py, 2-core AMD
+#: EPYC Zen 3, AVX2, one core: 8 members as lanes ran at 1.01–1.16× their speed one by one, 4 at
+#: 0.57×: an idle lane costs as much as a busy one); fewer run, or go on, one by one
+MIN_LANES = 8
+
+
+def worth_lanes(members: int) -> bool:
+    """Whether ``members`` members of one granule are run as lanes (else one by one)."""
+    from .lane_kernels import LANE_WIDTH
+    return members >= min(MIN_LANES, LANE_WIDTH)
+
+
 def _stack(arrays):
     """Member-innermost: the members' arrays stacked along a new last axis of ``LANE_WIDTH`` lanes
     (the lanes beyond the members: copies of the first, never active)."""

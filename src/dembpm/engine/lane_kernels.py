@@ -4,17 +4,18 @@ with the member index innermost in every array (``x[particle, component, member]
 
 One element — a neighbour entry, a bond, a particle — is computed in every member at once, in
 ``LANE_WIDTH`` lanes.  A pair or a bond is copied, all its member lanes together, into the lone
-engine's scratch rows (:mod:`dembpm.engine.contact_block`, :mod:`dembpm.engine.bond_block`:
-each row of one element a contiguous copy, since the M values of one component lie side by
-side) and computed by the lone engine's own vector loop over those lanes; walls and particles
-run lane by lane.  Each lane runs the physics of the lone engine — the same entry points of
-:mod:`dembpm.physics` through the same scalar bodies of :mod:`dembpm.engine.bodies`
-(``sphere_contact``, ``wall_load``, ``bond_step``, ``body_torque``, ``kick_drift``,
-``moved_check``, ``carried_off``), with per-lane IEEE arithmetic — so no physics is written
-here, only the mapping of elements and members to loops.  (Measured, benchmarks/bench_batch.py:
-the copies into and out of the scratch cost as much as the lone engine's gathers, so a batch is
-not yet faster than its members one by one; a physics loop that reads the member-innermost
-arrays directly was not vectorised by LLVM.)
+engine's scratch rows (:mod:`dembpm.engine.contact_block`, :mod:`dembpm.engine.bond_block`):
+each row of one element is the M values of one component, side by side in the member-innermost
+arrays, copied by :func:`copy_lanes` (one ``llvm.memcpy`` of a constant size, which LLVM knows
+does not overlap; an element loop between two arrays that it cannot prove apart stays scalar).
+The lone engine's own vector loop computes the lanes; the results are selected across the lanes
+by bit masks (vectorised, where a floating-point select is not) and copied back the same way.
+Walls and particles run lane by lane.  Each lane runs the physics of the lone engine — the
+same entry points of :mod:`dembpm.physics` through the same scalar bodies of
+:mod:`dembpm.engine.bodies` (``sphere_contact``, ``wall_load``, ``bond_step``, ``body_torque``,
+``kick_drift``, ``moved_check``, ``carried_off``), with per-lane IEEE arithmetic — so no
+physics is written here, only the mapping of elements and members to loops.  What a batch is
+worth against its members one by one: benchmarks/bench_batch.py, docs/performance.md.
 
 Lane masking.  Every lane computes; what a lane keeps is selected afterwards.  A neighbour entry
 is *eligible* in member m (``elig[e, m]``) unless the member is inactive, one of its particles is
@@ -54,15 +55,17 @@ import math
 from collections import namedtuple
 
 import numpy as np
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
-from .._jit import kernel
+from .._jit import inline_kernel, kernel
 from ..layout import (ACC_C, ACC_F, ACC_MR, ACC_OC, ACC_OF, ACC_OMR, ACC_ROLL, ACC_T, CAUSE_DRAW_DUE, CAUSE_LEFT_DOMAIN,
                       CAUSE_NONE, E_CODE, E_ENTRY, E_I, E_J, E_LEFT, ERR_DOMAIN, ERR_NAN, ERR_NONE, ERR_OVERLAP, FP_DT,
                       FP_GUARD, FP_GX, FP_HI, FP_LO, FP_REMOVED_KE, FP_REMOVED_P, FP_SKIN, FP_CELL, IP_BONDED_CONTACTS,
                       IP_NCELL, IP_NREBUILD, IP_OVERLAP_POLICY, IP_PBLOCK, IP_REBUILD, IP_REMOVE_ESCAPED, IP_ROLLING_LIMIT,
                       LI_ACTIVE, LI_FIRST, LI_NREBUILD, LI_SEED, LI_STEP, MICRO_CRACKING, MOTION_FREE,
                       MOTION_LEAVING, MOTION_REMOVED, MOTION_THROUGH, MOVED_NONFINITE, MOVED_OUTSIDE, N_ACC,
-                      NO_PARTNER, RB_BREAK_POS, RB_BREAK_STRAIN, RB_FL, RB_TL, RB_TR, RC_C, RC_F, RC_MR, S_CAUSE,
+                      NO_PARTNER, N_RB, N_RC, RB_BREAK_POS, RB_BREAK_STRAIN, RB_FL, RB_TL, RB_TR, RC_C, RC_F, RC_MR, S_CAUSE,
                       S_CODE, S_I, S_J, S_NREMOVED, S_NTHROUGH, S_STEP, ST_LIVE_OVERFLOW, ST_NBR_OVERFLOW, ST_OK,
                       ST_UNSTABLE, TQ_ROLL, TQ_X, WALL_STOP, WALL_THROUGH)
 from ..physics.contact import body_torque
@@ -282,13 +285,17 @@ def lane_contacts(P, NB, W, T, fp, ip, err, ov, wf_blk):
     guard = fp[FP_GUARD]
     policy = ip[IP_OVERLAP_POLICY]
     pb = ip[IP_PBLOCK]
-    S = LANES + 4                            # row r of lane k at r * S + k (a constant stride)
+    S = PAIR_STRIDE                          # row r of lane k at r * S + k (a constant stride)
     per = max(LANES // M, 1)                 # pair entries per sub-block
-    g = np.empty(C_NROWS * S)
+    g = np.empty(C_LANE_ROWS * S)
     o = np.empty(R_NROWS * S)
-    keep = np.zeros(LANES)
+    eg = np.zeros(LANES, np.int8)            # the entries' eligibility, lane by lane
+    sel = np.zeros(LANES, np.int64)          # ALL_BITS: eligible and touching (its loads kept)
+    tch = np.zeros(LANES, np.int8)
     ent = np.empty(LANES, np.int64)
     own = np.empty(LANES, np.int64)
+    nmat = ptab.shape[1]                     # (ptab[a, b, r, m], C order: the flat offsets)
+    nrow = ptab.shape[2]
     # pairs
     nsub = 0
     for i in range(n):
@@ -304,35 +311,23 @@ def lane_contacts(P, NB, W, T, fp, ip, err, ov, wf_blk):
             k0 = jb * M
             rj = rad[j]
             b = mat[j]
-            rs = ri + rj
             for m in range(M):
-                ex = x[j, 0, m] - x[i, 0, m]
-                ey = x[j, 1, m] - x[i, 1, m]
-                ez = x[j, 2, m] - x[i, 2, m]
-                g[C_E * S + k0 + m] = ex
-                g[(C_E + 1) * S + k0 + m] = ey
-                g[(C_E + 2) * S + k0 + m] = ez
-                keep[k0 + m] = 1.0 if elig[e, m] != 0 and ex * ex + ey * ey + ez * ez < rs * rs else 0.0
                 g[C_RI * S + k0 + m] = ri
                 g[C_RJ * S + k0 + m] = rj
-                g[C_MI * S + k0 + m] = mass[i, m]
-                g[C_MJ * S + k0 + m] = mass[j, m]
+            copy_lanes(g, C_MI * S + k0, mass, i * M)
+            copy_lanes(g, C_MJ * S + k0, mass, j * M)
+            copy_bodies(g, S, k0, x, v, w, j, C_E, C_VJ, C_WJ, i, C_XI, C_VI, C_WI)
             for q in range(3):
-                for m in range(M):
-                    g[(C_VI + q) * S + k0 + m] = v[i, q, m]
-                    g[(C_WI + q) * S + k0 + m] = w[i, q, m]
-                    g[(C_VJ + q) * S + k0 + m] = v[j, q, m]
-                    g[(C_WJ + q) * S + k0 + m] = w[j, q, m]
-                    g[(C_H + q) * S + k0 + m] = nbr_h[e, q, m]
+                copy_lanes(g, (C_H + q) * S + k0, nbr_h, (e * 3 + q) * M)
             for r in range(N_PAIR_ROW):
-                for m in range(M):
-                    g[(C_ROW + r) * S + k0 + m] = ptab[a, b, r, m]
+                copy_lanes(g, (C_ROW + r) * S + k0, ptab, ((a * nmat + b) * nrow + r) * M)
+            copy_lanes(eg, k0, elig, e * M)
             nsub += 1
             if nsub == per:
-                pair_lanes(g, o, S, nsub, M, keep, ent, own, res, nbr_h, touch, rad, nbr_j, err, guard, policy, dt)
+                pair_lanes(g, o, nsub, eg, sel, tch, ent, own, res, nbr_h, touch, rad, nbr_j, err, guard, policy, dt)
                 nsub = 0
     if nsub > 0:
-        pair_lanes(g, o, S, nsub, M, keep, ent, own, res, nbr_h, touch, rad, nbr_j, err, guard, policy, dt)
+        pair_lanes(g, o, nsub, eg, sel, tch, ent, own, res, nbr_h, touch, rad, nbr_j, err, guard, policy, dt)
     # walls, lane by lane
     for k in range(wkind.shape[0]):
         for q in range(3):
@@ -387,14 +382,35 @@ def lane_contacts(P, NB, W, T, fp, ip, err, ov, wf_blk):
 
 
 @kernel
-def pair_lanes(g, o, S, nsub, M, keep, ent, own, res, nbr_h, touch, rad, nbr_j, err, guard, policy, dt):
-    """A gathered pair sub-block (``nsub`` entries × M lanes in the scratch ``g``): the lone
-    engine's vector loop (:func:`~dembpm.engine.contact_block.pair_contacts`), then each entry's
-    lanes written where they touch (``keep``: eligible and overlapping), zeros and a forgotten
-    history elsewhere; overlaps beyond the guard as the members' errors."""
+def pair_lanes(g, o, nsub, eg, sel, tch, ent, own, res, nbr_h, touch, rad, nbr_j, err, guard, policy, dt):
+    """A copied pair sub-block (``nsub`` entries × M lanes in the scratch ``g``, x_i in the rows
+    ``C_XI``, eligibility in ``eg``): x_j − x_i and which lanes count (eligible and touching) in
+    vector loops, the lone engine's vector loop
+    (:func:`~dembpm.engine.contact_block.pair_contacts`), then each row of the results selected
+    across the lanes (zeros, and a forgotten history, where a lane does not count) and copied
+    back, one :func:`copy_lanes` per row of an entry; overlaps beyond the guard as the members'
+    errors.  (The row stride S and the lanes M are constants here, not arguments: only so can
+    LLVM prove the scratch rows apart and vectorise the loops.)"""
+    S = PAIR_STRIDE
+    M = LANE_WIDTH
     nl = nsub * M
+    for q in range(3):
+        for k in range(nl):
+            g[(C_E + q) * S + k] -= g[(C_XI + q) * S + k]
+    for k in range(nl):
+        ex = g[C_E * S + k]
+        ey = g[(C_E + 1) * S + k]
+        ez = g[(C_E + 2) * S + k]
+        rs = g[C_RI * S + k] + g[C_RJ * S + k]
+        on = (eg[k] != 0) & (ex * ex + ey * ey + ez * ez < rs * rs)
+        sel[k] = -np.int64(on)               # ALL_BITS or 0
+        tch[k] = np.int8(on)
     for k in range(nl):
         pair_contacts(g, o, S, k, lane_pair_row(g, S, k), dt)
+    oi = o.view(np.int64)
+    for r in range(R_OV):                    # (the overlap row is read lane by lane below)
+        for k in range(nl):
+            oi[r * S + k] &= sel[k]
     for jq in range(nsub):
         jb = jq & (LANES - 1)
         e = ent[jb]
@@ -402,19 +418,15 @@ def pair_lanes(g, o, S, nsub, M, keep, ent, own, res, nbr_h, touch, rad, nbr_j, 
             continue
         k0 = jb * M
         for c in range(3):
-            for m in range(M):
-                on = keep[k0 + m] != 0.0
-                res[e, RC_F + c, m] = o[(R_F + c) * S + k0 + m] if on else 0.0
-                res[e, RC_C + c, m] = o[(R_C + c) * S + k0 + m] if on else 0.0
-                nbr_h[e, c, m] = o[(R_H + c) * S + k0 + m] if on else 0.0
-        for m in range(M):
-            on = keep[k0 + m] != 0.0
-            res[e, RC_MR, m] = o[R_MR * S + k0 + m] if on else 0.0
-            touch[e, m] = 1 if on else 0
+            copy_lanes(res, (e * N_RC + RC_F + c) * M, o, (R_F + c) * S + k0)
+            copy_lanes(res, (e * N_RC + RC_C + c) * M, o, (R_C + c) * S + k0)
+            copy_lanes(nbr_h, (e * 3 + c) * M, o, (R_H + c) * S + k0)
+        copy_lanes(res, (e * N_RC + RC_MR) * M, o, R_MR * S + k0)
+        copy_lanes(touch, e * M, tch, k0)
         i = own[jb]
         j = nbr_j[e]
         for m in range(M):
-            if keep[k0 + m] != 0.0 and pair_overlap_stops(o[R_OV * S + k0 + m], rad[i], rad[j], guard, policy):
+            if tch[k0 + m] != 0 and pair_overlap_stops(o[R_OV * S + k0 + m], rad[i], rad[j], guard, policy):
                 lane_error(err, m, ERR_OVERLAP, i, j, e)
 
 
@@ -451,24 +463,84 @@ def lane_break(b, m, cause, step, x, bL, bR, bL0, bstate, bbreak, bres):
 #: count (measured: copies in loops of a run-time trip count of 8 take twice as long); a batch of
 #: fewer members fills the other lanes with inactive copies of its first (engine/cpu_batch.py)
 LANE_WIDTH = 8
+
+
+@intrinsic
+def copy_lanes(typingctx, dst, d0, src, s0):
+    """``dst.flat[d0 : d0 + LANE_WIDTH] = src.flat[s0 : s0 + LANE_WIDTH]`` for C-contiguous float64
+    arrays, as one ``llvm.memcpy`` of a constant size: LLVM knows that source and destination do
+    not overlap, so it becomes two vector loads and two stores, where an element loop between
+    two arrays that LLVM cannot prove apart stays a scalar loop."""
+    if not (isinstance(dst, types.Array) and isinstance(src, types.Array) and dst.dtype == src.dtype
+            and dst.layout == "C" and src.layout == "C"):
+        return None
+    sig = types.void(dst, d0, src, s0)
+
+    def codegen(context, builder, signature, args):
+        da = context.make_array(signature.args[0])(context, builder, args[0])
+        sa = context.make_array(signature.args[2])(context, builder, args[2])
+        dp = builder.gep(da.data, [args[1]])
+        sp = builder.gep(sa.data, [args[3]])
+        size = context.get_abi_sizeof(context.get_data_type(signature.args[0].dtype))
+        cgutils.raw_memcpy(builder, dp, sp, context.get_constant(types.intp, LANE_WIDTH), size)
+        return context.get_dummy_value()
+    return sig, codegen
+@inline_kernel
+def copy_bodies(g, S, k0, x, v, w, p, xp, vp, wp, q, xq, vq, wq):
+    """The position, velocity and spin of particles p and q in all their member lanes into the
+    scratch rows xp, vp, wp and xq, vq, wq (3 rows each, stride S) at lane k0."""
+    M = LANE_WIDTH
+    for c in range(3):
+        copy_lanes(g, (xp + c) * S + k0, x, (p * 3 + c) * M)
+        copy_lanes(g, (xq + c) * S + k0, x, (q * 3 + c) * M)
+        copy_lanes(g, (vp + c) * S + k0, v, (p * 3 + c) * M)
+        copy_lanes(g, (vq + c) * S + k0, v, (q * 3 + c) * M)
+        copy_lanes(g, (wp + c) * S + k0, w, (p * 3 + c) * M)
+        copy_lanes(g, (wq + c) * S + k0, w, (q * 3 + c) * M)
+
+
 #: lanes per sub-block of :func:`lane_bonds` (bond × member; a sub-block holds LANES // M bonds
 #: with all their member lanes): a constant, so that the scratch's row stride is one and LLVM can
 #: prove its rows apart (as in :mod:`dembpm.engine.bond_block`)
 LANES = 128
+#: a lane's mask in the selects of :func:`lane_bonds` and :func:`pair_lanes` (all 64 bits set:
+#: take the new value)
+ALL_BITS = -1
+#: scratch rows of :func:`lane_contacts` beyond contact_block's inputs: x_i (x_j − x_i is made in
+#: place from x_j's rows)
+C_XI = C_NROWS
+#: the row stride of the pair scratch (a constant in each loop over it)
+PAIR_STRIDE = LANES + 4
+C_LANE_ROWS = C_XI + 3
+assert (R_F, R_C, R_H, R_MR, R_OV, R_NROWS) == (0, 3, 6, 9, 10, 11)   # pair_lanes' selects: R_OV last
+
+
+#: scratch rows of :func:`lane_bonds` beyond bond_block's inputs: x_R (x_L − x_R is made in place
+#: from x_L's rows), and the bonds' result slots as they were (kept where a lane is not computed)
+G_XR = G_NROWS
+G_RB = G_XR + 3
+G_LANE_ROWS = G_RB + N_RB
+# the stored state in the same order in the inputs and in the results, and the result slots'
+# loads in bond_step's order: one row offset maps each
+assert (G_MN - G_XI, G_MT - G_XI, G_EP - G_XI, G_EV - G_XI, O_NROWS - O_XI) == (
+    O_MN - O_XI, O_MT - O_XI, O_EP - O_XI, O_EV - O_XI, G_EV + 1 - G_XI)
+assert (RB_FL, RB_TL - RB_FL, RB_TR - RB_FL, N_RB) == (0, O_TL - O_FL, O_TR - O_FL, O_XI - O_FL)
 
 
 @kernel
 def lane_bonds(P, B, T, li, dt):
     """Every bond in every member where it is active, in sub-blocks of ``LANES // M`` bonds: (1)
     each bond's inputs in all M members copied into the scratch rows ``G_*`` of
-    :mod:`dembpm.engine.bond_block` (lane k = bond × M + member: each row of one bond a
-    contiguous copy of its member-innermost arrays); (2) the lone engine's vector loop over the
+    :mod:`dembpm.engine.bond_block` (lane k = bond × M + member: each row of one bond one
+    :func:`copy_lanes` of its member-innermost arrays); (2) the lone engine's vector loop over the
     lanes, :func:`~dembpm.engine.bond_block.bond_lane` (``bond_step`` without random draws; the
-    law id a constant when every member's bonds of the sub-block crack); (3) in bond order, for
-    each member where the bond is active: a draw due? that lane again with the member's seed;
-    its new state and its loads on L and R (``bres[b, RB_*, m]``), or its break.  Lanes where the
-    bond is broken, or the member inactive, compute but keep nothing.  Returns 1 if a bond broke
-    in some member."""
+    law id a constant when every member's bonds of the sub-block crack); (3) lane by lane, which
+    lanes count: the bond active in an active member — a draw due? that lane again with the
+    member's seed; then, in vector loops over the lanes, each row's value selected (the new state
+    where the lane counts, the new loads where it counts and did not break, the old values
+    elsewhere) and copied back, one :func:`copy_lanes` per row of a bond; last, in bond order,
+    the lanes broken now get their cause, step and break record.  Returns 1 if a bond broke in
+    some member."""
     x, v, w, fixed = P.x, P.v, P.w, P.fixed
     bL, bR, btype, bd, bL0, bid = B.bL, B.bR, B.btype, B.bd, B.bL0, B.bid
     bxi, bMn, bMt, bep, bstate, bbreak, bevents, bres = B.bxi, B.bMn, B.bMt, B.bep, B.bstate, B.bbreak, B.bevents, B.bres
@@ -477,11 +549,15 @@ def lane_bonds(P, B, T, li, dt):
     nb = bL.shape[0]
     S = LANES + 4                            # row r of lane k at r * S + k (a constant stride)
     per = max(LANES // M, 1)                 # bonds per sub-block (M <= LANES: cpu_batch checks)
-    g = np.empty(G_NROWS * S)
+    g = np.empty(G_LANE_ROWS * S)
     o = np.empty(O_NROWS * S)
     key = np.empty(LANES, np.int64)
     ent = np.empty(LANES, np.int64)
-    keep = np.zeros(LANES)
+    ev = np.empty(LANES, np.int32)           # events, in and out (an int32 array's lanes)
+    sel_state = np.zeros(LANES, np.int64)    # ALL_BITS: the bond counts in this lane (new state)
+    sel_loads = np.zeros(LANES, np.int64)    # ALL_BITS: ... and is intact (new loads)
+    oi = o.view(np.int64)                    # the results' and inputs' bits, for the selects
+    gi = g.view(np.int64)
     broke = 0
     for s0 in range(0, nb, per):
         s1 = min(s0 + per, nb)
@@ -508,43 +584,42 @@ def lane_bonds(P, B, T, li, dt):
             jb = nsub & (LANES - 1)                  # = nsub (< LANES): NONNEG, contact_block.py
             ent[jb] = b
             k0 = jb * M
+            copy_bodies(g, S, k0, x, v, w, L, G_B, G_VL, G_WL, R, G_XR, G_VR, G_WR)
             for q in range(3):
-                for m in range(M):
-                    g[(G_B + q) * S + k0 + m] = x[L, q, m] - x[R, q, m]
-                    g[(G_VL + q) * S + k0 + m] = v[L, q, m]
-                    g[(G_VR + q) * S + k0 + m] = v[R, q, m]
-                    g[(G_WL + q) * S + k0 + m] = w[L, q, m]
-                    g[(G_WR + q) * S + k0 + m] = w[R, q, m]
-                    g[(G_XI + q) * S + k0 + m] = bxi[b, q, m]
-                    g[(G_MT + q) * S + k0 + m] = bMt[b, q, m]
+                copy_lanes(g, (G_XI + q) * S + k0, bxi, (b * 3 + q) * M)
+                copy_lanes(g, (G_MT + q) * S + k0, bMt, (b * 3 + q) * M)
+            copy_lanes(g, G_MN * S + k0, bMn, b * M)
+            copy_lanes(g, G_EP * S + k0, bep, b * M)
+            copy_lanes(ev, k0, bevents, b * M)
+            for r in range(N_RB):
+                copy_lanes(g, (G_RB + r) * S + k0, bres, (b * N_RB + r) * M)
+            for r in range(N_TYPE_ROW):
+                copy_lanes(g, (G_ROW + r) * S + k0, btab, (ty * N_TYPE_ROW + r) * M)
             d = bd[b]
             l0 = bL0[b]
             kb = bid[b]
             for m in range(M):
                 g[G_D * S + k0 + m] = d
                 g[G_L0 * S + k0 + m] = l0
-                g[G_MN * S + k0 + m] = bMn[b, m]
-                g[G_EP * S + k0 + m] = bep[b, m]
-                g[G_EV * S + k0 + m] = float(bevents[b, m])
                 key[k0 + m] = kb
-            for r in range(N_TYPE_ROW):
-                for m in range(M):
-                    g[(G_ROW + r) * S + k0 + m] = btab[ty, r, m]
             nsub += 1
         if nsub == 0:
             continue
-        # 2. the physics across the lanes (the lone engine's loop)
         nl = nsub * M
+        for q in range(3):
+            for k in range(nl):
+                g[(G_B + q) * S + k] -= g[(G_XR + q) * S + k]
+        for k in range(nl):
+            g[G_EV * S + k] = float(ev[k])
+        # 2. the physics across the lanes (the lone engine's loop)
         if crack:
             for k in range(nl):
                 bond_lane(g, o, S, k, lane_row(g, S, k, float(MICRO_CRACKING)), dt, 0, key, False)
         else:
             for k in range(nl):
                 bond_lane(g, o, S, k, lane_row(g, S, k, g[G_ROW * S + k]), dt, 0, key, False)
-        # 3. results in bond order: first, lane by lane, the rare cases — a draw due (that lane
-        #    again, with its member's seed), a break (its state, cause and record); then each
-        #    row of the kept lanes' state and loads in one loop over the members (``keep``: 1
-        #    where the bond is still active in an active member)
+        # 3. which lanes count (the bond active in an active member), a draw due in one of them:
+        #    that lane again, with its member's seed
         for jq in range(nsub):
             jb = jq & (LANES - 1)
             b = ent[jb]
@@ -553,40 +628,49 @@ def lane_bonds(P, B, T, li, dt):
             k0 = jb * M
             for m in range(M):
                 k = k0 + m
-                keep[k] = 0.0
+                sel_state[k] = 0
+                sel_loads[k] = 0
                 if bstate[b, m] != CAUSE_NONE or li[m, LI_ACTIVE] == 0:
                     continue
                 if o[O_CAUSE * S + k] == CAUSE_DRAW_DUE:
                     bond_lane(g, o, S, k, lane_row(g, S, k, g[G_ROW * S + k]), dt, li[m, LI_SEED], key, True)
-                cause = o[O_CAUSE * S + k]
-                if cause != CAUSE_NONE:
-                    for q in range(3):
-                        bxi[b, q, m] = o[(O_XI + q) * S + k]
-                        bMt[b, q, m] = o[(O_MT + q) * S + k]
-                    bMn[b, m] = o[O_MN * S + k]
-                    bep[b, m] = o[O_EP * S + k]
-                    bevents[b, m] = np.int32(o[O_EV * S + k])
-                    lane_break(b, m, int(cause), li[m, LI_STEP], x, bL, bR, bL0, bstate, bbreak, bres)
-                    broke = 1
-                    continue
-                keep[k] = 1.0
+                sel_state[k] = ALL_BITS
+                if o[O_CAUSE * S + k] == CAUSE_NONE:
+                    sel_loads[k] = ALL_BITS
+        #    each row's values selected across the lanes: the new state where the lane counts,
+        #    the new loads where it counts and is intact, the old values elsewhere
+        #    (a select of the bits, by an all-ones or all-zeros mask: LLVM vectorises this, not
+        #    a floating-point select)
+        for r in range(O_XI, O_NROWS):
+            for k in range(nl):
+                mk = sel_state[k]
+                oi[r * S + k] = (oi[r * S + k] & mk) | (gi[(G_XI + r - O_XI) * S + k] & ~mk)
+        for r in range(N_RB):
+            for k in range(nl):
+                mk = sel_loads[k]
+                oi[(O_FL + r) * S + k] = (oi[(O_FL + r) * S + k] & mk) | (gi[(G_RB + r) * S + k] & ~mk)
+        for k in range(nl):
+            ev[k] = np.int32(o[O_EV * S + k])
+        #    copied back, a row of a bond at a time; then the bonds broken now, in bond order
+        for jq in range(nsub):
+            jb = jq & (LANES - 1)
+            b = ent[jb]
+            if b < 0:                                # (never: NONNEG)
+                continue
+            k0 = jb * M
             for q in range(3):
-                for m in range(M):
-                    k = k0 + m
-                    on = keep[k] != 0.0
-                    bxi[b, q, m] = o[(O_XI + q) * S + k] if on else bxi[b, q, m]
-                    bMt[b, q, m] = o[(O_MT + q) * S + k] if on else bMt[b, q, m]
-                    bres[b, RB_FL + q, m] = o[(O_FL + q) * S + k] if on else bres[b, RB_FL + q, m]
-                    bres[b, RB_TL + q, m] = o[(O_TL + q) * S + k] if on else bres[b, RB_TL + q, m]
-                    bres[b, RB_TR + q, m] = o[(O_TR + q) * S + k] if on else bres[b, RB_TR + q, m]
+                copy_lanes(bxi, (b * 3 + q) * M, o, (O_XI + q) * S + k0)
+                copy_lanes(bMt, (b * 3 + q) * M, o, (O_MT + q) * S + k0)
+            copy_lanes(bMn, b * M, o, O_MN * S + k0)
+            copy_lanes(bep, b * M, o, O_EP * S + k0)
+            copy_lanes(bevents, b * M, ev, k0)
+            for r in range(N_RB):
+                copy_lanes(bres, (b * N_RB + r) * M, o, (O_FL + r) * S + k0)
             for m in range(M):
-                k = k0 + m
-                on = keep[k] != 0.0
-                bMn[b, m] = o[O_MN * S + k] if on else bMn[b, m]
-                bep[b, m] = o[O_EP * S + k] if on else bep[b, m]
-            for m in range(M):
-                if keep[k0 + m] != 0.0:
-                    bevents[b, m] = np.int32(o[O_EV * S + k0 + m])
+                if sel_state[k0 + m] != sel_loads[k0 + m]:        # counts, and broke now
+                    lane_break(b, m, int(o[O_CAUSE * S + k0 + m]), li[m, LI_STEP], x, bL, bR, bL0, bstate, bbreak,
+                               bres)
+                    broke = 1
     return broke
 
 
