@@ -686,7 +686,8 @@ def main(argv=None) -> int:
     if not a.debug:                          # a warning is one line, as an error is (--debug: Python's form)
         warnings.showwarning = _warning_line
     try:
-        return a.func(a)
+        with _InterruptsFromDestructors():
+            return a.func(a)
     except ParameterError as e:
         if a.debug:
             raise
@@ -734,6 +735,37 @@ def _cmd_reproduce(a) -> int:
             return 130
     print(f"report: {path}")
     return 0
+
+
+class _InterruptsFromDestructors:
+    """While a command runs: a Ctrl-C that Python delivers inside an object's destructor (during
+    a first compile, llvmlite's objects are freed all the time) is not printed as "Exception
+    ignored in ..." and lost — it is delivered again to the main thread a moment later
+    (``_thread.interrupt_main`` from a timer thread: called from the hook itself, it would land
+    in the hook), where it stops the command with its one line."""
+
+    def __enter__(self):
+        self._hook = sys.unraisablehook
+        self._timer = None
+        sys.unraisablehook = self._unraisable
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        sys.unraisablehook = self._hook
+        if self._timer is not None and self._timer.is_alive():  # the command ended first: it was interrupted
+            self._timer.cancel()
+            if exc_type is None:
+                raise KeyboardInterrupt
+        return False
+
+    def _unraisable(self, unraisable) -> None:
+        if unraisable.exc_type is not None and issubclass(unraisable.exc_type, KeyboardInterrupt):
+            import _thread
+            import threading
+            self._timer = threading.Timer(0.01, _thread.interrupt_main)
+            self._timer.start()
+            return
+        self._hook(unraisable)
 
 
 def _warning_line(message, category, filename, lineno, file=None, line=None) -> None:

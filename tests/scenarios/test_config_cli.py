@@ -315,3 +315,30 @@ def test_ctrl_c_stops_a_command_started_with_sigint_ignored(tmp_path):
     stdout, stderr = p.communicate(timeout=300)
     assert p.returncode == 130 and stderr.strip() == "dembpm: interrupted", (p.returncode, stderr[-2000:])
     assert not (tmp_path / "g.npz").exists()
+
+
+def test_a_ctrl_c_that_lands_in_a_destructor_still_stops_the_command(capsys):
+    """Python cannot raise a KeyboardInterrupt out of a destructor: it prints "Exception ignored
+    in ..." and drops it (seen during a first compile, in llvmlite's object finalisers).  While a
+    command runs, such an interrupt is delivered again and stops it, with nothing printed."""
+    import time
+
+    from dembpm import cli
+
+    class Finaliser:
+        def __del__(self):
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        with cli._InterruptsFromDestructors():
+            f = Finaliser()
+            del f
+            time.sleep(0.5)                                  # the interrupt arrives here
+            pytest.fail("the interrupt raised in the destructor was lost")
+    assert capsys.readouterr().err == ""
+    # a command that ends before the interrupt is delivered again ends as interrupted all the same
+    with pytest.raises(KeyboardInterrupt):
+        with cli._InterruptsFromDestructors():
+            f = Finaliser()
+            del f
+    assert capsys.readouterr().err == ""

@@ -7,7 +7,8 @@
     scheduler = "tcp://host:8786"        # optional: a Dask cluster instead of local processes
     backend = "cuda"                     # optional: each round's SPTs as one batch on this machine's GPU;
                                          # "cpu-batch": the SPTs of one granule as lanes of one vectorised
-                                         # loop on one core
+                                         # loop on one core (groups of 8; ~1.1x one by one on an idle
+                                         # core, slower with the other core busy: docs/performance.md)
 
     [preset]
     name = "LF"

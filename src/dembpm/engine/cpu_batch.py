@@ -109,7 +109,7 @@ def lane_groups(sims) -> list[list[int]]:
 
 
 #: the fewest members that a group of lanes is run with (benchmarks/bench_batch.py, 2-core AMD
-#: EPYC Zen 3, AVX2, one core: 8 members as lanes ran at 1.01–1.16× their speed one by one, 4 at
+#: EPYC Zen 3, AVX2, one core: 8 members as lanes ran at 0.96–1.16× their speed one by one, 4 at
 #: 0.57×: an idle lane costs as much as a busy one); fewer run, or go on, one by one
 MIN_LANES = 8
 
