@@ -70,7 +70,7 @@ from ..layout import (ACC_C, ACC_F, ACC_MR, ACC_OC, ACC_OF, ACC_OMR, ACC_ROLL, A
                       ST_UNSTABLE, TQ_ROLL, TQ_X, WALL_STOP, WALL_THROUGH)
 from ..physics.contact import body_torque
 from ..physics.walls import schedule_velocity, wall_gap
-from .bodies import carried_off, cell_around, cell_index, kick_drift, moved_check, pair_overlap_stops, wall_load, wall_overlap
+from .bodies import bonded_active, carried_off, cell_around, cell_index, kick_drift, moved_check, pair_overlap_stops, wall_load, wall_overlap
 from .contact_block import (C_E, C_H, C_MI, C_MJ, C_NROWS, C_RI, C_RJ, C_ROW, C_VI, C_VJ, C_WI, C_WJ,
                             N_PAIR_ROW, R_C, R_F, R_H, R_MR, R_NROWS, R_OV, lane_pair_row, pair_contacts)
 from .bond_block import (G_B, G_D, G_EP, G_EV, G_L0, G_MN, G_MT, G_NROWS, G_ROW, G_VL, G_VR, G_WL, G_WR, G_XI,
@@ -89,16 +89,6 @@ LaneMembers = namedtuple("LaneMembers", "li lf status err dmax")
 
 
 # ---------------------------------------------------------------- 1. the union neighbour list
-@kernel
-def lane_bonded(i, j, m, adj_off, adj_b, bL, bR, bstate):
-    """True if a bond active in member m joins particles i and j."""
-    for q in range(adj_off[i], adj_off[i + 1]):
-        b = adj_b[q]
-        if bstate[b, m] == CAUSE_NONE and (bL[b] == j or bR[b] == j):
-            return True
-    return False
-
-
 @kernel
 def scan_union(i, fill, start, stamp, x, rad, fixed, mark, cell_start, order, lo, cell, nc, skin, wkind, wp, wa,
                wr, active, nbr_j):
@@ -233,7 +223,7 @@ def lane_rebuild(P, NB, B, W, fp, ip, active):
                 ok = active[m] != 0 and fixed[i, m] != MOTION_REMOVED
                 if ok and j >= 0:
                     ok = fixed[j, m] != MOTION_REMOVED and not (
-                        exclude_bonded and lane_bonded(i, j, m, adj_off, adj_b, bL, bR, bstate))
+                        exclude_bonded and bonded_active(i, j, adj_off, adj_b, bL, bR, bstate[:, m]))
                 elig[e, m] = 1 if ok else 0
     for i in range(n):
         for q in range(3):
@@ -412,18 +402,16 @@ def pair_lanes(g, o, nsub, eg, sel, tch, ent, own, res, nbr_h, touch, rad, nbr_j
         for k in range(nl):
             oi[r * S + k] &= sel[k]
     for jq in range(nsub):
-        jb = jq & (LANES - 1)
-        e = ent[jb]
+        e, k0 = sub_element(ent, jq)
         if e < 0:                                    # (never: NONNEG)
             continue
-        k0 = jb * M
         for c in range(3):
             copy_lanes(res, (e * N_RC + RC_F + c) * M, o, (R_F + c) * S + k0)
             copy_lanes(res, (e * N_RC + RC_C + c) * M, o, (R_C + c) * S + k0)
             copy_lanes(nbr_h, (e * 3 + c) * M, o, (R_H + c) * S + k0)
         copy_lanes(res, (e * N_RC + RC_MR) * M, o, R_MR * S + k0)
         copy_lanes(touch, e * M, tch, k0)
-        i = own[jb]
+        i = own[jq & (LANES - 1)]
         j = nbr_j[e]
         for m in range(M):
             if tch[k0 + m] != 0 and pair_overlap_stops(o[R_OV * S + k0 + m], rad[i], rad[j], guard, policy):
@@ -485,6 +473,13 @@ def copy_lanes(typingctx, dst, d0, src, s0):
         cgutils.raw_memcpy(builder, dp, sp, context.get_constant(types.intp, LANE_WIDTH), size)
         return context.get_dummy_value()
     return sig, codegen
+@inline_kernel
+def sub_element(ent, jq):
+    """Element jq of a sub-block: its index (``ent``) and its first lane (jq × M)."""
+    jb = jq & (LANES - 1)                    # = jq (< LANES): NONNEG, contact_block.py
+    return ent[jb], jb * LANE_WIDTH
+
+
 @inline_kernel
 def copy_bodies(g, S, k0, x, v, w, p, xp, vp, wp, q, xq, vq, wq):
     """The position, velocity and spin of particles p and q in all their member lanes into the
@@ -621,11 +616,9 @@ def lane_bonds(P, B, T, li, dt):
         # 3. which lanes count (the bond active in an active member), a draw due in one of them:
         #    that lane again, with its member's seed
         for jq in range(nsub):
-            jb = jq & (LANES - 1)
-            b = ent[jb]
+            b, k0 = sub_element(ent, jq)
             if b < 0:                                # (never: NONNEG)
                 continue
-            k0 = jb * M
             for m in range(M):
                 k = k0 + m
                 sel_state[k] = 0
@@ -653,11 +646,9 @@ def lane_bonds(P, B, T, li, dt):
             ev[k] = np.int32(o[O_EV * S + k])
         #    copied back, a row of a bond at a time; then the bonds broken now, in bond order
         for jq in range(nsub):
-            jb = jq & (LANES - 1)
-            b = ent[jb]
+            b, k0 = sub_element(ent, jq)
             if b < 0:                                # (never: NONNEG)
                 continue
-            k0 = jb * M
             for q in range(3):
                 copy_lanes(bxi, (b * 3 + q) * M, o, (O_XI + q) * S + k0)
                 copy_lanes(bMt, (b * 3 + q) * M, o, (O_MT + q) * S + k0)
